@@ -1,0 +1,34 @@
+"""tetherdeploy: design and verify the deployment of a rotating two-body space tether.
+
+The public API; everything a user or the command line needs is re-exported here.
+"""
+
+from tetherdeploy.design import SUMMARY_UNITS, Design, design, design_batch
+from tetherdeploy.errors import (
+    ScenarioError,
+    SingularLawError,
+    SolveError,
+    Status,
+    TetherDeployError,
+)
+from tetherdeploy.inverse_design import SolveResult, solve_for
+from tetherdeploy.permissible import RangeResult, permissible_ranges
+from tetherdeploy.scenario import Scenario, valid_keys
+
+__all__ = [
+    "SUMMARY_UNITS",
+    "RangeResult",
+    "SolveResult",
+    "Design",
+    "Scenario",
+    "ScenarioError",
+    "SingularLawError",
+    "SolveError",
+    "Status",
+    "TetherDeployError",
+    "design",
+    "design_batch",
+    "permissible_ranges",
+    "solve_for",
+    "valid_keys",
+]

@@ -1,0 +1,291 @@
+"""design(scenario) -> Design: the feedforward law, its diagnostics and feasibility."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tetherdeploy.core import feasibility
+from tetherdeploy.core.deployment_law import (
+    PROGRAM_UNITS,
+    LawParameters,
+    law_arrays,
+    law_batch,
+)
+from tetherdeploy.core.length_program import gravity_integral_at
+from tetherdeploy.core.pitch_program import closed_form_coefficients, spin_zero_crossing
+from tetherdeploy.errors import SingularLawError, Status
+from tetherdeploy.scenario import Scenario
+
+#: Keys of :meth:`Design.summary` (and of ``tetherdeploy design --json``), with units.
+SUMMARY_UNITS = {
+    "final_length": "m",
+    "initial_tension": "N",
+    "final_tension": "N",
+    "min_tension": "N",
+    "max_tension": "N",
+    "max_elongation": "m",
+    "max_reel_speed": "m/s",
+    "retrieval_length": "m",
+    "overshoot": "m",
+    "reel_work": "J",
+}
+
+
+def law_parameters(scenarios: Sequence[Scenario]) -> LawParameters:
+    """Return the parameter arrays of a batch of scenarios (SI units)."""
+
+    def arr(fn) -> np.ndarray:
+        return np.array([fn(s) for s in scenarios], dtype=float)
+
+    return LawParameters(
+        omega=arr(lambda s: s.orbit.rate),
+        initial_length=arr(lambda s: s.deployment.initial_length),
+        initial_spin_rate=arr(lambda s: s.deployment.initial_spin_rate),
+        final_spin_rate=arr(lambda s: s.deployment.final_spin_rate),
+        turns=arr(lambda s: s.deployment.turns),
+        duration=arr(lambda s: s.deployment.duration),
+        reduced_mass=arr(lambda s: s.tether.end_mass / 2.0),
+        axial_stiffness=arr(lambda s: s.tether.axial_stiffness),
+    )
+
+
+def singular_time(scenario: Scenario) -> float | None:
+    """Return the first time at which the law of ``scenario`` is singular, or None, s."""
+    p = law_parameters([scenario])
+    c = closed_form_coefficients(
+        p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega
+    )[:, 0]
+    return spin_zero_crossing(c, scenario.orbit.rate, scenario.deployment.duration)
+
+
+def singular_message(scenario: Scenario, t_sing: float) -> str:
+    """Return the one-line explanation of a singular law."""
+    d = scenario.deployment
+    return (
+        f"deployment.turns = {d.turns:g} with deployment.initial_spin_rate = "
+        f"{d.initial_spin_rate:g} rad/s and deployment.final_spin_rate = "
+        f"{d.final_spin_rate:g} rad/s make the length law singular: the absolute spin "
+        f"omega + theta' reaches zero at t = {t_sing:.3f} s; allowed are values for which "
+        f"it keeps its sign over the whole deployment (for example more turns)"
+    )
+
+
+def _violations(s: Scenario, d: dict) -> list[str]:
+    lim = s.limits
+    out = []
+    if d["retrieval_length"] > lim.retrieval_tolerance:
+        out.append(
+            f"the reel must retrieve {d['retrieval_length']:.4g} m of cable between "
+            f"t = {d['retrieval_start']:.2f} s and t = {d['retrieval_end']:.2f} s, more than "
+            f"limits.retrieval_tolerance = {lim.retrieval_tolerance:g} m"
+            + (f" (the length overshoots the final length by {d['overshoot']:.4g} m "
+               f"at t = {d['overshoot_time']:.2f} s)" if d["overshoot"] > lim.retrieval_tolerance
+               else "")
+        )
+    if d["min_tension"] < lim.min_tension:
+        out.append(
+            f"the tension falls to {d['min_tension']:.4g} N at t = {d['min_tension_time']:.2f} s,"
+            f" below limits.min_tension = {lim.min_tension:g} N"
+            + (" (the cable would have to push: it goes slack)" if d["min_tension"] < 0 else "")
+        )
+    if d["max_tension"] > lim.max_tension:
+        out.append(
+            f"the tension reaches {d['max_tension']:.4g} N at t = {d['max_tension_time']:.2f} s,"
+            f" above limits.max_tension = {lim.max_tension:g} N"
+        )
+    if d["max_reel_speed"] > lim.max_reel_speed:
+        out.append(
+            f"the reel speed reaches {d['max_reel_speed']:.4g} m/s at "
+            f"t = {d['max_reel_speed_time']:.2f} s, above limits.max_reel_speed = "
+            f"{lim.max_reel_speed:g} m/s"
+        )
+    return out
+
+
+def limit_arrays(scenarios: Sequence[Scenario]) -> dict:
+    """Return the ``[limits]`` of a batch of scenarios as arrays."""
+    return {
+        k: np.array([getattr(s.limits, k) for s in scenarios], dtype=float)
+        for k in ("retrieval_tolerance", "min_tension", "max_tension", "max_reel_speed")
+    }
+
+
+@dataclass(frozen=True)
+class Design:
+    """A feedforward deployment law, sampled and callable, with its diagnostics.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        What was designed.
+    t : ndarray, shape (N,)
+        Sample times, s.
+    programs : dict of str to ndarray
+        Sampled programs, units in :data:`tetherdeploy.core.deployment_law.PROGRAM_UNITS`
+        (``length`` m, ``length_rate`` m/s, ``tension`` N, ``reel_length`` m, ...).
+    coefficients : ndarray, shape (8,)
+        Pitch polynomial ``c0..c7`` in ``t`` (rad/s^i).
+    scalars : dict of str to float
+        Diagnostics (see :data:`SUMMARY_UNITS`, plus the times of the extrema in s).
+    violations : list of str
+        One sentence per violated limit, with its time and value.
+    """
+
+    scenario: Scenario
+    t: np.ndarray
+    programs: dict
+    coefficients: np.ndarray
+    scalars: dict
+    violations: list = field(default_factory=list)
+
+    @property
+    def feasible(self) -> bool:
+        """True when no limit is violated."""
+        return not self.violations
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        programs = self.__dict__.get("programs", {})
+        if name in programs:
+            return programs[name]
+        raise AttributeError(name)
+
+    def summary(self) -> dict[str, Any]:
+        """Return the ``design --json`` dictionary (SI units)."""
+        out: dict[str, Any] = {k: float(self.scalars[k]) for k in SUMMARY_UNITS}
+        out["pitch_coefficients"] = [float(c) for c in self.coefficients]
+        out["feasible"] = self.feasible
+        out["violations"] = list(self.violations)
+        return out
+
+    def evaluate(self, t) -> dict[str, np.ndarray]:
+        """Return every program at arbitrary times ``t`` in ``[0, T_F]`` (s)."""
+        t = np.asarray(t, dtype=float)
+        T = self.scenario.deployment.duration
+        if np.any((t < 0) | (t > T)):
+            raise ValueError(f"t must lie in [0, {T:g}] s (the deployment)")
+        p = law_parameters([self.scenario])
+        scal = LawParameters(*(getattr(p, f)[0] for f in LawParameters.__dataclass_fields__))
+        G = gravity_integral_at(
+            t, self.t, self.programs["gravity_integral"], self.coefficients, scal.omega
+        )
+        c = self.coefficients[(...,) + (None,) * t.ndim]
+        return law_arrays(scal, c, t, G)
+
+    def program(self, name: str):
+        """Return the program ``name`` as a callable of time (s)."""
+        if name not in PROGRAM_UNITS:
+            raise KeyError(f"unknown program {name!r}: choose from {', '.join(PROGRAM_UNITS)}")
+        return lambda t: self.evaluate(t)[name]
+
+    def to_xarray(self):
+        """Return the sampled law as an xarray Dataset (time in s)."""
+        import xarray as xr
+
+        data = {
+            k: ("time", self.programs[k], {"units": u}) for k, u in PROGRAM_UNITS.items()
+        }
+        ds = xr.Dataset(data, coords={"time": ("time", self.t, {"units": "s"})})
+        ds["pitch_coefficients"] = ("power", self.coefficients, {"units": "rad/s^power"})
+        for k, u in SUMMARY_UNITS.items():
+            ds.attrs[k] = float(self.scalars[k])
+            ds.attrs[k + "_units"] = u
+        ds.attrs["feasible"] = int(self.feasible)
+        ds.attrs["violations"] = "\n".join(self.violations)
+        ds.attrs["scenario"] = self.scenario.to_toml()
+        return ds
+
+    def to_csv(self, path: str | Path) -> None:
+        """Write the sampled law as CSV, one column per program, units in the header."""
+        names = list(PROGRAM_UNITS)
+        with Path(path).open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["time [s]"] + [f"{n} [{PROGRAM_UNITS[n]}]" for n in names])
+            cols = np.column_stack([self.t] + [self.programs[n] for n in names])
+            w.writerows([[repr(float(v)) for v in row] for row in cols])
+
+
+def design(scenario: Scenario, *, samples: int | None = None) -> Design:
+    """Design the feedforward law of ``scenario``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    samples : int, optional
+        Number of samples of the programs over ``[0, T_F]`` (default: at least 2001 and
+        enough to resolve the spin).
+
+    Returns
+    -------
+    Design
+
+    Raises
+    ------
+    SingularLawError
+        When the absolute spin ``omega + theta'`` reaches zero during deployment.
+    """
+    t_sing = singular_time(scenario)
+    if t_sing is not None:
+        raise SingularLawError(singular_message(scenario, t_sing))
+    out = law_batch(law_parameters([scenario]), samples)
+    programs = {k: out[k][0] for k in PROGRAM_UNITS}
+    programs["gravity_integral"] = out["gravity_integral"][0]
+    scalars = {
+        k: float(v[0]) for k, v in out.items() if isinstance(v, np.ndarray) and v.ndim == 1
+    }
+    return Design(
+        scenario=scenario,
+        t=out["t"][0],
+        programs=programs,
+        coefficients=out["coefficients"][:, 0],
+        scalars=scalars,
+        violations=_violations(scenario, scalars),
+    )
+
+
+def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None) -> dict:
+    """Design many scenarios at once (vectorised), never raising for one bad point.
+
+    Returns
+    -------
+    dict
+        The arrays of :func:`tetherdeploy.core.deployment_law.law_batch` (singular points
+        set to NaN), the margins of every constraint (``margin_<name>``), ``margin`` and
+        ``binding`` (index into :data:`tetherdeploy.core.feasibility.CONSTRAINTS`),
+        ``feasible`` (bool), ``status`` (:class:`~tetherdeploy.errors.Status`) and
+        ``reason`` (str, empty when feasible).
+    """
+    p = law_parameters(scenarios)
+    t_sing = [singular_time(s) for s in scenarios]
+    singular = np.array([ts is not None for ts in t_sing])
+    with np.errstate(all="ignore"):
+        out = law_batch(p, samples)
+    for k, v in list(out.items()):
+        if isinstance(v, np.ndarray) and v.dtype.kind == "f" and k != "t":
+            if v.shape[0] == len(scenarios):
+                v[singular] = np.nan
+    m = feasibility.margins(out, limit_arrays(scenarios), singular)
+    margin, binding = feasibility.overall_margin(m)
+    for k, v in m.items():
+        out["margin_" + k] = v
+    out["margin"] = margin
+    out["binding"] = binding
+    out["feasible"] = margin >= 0
+    status = np.where(singular, Status.SINGULAR, np.where(margin >= 0, Status.OK,
+                                                          Status.INFEASIBLE))
+    out["status"] = status.astype(int)
+    reasons = []
+    for i, s in enumerate(scenarios):
+        if singular[i]:
+            reasons.append(singular_message(s, t_sing[i]))
+        else:
+            scal = {k: float(v[i]) for k, v in out.items()
+                    if isinstance(v, np.ndarray) and v.ndim == 1 and v.dtype.kind == "f"}
+            reasons.append("; ".join(_violations(s, scal)))
+    out["reason"] = np.array(reasons, dtype=object)
+    return out

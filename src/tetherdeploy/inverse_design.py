@@ -1,0 +1,124 @@
+"""Inverse design: the value of one parameter that gives a target diagnostic."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from tetherdeploy.design import SUMMARY_UNITS, design
+from tetherdeploy.errors import ScenarioError, SolveError, TetherDeployError
+from tetherdeploy.scenario import Scenario, parse_number
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """Outcome of :func:`solve_for`.
+
+    Attributes
+    ----------
+    parameter : str
+        The ``section.key`` solved for.
+    value : float
+        Its value, in its unit.
+    target : str
+        The diagnostic matched (a key of ``design --json``).
+    achieved : float
+        The diagnostic at ``value``, in its unit.
+    scenario : Scenario
+        The scenario with ``value`` in place.
+    """
+
+    parameter: str
+    value: float
+    target: str
+    achieved: float
+    scenario: Scenario
+
+    def to_dict(self) -> dict:
+        """Return the ``solve --json`` dictionary."""
+        return {"parameter": self.parameter, "value": self.value, self.target: self.achieved}
+
+
+def solve_for(
+    scenario: Scenario,
+    key: str,
+    target: str = "final_length",
+    value: float = 16.0,
+    *,
+    tol: float = 1e-9,
+    bounds: tuple[float, float] | None = None,
+) -> SolveResult:
+    """Find the value of ``key`` for which ``design(...).summary()[target] == value``.
+
+    The bracket grows geometrically from the scenario's current value (or is
+    ``bounds``); Brent's method then solves to ``tol`` in the target's unit.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    key : str
+        Parameter to vary, e.g. ``"deployment.initial_length"``,
+        ``"deployment.final_spin_rate"`` or ``"deployment.initial_spin_rate"``.
+    target : str
+        A numeric key of :meth:`Design.summary` (default ``"final_length"``).
+    value : float
+        Wanted value of ``target`` in its unit.
+    tol : float
+        Allowed error on ``target`` (default 1e-9 m for a length).
+    bounds : (float, float), optional
+        Search interval for ``key``.
+
+    Raises
+    ------
+    SolveError
+        When no value in the searched interval reaches the target.
+    """
+    if target not in SUMMARY_UNITS:
+        raise ScenarioError(
+            f"--target {target!r} is not allowed: choose one of {', '.join(SUMMARY_UNITS)}"
+        )
+    want = parse_number(f"--target {target}", value)
+    x0 = scenario.get(key)
+
+    def f(x: float) -> float:
+        try:
+            return design(scenario.with_overrides({key: x})).scalars[target] - want
+        except TetherDeployError:
+            return np.nan
+
+    f0 = f(x0)
+    if np.isnan(f0):
+        raise SolveError(f"{key} = {x0!r}: the starting scenario has no valid design")
+    if bounds is not None:
+        a, b = map(float, bounds)
+        fa, fb = f(a), f(b)
+    else:
+        a = b = x0
+        fa = fb = f0
+        step = max(abs(x0), 1.0) * 0.05
+        for _ in range(60):
+            if fa * fb <= 0:
+                break
+            na, nb = a - step, b + step
+            fna, fnb = f(na), f(nb)
+            if not np.isnan(fna):
+                a, fa = na, fna
+            if not np.isnan(fnb):
+                b, fb = nb, fnb
+            step *= 1.6
+    if np.isnan(fa) or np.isnan(fb) or fa * fb > 0:
+        raise SolveError(
+            f"no value of {key} in [{a:g}, {b:g}] gives {target} = {want:g}"
+            f" {SUMMARY_UNITS[target]} (reached {min(fa, fb) + want:g} to"
+            f" {max(fa, fb) + want:g})"
+        )
+    x = brentq(f, a, b, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    best = design(scenario.with_overrides({key: x}))
+    achieved = best.scalars[target]
+    if abs(achieved - want) > tol * max(1.0, abs(want)):
+        raise SolveError(
+            f"{key}: reached {target} = {achieved!r}, not within {tol:g} of {want:g}"
+        )
+    return SolveResult(key, float(x), target, float(achieved), best.scenario)

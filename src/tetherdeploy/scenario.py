@@ -1,0 +1,315 @@
+"""Scenario: frozen parameter dataclasses, TOML in and out, validation.
+
+A scenario is a set of sections (``[tether]``, ``[orbit]``, ``[deployment]``,
+``[limits]``, ``[initial_errors]``), each a frozen dataclass whose fields carry their
+unit and their allowed range in the field metadata. Every value is checked when the
+scenario is built, so a :class:`Scenario` that exists is a valid one; a bad value
+raises :class:`~tetherdeploy.errors.ScenarioError` naming the key, the value and
+what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from tetherdeploy.errors import ScenarioError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: Constraint name -> (predicate, description of what is allowed).
+_CHECKS = {
+    "positive": (lambda v: math.isfinite(v) and v > 0, "a finite number > 0"),
+    "nonnegative": (lambda v: math.isfinite(v) and v >= 0, "a finite number >= 0"),
+    "real": (lambda v: math.isfinite(v), "a finite number"),
+    "positive_or_inf": (lambda v: not math.isnan(v) and v > 0, "a number > 0 (inf allowed)"),
+}
+
+
+def _param(default: float, unit: str, doc: str, check: str = "real") -> Any:
+    """Declare a numeric scenario field with its unit, meaning and allowed range."""
+    return field(default=default, metadata={"unit": unit, "doc": doc, "check": check})
+
+
+def _validate_section(section: str, obj: Any) -> None:
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        predicate, allowed = _CHECKS[f.metadata["check"]]
+        if not predicate(value):
+            raise ScenarioError(
+                f"{section}.{f.name} = {value!r} is not allowed: expected {allowed}"
+                f" ({f.metadata['unit']})"
+            )
+
+
+@dataclass(frozen=True)
+class Tether:
+    """The two end bodies and the cable.
+
+    Attributes
+    ----------
+    end_mass : float
+        Mass of each end body, kg.
+    axial_stiffness : float
+        Axial stiffness ``EF`` of the cable (Young's modulus times area), N.
+    """
+
+    end_mass: float = _param(10.0, "kg", "each end body", "positive")
+    axial_stiffness: float = _param(2.6e5, "N", "EF", "positive")
+
+    def __post_init__(self) -> None:
+        _validate_section("tether", self)
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """The circular orbit of the centre of mass.
+
+    Attributes
+    ----------
+    radius : float
+        Orbit radius ``R``, m.
+    mu : float
+        Gravitational parameter of the central body, m^3/s^2 (0 switches gravity off).
+    """
+
+    radius: float = _param(7.0e6, "m", "circular orbit", "positive")
+    mu: float = _param(3.986004418e14, "m^3/s^2", "gravitational parameter", "nonnegative")
+
+    def __post_init__(self) -> None:
+        _validate_section("orbit", self)
+
+    @property
+    def rate(self) -> float:
+        """Orbital angular rate ``omega = sqrt(mu / R^3)``, rad/s."""
+        return math.sqrt(self.mu / self.radius**3)
+
+
+@dataclass(frozen=True)
+class Deployment:
+    """The deployment manoeuvre.
+
+    Attributes
+    ----------
+    initial_length : float
+        Distance between the bodies at push-off ``L0``, m.
+    initial_spin_rate : float
+        Spin rate relative to the orbital frame at push-off ``w0``, rad/s.
+    final_spin_rate : float
+        Spin rate relative to the orbital frame at the end ``wF``, rad/s.
+    turns : float
+        Whole turns ``n_rot`` relative to the orbital frame during deployment (a real
+        number in studies).
+    duration : float
+        Deployment time ``T_F``, s.
+    separation_speed : float
+        Speed ``v0`` of the centre of mass away from the spacecraft, m/s.
+    """
+
+    initial_length: float = _param(4.0, "m", "L0", "positive")
+    initial_spin_rate: float = _param(15.0, "rad/s", "w0, relative to the orbital frame")
+    final_spin_rate: float = _param(1.0, "rad/s", "wF, relative to the orbital frame")
+    turns: float = _param(70.0, "1", "n_rot, whole turns during deployment")
+    duration: float = _param(50.0, "s", "T_F", "positive")
+    separation_speed: float = _param(0.2, "m/s", "v0 of the centre of mass", "nonnegative")
+
+    def __post_init__(self) -> None:
+        _validate_section("deployment", self)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What the cable and the reel allow.
+
+    Attributes
+    ----------
+    retrieval_tolerance : float
+        Cable that may be reeled back in and still count as monotone deployment, m.
+    min_tension : float
+        The tension must stay above this, N.
+    max_tension : float
+        The tension must stay below this, N (``inf``: no limit).
+    max_reel_speed : float
+        The reel speed ``|dl/dt|`` must stay below this, m/s (``inf``: no limit).
+    """
+
+    retrieval_tolerance: float = _param(1e-3, "m", "cable that may be reeled back", "nonnegative")
+    min_tension: float = _param(0.0, "N", "the cable must stay above this")
+    max_tension: float = _param(math.inf, "N", "upper tension limit", "positive_or_inf")
+    max_reel_speed: float = _param(math.inf, "m/s", "upper reel speed", "positive_or_inf")
+
+    def __post_init__(self) -> None:
+        _validate_section("limits", self)
+        if self.max_tension <= self.min_tension:
+            raise ScenarioError(
+                f"limits.max_tension = {self.max_tension!r} is not allowed: expected a number"
+                f" above limits.min_tension = {self.min_tension!r} (N)"
+            )
+
+
+@dataclass(frozen=True)
+class InitialErrors:
+    """Perturbations of the initial state added to the nominal push-off.
+
+    Attributes
+    ----------
+    spin_rate : float
+        Added to the initial spin rate, rad/s.
+    pitch : float
+        Initial pitch angle, rad.
+    roll : float
+        Initial roll (out-of-plane) angle, rad.
+    roll_rate : float
+        Initial roll rate, rad/s.
+    length_rate : float
+        Initial rate of change of the distance between the bodies, m/s.
+    """
+
+    spin_rate: float = _param(0.0, "rad/s", "added to the initial spin rate")
+    pitch: float = _param(0.0, "rad", "initial pitch angle")
+    roll: float = _param(0.0, "rad", "initial roll angle")
+    roll_rate: float = _param(0.0, "rad/s", "initial roll rate")
+    length_rate: float = _param(0.0, "m/s", "initial length rate")
+
+    def __post_init__(self) -> None:
+        _validate_section("initial_errors", self)
+
+
+#: Section name -> dataclass, in the order they are written.
+SECTIONS: dict[str, type] = {
+    "tether": Tether,
+    "orbit": Orbit,
+    "deployment": Deployment,
+    "limits": Limits,
+    "initial_errors": InitialErrors,
+}
+
+
+def valid_keys() -> list[str]:
+    """Return every ``section.key`` a scenario accepts."""
+    return [f"{s}.{f.name}" for s, cls in SECTIONS.items() for f in dataclasses.fields(cls)]
+
+
+def key_unit(key: str) -> str:
+    """Return the unit of a ``section.key``."""
+    section, name = _split_key(key)
+    return next(f.metadata["unit"] for f in dataclasses.fields(SECTIONS[section]) if f.name == name)
+
+
+def _split_key(key: str) -> tuple[str, str]:
+    section, _, name = key.partition(".")
+    cls = SECTIONS.get(section)
+    if cls is None or name not in {f.name for f in dataclasses.fields(cls)}:
+        raise ScenarioError(
+            f"unknown scenario key {key!r}: valid keys are " + ", ".join(valid_keys())
+        )
+    return section, name
+
+
+def parse_number(key: str, value: Any) -> float:
+    """Return ``value`` as a float, or raise a ScenarioError naming ``key``."""
+    if isinstance(value, bool):
+        raise ScenarioError(f"{key} = {value!r} is not a number: expected a real number")
+    if isinstance(value, (int, float)):
+        return float(value)
+    try:
+        return float(str(value).strip())
+    except ValueError:
+        raise ScenarioError(
+            f"{key} = {value!r} is not a number: expected a real number"
+            f" ({key_unit(key)})"
+        ) from None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete, validated set of scenario parameters (SI units).
+
+    Build one with :meth:`default`, :meth:`from_toml` or :meth:`from_dict`; derive
+    variants with :meth:`with_overrides`.
+    """
+
+    tether: Tether = field(default_factory=Tether)
+    orbit: Orbit = field(default_factory=Orbit)
+    deployment: Deployment = field(default_factory=Deployment)
+    limits: Limits = field(default_factory=Limits)
+    initial_errors: InitialErrors = field(default_factory=InitialErrors)
+
+    @classmethod
+    def default(cls) -> Scenario:
+        """Return the paper's baseline scenario."""
+        return cls()
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Mapping[str, Any]]) -> Scenario:
+        """Build a scenario from nested ``{section: {key: value}}``, defaults elsewhere."""
+        flat: dict[str, Any] = {}
+        for section, values in data.items():
+            if section not in SECTIONS or not isinstance(values, Mapping):
+                raise ScenarioError(
+                    f"unknown scenario section {section!r}: valid sections are "
+                    + ", ".join(SECTIONS)
+                )
+            for name, value in values.items():
+                flat[f"{section}.{name}"] = value
+        return cls.default().with_overrides(flat)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Scenario:
+        """Read a scenario TOML file; missing keys take their default values."""
+        path = Path(path)
+        try:
+            with path.open("rb") as fh:
+                data = tomllib.load(fh)
+        except FileNotFoundError:
+            raise ScenarioError(f"--config {str(path)!r}: no such file") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"--config {str(path)!r} is not valid TOML: {exc}") from None
+        return cls.from_dict(data)
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
+        """Return a copy with ``{"section.key": value}`` replaced (values may be strings)."""
+        grouped: dict[str, dict[str, float]] = {}
+        for key, value in overrides.items():
+            section, name = _split_key(key)
+            grouped.setdefault(section, {})[name] = parse_number(key, value)
+        changes = {
+            section: dataclasses.replace(getattr(self, section), **values)
+            for section, values in grouped.items()
+        }
+        return dataclasses.replace(self, **changes)
+
+    def get(self, key: str) -> float:
+        """Return the value of a ``section.key``."""
+        section, name = _split_key(key)
+        return getattr(getattr(self, section), name)
+
+    def to_dict(self) -> dict[str, dict[str, float]]:
+        """Return the scenario as nested ``{section: {key: value}}``."""
+        return {s: dataclasses.asdict(getattr(self, s)) for s in SECTIONS}
+
+    def to_toml(self) -> str:
+        """Return the scenario as TOML text with units in comments."""
+        lines = []
+        for section, cls in SECTIONS.items():
+            lines.append(f"[{section}]")
+            obj = getattr(self, section)
+            for f in dataclasses.fields(cls):
+                text = tomli_w.dumps({f.name: getattr(obj, f.name)}).strip()
+                lines.append(f"{text:<32} # {f.metadata['unit']}, {f.metadata['doc']}")
+            lines.append("")
+        return "\n".join(lines)
+
+    def flat(self) -> dict[str, float]:
+        """Return ``{"section.key": value}`` for every key."""
+        return {k: self.get(k) for k in valid_keys()}
