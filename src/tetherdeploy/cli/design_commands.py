@@ -1,0 +1,144 @@
+"""Subcommands of the deployment law: scenario, design, range, solve, run."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from tetherdeploy import SUMMARY_UNITS, design, permissible_ranges, solve_for
+from tetherdeploy.cli.common import (
+    EXIT_INFEASIBLE,
+    EXIT_OK,
+    add_scenario_options,
+    load_scenario,
+    print_json,
+    table,
+)
+from tetherdeploy.errors import ScenarioError
+
+_LABELS = {
+    "final_length": "final length L_F",
+    "initial_tension": "initial tension",
+    "final_tension": "final tension",
+    "min_tension": "minimum tension",
+    "max_tension": "maximum tension",
+    "max_elongation": "maximum elongation",
+    "max_reel_speed": "maximum reel speed",
+    "retrieval_length": "cable to retrieve",
+    "overshoot": "length overshoot",
+    "reel_work": "reel work",
+}
+
+
+def summary_text(d) -> str:
+    """Return the readable summary of a design: a table with units, feasibility in words."""
+    s = d.scenario.deployment
+    rows = [(_LABELS[k], f"{d.scalars[k]:.6g}", SUMMARY_UNITS[k]) for k in SUMMARY_UNITS]
+    head = (
+        f"Deployment law: L0 = {s.initial_length:g} m, w0 = {s.initial_spin_rate:g} rad/s"
+        f" -> wF = {s.final_spin_rate:g} rad/s, {s.turns:g} turns in {s.duration:g} s"
+    )
+    verdict = (
+        "FEASIBLE: the reel only pays out, the cable stays taut and within its limits."
+        if d.feasible
+        else "INFEASIBLE:\n" + "\n".join(f"  - {v}" for v in d.violations)
+    )
+    return "\n".join([head, table(rows), verdict])
+
+
+def _cmd_scenario(args: argparse.Namespace) -> int:
+    print(load_scenario(args).to_toml(), end="")
+    return EXIT_OK
+
+
+def _cmd_design(args: argparse.Namespace) -> int:
+    d = design(load_scenario(args))
+    if args.json:
+        print_json(d.summary())
+    else:
+        print(summary_text(d))
+    return EXIT_OK if d.feasible else EXIT_INFEASIBLE
+
+
+def _cmd_range(args: argparse.Namespace) -> int:
+    r = permissible_ranges(
+        load_scenario(args), args.parameter, args.lower, args.upper, grid=args.grid
+    )
+    if args.json:
+        print_json(r.to_dict())
+    else:
+        if not r.intervals:
+            print(f"{args.parameter}: no feasible value in [{args.lower}, {args.upper}]")
+        for a, b in r.intervals:
+            print(f"{args.parameter}: feasible from {a:.6g} to {b:.6g}")
+        for v, c in r.edges:
+            print(f"  edge at {v:.6g}, bound by {c}")
+    return EXIT_OK if r.intervals else EXIT_INFEASIBLE
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    name, sep, value = args.target.partition("=")
+    if not sep:
+        raise ScenarioError(f"--target {args.target!r} is not allowed: expected NAME=VALUE")
+    r = solve_for(load_scenario(args), args.parameter, name.strip(), value.strip())
+    d = design(r.scenario)
+    if args.json:
+        print_json(r.to_dict())
+    else:
+        print(f"{r.parameter} = {r.value:.10g} gives {r.target} = {r.achieved:.10g}"
+              f" {SUMMARY_UNITS[r.target]}")
+        print("the design there is " + ("feasible" if d.feasible else
+                                         "INFEASIBLE: " + "; ".join(d.violations)))
+    return EXIT_OK if d.feasible else EXIT_INFEASIBLE
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from tetherdeploy.plotting import plot_law
+
+    scenario = load_scenario(args)
+    d = design(scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print(summary_text(d))
+    (out / "scenario.toml").write_text(scenario.to_toml())
+    d.to_csv(out / "law.csv")
+    d.to_xarray().to_netcdf(out / "law.nc", engine="h5netcdf")
+    plot_law(d).savefig(out / "law.png", dpi=120)
+    print(f"wrote {out / 'scenario.toml'}, {out / 'law.csv'}, {out / 'law.nc'},"
+          f" {out / 'law.png'}")
+    return EXIT_OK if d.feasible else EXIT_INFEASIBLE
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the deployment-law subcommands."""
+    p = sub.add_parser("scenario", help="print the effective scenario as TOML")
+    add_scenario_options(p)
+    p.set_defaults(func=_cmd_scenario)
+
+    p = sub.add_parser("design", help="design the feedforward law and check feasibility")
+    add_scenario_options(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_design)
+
+    p = sub.add_parser("range", help="permissible range of one parameter")
+    p.add_argument("parameter", help="scenario key, e.g. deployment.turns")
+    p.add_argument("--from", dest="lower", required=True, help="lower bound")
+    p.add_argument("--to", dest="upper", required=True, help="upper bound")
+    p.add_argument("--grid", type=int, default=201, help="values in the bracketing scan")
+    add_scenario_options(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_range)
+
+    p = sub.add_parser("solve", help="inverse design: the parameter value giving a target")
+    p.add_argument("--target", required=True, help="NAME=VALUE, e.g. final_length=16")
+    p.add_argument("--for", dest="parameter", required=True,
+                   help="scenario key to solve for, e.g. deployment.initial_length")
+    add_scenario_options(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_solve)
+
+    p = sub.add_parser("run", help="main job: design, summarise, write CSV, netCDF, figures")
+    add_scenario_options(p)
+    p.add_argument("--out", default="tetherdeploy-out", metavar="DIR",
+                   help="output folder (default ./tetherdeploy-out)")
+    p.set_defaults(func=_cmd_run)
