@@ -43,7 +43,7 @@ def plot_law(design, fig=None):
         ("spin_rate", "spin rate theta' [rad/s]"),
         ("tension", "tension T [N]"),
     ]
-    for ax, (name, label) in zip(axes.flat, panels):
+    for ax, (name, label) in zip(axes.flat, panels, strict=True):
         ax.plot(t, design.programs[name], lw=1.2)
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
