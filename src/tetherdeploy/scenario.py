@@ -225,9 +225,12 @@ def parse_number(key: str, value: Any) -> float:
     try:
         return float(str(value).strip())
     except ValueError:
+        try:
+            unit = f" ({key_unit(key)})"
+        except ScenarioError:  # a CLI option rather than a scenario key
+            unit = ""
         raise ScenarioError(
-            f"{key} = {value!r} is not a number: expected a real number"
-            f" ({key_unit(key)})"
+            f"{key} = {value!r} is not a number: expected a real number{unit}"
         ) from None
 
 

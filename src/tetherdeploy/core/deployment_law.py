@@ -170,7 +170,7 @@ def diagnostics(t: np.ndarray, prog: dict) -> dict:
     d["retrieval_length"], d["retrieval_start"], d["retrieval_end"] = extrema.retrieval_length(
         t, L, prog["length_rate"]
     )
-    Lmax, Lmax_t = extrema.refined_max(t, L)
+    Lmax, Lmax_t = extrema.hermite_max(t, L, prog["length_rate"])
     d["overshoot"] = np.maximum(Lmax - L[..., -1], 0.0)
     d["overshoot_time"] = Lmax_t
     power = T * prog["length_rate"]

@@ -46,6 +46,36 @@ def refined_min(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return -value, time
 
 
+def _hermite_turns(t: np.ndarray, y: np.ndarray, dy: np.ndarray):
+    """Return, per sample interval, whether ``dy`` changes sign, and the turning value/time.
+
+    The turning point is where the cubic Hermite interpolant of ``(y, dy)`` has zero
+    slope, approximated at the linear root of ``dy``; since the slope vanishes there,
+    the value error is second order in the root error.
+    """
+    h = t[..., 1:] - t[..., :-1]
+    y0, y1, d0, d1 = y[..., :-1], y[..., 1:], dy[..., :-1], dy[..., 1:]
+    crossing = (d0 * d1) < 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.where(crossing, d0 / (d0 - d1), 0.5)
+    h00 = 2 * s**3 - 3 * s**2 + 1
+    h10 = s**3 - 2 * s**2 + s
+    h01 = -2 * s**3 + 3 * s**2
+    h11 = s**3 - s**2
+    y_turn = h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
+    return crossing, y_turn, t[..., :-1] + s * h
+
+
+def hermite_max(t: np.ndarray, y: np.ndarray, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the maximum of ``y`` and its time, refined with the derivative ``dy``."""
+    t, y, dy = np.broadcast_arrays(t, y, dy)
+    crossing, y_turn, t_turn = _hermite_turns(t, y, dy)
+    cand = np.concatenate([y, np.where(crossing & (dy[..., :-1] > 0), y_turn, -np.inf)], -1)
+    times = np.concatenate([t, t_turn], -1)
+    i = np.argmax(cand, axis=-1)[..., None]
+    return np.take_along_axis(cand, i, -1)[..., 0], np.take_along_axis(times, i, -1)[..., 0]
+
+
 def retrieval_length(
     t: np.ndarray, L: np.ndarray, L_rate: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -67,16 +97,8 @@ def retrieval_length(
         First and last time with ``L' < 0`` (NaN where there is none), s.
     """
     t, L, Ld = np.broadcast_arrays(t, L, L_rate)
-    h = t[..., 1:] - t[..., :-1]
-    L0, L1, d0, d1 = L[..., :-1], L[..., 1:], Ld[..., :-1], Ld[..., 1:]
-    crossing = (d0 * d1) < 0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        s = np.where(crossing, d0 / (d0 - d1), 0.5)
-    h00 = 2 * s**3 - 3 * s**2 + 1
-    h10 = s**3 - 2 * s**2 + s
-    h01 = -2 * s**3 + 3 * s**2
-    h11 = s**3 - s**2
-    L_turn = h00 * L0 + h10 * h * d0 + h01 * L1 + h11 * h * d1
+    L0, L1, d0 = L[..., :-1], L[..., 1:], Ld[..., :-1]
+    crossing, L_turn, _ = _hermite_turns(t, L, Ld)
     drop = np.where(
         crossing,
         np.where(d0 > 0, L_turn - L1, L0 - L_turn),

@@ -1,0 +1,75 @@
+"""Permissible ranges (edges by root finding) and inverse design (to 1e-9 m)."""
+
+import numpy as np
+import pytest
+
+from tetherdeploy import Scenario, ScenarioError, SolveError, design, permissible_ranges, solve_for
+from tetherdeploy.permissible import margin_at
+
+BASE = Scenario.default()
+
+
+def test_turns_range_edges_located_to_1e_4_of_span():
+    r = permissible_ranges(BASE, "deployment.turns", 45, 90)
+    assert len(r.intervals) == 1
+    lo, hi = r.intervals[0]
+    span = 45.0
+    # overshoot below ~55-60 turns, mid-way spin-up (retrieval) at high turns
+    assert 54 < lo < 60 and 70 < hi < 80
+    for edge in (lo, hi):
+        m, _ = margin_at(BASE, "deployment.turns", [edge - 1e-4 * span, edge + 1e-4 * span])
+        assert (m[0] >= 0) != (m[1] >= 0)
+    inside, _ = margin_at(BASE, "deployment.turns", np.linspace(lo + 0.01, hi - 0.01, 9))
+    assert np.all(inside >= 0)
+    assert [c for _, c in r.edges] == ["retrieval", "retrieval"]
+
+
+def test_range_with_reel_speed_limit_and_duration():
+    s = BASE.with_overrides({"limits.max_reel_speed": 0.9})
+    r = permissible_ranges(s, "deployment.turns", 45, 90)
+    lo, hi = r.intervals[0]
+    assert design(s.with_overrides({"deployment.turns": hi - 1e-3})).feasible
+    assert not design(s.with_overrides({"deployment.turns": hi + 1e-2})).feasible
+    rd = permissible_ranges(BASE, "deployment.duration", 30, 80, grid=51)
+    assert rd.intervals  # some durations work at 70 turns
+    for a, b in rd.intervals:
+        assert design(BASE.with_overrides({"deployment.duration": 0.5 * (a + b)})).feasible
+
+
+def test_range_treats_singular_values_as_infeasible():
+    r = permissible_ranges(BASE, "deployment.turns", 5, 90, grid=86)
+    assert all(a > 20 for a, _ in r.intervals)
+
+
+def test_range_bad_input():
+    with pytest.raises(ScenarioError, match="--to > --from"):
+        permissible_ranges(BASE, "deployment.turns", 90, 45)
+    with pytest.raises(ScenarioError, match="unknown scenario key"):
+        permissible_ranges(BASE, "deployment.tunrs", 45, 90)
+    with pytest.raises(ScenarioError, match="deployment.initial_length = -1.0"):
+        permissible_ranges(BASE, "deployment.initial_length", -1, 5)
+
+
+@pytest.mark.parametrize("key", [
+    "deployment.initial_length", "deployment.final_spin_rate", "deployment.initial_spin_rate",
+])
+def test_solve_for_final_length_to_1e_9(key):
+    r = solve_for(BASE, key, "final_length", 16.0)
+    again = design(BASE.with_overrides({key: r.value})).scalars["final_length"]
+    assert abs(again - 16.0) < 1e-9
+    assert r.to_dict() == {"parameter": key, "value": r.value, "final_length": r.achieved}
+
+
+def test_solve_initial_length_is_linear_in_the_final_length():
+    """L_F is proportional to L0 (closed form); the paper interpolates to 4.1304 m."""
+    r = solve_for(BASE, "deployment.initial_length", "final_length", 16.0)
+    L_F4 = design(BASE).scalars["final_length"]
+    assert abs(r.value - 4.0 * 16.0 / L_F4) < 1e-12
+    assert abs(r.value - 4.1304) / 4.1304 < 1e-3
+
+
+def test_solve_reports_unreachable_target():
+    with pytest.raises(SolveError, match="no value of deployment.initial_length"):
+        solve_for(BASE, "deployment.initial_length", "final_length", -5.0)
+    with pytest.raises(ScenarioError, match="--target 'bogus'"):
+        solve_for(BASE, "deployment.initial_length", "bogus", 1.0)
