@@ -41,10 +41,34 @@ def _param(default: float, unit: str, doc: str, check: str = "real") -> Any:
     return field(default=default, metadata={"unit": unit, "doc": doc, "check": check})
 
 
+def _choice(default: str, choices: tuple[str, ...], doc: str) -> Any:
+    """Declare a scenario field that takes one of a few words."""
+    return field(default=default, metadata={"unit": "", "doc": doc, "check": "choice",
+                                            "choices": choices})
+
+
+def _distribution(default: str, unit: str, doc: str) -> Any:
+    """Declare a scenario field holding a probability distribution (see uncertainty.py)."""
+    return field(default=default, metadata={"unit": unit, "doc": doc, "check": "distribution"})
+
+
 def _validate_section(section: str, obj: Any) -> None:
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
-        predicate, allowed = _CHECKS[f.metadata["check"]]
+        kind = f.metadata["check"]
+        if kind == "choice":
+            if value not in f.metadata["choices"]:
+                raise ScenarioError(
+                    f"{section}.{f.name} = {value!r} is not allowed: choose one of "
+                    + ", ".join(repr(c) for c in f.metadata["choices"])
+                )
+            continue
+        if kind == "distribution":
+            from tetherdeploy.uncertainty import parse_distribution
+
+            parse_distribution(f"{section}.{f.name}", value)
+            continue
+        predicate, allowed = _CHECKS[kind]
         if not predicate(value):
             raise ScenarioError(
                 f"{section}.{f.name} = {value!r} is not allowed: expected {allowed}"
@@ -185,6 +209,118 @@ class InitialErrors:
         _validate_section("initial_errors", self)
 
 
+@dataclass(frozen=True)
+class Reel:
+    """The reel between the command and the cable (default: ideal).
+
+    Attributes
+    ----------
+    lag : float
+        Time constant of the first-order lag from commanded to paid-out length, s
+        (0: ideal reel).
+    max_speed : float
+        Largest pay-out or retrieval speed the reel can give, m/s (``inf``: no limit).
+    max_accel : float
+        Largest reel acceleration, m/s^2 (``inf``: no limit).
+    dead_band : float
+        Length error the reel servo ignores, m (0: none).
+    """
+
+    lag: float = _param(0.0, "s", "first-order lag time constant (0: ideal)", "nonnegative")
+    max_speed: float = _param(math.inf, "m/s", "reel speed limit", "positive_or_inf")
+    max_accel: float = _param(math.inf, "m/s^2", "reel acceleration limit", "positive_or_inf")
+    dead_band: float = _param(0.0, "m", "length error the servo ignores", "nonnegative")
+
+    def __post_init__(self) -> None:
+        _validate_section("reel", self)
+
+    @property
+    def ideal(self) -> bool:
+        """True when the reel pays out exactly what is commanded."""
+        return (self.lag == 0 and math.isinf(self.max_speed) and math.isinf(self.max_accel)
+                and self.dead_band == 0)
+
+
+@dataclass(frozen=True)
+class Control:
+    """Open-loop feedforward or closed-loop re-planning.
+
+    Attributes
+    ----------
+    mode : str
+        ``"open"`` (the designed program) or ``"closed"`` (re-planned from the state).
+    hold : str
+        What re-planning keeps when the angular momentum is off: ``"length"`` (the final
+        spin follows from the measured momentum) or ``"spin"`` (the final length does).
+    replan_rate : float
+        Re-planning rate, Hz.
+    tension_feedback : float
+        Gain of the tension error on the reel rate, (m/s)/N (0: none).
+    noise_pitch, noise_spin_rate, noise_length, noise_length_rate : float
+        1-sigma measurement noise: rad, rad/s, m, m/s.
+    """
+
+    mode: str = _choice("open", ("open", "closed"), "open or closed loop")
+    hold: str = _choice("length", ("length", "spin"), "what re-planning keeps")
+    replan_rate: float = _param(10.0, "Hz", "re-planning rate", "positive")
+    tension_feedback: float = _param(0.0, "(m/s)/N", "tension error gain on reel rate",
+                                     "nonnegative")
+    noise_pitch: float = _param(0.0, "rad", "1-sigma pitch noise", "nonnegative")
+    noise_spin_rate: float = _param(0.0, "rad/s", "1-sigma spin-rate noise", "nonnegative")
+    noise_length: float = _param(0.0, "m", "1-sigma length noise", "nonnegative")
+    noise_length_rate: float = _param(0.0, "m/s", "1-sigma length-rate noise", "nonnegative")
+
+    def __post_init__(self) -> None:
+        _validate_section("control", self)
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Dispersions for Monte Carlo runs, each a distribution (``"0"``: none).
+
+    A distribution is written ``"normal(sigma)"``, ``"normal(mean, sigma)"``,
+    ``"uniform(low, high)"`` or a plain number (a fixed offset).
+
+    Attributes
+    ----------
+    spin_rate : str
+        Relative error of the initial spin rate, fraction of ``w0``.
+    pitch, roll : str
+        Initial pitch and roll angles, rad.
+    roll_rate : str
+        Initial roll rate, rad/s.
+    length_rate : str
+        Initial length rate, m/s.
+    separation_speed : str
+        Relative error of the separation speed, fraction of ``v0``.
+    separation_direction : str
+        Angle of the push direction off its nominal, rad.
+    stiffness : str
+        Relative error of ``EF``, fraction.
+    mass_mismatch : str
+        ``(m1 - m2) / m``, fraction (the reduced mass is used).
+    reel_lag : str
+        Reel lag time constant, s (drawn values are folded to their absolute value).
+    sampling : str
+        ``"random"``, ``"lhs"`` (Latin hypercube) or ``"sobol"``.
+    """
+
+    spin_rate: str = _distribution("0", "1", "relative initial spin-rate error")
+    pitch: str = _distribution("0", "rad", "initial pitch angle")
+    roll: str = _distribution("0", "rad", "initial roll angle")
+    roll_rate: str = _distribution("0", "rad/s", "initial roll rate")
+    length_rate: str = _distribution("0", "m/s", "initial length rate")
+    separation_speed: str = _distribution("0", "1", "relative separation-speed error")
+    separation_direction: str = _distribution("0", "rad", "push direction error")
+    stiffness: str = _distribution("0", "1", "relative stiffness error")
+    mass_mismatch: str = _distribution("0", "1", "(m1 - m2) / m")
+    reel_lag: str = _distribution("0", "s", "reel lag time constant")
+    sampling: str = _choice("random", ("random", "lhs", "sobol"), "sampling method")
+
+    def __post_init__(self) -> None:
+        _validate_section("uncertainty", self)
+
+
 #: Section name -> dataclass, in the order they are written.
 SECTIONS: dict[str, type] = {
     "tether": Tether,
@@ -192,7 +328,27 @@ SECTIONS: dict[str, type] = {
     "deployment": Deployment,
     "limits": Limits,
     "initial_errors": InitialErrors,
+    "reel": Reel,
+    "control": Control,
+    "uncertainty": Uncertainty,
 }
+
+
+def _field(key: str) -> dataclasses.Field:
+    section, name = _split_key(key)
+    return next(f for f in dataclasses.fields(SECTIONS[section]) if f.name == name)
+
+
+def is_numeric(key: str) -> bool:
+    """Return True when ``key`` holds a number (sweepable), not a word or distribution."""
+    return _field(key).metadata["check"] in _CHECKS
+
+
+def _parse_value(key: str, value: Any) -> Any:
+    """Return ``value`` converted to the type of ``key``'s field."""
+    if is_numeric(key):
+        return parse_number(key, value)
+    return str(value).strip()
 
 
 def valid_keys() -> list[str]:
@@ -202,8 +358,7 @@ def valid_keys() -> list[str]:
 
 def key_unit(key: str) -> str:
     """Return the unit of a ``section.key``."""
-    section, name = _split_key(key)
-    return next(f.metadata["unit"] for f in dataclasses.fields(SECTIONS[section]) if f.name == name)
+    return _field(key).metadata["unit"]
 
 
 def _split_key(key: str) -> tuple[str, str]:
@@ -247,6 +402,9 @@ class Scenario:
     deployment: Deployment = field(default_factory=Deployment)
     limits: Limits = field(default_factory=Limits)
     initial_errors: InitialErrors = field(default_factory=InitialErrors)
+    reel: Reel = field(default_factory=Reel)
+    control: Control = field(default_factory=Control)
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
 
     @classmethod
     def default(cls) -> Scenario:
@@ -282,17 +440,17 @@ class Scenario:
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
         """Return a copy with ``{"section.key": value}`` replaced (values may be strings)."""
-        grouped: dict[str, dict[str, float]] = {}
+        grouped: dict[str, dict[str, Any]] = {}
         for key, value in overrides.items():
             section, name = _split_key(key)
-            grouped.setdefault(section, {})[name] = parse_number(key, value)
+            grouped.setdefault(section, {})[name] = _parse_value(key, value)
         changes = {
             section: dataclasses.replace(getattr(self, section), **values)
             for section, values in grouped.items()
         }
         return dataclasses.replace(self, **changes)
 
-    def get(self, key: str) -> float:
+    def get(self, key: str) -> Any:
         """Return the value of a ``section.key``."""
         section, name = _split_key(key)
         return getattr(getattr(self, section), name)
@@ -309,10 +467,11 @@ class Scenario:
             obj = getattr(self, section)
             for f in dataclasses.fields(cls):
                 text = tomli_w.dumps({f.name: getattr(obj, f.name)}).strip()
-                lines.append(f"{text:<32} # {f.metadata['unit']}, {f.metadata['doc']}")
+                unit = f"{f.metadata['unit']}, " if f.metadata["unit"] else ""
+                lines.append(f"{text:<32} # {unit}{f.metadata['doc']}")
             lines.append("")
         return "\n".join(lines)
 
-    def flat(self) -> dict[str, float]:
+    def flat(self) -> dict[str, Any]:
         """Return ``{"section.key": value}`` for every key."""
         return {k: self.get(k) for k in valid_keys()}

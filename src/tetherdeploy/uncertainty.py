@@ -1,0 +1,139 @@
+"""Uncertainty model: distributions of the push-off and hardware errors, and sampling.
+
+Every sample's values depend only on ``(seed, sample index)`` for plain random
+sampling (one ``SeedSequence.spawn`` child per sample), and only on ``(seed, n)`` for
+the Latin hypercube and Sobol designs, which are drawn whole before any work is
+dispatched. So results never depend on the number of workers or on batching.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+from scipy.stats import qmc
+
+from tetherdeploy.errors import ScenarioError
+
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_FORM = re.compile(rf"^\s*(normal|uniform)\s*\(\s*({_NUMBER})\s*(?:,\s*({_NUMBER})\s*)?\)\s*$")
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A one-dimensional distribution: ``kind`` in {"fixed", "normal", "uniform"}.
+
+    ``a``, ``b`` are (value, unused), (mean, sigma) or (low, high), in the key's unit.
+    """
+
+    kind: str
+    a: float
+    b: float = 0.0
+
+    @property
+    def random(self) -> bool:
+        """True unless the distribution is a fixed value."""
+        return self.kind != "fixed" and not (self.kind == "normal" and self.b == 0)
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """Map uniform draws in (0, 1) to this distribution."""
+        if self.kind == "fixed":
+            return np.full(np.shape(u), self.a)
+        if self.kind == "normal":
+            return self.a + self.b * stats.norm.ppf(u)
+        return self.a + (self.b - self.a) * np.asarray(u)
+
+    @property
+    def std(self) -> float:
+        """Standard deviation, in the key's unit."""
+        if self.kind == "normal":
+            return self.b
+        if self.kind == "uniform":
+            return (self.b - self.a) / np.sqrt(12.0)
+        return 0.0
+
+
+def parse_distribution(key: str, text) -> Distribution:
+    """Parse ``"normal(sigma)"``, ``"normal(mean, sigma)"``, ``"uniform(lo, hi)"`` or a number."""
+    raw = str(text).strip()
+    allowed = ('expected a number, "normal(sigma)", "normal(mean, sigma)" or'
+               ' "uniform(low, high)"')
+    try:
+        value = float(raw)
+    except ValueError:
+        pass
+    else:
+        if not np.isfinite(value):
+            raise ScenarioError(f"{key} = {text!r} is not allowed: {allowed}")
+        return Distribution("fixed", value)
+    m = _FORM.match(raw)
+    if not m:
+        raise ScenarioError(f"{key} = {text!r} is not allowed: {allowed}")
+    kind, a, b = m.group(1), float(m.group(2)), m.group(3)
+    if kind == "normal":
+        mean, sigma = (0.0, a) if b is None else (a, float(b))
+        if sigma < 0:
+            raise ScenarioError(f"{key} = {text!r} is not allowed: sigma must be >= 0")
+        return Distribution("normal", mean, sigma)
+    if b is None or float(b) <= a:
+        raise ScenarioError(f"{key} = {text!r} is not allowed: uniform(low, high) with high > low")
+    return Distribution("uniform", a, float(b))
+
+
+def distributions(uncertainty) -> dict[str, Distribution]:
+    """Return the distribution of every dispersed quantity of an ``Uncertainty`` section."""
+    return {
+        f.name: parse_distribution(f"uncertainty.{f.name}", getattr(uncertainty, f.name))
+        for f in dataclasses.fields(uncertainty)
+        if f.metadata.get("check") == "distribution"
+    }
+
+
+def sample(uncertainty, n: int, seed: int) -> dict[str, np.ndarray]:
+    """Draw ``n`` samples of every dispersed quantity.
+
+    Parameters
+    ----------
+    uncertainty : tetherdeploy.scenario.Uncertainty
+        The distributions and the sampling method.
+    n : int
+        Number of samples (runs).
+    seed : int
+        Root seed.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (n,)
+        One array per key of the ``[uncertainty]`` section, in its unit.
+    """
+    if n < 1:
+        raise ScenarioError(f"--runs {n!r} is not allowed: expected an integer >= 1")
+    dists = distributions(uncertainty)
+    names = list(dists)
+    method = uncertainty.sampling
+    if method == "random":
+        children = np.random.SeedSequence(seed).spawn(n)
+        u = np.array([np.random.default_rng(c).random(len(names)) for c in children])
+    elif method == "lhs":
+        u = qmc.LatinHypercube(d=len(names), seed=np.random.default_rng(seed)).random(n)
+    else:
+        u = qmc.Sobol(d=len(names), scramble=True, seed=np.random.default_rng(seed)).random(n)
+    u = np.clip(u, 1e-12, 1 - 1e-12)
+    out = {name: dists[name].ppf(u[:, j]) for j, name in enumerate(names)}
+    out["reel_lag"] = np.abs(out["reel_lag"])  # a lag cannot be negative: folded
+    return out
+
+
+#: The reference uncertainty set of the README (all 1-sigma).
+REFERENCE_SET = {
+    "uncertainty.spin_rate": "normal(0.01)",
+    "uncertainty.pitch": f"normal({np.deg2rad(2.0):.10g})",
+    "uncertainty.roll": f"normal({np.deg2rad(2.0):.10g})",
+    "uncertainty.roll_rate": "normal(0.05)",
+    "uncertainty.stiffness": "normal(0.1)",
+    "uncertainty.mass_mismatch": "normal(0.02)",
+    "uncertainty.reel_lag": "normal(0.05)",
+}
