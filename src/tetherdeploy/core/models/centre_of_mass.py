@@ -1,0 +1,122 @@
+"""Centre of mass: its Clohessy-Wiltshire drift from the spacecraft, and the clearance.
+
+The tether's centre of mass C leaves the spacecraft with the separation speed ``v0``
+along a chosen direction of the orbital frame (x local vertical, y along the velocity,
+z orbit normal) and then moves freely relative to the spacecraft on its circular orbit,
+by the closed-form solution of the Clohessy-Wiltshire equations (the same linearised
+relative motion as the cartesian model, without the cable)::
+
+    x'' = 2 omega y' + 3 omega^2 x,   y'' = -2 omega x',   z'' = -omega^2 z
+
+The clearance is the distance from the spacecraft (the origin) to the straight segment
+joining the two end bodies, ``C - (m2 / M) r`` and ``C + (m1 / M) r`` with ``r`` the
+relative vector from the first (lower) to the second (upper) body.
+
+References
+----------
+.. [1] W. H. Clohessy, R. S. Wiltshire, "Terminal guidance system for satellite
+       rendezvous", J. Aerospace Sci. 27 (1960) 653-658, eq. (10).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["body_positions", "clearance", "cw_position", "segment_distance"]
+
+
+def cw_position(t, position0, velocity0, omega: float) -> np.ndarray:
+    """Return the Clohessy-Wiltshire position at times ``t``, shape ``(3, len(t))``, m.
+
+    Parameters
+    ----------
+    t : array_like
+        Times since separation, s.
+    position0 : array_like, shape (3,)
+        Initial position relative to the spacecraft, m.
+    velocity0 : array_like, shape (3,)
+        Initial velocity relative to the spacecraft, m/s.
+    omega : float
+        Orbital rate, rad/s (0: straight-line motion).
+    """
+    t = np.asarray(t, dtype=float)
+    x0, y0, z0 = (float(v) for v in position0)
+    u0, v0, w0 = (float(v) for v in velocity0)
+    if omega == 0.0:
+        return np.stack([x0 + u0 * t, y0 + v0 * t, z0 + w0 * t])
+    n = float(omega)
+    s = np.sin(n * t)
+    c = np.cos(n * t)
+    # 1 - cos(nt) as 2 sin^2(nt/2): no cancellation over the short times of a deployment.
+    one_minus_c = 2.0 * np.sin(0.5 * n * t) ** 2
+    x = x0 + 3.0 * x0 * one_minus_c + u0 * s / n + 2.0 * v0 * one_minus_c / n
+    y = (y0 + 6.0 * x0 * (s - n * t) - 2.0 * u0 * one_minus_c / n
+         + v0 * (4.0 * s - 3.0 * n * t) / n)
+    z = z0 * c + w0 * s / n
+    return np.stack([x, y, z])
+
+
+def body_positions(centre, relative, m1: float, m2: float):
+    """Return the positions of the lower (first) and upper (second) body, each (3, m), m.
+
+    Parameters
+    ----------
+    centre : ndarray, shape (3, m)
+        Centre of mass, m.
+    relative : ndarray, shape (3, m)
+        Vector from the first to the second body, m.
+    m1, m2 : float
+        Masses of the first and second body, kg.
+    """
+    total = m1 + m2
+    return centre - (m2 / total) * relative, centre + (m1 / total) * relative
+
+
+def segment_distance(point, a, b) -> np.ndarray:
+    """Return the distance from ``point`` (3,) to the segments ``a``-``b`` (each (3, m)), m."""
+    p = np.asarray(point, dtype=float).reshape(3, 1)
+    ab = b - a
+    ap = p - a
+    denom = np.sum(ab * ab, axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.where(denom > 0, np.sum(ap * ab, axis=0) / denom, 0.0)
+    s = np.clip(s, 0.0, 1.0)
+    closest = a + s * ab
+    return np.sqrt(np.sum((p - closest) ** 2, axis=0))
+
+
+def clearance(t, distance) -> tuple[float, float, bool]:
+    """Return the smallest clearance after separation, its time, and whether it recedes.
+
+    The tether starts in contact with the spacecraft (the clearance grows from zero at
+    push-off), so the minimum over the whole run would always be that contact. The
+    closest approach is therefore sought from the first local maximum of the clearance
+    on: the first time the tether turns back towards the spacecraft. When the clearance
+    grows throughout, the tether never comes back and the value at the last time is
+    returned.
+
+    Parameters
+    ----------
+    t : ndarray, shape (m,)
+        Sample times, s.
+    distance : ndarray, shape (m,)
+        Clearance at the samples, m.
+
+    Returns
+    -------
+    min_clearance : float
+        m.
+    time : float
+        s.
+    recedes : bool
+        True when the clearance never decreases over the run.
+    """
+    d = np.asarray(distance, dtype=float)
+    if d.size == 0:
+        return float("nan"), float("nan"), True
+    falling = np.flatnonzero(np.diff(d) < 0.0)
+    if falling.size == 0:
+        return float(d[-1]), float(t[-1]), True
+    start = int(falling[0])
+    k = start + int(np.argmin(d[start:]))
+    return float(d[k]), float(t[k]), False

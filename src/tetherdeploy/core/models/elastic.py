@@ -1,0 +1,154 @@
+"""Elastic model: the distance between the bodies is a state; the cable is a spring.
+
+The reel pays out the unstretched length ``l(t)`` (the tabulated command); the cable
+is a unilateral spring with optional viscous material damping::
+
+    T = EF (L - l) / l + c (L' - l')     when L > l, clipped at T >= 0
+    T = 0                                when L <= l (slack: a cable cannot push)
+
+with ``EF`` the axial stiffness (N) and ``c`` the damping coefficient (N s/m) acting on
+the stretch rate ``L' - l'`` while the cable is taut. The 3-D equations of SPEC.md are
+integrated in ``(L, L', theta, theta', phi, phi')``::
+
+    L''     = L [phi'^2 + (theta' + omega)^2 cos^2 phi
+                 + omega^2 (3 cos^2 theta cos^2 phi - 1)] - T / m*
+    theta'' = -2 (theta' + omega) (L'/L - phi' tan phi) - 3 omega^2 sin theta cos theta
+    phi''   = -2 (L'/L) phi' - [(theta' + omega)^2 + 3 omega^2 cos^2 theta] sin phi cos phi
+
+The monitor is the stretch ``L - l`` (m): it reaching zero is a slack event. Singular at
+``phi = +-90 deg`` like every spherical model; see the cartesian model.
+
+References
+----------
+.. [1] SPEC.md, "Equations of motion" and "The feedforward law", item 4.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from tetherdeploy.core.models.protocol import (
+    P_DAMPING,
+    P_EF,
+    P_H,
+    P_NODES,
+    P_OMEGA,
+    P_REDUCED_MASS,
+    P_T_FIRST,
+    InitialConditions,
+    Model,
+)
+from tetherdeploy.core.models.reel_table import program_at
+
+__all__ = ["MODEL", "cable_tension", "monitor", "rhs"]
+
+
+@numba.njit(cache=True, inline="always")
+def cable_tension(L, Ld, l, ld, stiffness, damping):
+    """Return the tension of a unilateral, viscously damped spring, N.
+
+    Parameters
+    ----------
+    L, Ld : float
+        Distance between the bodies (m) and its rate (m/s).
+    l, ld : float
+        Unstretched length (m) and its rate (m/s).
+    stiffness : float
+        ``EF``, N.
+    damping : float
+        Coefficient of the stretch rate ``L' - l'``, N s/m.
+    """
+    stretch = L - l
+    if not stretch > 0.0:
+        return 0.0
+    T = stiffness * stretch / l + damping * (Ld - ld)
+    return T if T > 0.0 else 0.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rhs(t, y, params, table, dydt):
+    """Write the derivative of ``(L, L', theta, theta', phi, phi')`` at ``t`` (s)."""
+    l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
+    omega = params[P_OMEGA]
+    L = y[0]
+    Ld = y[1]
+    theta_d = y[3]
+    phi_d = y[5]
+    T = cable_tension(L, Ld, l, ld, params[P_EF], params[P_DAMPING])
+    w = theta_d + omega
+    st = math.sin(y[2])
+    ct = math.cos(y[2])
+    sp = math.sin(y[4])
+    cp = math.cos(y[4])
+    rate = Ld / L
+    oo = omega * omega
+    dydt[0] = Ld
+    dydt[1] = (L * (phi_d * phi_d + w * w * cp * cp + oo * (3.0 * ct * ct * cp * cp - 1.0))
+               - T / params[P_REDUCED_MASS])
+    dydt[2] = theta_d
+    dydt[3] = -2.0 * w * (rate - phi_d * sp / cp) - 3.0 * oo * st * ct
+    dydt[4] = phi_d
+    dydt[5] = -2.0 * rate * phi_d - (w * w + 3.0 * oo * ct * ct) * sp * cp
+
+
+@numba.njit(cache=True, error_model="numpy")
+def monitor(t, y, params, table):
+    """Return the stretch ``L - l``, m: it reaching 0 is a slack event."""
+    l, _, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
+    return y[0] - l
+
+
+@numba.njit(cache=True)
+def _tension_series(times, length, length_rate, params, table, out, reel):
+    for k in range(times.size):
+        l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES],
+                              times[k])
+        reel[k] = l
+        out[k] = cable_tension(length[k], length_rate[k], l, ld, params[P_EF],
+                               params[P_DAMPING])
+
+
+def tension_of_length(t, length, length_rate, params, table):
+    """Return the tension (N) and the unstretched length (m) at the samples ``t`` (s)."""
+    t = np.ascontiguousarray(t, dtype=float)
+    out = np.empty(t.size)
+    reel = np.empty(t.size)
+    _tension_series(t, np.ascontiguousarray(length, dtype=float),
+                    np.ascontiguousarray(length_rate, dtype=float), params, table, out, reel)
+    return out, reel
+
+
+def initial_state(ic: InitialConditions) -> np.ndarray:
+    """Return ``(L, L', theta, theta', phi, phi')`` at push-off."""
+    return np.array(
+        [ic.length, ic.length_rate, ic.pitch, ic.spin_rate, ic.roll, ic.roll_rate], dtype=float
+    )
+
+
+def tension(t, Y, params, table) -> np.ndarray:
+    """Return the cable tension at the samples, N."""
+    return tension_of_length(t, Y[:, 0], Y[:, 1], params, table)[0]
+
+
+def spherical(t, Y, params, table, pitch0: float = 0.0) -> dict:
+    """Return the common spherical view (the state itself)."""
+    names = ("length", "length_rate", "pitch", "spin_rate", "roll", "roll_rate")
+    return {n: Y[:, i].copy() for i, n in enumerate(names)}
+
+
+MODEL = Model(
+    name="elastic",
+    description="elastic unilateral cable paid out by the reel, 3-D spherical coordinates",
+    state_names=("length", "length_rate", "pitch", "spin_rate", "roll", "roll_rate"),
+    state_units=("m", "m/s", "rad", "rad/s", "rad", "rad/s"),
+    command="unstretched_length",
+    monitor_meaning="the stretch L - l reaches zero (the cable goes slack)",
+    rhs=rhs,
+    monitor=monitor,
+    initial_state=initial_state,
+    tension=tension,
+    spherical=spherical,
+)
