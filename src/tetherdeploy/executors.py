@@ -1,0 +1,538 @@
+"""Run batches of independent items serially, in local processes or on Dask.
+
+The unit of work is a *batch function* ``fn(items) -> dict of arrays``: it receives a
+``range`` of item indices and returns a mapping of names to NumPy arrays holding the
+batch's items along axis 0. Every executor runs the same batch functions on the same
+batches, so the results are bit-identical across executors, worker counts and batch
+layouts as long as ``fn`` computes each item on its own (no reduction over axis 0, no
+state kept between calls) and draws its random numbers from :func:`item_rngs`.
+
+``fn`` is pickled and sent to the workers: it must be a module-level function (or a
+:func:`functools.partial` of one with picklable arguments) in a module the workers can
+import. Lambdas, closures and functions defined in a notebook cell fail in
+:class:`ProcessExecutor`; a script's functions work when its entry point is guarded by
+``if __name__ == "__main__":``.
+
+Measured on the 2-core development machine (``benchmarks/bench_executors.py``, the
+workers importing ``tetherdeploy`` take most of the start-up): :class:`ProcessExecutor`
+costs 0.6-1.5 s to start and about 0.4 ms of wall time per batch with 2 workers; a local
+:class:`DaskExecutor` 2-3.5 s to start and 4-11 ms per batch. Batches of 0.1 s (processes)
+to 0.3 s (Dask) keep the overhead near 5 %; :func:`auto_batch_size` picks such a size
+from the cost of one item, with several batches per worker so that progress is visible
+and an interrupted run loses little work.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import multiprocessing
+import multiprocessing.connection
+import os
+import signal
+import threading
+import traceback
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = [
+    "BatchFailure",
+    "BatchFn",
+    "DaskExecutor",
+    "Executor",
+    "ProcessExecutor",
+    "SerialExecutor",
+    "auto_batch_size",
+    "batches",
+    "default_workers",
+    "item_rngs",
+    "item_seed_sequences",
+    "make_executor",
+]
+
+BatchFn = Callable[[range], Mapping[str, Any]]
+"""A batch function: item indices in, a mapping of per-item arrays (axis 0) out."""
+
+
+@dataclass(frozen=True)
+class BatchFailure:
+    """An exception that escaped a whole batch, or a worker that died running it.
+
+    Executors yield this in place of the batch's result so that the other batches go
+    on; :func:`tetherdeploy.resumable.run_batched` reports it and a re-run retries it.
+
+    Attributes
+    ----------
+    kind : str
+        Name of the exception type (``"ZeroDivisionError"``, ``"BrokenProcessPool"``).
+    message : str
+        The exception's message.
+    details : str
+        The formatted traceback, remote part included where the executor gives it.
+    """
+
+    kind: str
+    message: str
+    details: str = ""
+
+    @classmethod
+    def from_exception(cls, exc: BaseException) -> BatchFailure:
+        """Describe `exc`, keeping its traceback as text (tracebacks do not pickle)."""
+        details = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+        return cls(type(exc).__name__, str(exc), details)
+
+    @property
+    def reason(self) -> str:
+        """Return the one-line reason, ``"Kind: message"``."""
+        return f"{self.kind}: {self.message}" if self.message else self.kind
+
+
+@runtime_checkable
+class Executor(Protocol):
+    """Run batch functions; the one interface behind serial, process and Dask runs.
+
+    Attributes
+    ----------
+    workers : int
+        How many batches run at once; sizes the automatic batches.
+    """
+
+    workers: int
+
+    def map(self, fn: BatchFn, batches: Sequence[range]) -> Iterator[tuple[int, Any]]:
+        """Run ``fn`` on every batch; yield ``(batch_index, result)`` as each completes.
+
+        Every index is yielded exactly once, in completion order. An exception escaping
+        ``fn``, or a worker dying, yields a :class:`BatchFailure` as that batch's result
+        instead of stopping the run. Closing the iterator early (``KeyboardInterrupt``,
+        ``break``) cancels the batches not yet finished.
+        """
+        ...
+
+    def close(self) -> None:
+        """Release the workers. Idempotent."""
+        ...
+
+
+class _Closing:
+    """Context-manager support shared by the executors."""
+
+    def close(self) -> None:
+        """Release the workers. Idempotent."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+
+def default_workers() -> int:
+    """Return the number of CPU cores this process may use (at least 1)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def batches(n_items: int, batch_size: int, start: int = 0) -> list[range]:
+    """Split the items ``start .. start + n_items - 1`` into consecutive ranges.
+
+    Parameters
+    ----------
+    n_items : int
+        Number of items, >= 0.
+    batch_size : int
+        Items per batch, >= 1; the last batch may be shorter.
+    start : int, optional
+        Index of the first item.
+
+    Returns
+    -------
+    list of range
+    """
+    if n_items < 0:
+        raise ValueError(f"n_items must be >= 0, got {n_items}")
+    if batch_size < 1:
+        raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+    stop = start + n_items
+    return [range(lo, min(lo + batch_size, stop)) for lo in range(start, stop, batch_size)]
+
+
+def auto_batch_size(
+    n_items: int,
+    workers: int,
+    *,
+    per_worker: int = 8,
+    item_seconds: float | None = None,
+    min_batch_seconds: float = 0.2,
+    min_size: int = 1,
+    max_size: int | None = None,
+) -> int:
+    """Choose a batch size giving about `per_worker` batches to each worker.
+
+    Several batches per worker balance the load, move the progress bar and bound the
+    work an interruption loses. Each batch must also last long enough to pay the
+    executor's per-batch cost (on 2 cores about 1 ms of a worker's time for processes,
+    5-20 ms for a local Dask cluster): give the cost of one item, `item_seconds`, and
+    batches last at least `min_batch_seconds`.
+
+    Parameters
+    ----------
+    n_items : int
+        Number of items in the study.
+    workers : int
+        Number of batches that run at once.
+    per_worker : int, optional
+        Target number of batches per worker.
+    item_seconds : float, optional
+        Estimated compute time of one item, in seconds.
+    min_batch_seconds : float, optional
+        Shortest batch wanted when `item_seconds` is given, in seconds; 0.2 s keeps the
+        overhead near 5 % for processes and under it from about 0.3 s on Dask.
+    min_size, max_size : int, optional
+        Bounds on the batch size, in items; `max_size` wins over the others.
+
+    Returns
+    -------
+    int
+        The batch size, from 1 to `n_items`.
+    """
+    size = math.ceil(n_items / max(1, workers * per_worker))
+    if item_seconds is not None and item_seconds > 0:
+        size = max(size, math.ceil(min_batch_seconds / item_seconds))
+    size = min(max(size, min_size), max(n_items, 1))  # one batch at most
+    if max_size is not None:
+        size = min(size, max(1, max_size))
+    return size
+
+
+def item_seed_sequences(
+    seed: int | Sequence[int] | np.random.SeedSequence, indices: Iterable[int]
+) -> list[np.random.SeedSequence]:
+    """Return the seed sequence of each item: child `i` of ``SeedSequence(seed)``.
+
+    The result for item ``i`` equals ``np.random.SeedSequence(seed).spawn(n)[i]`` for any
+    ``n > i``, but is built directly, so a worker needs only its own items' indices and
+    an item's stream depends on nothing but ``(seed, i)``.
+
+    Parameters
+    ----------
+    seed : int, sequence of int or numpy.random.SeedSequence
+        The study's seed. ``None`` is refused: the study would not be reproducible.
+    indices : iterable of int
+        Item indices, >= 0.
+    """
+    if seed is None:
+        raise ValueError("seed must be given (an int): a study without one cannot resume")
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    return [
+        np.random.SeedSequence(
+            root.entropy, spawn_key=(*root.spawn_key, int(i)), pool_size=root.pool_size
+        )
+        for i in indices
+    ]
+
+
+def item_rngs(
+    seed: int | Sequence[int] | np.random.SeedSequence, indices: Iterable[int]
+) -> list[np.random.Generator]:
+    """Return one ``numpy.random.Generator`` per item, seeded by :func:`item_seed_sequences`."""
+    return [np.random.default_rng(s) for s in item_seed_sequences(seed, indices)]
+
+
+class SerialExecutor(_Closing):
+    """Run the batches one after the other in this process (debugging, tiny studies)."""
+
+    workers = 1
+
+    def map(self, fn: BatchFn, batches: Sequence[range]) -> Iterator[tuple[int, Any]]:
+        """Run ``fn`` on every batch in order; see :meth:`Executor.map`."""
+        for index, items in enumerate(batches):
+            try:
+                result = fn(items)
+            except Exception as exc:
+                result = BatchFailure.from_exception(exc)
+            yield index, result
+
+
+def _default_context() -> str:
+    # forkserver: workers forked from a clean server, not from a parent that may hold
+    # Numba/BLAS threads or locks (unsafe with fork), and ~2x faster to start than spawn.
+    available = multiprocessing.get_all_start_methods()
+    return "forkserver" if "forkserver" in available else "spawn"
+
+
+def _init_worker() -> None:
+    # Ctrl-C reaches the whole process group; only the parent acts on it (it terminates
+    # the workers), else each worker dies where it stands and the pool breaks.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_exit_with_parent, daemon=True).start()
+
+
+def _exit_with_parent() -> None:
+    # A pool's workers outlive a parent killed with SIGKILL and would idle forever. The
+    # parent's sentinel (a pipe end only the parent holds) becomes ready when it dies,
+    # even before it is reaped; under "fork" siblings inherit it and it may never fire.
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        multiprocessing.connection.wait([parent.sentinel])
+        os._exit(1)
+
+
+class ProcessExecutor(_Closing):
+    """Run the batches in a pool of local worker processes (the default executor).
+
+    The pool starts on the first :meth:`map` and is reused by later ones until
+    :meth:`close`. A worker that dies (killed, segfault, out of memory) breaks the pool:
+    it is restarted, and the batches that were running are retried one at a time so the
+    culprit is found; a batch that kills its worker when running alone is given up as a
+    :class:`BatchFailure`.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Number of worker processes; default :func:`default_workers`.
+    context : {"forkserver", "spawn", "fork"}, optional
+        Multiprocessing start method; default ``"forkserver"`` where available, else
+        ``"spawn"``. ``"fork"`` is unsafe once Numba or BLAS threads exist.
+    max_crashes : int, optional
+        A batch is given up after it was running during this many pool breaks (the
+        last of them alone).
+    """
+
+    def __init__(
+        self, workers: int | None = None, *, context: str | None = None, max_crashes: int = 2
+    ) -> None:
+        if workers is not None and workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        if max_crashes < 1:
+            raise ValueError(f"max_crashes must be >= 1, got {max_crashes}")
+        self.workers = workers or default_workers()
+        self.context = context or _default_context()
+        self.max_crashes = max_crashes
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _start(self, fn: BatchFn) -> ProcessPoolExecutor:
+        if self._pool is None:
+            context = multiprocessing.get_context(self.context)
+            if self.context == "forkserver":
+                # The server imports these once and forks ready workers from it: a
+                # restart then costs ~50 ms instead of every worker importing SciPy
+                # again (~1 s). Only the first call in a process takes effect.
+                module = getattr(getattr(fn, "func", fn), "__module__", None)
+                preload = ["__main__", "tetherdeploy", module]
+                context.set_forkserver_preload([m for m in preload if m])
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=context,
+                initializer=_init_worker,
+            )
+        return self._pool
+
+    def _kill(self) -> None:
+        """Stop the pool now, running batches included (Ctrl-C, broken pool)."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        # The executor offers no way to stop running calls: terminate its processes.
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(timeout=5.0)
+
+    def close(self) -> None:
+        """Shut the pool down, waiting for its workers to exit. Idempotent."""
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def map(self, fn: BatchFn, batches: Sequence[range]) -> Iterator[tuple[int, Any]]:
+        """Run ``fn`` on every batch in the pool; see :meth:`Executor.map`."""
+        queue = collections.deque(range(len(batches)))
+        suspects: set[int] = set()  # running when the pool broke; retried one at a time
+        crashes: collections.Counter[int] = collections.Counter()
+        running: dict[Future, int] = {}
+        # A short queue per worker keeps the workers busy and bounds what a break hits.
+        depth = 2 * self.workers
+        finished = False
+        try:
+            while queue or running:
+                limit = 1 if suspects else depth
+                while queue and len(running) < limit:
+                    index = queue.popleft()
+                    running[self._start(fn).submit(fn, batches[index])] = index
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                broken = False
+                for future in done:
+                    index = running.pop(future)
+                    exc = future.exception()
+                    if isinstance(exc, BrokenProcessPool):
+                        broken = True
+                        running[future] = index  # handled with the rest below
+                        continue
+                    suspects.discard(index)
+                    if exc is None:
+                        yield index, future.result()
+                    else:
+                        yield index, BatchFailure.from_exception(exc)
+                if not broken:
+                    continue
+                # Every batch still running died with the pool; results that arrived
+                # before the break are kept.
+                lost = []
+                for future, index in running.items():
+                    if future.done() and not future.cancelled() and future.exception() is None:
+                        suspects.discard(index)
+                        yield index, future.result()
+                    else:
+                        lost.append(index)
+                running.clear()
+                self._kill()
+                for index in sorted(lost, reverse=True):
+                    crashes[index] += 1
+                    alone = len(lost) == 1
+                    if crashes[index] >= self.max_crashes and (alone or index in suspects):
+                        suspects.discard(index)
+                        yield (
+                            index,
+                            BatchFailure(
+                                "BrokenProcessPool",
+                                f"the worker process died running items "
+                                f"{batches[index].start}..{batches[index].stop - 1} "
+                                f"({crashes[index]} times)",
+                            ),
+                        )
+                    else:
+                        suspects.add(index)
+                        queue.appendleft(index)
+            finished = True
+        finally:
+            if not finished:  # interrupted or closed early: running batches are unwanted
+                self._kill()
+
+
+class DaskExecutor(_Closing):
+    """Run the batches on a Dask cluster: an existing one, or a local one started here.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of a running scheduler, ``"tcp://HOST:PORT"``. The cluster is left
+        running on :meth:`close`; its workers must be able to import ``fn``'s module.
+    workers : int, optional
+        Without `scheduler`: number of local worker processes (one thread each) of a
+        ``distributed.LocalCluster`` started now (about 1 s) and stopped on
+        :meth:`close`; default :func:`default_workers`.
+
+    Notes
+    -----
+    Dask retries a batch whose worker died on another worker
+    (``distributed.scheduler.allowed-failures``, 3 by default) before reporting
+    ``KilledWorker``, which is yielded as a :class:`BatchFailure`.
+    """
+
+    def __init__(self, scheduler: str | None = None, workers: int | None = None) -> None:
+        from distributed import Client, LocalCluster
+
+        if scheduler is not None and workers is not None:
+            raise ValueError(
+                "give either scheduler (an existing cluster) or workers (a local one), "
+                f"not both: scheduler={scheduler!r}, workers={workers}"
+            )
+        if workers is not None and workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        self._cluster = None
+        if scheduler is None:
+            self._cluster = LocalCluster(
+                n_workers=workers or default_workers(),
+                threads_per_worker=1,  # Numba/NumPy code holds the GIL: scale by processes
+                processes=True,
+                # The scheduler serves HTTP anyway; a free local port avoids clashing
+                # with another cluster on 8787.
+                dashboard_address="127.0.0.1:0",
+            )
+            self.client = Client(self._cluster)
+        else:
+            self.client = Client(scheduler)
+        self.workers = max(1, sum(self.client.nthreads().values()))
+
+    def close(self) -> None:
+        """Close the client, and the local cluster if this executor started it."""
+        client, self.client = getattr(self, "client", None), None
+        if client is not None:
+            client.close()
+        cluster, self._cluster = self._cluster, None
+        if cluster is not None:
+            cluster.close()
+
+    def map(self, fn: BatchFn, batches: Sequence[range]) -> Iterator[tuple[int, Any]]:
+        """Run ``fn`` on every batch on the cluster; see :meth:`Executor.map`."""
+        from distributed import as_completed
+
+        if self.client is None:
+            raise RuntimeError("this DaskExecutor is closed")
+        # One map call, not a submit per batch: ~0.05 ms per batch instead of ~1.5 ms.
+        # pure=False: two runs of a batch must not be merged into one cached task.
+        submitted = self.client.map(fn, list(batches), pure=False)
+        futures = {future: index for index, future in enumerate(submitted)}
+        try:
+            for future, result in as_completed(futures, with_results=True, raise_errors=False):
+                index = futures.pop(future)
+                if future.status == "error":
+                    _, exc, tb = result
+                    result = BatchFailure.from_exception(exc.with_traceback(tb))
+                elif future.status == "cancelled":
+                    result = BatchFailure("CancelledError", "the batch was cancelled")
+                future.release()
+                yield index, result
+        finally:
+            if futures:  # interrupted or closed early
+                self.client.cancel(list(futures))
+
+
+def make_executor(
+    kind: str = "processes",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    dask_workers: int | None = None,
+) -> Executor:
+    """Build an executor from command-line style options.
+
+    Parameters
+    ----------
+    kind : {"processes", "serial", "dask"}, optional
+        The executor. `scheduler` or `dask_workers` imply ``"dask"``.
+    workers : int, optional
+        Worker processes for ``"processes"``; default :func:`default_workers`.
+    scheduler : str, optional
+        Address ``tcp://HOST:PORT`` of an existing Dask scheduler.
+    dask_workers : int, optional
+        Worker processes of a local Dask cluster.
+
+    Returns
+    -------
+    Executor
+        Use it as a context manager, or call its ``close()``.
+    """
+    if scheduler is not None or dask_workers is not None:
+        if kind not in ("processes", "dask"):
+            raise ValueError(f"scheduler/dask_workers need kind 'dask', got kind={kind!r}")
+        kind = "dask"
+    if kind == "serial":
+        return SerialExecutor()
+    if kind == "processes":
+        return ProcessExecutor(workers)
+    if kind == "dask":
+        if scheduler is None and dask_workers is None:
+            dask_workers = workers
+        return DaskExecutor(scheduler=scheduler, workers=dask_workers)
+    raise ValueError(f"kind must be 'processes', 'serial' or 'dask', got {kind!r}")

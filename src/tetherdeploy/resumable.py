@@ -1,0 +1,640 @@
+"""Run a batched study so that it keeps its results as it goes and resumes when stopped.
+
+:func:`run_batched` is the one entry point: it splits ``n_items`` into batches, runs a
+batch function on an executor (:mod:`tetherdeploy.executors`), and returns the results
+assembled in item order. Given a :class:`ResultStore`, every finished batch is written
+at once to ``OUTPUT.partial/`` (one ``.npz`` per batch, written to a temporary file and
+renamed, so a kill never leaves a half-written batch); started again with the same
+inputs after Ctrl-C, a killed worker or a killed process, it loads what is done,
+computes only the rest, and returns exactly what an uninterrupted run returns. The
+caller writes the final file through :meth:`ResultStore.finalize`, which removes the
+partial directory only once that file is in place.
+
+Per-item outcomes travel with the results: a batch function may return a ``status``
+array of integer codes (0 = OK; see ``tetherdeploy.errors.Status``) and a ``reason``
+array of strings; missing ones are filled with 0 and ``""``.
+
+Examples
+--------
+A sweep that writes netCDF (``evaluate_points`` is a module-level function)::
+
+    fn = functools.partial(evaluate_points, scenario, grid_values)
+    store = ResultStore("sweep.nc", fingerprint(scenario, grid_values, __version__))
+    with make_executor("processes", workers=4) as executor:
+        arrays = run_batched(fn, n_points, executor=executor, store=store, desc="sweep")
+    store.finalize(lambda path: to_dataset(arrays).to_netcdf(path, engine="h5netcdf"))
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import enum
+import hashlib
+import json
+import os
+import re
+import shutil
+import sys
+import warnings
+import zipfile
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from tetherdeploy.executors import (
+    BatchFailure,
+    BatchFn,
+    Executor,
+    SerialExecutor,
+    auto_batch_size,
+    batches,
+)
+
+try:  # POSIX; elsewhere two runs on one store are not prevented
+    import fcntl
+except ImportError:  # pragma: no cover
+    fcntl = None
+
+__all__ = [
+    "STATUS_OK",
+    "BatchFailedError",
+    "FingerprintMismatchError",
+    "ResultStore",
+    "StoreLockedError",
+    "fingerprint",
+    "run_batched",
+]
+
+STATUS_OK = 0
+"""Status code of an item computed without trouble."""
+
+_FORMAT = "tetherdeploy-partial"
+_VERSION = 1
+_MANIFEST = "manifest.json"
+_LOCK = "lock"
+_BATCH = re.compile(r"^items-(\d+)-(\d+)\.npz$")
+
+
+class FingerprintMismatchError(ValueError):
+    """The partial results on disk belong to a study with other inputs."""
+
+
+class StoreLockedError(RuntimeError):
+    """Another process is running the same study into the same partial directory."""
+
+
+class BatchFailedError(RuntimeError):
+    """Whole batches failed (an exception escaped ``fn``, or a worker died).
+
+    The other batches ran to the end and, with a store, are saved; running the study
+    again retries only the failed ones.
+
+    Attributes
+    ----------
+    failures : list of (range, BatchFailure)
+        The items of each failed batch and what went wrong.
+    """
+
+    def __init__(self, failures: list[tuple[range, BatchFailure]], message: str) -> None:
+        super().__init__(message)
+        self.failures = failures
+
+
+def _canonical(obj: Any) -> Any:
+    """Turn `obj` into JSON data that identifies its value exactly."""
+    if obj is None or isinstance(obj, bool | int | str):
+        return obj
+    if isinstance(obj, float):
+        return {"float": obj.hex()}  # exact, and 1 != 1.0
+    if isinstance(obj, enum.Enum):
+        return {"enum": f"{type(obj).__qualname__}.{obj.name}"}
+    if isinstance(obj, np.ndarray | np.generic):
+        arr = np.asarray(obj)
+        if arr.dtype.hasobject:
+            return {"object_array": list(arr.shape), "items": _canonical(arr.ravel().tolist())}
+        digest = hashlib.sha256(np.ascontiguousarray(arr).tobytes()).hexdigest()
+        return {"array": arr.dtype.str, "shape": list(arr.shape), "sha256": digest}
+    if isinstance(obj, bytes):
+        return {"bytes": hashlib.sha256(obj).hexdigest()}
+    if isinstance(obj, os.PathLike):
+        return {"path": os.fspath(obj)}
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        fields = {f.name: _canonical(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        return {"dataclass": type(obj).__qualname__, "fields": fields}
+    if isinstance(obj, Mapping):
+        pairs = [[_canonical(k), _canonical(v)] for k, v in obj.items()]
+        return {"mapping": sorted(pairs, key=lambda kv: json.dumps(kv[0], sort_keys=True))}
+    if isinstance(obj, list | tuple):
+        return [_canonical(x) for x in obj]
+    if isinstance(obj, set | frozenset):
+        return {"set": sorted((_canonical(x) for x in obj), key=json.dumps)}
+    raise TypeError(
+        f"cannot fingerprint a {type(obj).__qualname__}: pass the values it is built from "
+        "(numbers, strings, arrays, lists, dicts, dataclasses)"
+    )
+
+
+def fingerprint(*parts: Any) -> str:
+    """Hash the inputs that determine a study's results into a hex digest.
+
+    Two calls agree exactly when their parts have the same values: numbers (an int
+    differs from the equal float), strings, NumPy arrays (dtype, shape and bytes),
+    lists, tuples, dicts, sets, enums, paths and dataclasses of those. Include whatever
+    changes the results (scenario, grid, model, seed, and the package version), and
+    leave out what does not (executor, worker count, batch size).
+
+    Returns
+    -------
+    str
+        A SHA-256 hex digest.
+    """
+    text = json.dumps(_canonical(list(parts)), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
+    # Write beside the target then rename: a kill leaves the old file or the new one.
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, mode) as f:
+            write(f)
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+class ResultStore:
+    """The finished batches of one study, kept in ``OUTPUT.partial/`` until it is done.
+
+    Parameters
+    ----------
+    output : str or path-like
+        The study's final output file, ``FILE.nc``; the batches live in
+        ``FILE.nc.partial/`` beside it.
+    fingerprint : str
+        Identifies the study's inputs, see :func:`fingerprint`. Partial results with
+        another fingerprint are refused (:class:`FingerprintMismatchError`).
+    restart : bool, optional
+        Discard whatever partial results are on disk and start over.
+
+    Notes
+    -----
+    :func:`run_batched` opens the store (taking a lock, so that two runs cannot write
+    one study) and leaves it open on success; :meth:`finalize` writes the final file and
+    removes the directory. Use the store as a context manager, or call :meth:`close`, to
+    release the lock without finalizing.
+    """
+
+    def __init__(self, output: str | os.PathLike, fingerprint: str, *, restart: bool = False):
+        if not isinstance(fingerprint, str) or not fingerprint:
+            raise TypeError(
+                f"fingerprint must be a non-empty str (use resumable.fingerprint(...)), "
+                f"got {fingerprint!r}"
+            )
+        self.output = Path(output)
+        self.directory = self.output.with_name(self.output.name + ".partial")
+        self.fingerprint = fingerprint
+        self.restart = restart
+        self.n_items: int | None = None
+        self._lock_file = None
+
+    def __repr__(self) -> str:
+        return f"ResultStore({str(self.output)!r}, fingerprint={self.fingerprint[:12]!r}...)"
+
+    def __enter__(self) -> ResultStore:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    def open(self, n_items: int) -> None:
+        """Create the partial directory, or check that the one on disk is this study's.
+
+        Parameters
+        ----------
+        n_items : int
+            Number of items in the study; part of its identity.
+
+        Raises
+        ------
+        FingerprintMismatchError
+            The directory holds another study's results and `restart` is false.
+        StoreLockedError
+            Another process has the directory open.
+        """
+        if self._lock_file is not None:
+            if n_items != self.n_items:
+                raise ValueError(f"store open for {self.n_items} items, not {n_items}")
+            return
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self._lock()
+        try:
+            self._check_manifest(n_items)
+            for path in self.directory.iterdir():
+                if path.name.endswith(".tmp") or path.name.startswith("failed-"):
+                    path.unlink()  # left by a killed run; failed batches are retried now
+                elif _BATCH.match(path.name) and not _readable(path):
+                    warnings.warn(f"discarding unreadable batch file {path}", stacklevel=3)
+                    path.unlink()
+        except BaseException:
+            self.close()
+            raise
+        self.n_items = n_items
+
+    def _lock(self) -> None:
+        lock_file = open(self.directory / _LOCK, "a+")  # held until close()
+        if fcntl is not None:
+            try:
+                fcntl.flock(lock_file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                lock_file.seek(0)
+                owner = lock_file.read().strip() or "?"
+                lock_file.close()
+                raise StoreLockedError(
+                    f"{self.directory} is in use by another run (pid {owner}); wait for it "
+                    "to end, or stop it and run again to resume"
+                ) from None
+        lock_file.seek(0)
+        lock_file.truncate()
+        lock_file.write(str(os.getpid()))
+        lock_file.flush()
+        self._lock_file = lock_file
+
+    def _check_manifest(self, n_items: int) -> None:
+        path = self.directory / _MANIFEST
+        wanted = {
+            "format": _FORMAT,
+            "version": _VERSION,
+            "fingerprint": self.fingerprint,
+            "n_items": n_items,
+        }
+        if self.restart:
+            self._clear()
+        elif path.exists() or any(_BATCH.match(p.name) for p in self.directory.iterdir()):
+            try:
+                found = json.loads(path.read_text())
+            except (OSError, ValueError):
+                found = {}
+            if found == wanted:
+                return
+            raise FingerprintMismatchError(_mismatch_message(self.directory, found, wanted))
+        _atomic_write(path, lambda f: json.dump(wanted, f, indent=1), mode="w")
+
+    def _clear(self) -> None:
+        for path in self.directory.iterdir():
+            if path.name != _LOCK:
+                if path.is_dir():
+                    shutil.rmtree(path)
+                else:
+                    path.unlink()
+
+    def close(self) -> None:
+        """Release the lock; the partial results stay on disk. Idempotent."""
+        lock_file, self._lock_file = self._lock_file, None
+        if lock_file is not None:
+            lock_file.close()  # closing the file releases the flock
+
+    def _require_open(self) -> int:
+        if self._lock_file is None or self.n_items is None:
+            raise RuntimeError(f"{self!r} is not open: call open(n_items) first")
+        return self.n_items
+
+    def done(self) -> list[range]:
+        """Return the item ranges of the batches on disk, in item order."""
+        self._require_open()
+        found = []
+        for path in self.directory.iterdir():
+            match = _BATCH.match(path.name)
+            if match:
+                found.append(range(int(match[1]), int(match[2])))
+        return sorted(found, key=lambda r: r.start)
+
+    def missing(self) -> list[range]:
+        """Return the maximal runs of items that no batch on disk holds, in order."""
+        n_items = self._require_open()
+        gaps, cursor = [], 0
+        for items in self.done():
+            if items.start > cursor:
+                gaps.append(range(cursor, items.start))
+            cursor = max(cursor, items.stop)
+        if cursor < n_items:
+            gaps.append(range(cursor, n_items))
+        return gaps
+
+    def _batch_path(self, items: range) -> Path:
+        return self.directory / f"items-{items.start:09d}-{items.stop:09d}.npz"
+
+    def save(self, items: range, arrays: Mapping[str, np.ndarray]) -> None:
+        """Write one finished batch, atomically.
+
+        Parameters
+        ----------
+        items : range
+            The batch's item indices.
+        arrays : mapping of str to numpy.ndarray
+            Its results, items along axis 0; no object arrays.
+        """
+        self._require_open()
+        names = list(arrays)
+        # Names go in an array of their own: any string is then a valid variable name.
+        payload = {f"a{i}": np.asarray(arrays[name]) for i, name in enumerate(names)}
+        payload["names"] = np.array(names, dtype=str)
+        _atomic_write(self._batch_path(items), lambda f: np.savez(f, **payload))
+
+    def record_failure(self, items: range, failure: BatchFailure) -> None:
+        """Note a failed batch in ``failed-START-STOP.txt``; the next run retries it."""
+        self._require_open()
+        path = self.directory / f"failed-{items.start:09d}-{items.stop:09d}.txt"
+        text = f"{failure.reason}\n\n{failure.details}"
+        _atomic_write(path, lambda f: f.write(text), mode="w")
+
+    def parts(self) -> Iterator[tuple[range, dict[str, np.ndarray]]]:
+        """Yield ``(items, arrays)`` of every batch on disk, in item order."""
+        for items in self.done():
+            with np.load(self._batch_path(items), allow_pickle=False) as data:
+                names = [str(name) for name in data["names"]]
+                yield items, {name: data[f"a{i}"] for i, name in enumerate(names)}
+
+    def finalize(self, write: Callable[[Path], None] | None = None) -> None:
+        """Write the final output, then remove the partial directory.
+
+        Parameters
+        ----------
+        write : callable, optional
+            ``write(path)`` writes the final file to `path`, a temporary name beside
+            `output` that is then renamed to `output`, so a kill never leaves a partial
+            final file. Without it, `output` must already exist.
+        """
+        if write is not None:
+            tmp = self.output.with_name(f".{self.output.name}.{os.getpid()}.writing")
+            try:
+                write(tmp)
+                os.replace(tmp, self.output)
+            finally:
+                with contextlib.suppress(FileNotFoundError):
+                    tmp.unlink()
+        if not self.output.exists():
+            raise FileNotFoundError(
+                f"write {self.output} before finalize(): the partial results in "
+                f"{self.directory} are the only copy"
+            )
+        self.close()
+        shutil.rmtree(self.directory, ignore_errors=True)
+
+
+def _mismatch_message(directory: Path, found: Mapping, wanted: Mapping) -> str:
+    if found.get("format") != _FORMAT:
+        what = "an unreadable or foreign manifest"
+    elif found.get("fingerprint") != wanted["fingerprint"]:
+        what = (
+            f"a study with other inputs (fingerprint {str(found.get('fingerprint'))[:12]}, "
+            f"this one {wanted['fingerprint'][:12]})"
+        )
+    else:
+        what = f"a study of {found.get('n_items')} items, not {wanted['n_items']}"
+    return (
+        f"{directory} holds the partial results of {what}. Run again with the same inputs "
+        "to resume it, or restart (restart=True, --restart) to discard it."
+    )
+
+
+def _readable(path: Path) -> bool:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return "names" in data.files
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        return False
+
+
+def _normalise(result: Any, items: range) -> dict[str, np.ndarray]:
+    """Check a batch function's result and add ``status`` and ``reason`` if absent."""
+    if not isinstance(result, Mapping):
+        raise TypeError(
+            f"the batch function must return a dict of arrays, got {type(result).__qualname__}"
+        )
+    n = len(items)
+    arrays = {}
+    for name, value in result.items():
+        arr = np.asarray(value)
+        if name == "reason":
+            arr = arr.astype(str)
+        if arr.ndim == 0 or arr.shape[0] != n:
+            raise ValueError(
+                f"the batch function returned {name!r} with shape {arr.shape} for the "
+                f"{n} items {items.start}..{items.stop - 1}: put the items along axis 0"
+            )
+        if arr.dtype.hasobject:
+            raise TypeError(
+                f"the batch function returned {name!r} as an object array: return numeric, "
+                "boolean or string arrays"
+            )
+        arrays[str(name)] = arr
+    if "status" in arrays:
+        if arrays["status"].dtype.kind not in "biu":
+            raise TypeError(f"status must hold integer codes, got dtype {arrays['status'].dtype}")
+        arrays["status"] = arrays["status"].astype(np.int32)
+    else:
+        arrays["status"] = np.full(n, STATUS_OK, dtype=np.int32)
+    if "reason" not in arrays:
+        arrays["reason"] = np.full(n, "", dtype=str)
+    return arrays
+
+
+def _filled(template: Mapping[str, np.ndarray], items: range, status: int, reason: str):
+    """Return placeholder results for a failed batch shaped like `template`."""
+    out = {}
+    for name, arr in template.items():
+        shape = (len(items), *arr.shape[1:])
+        kind = arr.dtype.kind
+        fill = {
+            "f": np.nan,
+            "c": np.nan,
+            "b": False,
+            "U": "",
+            "S": b"",
+            "M": "NaT",
+            "m": "NaT",
+        }.get(kind, 0)
+        out[name] = np.full(shape, fill, dtype=arr.dtype if kind not in "US" else kind)
+    out["status"] = np.full(len(items), status, dtype=np.int32)
+    out["reason"] = np.full(len(items), reason)  # dtype=str would truncate to one char
+    return out
+
+
+def _assemble(parts: list[tuple[range, Mapping[str, np.ndarray]]], n_items: int):
+    """Concatenate batch results in item order, checking they cover every item once."""
+    parts = sorted(parts, key=lambda p: p[0].start)
+    cursor = 0
+    for items, _ in parts:
+        if items.start != cursor:
+            raise RuntimeError(
+                f"batches do not tile the items: expected item {cursor} "
+                f"next, got {items.start}..{items.stop - 1}"
+            )
+        cursor = items.stop
+    if cursor != n_items:
+        raise RuntimeError(f"batches end at item {cursor}, not {n_items}")
+    if not parts:
+        return {"status": np.zeros(0, np.int32), "reason": np.zeros(0, dtype=str)}
+    first_items, first = parts[0]
+    for items, arrays in parts[1:]:
+        if list(arrays) != list(first):
+            raise ValueError(
+                f"items {items.start}..{items.stop - 1} have variables {sorted(arrays)}, "
+                f"items {first_items.start}..{first_items.stop - 1} have {sorted(first)}: "
+                "the batch function must return the same variables for every batch"
+            )
+        for name, arr in arrays.items():
+            ref = first[name]
+            same_kind = arr.dtype == ref.dtype or arr.dtype.kind == ref.dtype.kind == "U"
+            if not same_kind or arr.shape[1:] != ref.shape[1:]:
+                raise ValueError(
+                    f"{name!r} of items {items.start}..{items.stop - 1} is {arr.dtype} "
+                    f"{arr.shape[1:]}, of items {first_items.start}..: {ref.dtype} "
+                    f"{ref.shape[1:]}; did the code change between runs? (restart=True)"
+                )
+    return {name: np.concatenate([arrays[name] for _, arrays in parts]) for name in first}
+
+
+def run_batched(
+    fn: BatchFn,
+    n_items: int,
+    *,
+    executor: Executor | None = None,
+    store: ResultStore | None = None,
+    batch_size: int | None = None,
+    progress: bool = True,
+    desc: str = "",
+    on_batch_error: str = "raise",
+    failed_status: int = 5,
+) -> dict[str, np.ndarray]:
+    """Compute ``n_items`` independent items in batches; resume from `store` if given.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(items: range) -> dict of arrays`` with the batch's items along axis 0,
+        optionally with ``status`` (int codes, 0 = OK) and ``reason`` (str) arrays that
+        describe each item's outcome: items that fail should be reported there, not
+        raised. A module-level function, or a ``functools.partial`` of one (it is
+        pickled to the workers); it must compute each item independently of the others
+        in its batch, drawing random numbers from
+        :func:`tetherdeploy.executors.item_rngs`, for results to be bit-identical
+        across executors and batch sizes.
+    n_items : int
+        Number of items, >= 0.
+    executor : Executor, optional
+        Where the batches run; default :class:`~tetherdeploy.executors.SerialExecutor`.
+        It is not closed here.
+    store : ResultStore, optional
+        Keep finished batches on disk and resume from them. Left open on success for
+        :meth:`ResultStore.finalize`, closed on error.
+    batch_size : int, optional
+        Items per batch; default :func:`~tetherdeploy.executors.auto_batch_size` for
+        the executor's workers. It does not change the results, and may differ between
+        an interrupted run and its resumption.
+    progress : bool, optional
+        Show a progress bar on stderr for runs longer than a second.
+    desc : str, optional
+        Label of the progress bar.
+    on_batch_error : {"raise", "fill"}, optional
+        What to do, once every other batch is finished, about batches that raised or
+        whose worker died: raise :class:`BatchFailedError` (finished batches stay in
+        the store and a re-run retries only the failed ones), or return them filled
+        with NaN / 0 / False / ``""``, status `failed_status` and the error as reason.
+    failed_status : int, optional
+        Status code of the items of a failed batch under ``"fill"``; default 5,
+        ``Status.ERROR`` of :mod:`tetherdeploy.errors`.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Every variable ``fn`` returned, concatenated in item order, plus ``status``
+        (int32) and ``reason`` (str).
+
+    Raises
+    ------
+    BatchFailedError
+        Some batches failed and `on_batch_error` is ``"raise"``.
+    KeyboardInterrupt
+        After stopping the executor's running batches; finished ones are on disk.
+    """
+    if n_items < 0:
+        raise ValueError(f"n_items must be >= 0, got {n_items}")
+    if on_batch_error not in ("raise", "fill"):
+        raise ValueError(f"on_batch_error must be 'raise' or 'fill', got {on_batch_error!r}")
+    executor = SerialExecutor() if executor is None else executor
+    size = batch_size or auto_batch_size(n_items, executor.workers)
+    parts: list[tuple[range, dict[str, np.ndarray]]] = []
+    failures: list[tuple[range, BatchFailure]] = []
+    if store is not None:
+        store.open(n_items)
+        runs = store.missing()
+    else:
+        runs = [range(n_items)] if n_items else []
+    todo = [b for run in runs for b in batches(len(run), size, start=run.start)]
+    bar = tqdm(
+        total=n_items,
+        initial=n_items - sum(len(b) for b in todo),
+        desc=desc or None,
+        unit="item",
+        file=sys.stderr,
+        disable=not progress,
+        delay=1.0,  # short runs stay quiet
+        dynamic_ncols=True,
+    )
+    try:
+        with contextlib.closing(executor.map(fn, todo)) as results:
+            for index, result in results:
+                items = todo[index]
+                if isinstance(result, BatchFailure):
+                    failures.append((items, result))
+                    if store is not None:
+                        store.record_failure(items, result)
+                else:
+                    arrays = _normalise(result, items)
+                    if store is not None:
+                        store.save(items, arrays)
+                    else:
+                        parts.append((items, arrays))
+                bar.update(len(items))
+        if store is not None:
+            # Read back what was written, so a resumed run and a straight one share a path.
+            parts = list(store.parts())
+    except BaseException:
+        if store is not None:
+            store.close()
+        raise
+    finally:
+        bar.close()
+    if failures:
+        failures.sort(key=lambda f: f[0].start)
+        if on_batch_error == "raise" or not parts:
+            if store is not None:
+                store.close()
+            raise BatchFailedError(failures, _failure_message(failures, len(todo), store))
+        template = parts[0][1]
+        for items, failure in failures:
+            parts.append((items, _filled(template, items, failed_status, failure.reason)))
+    return _assemble(parts, n_items)
+
+
+def _failure_message(failures, n_batches: int, store: ResultStore | None) -> str:
+    shown = "; ".join(
+        f"items {items.start}..{items.stop - 1}: {failure.reason}"
+        for items, failure in failures[:5]
+    )
+    more = f"; and {len(failures) - 5} more" if len(failures) > 5 else ""
+    if store is not None:
+        advice = (
+            f"The other batches are saved in {store.directory}; run again with the same "
+            "inputs to retry only the failed ones (details in its failed-*.txt files)."
+        )
+    else:
+        advice = "Pass on_batch_error='fill' to keep their items as failed points."
+    return f"{len(failures)} of {n_batches} batches failed ({shown}{more}). {advice}"

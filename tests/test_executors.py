@@ -1,0 +1,248 @@
+"""Executors: the same batches give bit-identical results serially, in processes and on Dask."""
+
+from __future__ import annotations
+
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from tetherdeploy.executors import (
+    BatchFailure,
+    DaskExecutor,
+    Executor,
+    ProcessExecutor,
+    SerialExecutor,
+    auto_batch_size,
+    batches,
+    item_rngs,
+    item_seed_sequences,
+    make_executor,
+)
+from tetherdeploy.resumable import run_batched
+
+N_ITEMS = 37
+
+
+def draws(items: range, seed: int = 2024) -> dict[str, np.ndarray]:
+    """Return random and transcendental per-item values from each item's own stream."""
+    rngs = item_rngs(seed, items)
+    x = np.array([rng.normal(size=4) for rng in rngs])
+    k = np.array([rng.integers(0, 1000) for rng in rngs])
+    return {
+        "x": x,
+        "y": np.sin(x[:, 0]) * np.exp(x[:, 1]) + np.log1p(x[:, 2] ** 2),
+        "k": k,
+        "item": np.asarray(items),
+        "label": np.array([f"item-{i}" * (i % 3) for i in items]),
+    }
+
+
+def fails_on_13(items: range) -> dict[str, np.ndarray]:
+    """Return the items' indices, or raise when item 13 is in the batch."""
+    if 13 in items:
+        raise ZeroDivisionError("item 13 divides by zero")
+    return {"item": np.asarray(items)}
+
+
+def kills_worker(marker_dir: str, always: bool, items: range) -> dict[str, np.ndarray]:
+    """Kill this worker process when item 13 is in the batch (once, or every time)."""
+    marker = Path(marker_dir) / f"killed-{items.start}"
+    if 13 in items and (always or not marker.exists()):
+        marker.touch()
+        os.kill(os.getpid(), signal.SIGKILL)
+    return {"item": np.asarray(items)}
+
+
+def collect(executor: Executor, fn, items: list[range]) -> dict[int, object]:
+    """Run `fn` on `items` and return the results by batch index, checking each is once."""
+    out: dict[int, object] = {}
+    for index, result in executor.map(fn, items):
+        assert index not in out
+        out[index] = result
+    assert sorted(out) == list(range(len(items)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def processes():
+    with ProcessExecutor(workers=2) as executor:
+        yield executor
+
+
+@pytest.fixture(scope="module")
+def dask():
+    with DaskExecutor(workers=2) as executor:
+        yield executor
+
+
+@pytest.fixture(scope="module")
+def reference() -> dict[str, np.ndarray]:
+    """All items computed in one batch in this process."""
+    return run_batched(draws, N_ITEMS, batch_size=N_ITEMS, progress=False)
+
+
+def assert_identical(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
+    assert list(a) == list(b)
+    for name in a:
+        assert a[name].dtype == b[name].dtype, name
+        assert np.array_equal(a[name], b[name]), name
+
+
+@given(st.integers(0, 500), st.integers(1, 600), st.integers(0, 10**6))
+def test_batches_tile_the_items(n_items, batch_size, start):
+    parts = batches(n_items, batch_size, start=start)
+    flat = [i for part in parts for i in part]
+    assert flat == list(range(start, start + n_items))
+    assert all(1 <= len(p) <= batch_size for p in parts)
+
+
+@given(st.integers(0, 10**6), st.integers(1, 64), st.integers(1, 100))
+def test_auto_batch_size_gives_several_batches_per_worker(n_items, workers, min_size):
+    size = auto_batch_size(n_items, workers, min_size=min_size)
+    assert size >= min(min_size, max(n_items, 1)) and size <= max(n_items, 1)
+    if min_size < size < n_items:  # not clipped: about 8 batches per worker
+        assert len(batches(n_items, size)) <= 8 * workers
+        assert len(batches(n_items, size - 1)) > 8 * workers
+    assert auto_batch_size(n_items, workers, min_size=min_size, max_size=3) <= 3
+
+
+def test_auto_batch_size_pays_the_overhead_of_cheap_items():
+    assert auto_batch_size(1000, 2) == 63  # 16 batches
+    assert auto_batch_size(1000, 2, item_seconds=0.015) == 63  # already ~1 s each
+    assert auto_batch_size(506, 2, item_seconds=5e-5) == 506  # all in one batch
+    assert auto_batch_size(10**6, 2, item_seconds=1e-4, min_batch_seconds=0.5) == 62500
+
+
+def test_item_streams_are_the_children_of_spawn():
+    children = np.random.SeedSequence(99).spawn(10)
+    for i, seq in zip([7, 2, 9], item_seed_sequences(99, [7, 2, 9]), strict=True):
+        assert seq.generate_state(4).tolist() == children[i].generate_state(4).tolist()
+    a = [rng.random() for rng in item_rngs(99, range(3, 6))]
+    b = [rng.random() for rng in item_rngs(99, [5, 4, 3])][::-1]
+    assert a == b
+    with pytest.raises(ValueError, match="seed must be given"):
+        item_seed_sequences(None, [0])
+
+
+@pytest.mark.parametrize("batch_size", [1, 5, 16, None])
+@pytest.mark.parametrize("kind", ["serial", "processes", "dask"])
+def test_bit_identical_across_executors_and_batch_sizes(
+    kind, batch_size, reference, processes, dask
+):
+    executor = {"serial": SerialExecutor(), "processes": processes, "dask": dask}[kind]
+    result = run_batched(draws, N_ITEMS, executor=executor, batch_size=batch_size, progress=False)
+    assert_identical(reference, result)
+
+
+def test_bit_identical_with_one_worker(reference):
+    with ProcessExecutor(workers=1) as executor:
+        assert executor.workers == 1
+        assert_identical(reference, run_batched(draws, N_ITEMS, executor=executor, progress=False))
+
+
+@pytest.mark.parametrize("kind", ["serial", "processes", "dask"])
+def test_an_exception_fails_only_its_batch(kind, processes, dask):
+    executor = {"serial": SerialExecutor(), "processes": processes, "dask": dask}[kind]
+    parts = batches(30, 4)
+    out = collect(executor, fails_on_13, parts)
+    for index, items in enumerate(parts):
+        if 13 in items:
+            assert isinstance(out[index], BatchFailure)
+            assert out[index].reason == "ZeroDivisionError: item 13 divides by zero"
+            assert "fails_on_13" in out[index].details
+        else:
+            assert np.array_equal(out[index]["item"], np.asarray(items))
+
+
+def test_a_killed_worker_is_replaced_and_its_batch_retried(tmp_path):
+    import functools
+
+    fn = functools.partial(kills_worker, str(tmp_path), False)
+    parts = batches(40, 3)
+    with ProcessExecutor(workers=2) as executor:
+        out = collect(executor, fn, parts)
+        # The pool works on after the restart.
+        assert not isinstance(collect(executor, fn, parts[:2])[0], BatchFailure)
+    assert (tmp_path / "killed-12").exists()
+    for index, items in enumerate(parts):
+        assert np.array_equal(out[index]["item"], np.asarray(items))
+
+
+def test_a_batch_that_always_kills_its_worker_is_given_up_alone(tmp_path):
+    import functools
+
+    fn = functools.partial(kills_worker, str(tmp_path), True)
+    parts = batches(40, 3)
+    with ProcessExecutor(workers=2) as executor:
+        out = collect(executor, fn, parts)
+    for index, items in enumerate(parts):
+        if 13 in items:
+            assert isinstance(out[index], BatchFailure)
+            assert out[index].kind == "BrokenProcessPool"
+            assert "12..14" in out[index].message
+        else:
+            assert np.array_equal(out[index]["item"], np.asarray(items))
+
+
+@pytest.mark.slow
+def test_dask_retries_a_batch_whose_worker_died(tmp_path, dask):
+    import functools
+
+    fn = functools.partial(kills_worker, str(tmp_path), False)
+    parts = batches(20, 4)
+    out = collect(dask, fn, parts)
+    assert (tmp_path / "killed-12").exists()
+    for index, items in enumerate(parts):
+        assert np.array_equal(out[index]["item"], np.asarray(items))
+    dask.client.wait_for_workers(2, timeout=30)
+
+
+def test_closing_map_early_stops_the_pool_and_it_starts_again():
+    parts = batches(200, 1)
+    with ProcessExecutor(workers=2) as executor:
+        results = executor.map(draws, parts)
+        next(results)
+        processes = list(executor._pool._processes.values())
+        results.close()
+        assert executor._pool is None
+        assert all(not p.is_alive() for p in processes)
+        out = collect(executor, draws, parts[:3])
+    assert np.array_equal(out[2]["item"], [2])
+
+
+def test_dask_map_closed_early_cancels_the_rest(dask):
+    results = dask.map(draws, batches(50, 1))
+    next(results)
+    results.close()
+    assert not isinstance(collect(dask, draws, batches(3, 1))[0], BatchFailure)
+
+
+def test_make_executor_kinds():
+    assert isinstance(make_executor("serial"), SerialExecutor)
+    with make_executor(workers=3) as executor:
+        assert isinstance(executor, ProcessExecutor) and executor.workers == 3
+        assert isinstance(executor, Executor)
+    with pytest.raises(ValueError, match="kind must be"):
+        make_executor("threads")
+    with pytest.raises(ValueError, match="need kind 'dask'"):
+        make_executor("serial", scheduler="tcp://127.0.0.1:1")
+    with pytest.raises(ValueError, match="workers must be >= 1"):
+        ProcessExecutor(workers=0)
+    with pytest.raises(ValueError, match="not both"):
+        DaskExecutor(scheduler="tcp://127.0.0.1:1", workers=2)
+
+
+def test_dask_executor_joins_an_existing_cluster_by_address(dask):
+    address = dask.client.scheduler.address
+    assert address.startswith("tcp://")
+    with make_executor(scheduler=address) as executor:
+        assert executor.workers == 2
+        result = run_batched(draws, 9, executor=executor, progress=False)
+    assert np.array_equal(result["item"], np.arange(9))
+    # Closing a client of an existing cluster leaves the cluster running.
+    assert len(dask.client.nthreads()) == 2

@@ -1,0 +1,400 @@
+"""Resumable studies: finished batches survive Ctrl-C and kills, and resume to the same result."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tetherdeploy.executors import BatchFailure, ProcessExecutor, SerialExecutor, item_rngs
+from tetherdeploy.resumable import (
+    BatchFailedError,
+    FingerprintMismatchError,
+    ResultStore,
+    StoreLockedError,
+    fingerprint,
+    run_batched,
+)
+
+# A study as a caller writes one: a module-level batch function reporting per-item
+# outcomes, a store next to the netCDF output, an executor, finalize() writing the file.
+STUDY = textwrap.dedent(
+    """
+    import functools, os, sys, time, uuid
+    from pathlib import Path
+
+    import numpy as np
+    import xarray as xr
+
+    from tetherdeploy.executors import ProcessExecutor, item_rngs
+    from tetherdeploy.resumable import ResultStore, fingerprint, run_batched
+
+    N_ITEMS, SEED = 60, 11
+
+
+    def simulate(calls_dir, pause, items):
+        # One marker per call, so the test can count what each run computed.
+        Path(calls_dir, f"{items.start}-{items.stop}-{os.getpid()}-{uuid.uuid4().hex}").touch()
+        time.sleep(pause)
+        x = np.array([rng.normal(size=2) for rng in item_rngs(SEED, items)])
+        status = np.array([3 if i % 17 == 5 else 0 for i in items])
+        return {
+            "x": x,
+            "norm": np.hypot(x[:, 0], x[:, 1]),
+            "status": status,
+            "reason": [f"diverged at item {i}" if s else "" for i, s in zip(items, status)],
+        }
+
+
+    def to_dataset(arrays):
+        return xr.Dataset({k: (("run", "axis")[: v.ndim], v) for k, v in arrays.items()})
+
+
+    if __name__ == "__main__":
+        out, calls, pause = sys.argv[1], sys.argv[2], float(sys.argv[3])
+        fn = functools.partial(simulate, calls, pause)
+        store = ResultStore(out, fingerprint("demo study", N_ITEMS, SEED))
+        with ProcessExecutor(workers=2) as executor:
+            arrays = run_batched(fn, N_ITEMS, executor=executor, store=store, batch_size=3)
+        store.finalize(lambda path: to_dataset(arrays).to_netcdf(path, engine="h5netcdf"))
+    """
+)
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """Write the study script; return its path and its module loaded in this process."""
+    path = tmp_path_factory.mktemp("study") / "study.py"
+    path.write_text(STUDY)
+    spec = importlib.util.spec_from_file_location("resumable_study", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return path, module
+
+
+def straight_run(module, calls_dir: Path) -> dict[str, np.ndarray]:
+    """Run the study uninterrupted, serially, in this process."""
+    import functools
+
+    calls_dir.mkdir(exist_ok=True)
+    fn = functools.partial(module.simulate, str(calls_dir), 0.0)
+    return run_batched(fn, module.N_ITEMS, batch_size=7, progress=False)
+
+
+def calls(calls_dir: Path) -> list[range]:
+    """Return the item ranges the study's batch function was called on."""
+    out = []
+    for marker in calls_dir.iterdir():
+        start, stop = marker.name.split("-")[:2]
+        out.append(range(int(start), int(stop)))
+    return out
+
+
+def worker_pids(calls_dir: Path) -> set[int]:
+    return {int(marker.name.split("-")[2]) for marker in calls_dir.iterdir()}
+
+
+def alive(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        return stat.rsplit(")", 1)[1].split()[0] != "Z"  # a zombie has exited
+    except FileNotFoundError:
+        return False
+    except OSError:  # no /proc
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+
+
+def wait_for(condition, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.05)
+
+
+def saved_batches(partial: Path) -> set[range]:
+    out = set()
+    for path in partial.glob("items-*.npz"):
+        _, start, stop = path.stem.split("-")
+        out.add(range(int(start), int(stop)))
+    return out
+
+
+def start_study(script: Path, out: Path, calls_dir: Path, pause: float) -> subprocess.Popen:
+    calls_dir.mkdir()
+    return subprocess.Popen(
+        [sys.executable, str(script), str(out), str(calls_dir), str(pause)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def interrupt_and_resume(study, tmp_path: Path, sig: signal.Signals) -> None:
+    """Stop the study with `sig` mid-way, run it again, check nothing is redone."""
+    import xarray as xr
+
+    script, module = study
+    out = tmp_path / "study.nc"
+    partial = tmp_path / "study.nc.partial"
+    first = start_study(script, out, tmp_path / "calls1", pause=0.15)
+    try:
+        wait_for(lambda: len(saved_batches(partial)) >= 4, 60, "4 batches on disk")
+        first.send_signal(sig)
+        _, stderr = first.communicate(timeout=20)
+    finally:
+        first.kill()
+    assert first.returncode != 0
+    if sig == signal.SIGINT:
+        assert "KeyboardInterrupt" in stderr
+    # The workers go too: at once on Ctrl-C, within about a second of a SIGKILL.
+    pids = worker_pids(tmp_path / "calls1")
+    wait_for(lambda: not any(alive(pid) for pid in pids), 10, f"workers {pids} to exit")
+    done_before = saved_batches(partial)
+    assert 4 <= len(done_before) < 20 and not out.exists()
+
+    second = start_study(script, out, tmp_path / "calls2", pause=0.0)
+    _, stderr = second.communicate(timeout=120)
+    assert second.returncode == 0, stderr
+    assert out.exists() and not partial.exists()
+
+    # Only the missing items were computed, each once.
+    redone = sorted(i for items in calls(tmp_path / "calls2") for i in items)
+    done = {i for items in done_before for i in items}
+    assert redone == sorted(set(range(module.N_ITEMS)) - done)
+
+    expected = straight_run(module, tmp_path / "calls-straight")
+    with xr.open_dataset(out, engine="h5netcdf") as ds:
+        for name, value in expected.items():
+            assert np.array_equal(ds[name].values, value), name
+        assert ds["status"].values[5] == 3 and ds["reason"].values[5] == "diverged at item 5"
+
+
+@pytest.mark.slow
+def test_a_killed_study_resumes_to_the_uninterrupted_result(study, tmp_path):
+    interrupt_and_resume(study, tmp_path, signal.SIGKILL)
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_finished_batches_and_stops_the_workers(study, tmp_path):
+    interrupt_and_resume(study, tmp_path, signal.SIGINT)
+
+
+class Counted:
+    """A batch function that records its calls and can stop the run after some."""
+
+    def __init__(self, stop_after: int | None = None, fail_item: int | None = None):
+        self.calls: list[range] = []
+        self.stop_after = stop_after
+        self.fail_item = fail_item
+
+    def __call__(self, items: range) -> dict[str, np.ndarray]:
+        if self.stop_after is not None and len(self.calls) == self.stop_after:
+            raise KeyboardInterrupt
+        self.calls.append(items)
+        if self.fail_item in items:
+            raise RuntimeError(f"solver blew up at item {self.fail_item}")
+        x = np.array([rng.random() for rng in item_rngs(5, items)])
+        status = np.array([2 if i % 10 == 3 else 0 for i in items])
+        return {
+            "x": x,
+            "x2": np.stack([x, 2 * x], axis=1),
+            "status": status,
+            "reason": ["singular law" if s else "" for s in status],
+        }
+
+
+def test_failing_items_carry_status_and_reason():
+    result = run_batched(Counted(), 25, batch_size=4, progress=False)
+    assert result["status"].dtype == np.int32
+    assert result["status"].tolist() == [2 if i % 10 == 3 else 0 for i in range(25)]
+    assert result["reason"][13] == "singular law" and result["reason"][14] == ""
+    assert result["x2"].shape == (25, 2)
+
+
+def test_status_and_reason_are_added_when_absent():
+    result = run_batched(lambda items: {"i": np.asarray(items)}, 5, progress=False)
+    assert result["status"].tolist() == [0] * 5
+    assert result["reason"].tolist() == [""] * 5
+
+
+def test_interrupted_run_resumes_without_recomputing(tmp_path):
+    store = ResultStore(tmp_path / "out.nc", fingerprint("study", 1))
+    first = Counted(stop_after=3)
+    with pytest.raises(KeyboardInterrupt):
+        run_batched(first, 30, store=store, batch_size=4, progress=False)
+    assert len(saved_batches(store.directory)) == 3
+    # Resume with another batch size: only the missing items are computed.
+    second = Counted()
+    result = run_batched(second, 30, store=store, batch_size=5, progress=False)
+    first_items = [i for items in first.calls for i in items]
+    second_items = [i for items in second.calls for i in items]
+    assert first_items == list(range(12)) and second_items == list(range(12, 30))
+    expected = run_batched(Counted(), 30, batch_size=30, progress=False)
+    for name in expected:
+        assert np.array_equal(result[name], expected[name]), name
+    # A finished study resumed again computes nothing.
+    third = Counted()
+    run_batched(third, 30, store=store, progress=False)
+    assert third.calls == []
+    store.finalize(lambda path: path.write_text("final"))
+    assert (tmp_path / "out.nc").read_text() == "final" and not store.directory.exists()
+
+
+def test_finalize_refuses_to_drop_the_only_copy(tmp_path):
+    store = ResultStore(tmp_path / "out.nc", fingerprint("x"))
+    run_batched(Counted(), 4, store=store, progress=False)
+    with pytest.raises(FileNotFoundError, match="only copy"):
+        store.finalize()
+    assert store.directory.exists()
+
+
+def test_other_inputs_are_refused_unless_restarting(tmp_path):
+    out = tmp_path / "sweep.nc"
+    with ResultStore(out, fingerprint({"turns": 60.0})) as store, pytest.raises(KeyboardInterrupt):
+        run_batched(Counted(stop_after=1), 10, store=store, batch_size=3, progress=False)
+    with pytest.raises(FingerprintMismatchError, match="other inputs.*--restart"):
+        run_batched(Counted(), 10, store=ResultStore(out, fingerprint({"turns": 61.0})))
+    with pytest.raises(FingerprintMismatchError, match="of 10 items, not 11"):
+        run_batched(Counted(), 11, store=ResultStore(out, fingerprint({"turns": 60.0})))
+    restarted = Counted()
+    store = ResultStore(out, fingerprint({"turns": 61.0}), restart=True)
+    run_batched(restarted, 10, store=store, batch_size=3, progress=False)
+    assert sorted(i for items in restarted.calls for i in items) == list(range(10))
+    store.close()
+
+
+def test_two_runs_cannot_share_a_store(tmp_path):
+    with ResultStore(tmp_path / "a.nc", "f") as store:
+        store.open(3)
+        with pytest.raises(StoreLockedError, match=f"pid {os.getpid()}"):
+            ResultStore(tmp_path / "a.nc", "f").open(3)
+    ResultStore(tmp_path / "a.nc", "f").open(3)  # released on close
+
+
+def test_a_failed_batch_is_reported_after_the_rest_and_retried(tmp_path):
+    store = ResultStore(tmp_path / "out.nc", fingerprint("failing"))
+    fn = Counted(fail_item=9)
+    with pytest.raises(BatchFailedError, match=r"1 of 5 batches failed \(items 8..11: Runt"):
+        run_batched(fn, 20, store=store, batch_size=4, progress=False)
+    assert len(fn.calls) == 5 and len(saved_batches(store.directory)) == 4
+    assert "solver blew up" in next(store.directory.glob("failed-*.txt")).read_text()
+    retry = Counted()
+    result = run_batched(retry, 20, store=store, batch_size=4, progress=False)
+    assert retry.calls == [range(8, 12)]
+    assert not list(store.directory.glob("failed-*.txt"))
+    assert np.array_equal(result["x"], run_batched(Counted(), 20, progress=False)["x"])
+
+
+def test_fill_keeps_a_failed_batch_as_failed_points():
+    result = run_batched(
+        Counted(fail_item=9),
+        20,
+        batch_size=4,
+        progress=False,
+        on_batch_error="fill",
+        failed_status=5,
+    )
+    failed = slice(8, 12)
+    assert np.all(np.isnan(result["x"][failed])) and result["x2"].shape == (20, 2)
+    assert np.all(result["status"][failed] == 5)
+    assert result["reason"][9] == "RuntimeError: solver blew up at item 9"
+    assert not np.isnan(result["x"][12])
+
+
+def test_a_crashed_worker_batch_fails_alone_in_processes(tmp_path):
+    import functools
+
+    store = ResultStore(tmp_path / "out.nc", fingerprint("crash"))
+    with ProcessExecutor(workers=2) as executor, pytest.raises(BatchFailedError) as info:
+        run_batched(
+            functools.partial(kills_worker, str(tmp_path), True),
+            24,
+            executor=executor,
+            store=store,
+            batch_size=4,
+            progress=False,
+        )
+    [(items, failure)] = info.value.failures
+    assert items == range(12, 16) and isinstance(failure, BatchFailure)
+    assert len(saved_batches(store.directory)) == 5
+
+
+def kills_worker(marker_dir: str, always: bool, items: range) -> dict[str, np.ndarray]:
+    """Kill this worker process when item 13 is in the batch (once, or every time)."""
+    marker = Path(marker_dir) / f"killed-{items.start}"
+    if 13 in items and (always or not marker.exists()):
+        marker.touch()
+        os.kill(os.getpid(), signal.SIGKILL)
+    return {"item": np.asarray(items)}
+
+
+def test_bad_results_are_named():
+    with pytest.raises(ValueError, match="'x' with shape \\(2,\\) for the 3 items 0..2"):
+        run_batched(lambda items: {"x": np.zeros(2)}, 3, batch_size=3, progress=False)
+    with pytest.raises(TypeError, match="object array"):
+        run_batched(lambda items: {"x": np.array([None] * len(items))}, 3, progress=False)
+
+
+def test_an_unreadable_batch_file_is_recomputed(tmp_path):
+    store = ResultStore(tmp_path / "out.nc", fingerprint("torn"))
+    run_batched(Counted(), 8, store=store, batch_size=4, progress=False)
+    store.close()
+    (store.directory / "items-000000004-000000008.npz").write_bytes(b"PK\x03\x04 torn")
+    again = Counted()
+    with pytest.warns(UserWarning, match="unreadable batch file"):
+        run_batched(again, 8, store=store, batch_size=4, progress=False)
+    assert again.calls == [range(4, 8)]
+
+
+def test_progress_bar_only_for_runs_over_a_second(capsys):
+    def slow(items):
+        time.sleep(0.3)
+        return {"i": np.asarray(items)}
+
+    run_batched(slow, 1, desc="quick")
+    assert "quick" not in capsys.readouterr().err
+    run_batched(slow, 4, batch_size=1, desc="sweep")
+    assert "sweep" in capsys.readouterr().err
+    run_batched(slow, 4, batch_size=1, desc="silent", progress=False)
+    assert "silent" not in capsys.readouterr().err
+
+
+@dataclasses.dataclass(frozen=True)
+class Params:
+    turns: float
+    model: str
+
+
+def test_fingerprint_tells_values_apart():
+    base = fingerprint(Params(60.0, "rigid"), np.arange(3.0), {"a": 1, "b": [1, 2]})
+    assert base == fingerprint(Params(60.0, "rigid"), np.arange(3.0), {"b": [1, 2], "a": 1})
+    for other in [
+        fingerprint(Params(60.0 + 1e-12, "rigid"), np.arange(3.0), {"a": 1, "b": [1, 2]}),
+        fingerprint(Params(60.0, "elastic"), np.arange(3.0), {"a": 1, "b": [1, 2]}),
+        fingerprint(Params(60.0, "rigid"), np.arange(3), {"a": 1, "b": [1, 2]}),
+        fingerprint(Params(60.0, "rigid"), np.arange(3.0), {"a": 1.0, "b": [1, 2]}),
+    ]:
+        assert other != base
+    with pytest.raises(TypeError, match="cannot fingerprint a object"):
+        fingerprint(object())
+    assert len(base) == 64
+
+
+def test_serial_executor_and_default_give_the_same(tmp_path):
+    a = run_batched(Counted(), 9, executor=SerialExecutor(), progress=False)
+    b = run_batched(Counted(), 9, progress=False)
+    assert all(np.array_equal(a[k], b[k]) for k in a)
