@@ -189,7 +189,6 @@ def test_a_batch_that_always_kills_its_worker_is_given_up_alone(tmp_path):
             assert np.array_equal(out[index]["item"], np.asarray(items))
 
 
-@pytest.mark.slow
 def test_dask_retries_a_batch_whose_worker_died(tmp_path, dask):
     import functools
 
