@@ -14,6 +14,7 @@ from tetherdeploy.core import feasibility
 from tetherdeploy.core.deployment_law import (
     PROGRAM_UNITS,
     LawParameters,
+    default_samples,
     law_arrays,
     law_batch,
 )
@@ -171,11 +172,15 @@ class Design:
             raise ValueError(f"t must lie in [0, {T:g}] s (the deployment)")
         p = law_parameters([self.scenario])
         scal = LawParameters(*(getattr(p, f)[0] for f in LawParameters.__dataclass_fields__))
-        G = gravity_integral_at(
-            t, self.t, self.programs["gravity_integral"], self.coefficients, scal.omega
-        )
         c = self.coefficients[(...,) + (None,) * t.ndim]
-        return law_arrays(scal, c, t, G)
+        return law_arrays(scal, c, t, self.gravity_integral_at(t))
+
+    def gravity_integral_at(self, t) -> np.ndarray:
+        """Return the gravity part ``G_g(t)`` of the length-law integral (dimensionless)."""
+        return gravity_integral_at(
+            np.asarray(t, dtype=float), self.t, self.programs["gravity_integral"],
+            self.coefficients, self.scenario.orbit.rate,
+        )
 
     def program(self, name: str):
         """Return the program ``name`` as a callable of time (s)."""
@@ -248,6 +253,18 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     )
 
 
+#: Designs computed together inside :func:`design_batch`. Enough to amortise the
+#: per-call overhead of NumPy, few enough that the (designs x samples x quadrature
+#: nodes) temporaries stay in the CPU cache: one block of 64 designs costs about twice
+#: as much per design as blocks of 16. Every design is computed on its own row, so the
+#: block size does not change a single bit of the results.
+BATCH_BLOCK = 16
+
+
+def _block(p: LawParameters, sl: slice) -> LawParameters:
+    return LawParameters(*(getattr(p, f)[sl] for f in LawParameters.__dataclass_fields__))
+
+
 def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None) -> dict:
     """Design many scenarios at once (vectorised), never raising for one bad point.
 
@@ -261,14 +278,22 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None) -
         ``reason`` (str, empty when feasible).
     """
     p = law_parameters(scenarios)
-    t_sing = [singular_time(s) for s in scenarios]
-    singular = np.array([ts is not None for ts in t_sing])
+    # One sample count for the whole batch, as if it were computed in one block.
+    samples = samples or default_samples(p)
+    coeffs = closed_form_coefficients(
+        p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega
+    )
+    t_sing = [spin_zero_crossing(coeffs[:, i], float(p.omega[i]), float(p.duration[i]))
+              for i in range(len(scenarios))]
+    singular = np.array([ts is not None for ts in t_sing], dtype=bool)
     with np.errstate(all="ignore"):
-        out = law_batch(p, samples)
+        blocks = [law_batch(_block(p, slice(i, i + BATCH_BLOCK)), samples)
+                  for i in range(0, len(scenarios), BATCH_BLOCK)]
+    out = {k: np.concatenate([b[k] for b in blocks], axis=1 if k == "coefficients" else 0)
+           for k in blocks[0]}
     for k, v in list(out.items()):
-        if isinstance(v, np.ndarray) and v.dtype.kind == "f" and k != "t":
-            if v.shape[0] == len(scenarios):
-                v[singular] = np.nan
+        if v.dtype.kind == "f" and k not in ("t", "coefficients"):
+            v[singular] = np.nan
     m = feasibility.margins(out, limit_arrays(scenarios), singular)
     margin, binding = feasibility.overall_margin(m)
     for k, v in m.items():
@@ -279,13 +304,13 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None) -
     status = np.where(singular, Status.SINGULAR, np.where(margin >= 0, Status.OK,
                                                           Status.INFEASIBLE))
     out["status"] = status.astype(int)
+    scalar_keys = [k for k, v in out.items() if v.ndim == 1 and v.dtype.kind == "f"]
     reasons = []
     for i, s in enumerate(scenarios):
         if singular[i]:
             reasons.append(singular_message(s, t_sing[i]))
         else:
-            scal = {k: float(v[i]) for k, v in out.items()
-                    if isinstance(v, np.ndarray) and v.ndim == 1 and v.dtype.kind == "f"}
+            scal = {k: float(out[k][i]) for k in scalar_keys}
             reasons.append("; ".join(_violations(s, scal)))
     out["reason"] = np.array(reasons, dtype=object)
     return out
