@@ -14,8 +14,24 @@ from tetherdeploy.errors import (
 from tetherdeploy.inverse_design import SolveResult, solve_for
 from tetherdeploy.permissible import RangeResult, permissible_ranges
 from tetherdeploy.scenario import Scenario, valid_keys
+from tetherdeploy.simulate import (
+    LENGTH_TOLERANCE,
+    MODELS,
+    SIMULATION_SUMMARY_UNITS,
+    SPIN_RATE_TOLERANCE,
+    Trajectory,
+    check_t_end,
+    simulate,
+)
 
 __all__ = [
+    "LENGTH_TOLERANCE",
+    "MODELS",
+    "SIMULATION_SUMMARY_UNITS",
+    "SPIN_RATE_TOLERANCE",
+    "Trajectory",
+    "check_t_end",
+    "simulate",
     "SUMMARY_UNITS",
     "RangeResult",
     "SolveResult",

@@ -1,0 +1,341 @@
+"""simulate(): the reel program flown in every model, against the design and physics.
+
+Each check states its tolerance in physical units. The elastic cable of the baseline
+is stiff (axial frequency about 114 rad/s); the runs are compiled (Numba, cached to
+disk), so most take tens of milliseconds once compiled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from tetherdeploy import (
+    LENGTH_TOLERANCE,
+    MODELS,
+    SIMULATION_SUMMARY_UNITS,
+    Scenario,
+    ScenarioError,
+    Trajectory,
+    design,
+    simulate,
+    solve_for,
+)
+from tetherdeploy.cli import main
+
+BASE = Scenario.default()
+T_F = BASE.deployment.duration
+OMEGA = BASE.orbit.rate
+PERTURBED = BASE.with_overrides({"initial_errors.roll": 0.01, "initial_errors.spin_rate": 0.05})
+
+#: Keys the issue requires in ``simulate --json``.
+REQUIRED_KEYS = {
+    "final_length_mean", "final_length_amplitude", "spin_rate_mean", "spin_rate_ripple",
+    "tension_ripple", "pitch_error_at_end", "max_length_deviation", "slack_events",
+    "min_clearance", "min_clearance_time",
+}
+
+
+@pytest.fixture(scope="module")
+def baseline_design():
+    return design(BASE)
+
+
+@pytest.fixture(scope="module")
+def runs(baseline_design):
+    """The nominal 100-s run of every model (compensated)."""
+    return {name: simulate(BASE, name, design=baseline_design) for name in MODELS}
+
+
+# ---------------------------------------------------------------------------------
+# The design is reproduced
+# ---------------------------------------------------------------------------------
+def test_rigid_reproduces_the_designed_pitch_and_stays_in_plane(runs):
+    r = runs["rigid"]
+    s = r.summary()
+    assert abs(s["pitch_error_at_end"]) < 1e-6  # rad, at T_F against 2 pi n
+    dep = r.deployment
+    assert np.max(np.abs(r.pitch[dep] - r.design_programs["pitch"][dep])) < 1e-6  # rad
+    assert np.max(np.abs(r.spin_rate[dep] - r.design_programs["spin_rate"][dep])) < 1e-8
+    np.testing.assert_array_equal(r.roll, 0.0)  # in-plane initial state stays in plane
+    np.testing.assert_array_equal(r.z, 0.0)
+    # The constraint force is the design's tension (SPEC.md item 3).
+    np.testing.assert_allclose(r.tension[dep], r.design_programs["tension"][dep], rtol=1e-8)
+
+
+def test_compensated_elastic_follows_the_design(runs):
+    for name in ("elastic", "cartesian"):
+        r = runs[name]
+        s = r.summary()
+        assert s["max_length_deviation"] < LENGTH_TOLERANCE  # 1 mm, the requirement
+        assert s["max_length_deviation"] < 1e-8  # m: what the model achieves
+        assert abs(s["final_length_error"]) < LENGTH_TOLERANCE
+        assert s["final_length_amplitude"] < LENGTH_TOLERANCE  # axial oscillation
+        assert s["final_length_amplitude"] < 1e-7  # m: only the gravity-gradient ripple
+        assert s["slack_events"] == 0 and s["status"] == 0
+        assert abs(s["pitch_error_at_end"]) < 1e-6
+        assert s["follows_design"] and s["misses"] == []
+        assert REQUIRED_KEYS <= set(s)
+
+
+def test_uncompensated_reel_shows_the_error_it_causes(baseline_design):
+    r = simulate(BASE, "elastic", compensate=False, design=baseline_design)
+    s = r.summary()
+    assert r.compensated is False
+    # Paying out l = L leaves the cable unstretched at push-off: it bounces and goes slack.
+    assert abs(s["final_length_error"]) > 10 * LENGTH_TOLERANCE
+    assert s["final_length_amplitude"] > 10 * LENGTH_TOLERANCE
+    assert s["max_length_deviation"] > 10 * LENGTH_TOLERANCE
+    assert not s["follows_design"]
+    text = " ".join(s["misses"])
+    assert "final length" in text and "oscillates" in text and "slack" in text
+    assert any("uncompensated" in n for n in s["notes"])
+
+
+def test_elastic_and_cartesian_agree():
+    e = simulate(PERTURBED, "elastic")
+    c = simulate(PERTURBED, "cartesian")
+    se, sc = e.summary(), c.summary()
+    assert abs(se["final_length_mean"] / sc["final_length_mean"] - 1) < 1e-6
+    assert np.max(np.abs(e.length - c.length)) < 1e-6  # m, throughout
+    assert np.max(np.abs(e.pitch - c.pitch)) < 1e-6  # rad
+    assert np.max(np.abs(e.roll - c.roll)) < 1e-8  # rad
+    assert np.max(np.abs(e.tension - c.tension)) < 1e-3  # N (of up to 4.6 kN)
+
+
+def test_stiff_cable_tends_to_the_rigid_model():
+    """Perturbed runs: the elastic-rigid difference falls as 1 / EF."""
+    t_end = T_F
+    rigid = simulate(PERTURBED, "rigid", t_end, samples=4001)
+    gaps = []
+    for stiffness in (2.6e5, 2.6e6, 2.6e7):
+        s = PERTURBED.with_overrides({"tether.axial_stiffness": stiffness})
+        e = simulate(s, "elastic", t_end, samples=4001)
+        gaps.append(max(np.max(np.abs(e.pitch - rigid.pitch)),
+                        np.max(np.abs(e.length - rigid.length)),
+                        np.max(np.abs(e.roll - rigid.roll))))
+    assert gaps[0] / gaps[1] > 8 and gaps[1] / gaps[2] > 8
+    assert gaps[2] < 1e-3  # rad or m
+
+
+# ---------------------------------------------------------------------------------
+# Invariants and convergence
+# ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_angular_momentum_is_conserved_without_gravity(name):
+    s = PERTURBED.with_overrides({"orbit.mu": 0.0})
+    r = simulate(s, name)
+    K = r.angular_momentum()
+    assert r.status == 0
+    assert np.max(np.abs(K / K[0] - 1)) < 1e-7  # relative, over deployment and after
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_jacobi_integral_is_conserved_in_the_free_phase(name):
+    r = simulate(PERTURBED, name)
+    J = r.jacobi_integral()[r.free_phase]
+    assert np.ptp(J) / abs(np.mean(J)) < 1e-9  # relative
+
+
+def test_solutions_converge_as_tolerances_tighten():
+    reference = simulate(PERTURBED, "elastic", 60.0, rtol=1e-13, atol=1e-13)
+    errors = []
+    for tol in (1e-6, 1e-8, 1e-10):
+        r = simulate(PERTURBED, "elastic", 60.0, rtol=tol, atol=tol)
+        errors.append(np.max(np.abs(r.length - reference.length)))
+    assert errors[0] > 10 * errors[1] and errors[1] > 5 * errors[2]
+    assert errors[2] < 1e-7  # m at the default tolerances
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_roll_perturbation_gives_bounded_roll(name):
+    r = simulate(BASE.with_overrides({"initial_errors.roll": 0.01}), name)
+    s = r.summary()
+    # The spin plane is tilted by the initial roll and stays tilted: |phi| <= 0.01 rad.
+    assert s["max_roll"] < 0.0101
+    assert np.max(np.abs(r.roll[r.free_phase])) > 0.009
+    assert s["follows_design"]
+
+
+# ---------------------------------------------------------------------------------
+# The paper's post-deployment figures
+# ---------------------------------------------------------------------------------
+def test_spin_ripple_at_twice_the_spin_frequency(runs):
+    """Fig. 12: theta' ripples at 2 wF with amplitude 3 omega^2 / (4 wF)."""
+    wF = BASE.deployment.final_spin_rate
+    for name, r in runs.items():
+        s = r.summary()
+        assert s["spin_ripple_frequency"] == pytest.approx(2 * wF, rel=1e-3), name
+        assert s["spin_rate_ripple"] == pytest.approx(0.75 * OMEGA**2 / wF, rel=0.01), name
+
+
+def test_tension_ripple_is_about_two_tenths_of_a_millinewton(runs):
+    """The paper: about 0.0002 N. Closed form for L >> and wF >> omega: 3 m* L omega^2."""
+    s = runs["rigid"].summary()
+    L = s["final_length_mean"]
+    assert s["tension_ripple"] == pytest.approx(3 * 5.0 * L * OMEGA**2, rel=0.01)
+    for r in runs.values():
+        assert 1.5e-4 < r.summary()["tension_ripple"] < 3.5e-4  # N, "about 0.0002 N"
+
+
+def test_sixteen_metre_deployment_from_inverse_design():
+    """Fig. 13: L0 for L_F = 16 m by inverse design; the simulation ends at 16 m."""
+    solved = solve_for(BASE, "deployment.initial_length", "final_length", 16.0)
+    assert solved.value == pytest.approx(4.1304, abs=5e-3)  # the paper's interpolation
+    for name in ("elastic", "cartesian"):
+        s = simulate(solved.scenario, name).summary()
+        assert abs(s["final_length_mean"] - 16.0) < 1e-6  # m
+        assert s["final_length_amplitude"] < 1e-6
+        assert s["follows_design"]
+
+
+# ---------------------------------------------------------------------------------
+# Physics is reported, not raised
+# ---------------------------------------------------------------------------------
+def test_slack_and_collapse_are_reported_not_raised():
+    s = BASE.with_overrides({"initial_errors.length_rate": -30.0})
+    r = simulate(s, "elastic", 60.0)
+    summary = r.summary()
+    assert summary["slack_events"] > 0 and math.isfinite(summary["first_slack_time"])
+    assert not summary["follows_design"]
+    assert any("slack" in m for m in summary["misses"])
+
+
+def test_roll_through_the_pole_is_reported():
+    """A tumble over the orbit normal: singular for the spherical models, not for
+    cartesian; every model returns a summary."""
+    s = BASE.with_overrides({"initial_errors.roll_rate": 15.0,
+                             "initial_errors.spin_rate": -15.0})
+    for name in MODELS:
+        summary = simulate(s, name, 55.0).summary()
+        assert isinstance(summary["message"], str)
+        assert not summary["follows_design"]
+        if name != "cartesian":
+            assert summary["status"] != 0 or any("singular" in n for n in summary["notes"])
+
+
+def test_in_plane_push_sweeps_the_spacecraft():
+    """Pushed along the velocity, the spinning tether passes over the spacecraft;
+    pushed along the spin axis, it never comes back."""
+    along = simulate(BASE, "elastic", 60.0, separation_direction=(0, 1, 0)).summary()
+    normal = simulate(BASE, "elastic", 60.0).summary()
+    assert along["min_clearance"] < 0.05 and along["min_clearance_time"] < 5.0
+    assert normal["min_clearance"] == pytest.approx(0.2 * 60.0, rel=1e-3)
+    assert any("never turns back" in n for n in normal["notes"])
+
+
+# ---------------------------------------------------------------------------------
+# Bad inputs: one-line ScenarioError naming the parameter
+# ---------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"model": "spring"}, r"model = 'spring' is not allowed: expected one of rigid"),
+        ({"t_end": 10.0}, r"t_end = 10.0 is not allowed: .*>= deployment.duration = 50"),
+        ({"t_end": "soon"}, r"t_end = 'soon' is not allowed"),
+        ({"t_end": math.nan}, r"t_end = nan is not allowed"),
+        ({"t_end": math.inf}, r"t_end = inf is not allowed"),
+        ({"t_end": True}, r"t_end = True is not allowed"),
+        ({"damping": -1.0}, r"damping = -1.0 is not allowed"),
+        ({"rtol": 0.0}, r"rtol = 0.0 is not allowed"),
+        ({"samples": 50}, r"samples = 50 is not allowed: expected an integer >= "),
+        ({"separation_direction": (0, 0, 0)}, r"separation_direction"),
+    ],
+)
+def test_bad_input_raises_a_one_line_scenario_error(kwargs, match):
+    kwargs = dict(kwargs)
+    model = kwargs.pop("model", "elastic")
+    with pytest.raises(ScenarioError, match=match) as info:
+        simulate(BASE, model, **kwargs)
+    assert "\n" not in str(info.value)
+
+
+def test_non_finite_perturbations_are_refused():
+    with pytest.raises(ScenarioError, match=r"initial_errors.roll = nan"):
+        BASE.with_overrides({"initial_errors.roll": "nan"})
+    # Even a scenario built around the validation is refused by simulate.
+    errors = dataclasses.replace(BASE.initial_errors)
+    object.__setattr__(errors, "spin_rate", math.inf)
+    bad = dataclasses.replace(BASE, initial_errors=errors)
+    with pytest.raises(ScenarioError, match=r"initial_errors.spin_rate = inf"):
+        simulate(bad)
+
+
+def test_design_of_another_scenario_is_refused(baseline_design):
+    other = BASE.with_overrides({"deployment.turns": 75})
+    with pytest.raises(ScenarioError, match="another scenario"):
+        simulate(other, design=baseline_design)
+
+
+# ---------------------------------------------------------------------------------
+# Outputs: summary, netCDF, CLI, figures
+# ---------------------------------------------------------------------------------
+def test_trajectory_is_frozen_and_exposes_its_variables(runs):
+    r = runs["elastic"]
+    assert isinstance(r, Trajectory)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.model = "rigid"
+    assert r.length is r.variables["length"]
+    assert r.time[0] == 0.0 and r.time[-1] == 2 * T_F and T_F in r.time
+    assert set(r.states) == set(MODELS["elastic"].state_names)
+    assert set(SIMULATION_SUMMARY_UNITS) <= set(r.summary())
+
+
+def test_to_xarray_round_trips_through_netcdf(runs, tmp_path):
+    xr = pytest.importorskip("xarray")
+    path = tmp_path / "run.nc"
+    runs["cartesian"].to_xarray().to_netcdf(path, engine="h5netcdf")
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        np.testing.assert_array_equal(ds["length"].values, runs["cartesian"].length)
+        assert ds["tension"].attrs["units"] == "N"
+        assert ds["state_x"].attrs["units"] == "m"
+        assert ds.attrs["model"] == "cartesian"
+        assert ds.attrs["slack_events"] == 0
+        assert "[tether]" in ds.attrs["scenario"]
+
+
+def test_cli_simulate_json_and_exit_codes(capsys, tmp_path):
+    out = tmp_path / "sim.nc"
+    assert main(["simulate", "--json", "--t-end", "60", "--out", str(out)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert REQUIRED_KEYS <= set(s) and s["follows_design"] and out.exists()
+    assert main(["simulate", "--no-compensate", "--t-end", "60"]) == 1
+    text = capsys.readouterr().out
+    assert "MISSES THE DESIGN" in text and "slack" in text
+    assert main(["simulate", "--model", "rigid", "--t-end", "50"]) == 0
+    assert "FOLLOWS THE DESIGN" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--t-end", "10"],
+        ["simulate", "--t-end", "abc"],
+        ["simulate", "--model", "spring"],
+        ["simulate", "--set", "initial_errors.roll=inf"],
+    ],
+)
+def test_cli_simulate_bad_input_exits_2_with_one_line(argv, capsys):
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse usage errors
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and "error" in err
+
+
+def test_figures_render_headless(runs):
+    from tetherdeploy.plotting_dynamics import plot_spin_ripple, plot_trajectory_3d
+
+    fig = plot_spin_ripple(runs["elastic"])
+    assert fig.axes and "ripple" in fig.axes[0].get_title()
+    fig3 = plot_trajectory_3d(runs["elastic"])
+    assert fig3.axes[0].name == "3d"
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
