@@ -13,6 +13,8 @@ from tetherdeploy.errors import (
 )
 from tetherdeploy.inverse_design import SolveResult, solve_for
 from tetherdeploy.permissible import RangeResult, permissible_ranges
+from tetherdeploy.region import region_map
+from tetherdeploy.report import write_report
 from tetherdeploy.scenario import Scenario, valid_keys
 from tetherdeploy.simulate import (
     LENGTH_TOLERANCE,
@@ -23,6 +25,7 @@ from tetherdeploy.simulate import (
     check_t_end,
     simulate,
 )
+from tetherdeploy.sweeps import open_sweep, sweep
 
 __all__ = [
     "LENGTH_TOLERANCE",
@@ -45,6 +48,10 @@ __all__ = [
     "design",
     "design_batch",
     "permissible_ranges",
+    "open_sweep",
+    "region_map",
+    "sweep",
+    "write_report",
     "solve_for",
     "valid_keys",
 ]

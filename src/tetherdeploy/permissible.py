@@ -7,9 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from tetherdeploy.core.feasibility import CONSTRAINTS
-from tetherdeploy.design import design_batch
 from tetherdeploy.errors import ScenarioError
+from tetherdeploy.region import margins
 from tetherdeploy.scenario import Scenario, key_unit, parse_number
 
 
@@ -50,9 +49,8 @@ class RangeResult:
 
 def margin_at(scenario: Scenario, key: str, values) -> tuple[np.ndarray, list]:
     """Return the overall feasibility margin and the binding constraint at ``values``."""
-    scenarios = [scenario.with_overrides({key: float(v)}) for v in np.atleast_1d(values)]
-    out = design_batch(scenarios)
-    return out["margin"], [CONSTRAINTS[i] for i in out["binding"]]
+    ds = margins(scenario, {key: np.atleast_1d(np.asarray(values, dtype=float))})
+    return ds["margin"].values, [str(b) for b in ds["binding"].values]
 
 
 def permissible_ranges(

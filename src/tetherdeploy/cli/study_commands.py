@@ -1,0 +1,213 @@
+"""Subcommands of the studies: sweep, figures, report."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from tetherdeploy.cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_INFEASIBLE,
+    EXIT_OK,
+    add_scenario_options,
+    load_scenario,
+)
+from tetherdeploy.errors import ScenarioError
+
+#: Exit code after Ctrl-C (128 + SIGINT), as the shell reports it.
+EXIT_INTERRUPTED = 130
+
+
+def add_executor_options(p: argparse.ArgumentParser,
+                         default: str = "local processes, one per core") -> None:
+    """Add ``--workers N | --serial | --scheduler tcp://HOST:PORT | --dask-workers N``."""
+    g = p.add_argument_group(f"execution (default: {default})")
+    x = g.add_mutually_exclusive_group()
+    x.add_argument("--workers", type=int, metavar="N", help="local worker processes")
+    x.add_argument("--serial", action="store_true", help="run in this process only")
+    x.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run on an existing Dask cluster")
+    x.add_argument("--dask-workers", type=int, metavar="N",
+                   help="start a local Dask cluster with N workers")
+    g.add_argument("--batch-size", type=int, metavar="N",
+                   help="points per batch (default: several batches per worker)")
+
+
+def make_executor_from(args: argparse.Namespace):
+    """Return the executor chosen by the options of :func:`add_executor_options`."""
+    from tetherdeploy.executors import make_executor
+
+    for name in ("workers", "dask_workers", "batch_size"):
+        value = getattr(args, name, None)
+        if value is not None and value < 1:
+            flag = "--" + name.replace("_", "-")
+            raise ScenarioError(f"{flag} {value} is not allowed: expected an integer >= 1")
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise ScenarioError("--scheduler '' is not allowed: expected tcp://HOST:PORT")
+    if args.serial:
+        return make_executor("serial")
+    if args.scheduler or args.dask_workers:
+        try:
+            return make_executor("dask", scheduler=args.scheduler,
+                                 dask_workers=args.dask_workers)
+        except OSError as exc:  # no scheduler at that address, or it timed out
+            raise ScenarioError(f"--scheduler {args.scheduler}: cannot connect ({exc})") \
+                from None
+    return make_executor("processes", workers=args.workers)
+
+
+def _command_line() -> str:
+    return "tetherdeploy " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from tetherdeploy.resumable import (
+        BatchFailedError,
+        FingerprintMismatchError,
+        StoreLockedError,
+    )
+    from tetherdeploy.sweeps import Grid, parse_param, sweep
+
+    scenario = load_scenario(args)
+    grid: dict = {}
+    for text in args.param:
+        key, values = parse_param(text)
+        if key in grid:
+            raise ScenarioError(f"--param {key} is given twice: give each key once")
+        grid[key] = values
+    g = Grid.build(scenario, grid)  # bad grids fail before any worker starts
+    out = Path(args.out)
+    if out.suffix.lower() not in (".nc", ".nc4", ".h5", ".netcdf"):
+        raise ScenarioError(f"--out {args.out!r} is not allowed: expected a netCDF file "
+                            "name ending in .nc")
+    if out.parent and not out.parent.exists():
+        raise ScenarioError(f"--out {args.out!r}: folder {str(out.parent)!r} does not exist")
+    time_samples = None if args.time_samples == 0 else args.time_samples
+    start = time.perf_counter()
+    executor = make_executor_from(args)
+    try:
+        ds = sweep(scenario, grid, simulate=args.simulate, executor=executor, out=out,
+                   restart=args.restart, batch_size=args.batch_size,
+                   time_samples=time_samples, programs=not args.no_programs,
+                   progress=not args.quiet)
+    except KeyboardInterrupt:
+        partial = out.with_name(out.name + ".partial")
+        sys.stderr.write(
+            f"tetherdeploy sweep: interrupted; the finished points are kept in {partial}/."
+            f" Run the same command again to resume: {_command_line()}\n")
+        return EXIT_INTERRUPTED
+    except (FingerprintMismatchError, StoreLockedError, BatchFailedError) as exc:
+        sys.stderr.write(f"tetherdeploy sweep: error: {' '.join(str(exc).split())}\n")
+        return EXIT_BAD_INPUT
+    finally:
+        executor.close()
+    elapsed = time.perf_counter() - start
+    status = ds["status"].values.ravel()
+    feasible = int(ds["feasible"].values.sum())
+    counts = {}
+    from tetherdeploy.errors import Status
+
+    for s in Status:
+        n = int((status == int(s)).sum())
+        if n:
+            counts[s.name.lower()] = n
+    shape = " x ".join(f"{k} ({n})" for k, n in zip(g.keys, g.shape, strict=True))
+    print(f"swept {shape}: {g.size} points in {elapsed:.2f} s; {feasible} feasible; "
+          + ", ".join(f"{k}: {n}" for k, n in counts.items()))
+    print(f"wrote {out}")
+    return EXIT_OK if feasible else EXIT_INFEASIBLE
+
+
+def _cmd_figures(args: argparse.Namespace) -> int:
+    from tetherdeploy.paper_figures import write_figures
+
+    scenario = load_scenario(args)
+    start = time.perf_counter()
+    chosen = args.serial or args.workers or args.scheduler or args.dask_workers
+    # The figures' sweeps are small (56 points): serial unless an executor is asked for.
+    executor = make_executor_from(args) if chosen else None
+    try:
+        res = write_figures(args.out, scenario, executor=executor, model=args.model,
+                            formats=tuple(args.format), progress=not args.quiet)
+    finally:
+        if executor is not None:
+            executor.close()
+    figures = sorted({p.stem.split("_")[0] for p in res.paths if p.stem.startswith("fig")})
+    print(f"wrote {len(res.paths)} files ({', '.join(figures)}) to {args.out} in "
+          f"{time.perf_counter() - start:.1f} s")
+    print(Path(args.out, "comparison.md").read_text(), end="")
+    for number, why in res.missing.items():
+        print(f"Fig. {number} not drawn: {why}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from tetherdeploy.design import design
+    from tetherdeploy.report import write_report
+
+    scenario = load_scenario(args)
+    d = design(scenario)
+    traj = None
+    if args.simulate:
+        from tetherdeploy.simulate import simulate
+
+        traj = simulate(scenario, model=args.simulate)
+    page = write_report(scenario, args.out, design=d, trajectory=traj)
+    print(f"wrote {page} and {page.with_suffix('.md')}")
+    return EXIT_OK if d.feasible else EXIT_INFEASIBLE
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the study subcommands."""
+    p = sub.add_parser(
+        "sweep", help="design (and simulate) every point of a parameter grid, to netCDF",
+        description="Design every point of a grid over one or more scenario keys and write "
+        "an xarray/netCDF dataset. Resumable: run the same command again after an "
+        "interruption to continue.")
+    p.add_argument("--param", action="append", required=True, metavar="SECTION.KEY=SPEC",
+                   help="a swept key with A:B:N (linear), log:A:B:N or a,b,c; repeatable, "
+                   "e.g. --param deployment.turns=45:90:46")
+    p.add_argument("--simulate", metavar="MODEL", help="also simulate every point with MODEL")
+    p.add_argument("--out", required=True, metavar="FILE.nc", help="netCDF file to write")
+    p.add_argument("--restart", action="store_true",
+                   help="discard partial results of another study at --out")
+    p.add_argument("--time-samples", type=int, default=201, metavar="N",
+                   help="samples kept of each program (default 201; 0: all computed)")
+    p.add_argument("--no-programs", action="store_true",
+                   help="store only the per-point diagnostics")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_scenario_options(p)
+    add_executor_options(p)
+    p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("figures", help="write Figs. 2-13 of the paper (PNG and PDF)")
+    p.add_argument("--out", default="tetherdeploy-figures", metavar="DIR",
+                   help="output folder (default ./tetherdeploy-figures)")
+    p.add_argument("--model", default="elastic", help="dynamics model of Figs. 12-13")
+    p.add_argument("--format", action="append", default=None, metavar="EXT",
+                   help="file type, repeatable (default png and pdf)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_scenario_options(p)
+    add_executor_options(p, default="serial")
+    p.set_defaults(func=_cmd_figures_defaults)
+
+    p = sub.add_parser("report", help="write an HTML (and Markdown) report of a design")
+    p.add_argument("--out", default="tetherdeploy-report", metavar="DIR",
+                   help="output folder (default ./tetherdeploy-report)")
+    p.add_argument("--simulate", metavar="MODEL",
+                   help="add a simulation with MODEL (spin ripple, trajectory)")
+    add_scenario_options(p)
+    p.set_defaults(func=_cmd_report)
+
+
+def _cmd_figures_defaults(args: argparse.Namespace) -> int:
+    if args.format is None:
+        args.format = ["png", "pdf"]
+    bad = [f for f in args.format if f.lower() not in ("png", "pdf", "svg", "eps", "ps")]
+    if bad:
+        raise ScenarioError(f"--format {bad[0]!r} is not allowed: choose png, pdf, svg, eps "
+                            "or ps")
+    return _cmd_figures(args)
