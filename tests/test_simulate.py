@@ -285,6 +285,17 @@ def test_trajectory_is_frozen_and_exposes_its_variables(runs):
     assert set(SIMULATION_SUMMARY_UNITS) <= set(r.summary())
 
 
+def test_design_programs_match_the_closed_form(runs, baseline_design):
+    r = runs["elastic"]
+    dep = r.deployment
+    exact = baseline_design.evaluate(r.time[dep])
+    tolerances = {"length": 1e-12, "length_rate": 1e-10, "pitch": 1e-11,
+                  "spin_rate": 1e-10, "tension": 1e-7, "reel_length": 1e-12}
+    for key, tol in tolerances.items():
+        assert np.max(np.abs(r.design_programs[key][dep] - exact[key])) < tol, key
+        assert np.all(np.isnan(r.design_programs[key][~dep]))
+
+
 def test_to_xarray_round_trips_through_netcdf(runs, tmp_path):
     xr = pytest.importorskip("xarray")
     path = tmp_path / "run.nc"

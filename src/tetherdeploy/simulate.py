@@ -549,6 +549,34 @@ def _sample_times(scenario: Scenario, spec: Model, d: Design, t_end: float,
     ])
 
 
+def _design_programs_at(d: Design, t: np.ndarray, dep: np.ndarray, m_star: float) -> dict:
+    """Return the design's programs of :data:`_DESIGN_COMPARED` at ``t`` (NaN after T_F).
+
+    Interpolated (quintic Hermite) from the design's samples and their closed-form
+    derivatives rather than re-evaluated in closed form: within 1e-12 m on the length,
+    1e-10 rad/s on the spin rate and 1e-7 N on the tension, at a tenth of the cost.
+    """
+    P = d.programs
+    table, grid = build_table(d.t, [
+        (P["length"], P["length_rate"], P["length_accel"]),
+        (P["pitch"], P["spin_rate"], P["spin_accel"]),
+        (P["reel_length"], P["reel_speed"], P["reel_accel"]),
+    ])
+    inside = t[dep]
+    L, Ld, Ldd = programs_at(table, grid, 0, inside)
+    th, thd, _ = programs_at(table, grid, 6, inside)
+    reel = programs_at(table, grid, 12, inside)[0]
+    omega = d.scenario.orbit.rate
+    # SPEC.md, the feedforward law, item 3 (the paper's (20) in the plane).
+    T = m_star * (-Ldd + L * ((omega + thd) ** 2 + 3 * omega**2 * np.cos(th) ** 2 - omega**2))
+    out = {}
+    for k, values in zip(_DESIGN_COMPARED, (L, Ld, th, thd, T, reel), strict=True):
+        a = np.full(t.size, np.nan)
+        a[dep] = values
+        out[k] = a
+    return out
+
+
 def _integrate_legs(spec: Model, y0, t_eval, T_F, params, table, rtol, atol, max_steps):
     """Integrate the deployment and the free phase as two legs, restarting at ``T_F``.
 
@@ -720,12 +748,7 @@ def simulate(
         variables["clearance"] = segment_distance(np.zeros(3), lower, upper)
 
     dep = t_eval <= T_F
-    ev = d.evaluate(t_eval[dep])
-    design_programs = {}
-    for k in _DESIGN_COMPARED:
-        a = np.full(t_eval.size, np.nan)
-        a[dep] = ev[k]
-        design_programs[k] = a
+    design_programs = _design_programs_at(d, t_eval, dep, m_star)
 
     return Trajectory(
         scenario=scenario,

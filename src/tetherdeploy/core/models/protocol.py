@@ -7,7 +7,7 @@ and the conversion of its states to the common spherical view (length, pitch, ro
 their rates) so that every model can be compared with every other and with the design.
 
 Every model reads the same ``params`` vector (layout below) and a ``table`` holding
-one tabulated *command* program, its rate and acceleration, in columns 0, 1, 2 (see
+one tabulated *command* program (its value, rate and acceleration), in columns 0 to 5 (see
 :mod:`tetherdeploy.core.models.reel_table`): the prescribed distance ``L(t)`` for the
 rigid model, the unstretched cable length ``l(t)`` paid out by the reel for the
 elastic ones.

@@ -3,10 +3,12 @@
 The design samples its programs on a uniform grid over ``[0, T_F]`` with their first
 and second time derivatives in closed form (no finite differences). A model's
 right-hand side needs the program and its derivatives at arbitrary times inside the
-integrator's stages, so the samples go into a ``table`` of shape ``(N, 3 k)`` (value,
-first and second derivative of each of ``k`` programs, one row per grid node), and
-:func:`program_at` evaluates the quintic Hermite interpolant that matches all three at
-both ends of the grid interval. Its error is ``O(h^6)`` in the value, ``O(h^5)`` in the
+integrator's stages, so :func:`build_table` turns the samples into the quintic Hermite
+interpolant that matches value, first and second derivative at both ends of every
+grid interval, stored as its six power-basis coefficients in the local variable
+``s = (t - t_i) / h`` (one row per interval, six columns per program), and
+:func:`program_at` evaluates it by Horner's rule: about fifteen multiplications, a
+small part of a right-hand side. Its error is ``O(h^6)`` in the value, ``O(h^5)`` in the
 first and ``O(h^4)`` in the second derivative, and the interpolant is twice
 continuously differentiable, so the integrator sees a smooth input.
 
@@ -44,8 +46,10 @@ def build_table(t: np.ndarray, programs: list[tuple[np.ndarray, np.ndarray, np.n
 
     Returns
     -------
-    table : ndarray, shape (N, 3 k)
-        Columns ``3 j, 3 j + 1, 3 j + 2``: value and derivatives of program ``j``.
+    table : ndarray, shape (N, 6 k)
+        Row ``i < N - 1``, columns ``6 j .. 6 j + 5``: coefficients ``c0 .. c5`` of
+        program ``j`` on ``[t_i, t_i+1]`` in powers of ``s = (t - t_i) / h``; the last
+        row holds the last value (``c0``) with zero slope and curvature.
     grid : ndarray, shape (3,)
         ``t_first`` (s), ``h`` (s), ``N``: to be copied into the model's ``params``.
 
@@ -60,29 +64,42 @@ def build_table(t: np.ndarray, programs: list[tuple[np.ndarray, np.ndarray, np.n
     h = (t[-1] - t[0]) / (t.size - 1)
     if not h > 0 or np.max(np.abs(np.diff(t) - h)) > 1e-9 * h:
         raise ValueError("t must be a uniform, increasing grid")
-    columns = []
+    blocks = []
     for j, triple in enumerate(programs):
         if len(triple) != 3:
             raise ValueError(f"program {j} must be (value, rate, acceleration)")
-        for a in triple:
-            a = np.asarray(a, dtype=float)
+        arrays = [np.asarray(a, dtype=float) for a in triple]
+        for a in arrays:
             if a.shape != t.shape:
                 raise ValueError(f"program {j} has shape {a.shape}, expected {t.shape}")
-            columns.append(a)
-    table = np.ascontiguousarray(np.column_stack(columns))
+        p, v, a = arrays
+        v = v * h  # derivatives in the local variable s
+        a = a * h * h
+        p0, v0, a0, v1, a1 = p[:-1], v[:-1], a[:-1], v[1:], a[1:]
+        dp = p[1:] - p0  # the difference keeps rounding small on a long, large program
+        block = np.zeros((t.size, 6))
+        block[:-1, 0] = p0
+        block[:-1, 1] = v0
+        block[:-1, 2] = 0.5 * a0
+        block[:-1, 3] = 10.0 * dp - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1
+        block[:-1, 4] = -15.0 * dp + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1
+        block[:-1, 5] = 6.0 * dp - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1
+        block[-1, 0] = p[-1]  # held after the grid: the reel is stopped
+        blocks.append(block)
+    table = np.ascontiguousarray(np.hstack(blocks))
     return table, np.array([t[0], h, float(t.size)])
 
 
 @numba.njit(cache=True, nogil=True)
 def program_at(table, column, t_first, h, n_nodes, t):
-    """Return program ``column // 3`` and its two derivatives at ``t``.
+    """Return program ``column // 6`` and its two derivatives at ``t``.
 
     Parameters
     ----------
-    table : ndarray, shape (N, 3 k)
+    table : ndarray, shape (N, 6 k)
         From :func:`build_table`.
     column : int
-        First column of the program (``3 j``).
+        First column of the program (``6 j``).
     t_first, h : float
         First node and node spacing, s.
     n_nodes : float
@@ -94,51 +111,28 @@ def program_at(table, column, t_first, h, n_nodes, t):
     -------
     (float, float, float)
         Value, first and second time derivative (units of the program per s, s^2).
-        Outside the grid the nearest end value with zero derivatives; on the last
+        After the grid the last value with zero derivatives (the reel stopped);
+        before it, or at NaN, the first value with zero derivatives; on the last
         node itself the node's derivatives (the left limit).
     """
     last = int(n_nodes) - 1
-    s_total = (t - t_first) / h
-    if s_total > last:  # after the grid: the reel is stopped
+    s = (t - t_first) / h
+    if s > last:
         return table[last, column], 0.0, 0.0
-    if not s_total >= 0.0:  # before the grid, or NaN: hold the first value
+    if not s >= 0.0:
         return table[0, column], 0.0, 0.0
-    i = int(s_total)
-    if i >= last:  # rounding at the last node
+    i = int(s)
+    if i >= last:  # on the last node: the end of the last interval
         i = last - 1
-    s = s_total - i
-    p0 = table[i, column]
-    v0 = table[i, column + 1] * h
-    a0 = table[i, column + 2] * h * h
-    p1 = table[i + 1, column]
-    v1 = table[i + 1, column + 1] * h
-    a1 = table[i + 1, column + 2] * h * h
-    s2 = s * s
-    s3 = s2 * s
-    s4 = s3 * s
-    s5 = s4 * s
-    # Quintic Hermite basis on [0, 1] (value, slope, curvature at each end); the value
-    # basis of the left node, 1 - h3, is folded into the difference p1 - p0 below.
-    h1 = s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5
-    h2 = 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5
-    h3 = 10.0 * s3 - 15.0 * s4 + 6.0 * s5
-    h4 = -4.0 * s3 + 7.0 * s4 - 3.0 * s5
-    h5 = 0.5 * s3 - s4 + 0.5 * s5
-    d0 = -30.0 * s2 + 60.0 * s3 - 30.0 * s4
-    d1 = 1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4
-    d2 = s - 4.5 * s2 + 6.0 * s3 - 2.5 * s4
-    d4 = -12.0 * s2 + 28.0 * s3 - 15.0 * s4
-    d5 = 1.5 * s2 - 4.0 * s3 + 2.5 * s4
-    e0 = -60.0 * s + 180.0 * s2 - 120.0 * s3
-    e1 = -36.0 * s + 96.0 * s2 - 60.0 * s3
-    e2 = 1.0 - 9.0 * s + 18.0 * s2 - 10.0 * s3
-    e4 = -24.0 * s + 84.0 * s2 - 60.0 * s3
-    e5 = 3.0 * s - 12.0 * s2 + 10.0 * s3
-    # Differences p1 - p0 keep the rounding of the value small on long, large programs.
-    dp = p1 - p0
-    value = p0 + h1 * v0 + h2 * a0 + h3 * dp + h4 * v1 + h5 * a1
-    rate = (-d0 * dp + d1 * v0 + d2 * a0 + d4 * v1 + d5 * a1) / h
-    accel = (-e0 * dp + e1 * v0 + e2 * a0 + e4 * v1 + e5 * a1) / (h * h)
+    s -= i
+    c1 = table[i, column + 1]
+    c2 = table[i, column + 2]
+    c3 = table[i, column + 3]
+    c4 = table[i, column + 4]
+    c5 = table[i, column + 5]
+    value = table[i, column] + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+    rate = (c1 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)))) / h
+    accel = (2.0 * c2 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5))) / (h * h)
     return value, rate, accel
 
 

@@ -1,0 +1,177 @@
+"""Benchmark simulate() against scipy's DOP853 on the 100-s elastic baseline run.
+
+The run: the paper's baseline scenario, elastic model, compensated reel, 50 s of
+deployment and 50 s of free phase at rtol = atol = 1e-10. Both routes run in this
+process and integrate the same equations in the same two legs (the reel stops at T_F):
+
+* this package: ``tetherdeploy.simulate(...)``, the whole DOP853 loop compiled
+  (Numba), timed both end to end (with its dense output at about 29 000 samples, the
+  summary inputs and the design comparison) and for the integration alone;
+* the named baseline: ``scipy.integrate.solve_ivp(method="DOP853")`` on a plain-Python
+  right-hand side (the same equations and the same quintic Hermite reel table, in
+  scalar Python), returning only its steps.
+
+Both must agree on the final length to 1e-6 m. Run by hand::
+
+    python benchmarks/bench_simulate.py          # speed ratio and step counts
+    python benchmarks/bench_simulate.py --cache  # plus cold compile and cached load
+
+``--cache`` starts two fresh processes on an empty temporary ``NUMBA_CACHE_DIR`` (the
+real caches stay untouched): the first compiles everything, the second loads it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+from scipy.integrate import solve_ivp
+
+from tetherdeploy import Scenario, design, simulate
+from tetherdeploy.core.models.reel_table import build_table
+
+TOL = 1e-10  # rtol and atol
+T_END = 100.0  # s
+AGREEMENT = 1e-6  # m, on the final length
+
+
+def python_rhs(scenario, d):
+    """Return the elastic right-hand side ``f(t, y)`` in plain Python (the baseline)."""
+    omega = scenario.orbit.rate
+    oo = omega * omega
+    m_star = scenario.tether.end_mass / 2.0
+    EF = scenario.tether.axial_stiffness
+    P = d.programs
+    # The package's own table (quintic Hermite in power form), as Python floats.
+    table, grid = build_table(d.t, [(P["reel_length"], P["reel_speed"], P["reel_accel"])])
+    rows = [tuple(row) for row in table.tolist()]
+    t_first, h, last = float(grid[0]), float(grid[1]), int(grid[2]) - 1
+
+    def reel(t):
+        s = (t - t_first) / h
+        if s > last:
+            return rows[last][0], 0.0
+        if s < 0.0:
+            return rows[0][0], 0.0
+        i = min(int(s), last - 1)
+        s -= i
+        c0, c1, c2, c3, c4, c5 = rows[i]
+        value = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+        rate = (c1 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)))) / h
+        return value, rate
+
+    def rhs(t, y):
+        L, Ld, th, thd, ph, phd = y
+        l, _ = reel(t)
+        T = EF * (L - l) / l if L > l else 0.0
+        w = thd + omega
+        st, ct = math.sin(th), math.cos(th)
+        sp, cp = math.sin(ph), math.cos(ph)
+        rate = Ld / L
+        return [
+            Ld,
+            L * (phd * phd + w * w * cp * cp + oo * (3 * ct * ct * cp * cp - 1)) - T / m_star,
+            thd,
+            -2 * w * (rate - phd * sp / cp) - 3 * oo * st * ct,
+            phd,
+            -2 * rate * phd - (w * w + 3 * oo * ct * ct) * sp * cp,
+        ]
+
+    return rhs
+
+
+def baseline(scenario, d):
+    """Run solve_ivp's DOP853 in two legs; return (final state, steps, nfev, seconds)."""
+    rhs = python_rhs(scenario, d)
+    T_F = scenario.deployment.duration
+    P = d.programs
+    y0 = [P["length"][0], P["length_rate"][0], P["pitch"][0], P["spin_rate"][0], 0.0, 0.0]
+    start = time.perf_counter()
+    steps = nfev = 0
+    for t0, t1 in ((0.0, T_F), (T_F, T_END)):
+        sol = solve_ivp(rhs, (t0, t1), y0, method="DOP853", rtol=TOL, atol=TOL)
+        steps += sol.t.size - 1
+        nfev += sol.nfev
+        y0 = sol.y[:, -1]
+    return y0, steps, nfev, time.perf_counter() - start
+
+
+def measure() -> dict:
+    """Time both routes in this process and return the figures."""
+    scenario = Scenario.default()
+    d = design(scenario)
+    start = time.perf_counter()
+    simulate(scenario, "elastic", T_END, rtol=TOL, atol=TOL, design=d)
+    first = time.perf_counter() - start  # loads (or compiles) the kernel
+    best_total = best_kernel = math.inf
+    for _ in range(5):
+        start = time.perf_counter()
+        traj = simulate(scenario, "elastic", T_END, rtol=TOL, atol=TOL, design=d)
+        best_total = min(best_total, time.perf_counter() - start)
+        best_kernel = min(best_kernel, traj.elapsed)
+    y_ref, steps_ref, nfev_ref, t_ref = baseline(scenario, d)
+    gap = abs(traj.length[-1] - y_ref[0])
+    return {
+        "first_call": first,
+        "total": best_total,
+        "kernel": best_kernel,
+        "steps": traj.nsteps,
+        "nfev": traj.nfev,
+        "samples": traj.time.size,
+        "scipy": t_ref,
+        "scipy_steps": steps_ref,
+        "scipy_nfev": nfev_ref,
+        "gap": gap,
+    }
+
+
+def cache_costs() -> tuple[float, float]:
+    """Return the wall time of a cold and of a cached process (import + first run), s."""
+    code = (
+        "import time; t = time.perf_counter(); import tetherdeploy as td; "
+        "td.simulate(td.Scenario.default(), 'elastic', 100.0); "
+        "print(time.perf_counter() - t)"
+    )
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        times = []
+        for _ in range(2):
+            out = subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                 capture_output=True, text=True)
+            times.append(float(out.stdout.strip().splitlines()[-1]))
+    return times[0], times[1]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cache", action="store_true",
+                        help="also time a cold-compile and a cached fresh process")
+    args = parser.parse_args()
+    r = measure()
+    print("100-s elastic compensated baseline run, rtol = atol = 1e-10")
+    print(f"  tetherdeploy.simulate : {r['total'] * 1e3:9.1f} ms end to end, "
+          f"{r['kernel'] * 1e3:7.1f} ms integrating; {r['steps']} steps, {r['nfev']} "
+          f"evaluations, {r['samples']} output samples")
+    print(f"  solve_ivp DOP853 (py) : {r['scipy'] * 1e3:9.1f} ms; {r['scipy_steps']} steps, "
+          f"{r['scipy_nfev']} evaluations")
+    print(f"  ratio                 : {r['scipy'] / r['total']:9.0f}x end to end, "
+          f"{r['scipy'] / r['kernel']:.0f}x integrating (goal >= 100x)")
+    print(f"  steps                 : {r['steps']} vs {r['scipy_steps']} "
+          f"({'no more' if r['steps'] <= r['scipy_steps'] else 'MORE'} than the baseline)")
+    print(f"  final length agreement: {r['gap']:.2e} m (required < {AGREEMENT:g} m)")
+    print(f"  first call in this process: {r['first_call']:.3f} s (kernel from the cache)")
+    ok = r["gap"] < AGREEMENT
+    if args.cache:
+        cold, cached = cache_costs()
+        print(f"  fresh process, empty cache (compiles): {cold:.1f} s import + first run")
+        print(f"  second process, cache filled         : {cached:.1f} s import + first run")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
