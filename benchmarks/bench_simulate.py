@@ -9,7 +9,7 @@ process and integrate the same equations in the same two legs (the reel stops at
   summary inputs and the design comparison) and for the integration alone;
 * the named baseline: ``scipy.integrate.solve_ivp(method="DOP853")`` on a plain-Python
   right-hand side (the same equations and the same quintic Hermite reel table, in
-  scalar Python), returning only its steps.
+  scalar Python), with its dense output at the same samples.
 
 Both must agree on the final length to 1e-6 m. Run by hand::
 
@@ -85,20 +85,34 @@ def python_rhs(scenario, d):
     return rhs
 
 
-def baseline(scenario, d):
-    """Run solve_ivp's DOP853 in two legs; return (final state, steps, nfev, seconds)."""
+def baseline(scenario, d, t_eval):
+    """Run solve_ivp's DOP853 in two legs with dense output at ``t_eval`` (s).
+
+    Returns the final state, the accepted steps, the evaluations and the seconds; then
+    the seconds of the same run asked for its steps only (no output samples).
+    """
     rhs = python_rhs(scenario, d)
     T_F = scenario.deployment.duration
     P = d.programs
     y0 = [P["length"][0], P["length_rate"][0], P["pitch"][0], P["spin_rate"][0], 0.0, 0.0]
+    legs = ((0.0, T_F, t_eval <= T_F), (T_F, T_END, t_eval > T_F))
     start = time.perf_counter()
-    steps = nfev = 0
-    for t0, t1 in ((0.0, T_F), (T_F, T_END)):
-        sol = solve_ivp(rhs, (t0, t1), y0, method="DOP853", rtol=TOL, atol=TOL)
-        steps += sol.t.size - 1
+    nfev = 0
+    for t0, t1, sel in legs:  # timed: the same output samples as the package's run
+        sol = solve_ivp(rhs, (t0, t1), y0, method="DOP853", rtol=TOL, atol=TOL,
+                        t_eval=t_eval[sel])
         nfev += sol.nfev
         y0 = sol.y[:, -1]
-    return y0, steps, nfev, time.perf_counter() - start
+    elapsed = time.perf_counter() - start
+    steps = 0
+    y = [P["length"][0], P["length_rate"][0], P["pitch"][0], P["spin_rate"][0], 0.0, 0.0]
+    start = time.perf_counter()
+    for t0, t1, _ in legs:  # without t_eval: no interpolant, sol.t holds every step's end
+        sol = solve_ivp(rhs, (t0, t1), y, method="DOP853", rtol=TOL, atol=TOL)
+        steps += sol.t.size - 1
+        y = sol.y[:, -1]
+    bare = time.perf_counter() - start
+    return y0, steps, nfev, elapsed, bare
 
 
 def measure() -> dict:
@@ -114,7 +128,7 @@ def measure() -> dict:
         traj = simulate(scenario, "elastic", T_END, rtol=TOL, atol=TOL, design=d)
         best_total = min(best_total, time.perf_counter() - start)
         best_kernel = min(best_kernel, traj.elapsed)
-    y_ref, steps_ref, nfev_ref, t_ref = baseline(scenario, d)
+    y_ref, steps_ref, nfev_ref, t_ref, t_bare = baseline(scenario, d, traj.time)
     gap = abs(traj.length[-1] - y_ref[0])
     return {
         "first_call": first,
@@ -124,6 +138,7 @@ def measure() -> dict:
         "nfev": traj.nfev,
         "samples": traj.time.size,
         "scipy": t_ref,
+        "scipy_bare": t_bare,
         "scipy_steps": steps_ref,
         "scipy_nfev": nfev_ref,
         "gap": gap,
@@ -157,10 +172,12 @@ def main() -> int:
     print(f"  tetherdeploy.simulate : {r['total'] * 1e3:9.1f} ms end to end, "
           f"{r['kernel'] * 1e3:7.1f} ms integrating; {r['steps']} steps, {r['nfev']} "
           f"evaluations, {r['samples']} output samples")
-    print(f"  solve_ivp DOP853 (py) : {r['scipy'] * 1e3:9.1f} ms; {r['scipy_steps']} steps, "
+    print(f"  solve_ivp DOP853 (py) : {r['scipy'] * 1e3:9.1f} ms with the same samples, "
+          f"{r['scipy_bare'] * 1e3:.1f} ms for its steps only; {r['scipy_steps']} steps, "
           f"{r['scipy_nfev']} evaluations")
     print(f"  ratio                 : {r['scipy'] / r['total']:9.0f}x end to end, "
-          f"{r['scipy'] / r['kernel']:.0f}x integrating (goal >= 100x)")
+          f"{r['scipy'] / r['kernel']:.0f}x integrating (goal >= 100x); "
+          f"{r['scipy_bare'] / r['kernel']:.0f}x against scipy's steps only")
     print(f"  steps                 : {r['steps']} vs {r['scipy_steps']} "
           f"({'no more' if r['steps'] <= r['scipy_steps'] else 'MORE'} than the baseline)")
     print(f"  final length agreement: {r['gap']:.2e} m (required < {AGREEMENT:g} m)")
