@@ -193,6 +193,8 @@ class Trajectory:
         Unit vector of the separation velocity of the centre of mass (orbital frame).
     elapsed : float
         Wall-clock time of the integration, s.
+    notes : list of str
+        What the run could not honour (ignored inputs, the uncompensated reel).
     """
 
     scenario: Scenario
