@@ -24,21 +24,26 @@ from tetherdeploy.executors import ProcessExecutor, default_workers
 from tetherdeploy.sweeps import sweep
 
 
-def best(fn, repeat: int, clock=time.process_time) -> float:
-    """Return the shortest of ``repeat`` timings of ``fn()``, s."""
-    out = []
+def interleaved(variants: dict, repeat: int, clock=time.process_time) -> dict:
+    """Return the shortest of ``repeat`` timings of each variant, s.
+
+    The variants take turns, so that a machine whose load changes during the run
+    slows them alike.
+    """
+    times: dict = {name: [] for name in variants}
     for _ in range(repeat):
-        t = clock()
-        fn()
-        out.append(clock() - t)
-    return min(out)
+        for name, fn in variants.items():
+            t = clock()
+            fn()
+            times[name].append(clock() - t)
+    return {name: min(ts) for name, ts in times.items()}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--turns", type=int, default=46, help="turns from 45 to 90")
     ap.add_argument("--durations", type=int, default=11, help="durations from 30 to 80 s")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--profile", action="store_true", help="print a profile of design_batch")
     args = ap.parse_args()
 
@@ -58,14 +63,18 @@ def main() -> None:
                 pass
 
     design_batch(scenarios[:4])  # warm caches and lazy imports
-    t_loop = best(loop, args.repeat)
-    t_batch = best(lambda: design_batch(scenarios), args.repeat)
-    t_sweep = best(lambda: sweep(base, grid, programs=False, progress=False), args.repeat)
+    t = interleaved({
+        "loop": loop,
+        "batch": lambda: design_batch(scenarios),
+        "sweep": lambda: sweep(base, grid, programs=False, progress=False),
+    }, args.repeat)
+    t_loop, t_batch, t_sweep = t["loop"], t["batch"], t["sweep"]
     workers = default_workers()
     with ProcessExecutor(workers) as ex:
         sweep(base, {"deployment.turns": [60, 70]}, executor=ex, progress=False)  # start
-        t_par = best(lambda: sweep(base, grid, executor=ex, programs=False, progress=False),
-                     args.repeat, clock=time.perf_counter)
+        t_par = interleaved(
+            {"par": lambda: sweep(base, grid, executor=ex, programs=False, progress=False)},
+            args.repeat, clock=time.perf_counter)["par"]
 
     print(f"grid: {args.turns} turns x {args.durations} durations = {P} points, "
           f"2001 samples each")

@@ -74,3 +74,14 @@ def test_report_command(tmp_path, capsys):
     assert main(["report", "--out", str(tmp_path), "--set", "deployment.turns=10"]) == 2
     err = capsys.readouterr().err
     assert "singular" in err and len(err.strip().splitlines()) == 1
+
+
+def test_report_with_a_simulation(tmp_path):
+    from tetherdeploy import simulate
+
+    traj = simulate(BASE, model="rigid")
+    page = write_report(BASE, tmp_path, trajectory=traj)
+    parsed = _Page()
+    parsed.feed(page.read_text(encoding="utf-8"))
+    assert "Simulation" in parsed.h2 and len(parsed.srcs) >= 6
+    assert (tmp_path / "report_figures" / "trajectory_3d.png").exists()

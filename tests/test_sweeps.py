@@ -273,3 +273,44 @@ def test_cli_all_infeasible_exit_1(tmp_path, capsys):
 def test_no_stray_partial_files_after_success(tmp_path):
     sweep(BASE, {"deployment.turns": [60, 70]}, out=tmp_path / "a.nc", progress=False)
     assert sorted(os.listdir(tmp_path)) == ["a.nc"]
+
+
+# --- simulation ----------------------------------------------------------------------
+def test_sweep_with_simulation_stores_the_simulate_json_keys():
+    from tetherdeploy import SIMULATION_SUMMARY_UNITS
+    from tetherdeploy.sweeps import simulation_names
+
+    ds = sweep(BASE, {"deployment.turns": [10.0, 70.0]}, simulate="rigid", programs=False,
+               progress=False)
+    names = simulation_names("rigid")
+    for key, unit in SIMULATION_SUMMARY_UNITS.items():
+        assert ds[names[key]].attrs["units"] == unit
+    assert names["min_tension"] == "sim_min_tension" and names["tension_ripple"] == "tension_ripple"
+    good = ds.sel({"deployment.turns": 70.0})
+    assert bool(good["follows_design"]) and int(good["status"]) == Status.OK
+    assert abs(float(good["final_length_mean"]) - float(good["final_length"])) < 1e-6  # m
+    bad = ds.sel({"deployment.turns": 10.0})
+    assert np.isnan(float(bad["spin_rate_ripple"])) and int(bad["status"]) == Status.SINGULAR
+
+
+def test_failed_simulation_is_a_point_status(monkeypatch):
+    import importlib
+
+    # By its full name: the package attribute tetherdeploy.simulate is the function.
+    simulate_module = importlib.import_module("tetherdeploy.simulate")
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("step size underflow")
+
+    monkeypatch.setattr(simulate_module, "simulate", broken)
+    ds = sweep(BASE, {"deployment.turns": [70.0]}, simulate="rigid", programs=False,
+               progress=False, executor=SerialExecutor())
+    p = ds.isel({"deployment.turns": 0})
+    assert int(p["status"]) == Status.INTEGRATION_FAILED
+    assert "step size underflow" in str(p["reason"].values)
+    assert float(p["final_length"]) > 15  # the design itself is kept
+
+
+def test_unknown_model_is_refused():
+    with pytest.raises(ScenarioError, match="rigid, elastic, cartesian"):
+        sweep(BASE, {"deployment.turns": [70.0]}, simulate="nope", progress=False)
