@@ -233,6 +233,7 @@ def write_report(
     *,
     executor=None,
     title: str | None = None,
+    progress: bool = False,
 ) -> Path:
     """Write ``report.html`` (self-contained) and ``report.md`` for one design.
 
@@ -250,6 +251,8 @@ def write_report(
     executor : Executor, optional
         For the region map and margin scans; default serial.
     title : str, optional
+    progress : bool
+        Show a progress bar on stderr (for runs over a second).
 
     Returns
     -------
@@ -261,16 +264,21 @@ def write_report(
     SingularLawError
         When the law of ``scenario`` is singular.
     """
+    from tqdm.auto import tqdm
+
     from tetherdeploy.core.feasibility import CONSTRAINTS
     from tetherdeploy.design import design_batch
 
     d = design if design is not None else _design(scenario)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    bar = tqdm(total=3, desc="report", unit="step", delay=1.0, disable=not progress)
     batch = design_batch([scenario], samples=len(d.t))
     words = feasibility_words(d, float(batch["margin"][0]), CONSTRAINTS[batch["binding"][0]])
     ranges = _ranges(scenario)
+    bar.update()
     figs = _figures(d, ranges, trajectory, executor)
+    bar.update()
     dep = scenario.deployment
     title = title or (f"Deployment report: {dep.turns:g} turns in {dep.duration:g} s, "
                       f"L0 = {dep.initial_length:g} m")
@@ -284,4 +292,6 @@ def write_report(
     (out / "report.md").write_text(
         _markdown(d, words, range_lines, figs, trajectory, title, fig_dir.name),
         encoding="utf-8")
+    bar.update()
+    bar.close()
     return page

@@ -155,7 +155,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
         from tetherdeploy.simulate import simulate
 
         traj = simulate(scenario, model=args.simulate)
-    page = write_report(scenario, args.out, design=d, trajectory=traj)
+    page = write_report(scenario, args.out, design=d, trajectory=traj,
+                        progress=not args.quiet)
     print(f"wrote {page} and {page.with_suffix('.md')}")
     return EXIT_OK if d.feasible else EXIT_INFEASIBLE
 
@@ -199,6 +200,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="output folder (default ./tetherdeploy-report)")
     p.add_argument("--simulate", metavar="MODEL",
                    help="add a simulation with MODEL (spin ripple, trajectory)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_scenario_options(p)
     p.set_defaults(func=_cmd_report)
 
