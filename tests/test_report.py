@@ -69,8 +69,10 @@ def test_infeasible_design_in_words(tmp_path):
 def test_report_command(tmp_path, capsys):
     from tetherdeploy.cli import main
 
-    assert main(["report", "--out", str(tmp_path), "--set", "deployment.turns=72"]) == 0
+    assert main(["report", "--out", str(tmp_path), "--set", "deployment.turns=72",
+                 "--quiet"]) == 0
     assert (tmp_path / "report.html").exists() and (tmp_path / "report.md").exists()
+    capsys.readouterr()
     assert main(["report", "--out", str(tmp_path), "--set", "deployment.turns=10"]) == 2
     err = capsys.readouterr().err
     assert "singular" in err and len(err.strip().splitlines()) == 1
