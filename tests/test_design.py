@@ -171,9 +171,11 @@ def test_properties_over_random_valid_scenarios(s):
             assert math.isfinite(v), k
     assert np.all(des.length > 0)
     assert abs(des.length_rate[0]) < 1e-8 * d.initial_length * d.initial_spin_rate
-    # angular momentum sets the final length to within the gravity correction
+    # angular momentum sets the final length to within the gravity-torque correction,
+    # bounded by integral |3 omega^2 sin 2theta / (4 (omega + theta'))| dt
     est = d.initial_length * math.sqrt((om + d.initial_spin_rate) / (om + d.final_spin_rate))
-    assert abs(summ["final_length"] / est - 1) < 1e-3
+    bound = 3 * om**2 * d.duration / (4 * np.min(np.abs(om + des.spin_rate)))
+    assert abs(math.log(summ["final_length"] / est)) <= bound * (1 + 1e-9) + 1e-12
     assert summ["feasible"] == (not summ["violations"])
     assert summ["retrieval_length"] >= 0 and summ["overshoot"] >= 0
     assert summ["overshoot"] <= summ["retrieval_length"] + 1e-9

@@ -714,13 +714,37 @@ def _file_digest(path):
         return None
 
 
-def _function_key(function):
-    """Return (module, qualified name, source digest) of a jitted function, or None."""
+def _source_digest(function, seen=None):
+    """Return a digest of the files of ``function`` and every jitted function it can call.
+
+    The walk follows the dispatchers among the globals of each function's module (the
+    helpers a model imports, such as the reel-table lookup), so editing any of them
+    invalidates the cached kernel instead of silently reusing the old code.
+    """
+    seen = set() if seen is None else seen
     try:
         path = inspect.getsourcefile(function.py_func)
     except TypeError:
-        path = None
+        return None
+    if path in seen:
+        return ""
+    seen.add(path)
     digest = _file_digest(path) if path else None
+    if digest is None:
+        return None
+    parts = [digest]
+    for value in function.py_func.__globals__.values():
+        if isinstance(value, numba.core.registry.CPUDispatcher):
+            sub = _source_digest(value, seen)
+            if sub is None:
+                return None
+            parts.append(sub)
+    return hashlib.sha256("".join(parts).encode()).hexdigest()
+
+
+def _function_key(function):
+    """Return (module, qualified name, source digest) of a jitted function, or None."""
+    digest = _source_digest(function)
     if digest is None:
         return None
     return (function.py_func.__module__, function.py_func.__qualname__, digest)
@@ -730,9 +754,9 @@ class _SpecialisedCache(FunctionCache):
     """Numba's disk cache, with the model's identity and sources added to the key.
 
     All specialised kernels share the code object of ``_specialised_template`` and so
-    one index file; the extra key keeps the models apart and recompiles a kernel when
-    the file of its ``rhs`` or ``monitor``, or this file, changes. (As everywhere in
-    Numba, changes in other modules the model calls into are not detected.)
+    one index file; the extra key keeps the models apart and recompiles a kernel when the
+    file of its ``rhs`` or ``monitor``, of any jitted function those can reach through
+    their modules' globals, or this file, changes.
     """
 
     def __init__(self, py_func, model_key):
