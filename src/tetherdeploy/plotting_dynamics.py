@@ -56,7 +56,7 @@ def plot_spin_ripple(traj, ax=None):
     w = traj.scenario.deployment.final_spin_rate
     ax.set_title(
         f"Spin rate after deployment ({traj.model} model): ripple +-{s['spin_rate_ripple']:.3g}"
-        f" rad/s at {s['spin_ripple_frequency']:.4g} rad/s (2 wF = {2 * w:g} rad/s); "
+        f" rad/s at {s['spin_ripple_frequency']:.4g} rad/s (2 wF = {2 * w:g} rad/s);\n"
         f"tension ripple +-{s['tension_ripple']:.2g} N",
         fontsize=9,
     )

@@ -93,20 +93,40 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    import matplotlib.pyplot as plt
+
+    from tetherdeploy import simulate, write_report
+    from tetherdeploy.cli.simulate_command import summary_text as simulation_text
     from tetherdeploy.plotting import plot_law
+    from tetherdeploy.plotting_dynamics import plot_spin_ripple, plot_trajectory_3d
 
     scenario = load_scenario(args)
     d = design(scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     print(summary_text(d))
-    (out / "scenario.toml").write_text(scenario.to_toml())
-    d.to_csv(out / "law.csv")
-    d.to_xarray().to_netcdf(out / "law.nc", engine="h5netcdf")
-    plot_law(d).savefig(out / "law.png", dpi=120)
-    print(f"wrote {out / 'scenario.toml'}, {out / 'law.csv'}, {out / 'law.nc'},"
-          f" {out / 'law.png'}")
-    return EXIT_OK if d.feasible else EXIT_INFEASIBLE
+    written = [out / n for n in ("scenario.toml", "law.csv", "law.nc", "law.png")]
+    written[0].write_text(scenario.to_toml())
+    d.to_csv(written[1])
+    d.to_xarray().to_netcdf(written[2], engine="h5netcdf")
+    plot_law(d).savefig(written[3], dpi=120)
+    plt.close("all")
+    print(f"\nSimulating the design (elastic cable, {2 * scenario.deployment.duration:g} s;"
+          " the first run after installing compiles the model, about 10 s) ...", flush=True)
+    traj = simulate(scenario, "elastic", design=d)
+    s = traj.summary()
+    print(simulation_text(traj, s))
+    more = [out / n for n in ("simulation.nc", "fig12_spin_ripple.png",
+                              "fig13_trajectory_3d.png")]
+    traj.to_xarray().to_netcdf(more[0], engine="h5netcdf")
+    plot_spin_ripple(traj).savefig(more[1], dpi=120)
+    plot_trajectory_3d(traj).savefig(more[2], dpi=120)
+    plt.close("all")
+    print("\nWriting the report (permissible ranges of turns and duration) ...", flush=True)
+    page = write_report(scenario, out, design=d, trajectory=traj, progress=True)
+    written += more + [page, page.with_suffix(".md")]
+    print("\nwrote " + ", ".join(str(p) for p in written))
+    return EXIT_OK if d.feasible and s["follows_design"] else EXIT_INFEASIBLE
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -137,7 +157,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_solve)
 
-    p = sub.add_parser("run", help="main job: design, summarise, write CSV, netCDF, figures")
+    p = sub.add_parser("run", help="main job: design, simulate, write CSV, netCDF, figures and a report")
     add_scenario_options(p)
     p.add_argument("--out", default="tetherdeploy-out", metavar="DIR",
                    help="output folder (default ./tetherdeploy-out)")
