@@ -157,7 +157,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_solve)
 
-    p = sub.add_parser("run", help="main job: design, simulate, write CSV, netCDF, figures and a report")
+    p = sub.add_parser(
+        "run", help="main job: design, simulate, write CSV, netCDF, figures and a report"
+    )
     add_scenario_options(p)
     p.add_argument("--out", default="tetherdeploy-out", metavar="DIR",
                    help="output folder (default ./tetherdeploy-out)")
