@@ -106,14 +106,14 @@ def region_map(
     (xk, xs), (yk, ys) = x, y
     if xk == yk:
         raise ScenarioError(f"a region map needs two different parameters, got {xk} twice")
-    ds = sweep(scenario, {yk: ys, xk: xs}, executor=executor, out=None, programs=False,
-               progress=progress, desc="region", time_samples=None)
+    ds = sweep(scenario, {yk: ys, xk: xs}, executor=executor, out=out, restart=restart,
+               programs=False, progress=progress, desc="region", time_samples=None)
     ds.attrs.update({"title": "tetherdeploy permissible region", "x": xk, "y": yk,
                      "feasible_fraction": float(np.mean(ds["feasible"].values))})
     if out is not None:
         from tetherdeploy.sweeps import write_netcdf
 
-        write_netcdf(ds, out)
+        write_netcdf(ds, out)  # again, now with the map's attributes (a few kB)
     return ds
 
 
