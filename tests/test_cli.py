@@ -99,7 +99,10 @@ def test_run_writes_csv_netcdf_and_figure(capsys, tmp_path):
     out_dir = tmp_path / "out"
     code, out, _ = run(capsys, "run", "--out", str(out_dir))
     assert code == 0 and "FEASIBLE" in out and "final length" in out
-    for name in ("law.csv", "law.nc", "law.png", "scenario.toml"):
+    assert "FOLLOWS THE DESIGN" in out
+    for name in ("law.csv", "law.nc", "law.png", "scenario.toml", "simulation.nc",
+                 "fig12_spin_ripple.png", "fig13_trajectory_3d.png", "report.html",
+                 "report.md"):
         assert (out_dir / name).stat().st_size > 0
     ds = xr.open_dataset(out_dir / "law.nc", engine="h5netcdf")
     assert ds["length"].attrs["units"] == "m" and ds.sizes["time"] >= 2001
