@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.fft
 
 from tetherdeploy.core.integrate import STATUS_MESSAGES, integrate
 from tetherdeploy.core.models import cartesian, elastic, rigid
@@ -133,8 +134,8 @@ def dominant_frequency(t: np.ndarray, signal: np.ndarray) -> float:
     x = signal - np.polyval(np.polyfit(t - t[0], signal, 1), t - t[0])
     if not np.any(x):
         return math.nan
-    pad = 8 * n
-    spectrum = np.abs(np.fft.rfft(x * np.hanning(n), pad))
+    pad = scipy.fft.next_fast_len(8 * n, real=True)  # an awkward length costs 30x
+    spectrum = np.abs(scipy.fft.rfft(x * np.hanning(n), pad))
     k = 1 + int(np.argmax(spectrum[1:]))
     shift = 0.0
     if 1 <= k < spectrum.size - 1 and np.all(spectrum[k - 1:k + 2] > 0):
