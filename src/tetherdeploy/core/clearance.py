@@ -1,0 +1,82 @@
+"""The clearance from the spacecraft to the tether along a run, in one compiled loop.
+
+The same quantities as :mod:`tetherdeploy.core.models.centre_of_mass` (the
+Clohessy-Wiltshire drift of the centre of mass from the spacecraft, the positions of
+the two bodies, the distance from the spacecraft to the segment between them), computed
+sample by sample without the temporaries of the vectorised form: a Monte Carlo run has
+tens of thousands of samples and the vectorised form would cost more than the run's
+integration. The operations are those of the vectorised functions in the same order.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["clearance_series"]
+
+
+@numba.njit(cache=True)
+def _series(t, L, theta, phi, u0, v0, w0, n, m1, m2, out):
+    total = m1 + m2
+    f_low = m2 / total
+    f_up = m1 / total
+    for k in range(t.size):
+        tk = t[k]
+        if n == 0.0:
+            cx, cy, cz = u0 * tk, v0 * tk, w0 * tk
+        else:
+            s = math.sin(n * tk)
+            omc = 2.0 * math.sin(0.5 * n * tk) ** 2
+            cx = 0.0 + 3.0 * 0.0 * omc + u0 * s / n + 2.0 * v0 * omc / n
+            cy = (0.0 + 6.0 * 0.0 * (s - n * tk) - 2.0 * u0 * omc / n
+                  + v0 * (4.0 * s - 3.0 * n * tk) / n)
+            cz = 0.0 * math.cos(n * tk) + w0 * s / n
+        cp = math.cos(phi[k])
+        rx = L[k] * cp * math.cos(theta[k])
+        ry = L[k] * cp * math.sin(theta[k])
+        rz = L[k] * math.sin(phi[k])
+        ax, ay, az = cx - f_low * rx, cy - f_low * ry, cz - f_low * rz
+        bx, by, bz = cx + f_up * rx, cy + f_up * ry, cz + f_up * rz
+        abx, aby, abz = bx - ax, by - ay, bz - az
+        apx, apy, apz = 0.0 - ax, 0.0 - ay, 0.0 - az
+        denom = abx * abx + aby * aby + abz * abz
+        s_seg = (apx * abx + apy * aby + apz * abz) / denom if denom > 0 else 0.0
+        if s_seg < 0.0:
+            s_seg = 0.0
+        elif s_seg > 1.0:
+            s_seg = 1.0
+        dx = 0.0 - (ax + s_seg * abx)
+        dy = 0.0 - (ay + s_seg * aby)
+        dz = 0.0 - (az + s_seg * abz)
+        out[k] = math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+def clearance_series(t, length, pitch, roll, velocity, omega: float, m1: float,
+                     m2: float) -> np.ndarray:
+    """Return the distance from the spacecraft to the tether at the samples, m.
+
+    Parameters
+    ----------
+    t : ndarray, shape (m,)
+        Times since push-off, s.
+    length, pitch, roll : ndarray, shape (m,)
+        ``L`` (m), ``theta`` and ``phi`` (rad) of the relative vector from the lower
+        (first) to the upper (second) body.
+    velocity : sequence of 3 floats
+        Velocity of the centre of mass at push-off relative to the spacecraft (orbital
+        frame), m/s; the centre starts at the spacecraft.
+    omega : float
+        Orbital rate, rad/s.
+    m1, m2 : float
+        Masses of the lower and upper body, kg.
+    """
+    t = np.ascontiguousarray(t, dtype=float)
+    out = np.empty(t.size)
+    u0, v0, w0 = (float(x) for x in velocity)
+    _series(t, np.ascontiguousarray(length, dtype=float),
+            np.ascontiguousarray(pitch, dtype=float), np.ascontiguousarray(roll, dtype=float),
+            u0, v0, w0, float(omega), float(m1), float(m2), out)
+    return out

@@ -1,0 +1,332 @@
+"""Elastic model with a reel: the paid-out length and its rate are states.
+
+The elastic model (:mod:`tetherdeploy.core.models.elastic`) pays out exactly the
+tabulated command. Here a reel servo stands between the command ``l_c(t)`` and the
+cable: the paid-out unstretched length ``l`` follows the command through
+
+* a first-order lag of time constant ``tau`` (``tau l' + l = l_c``),
+* a dead band ``b``: length errors ``|l_c - l| <= b`` are ignored,
+* an optional tension feedback on the reel rate, ``k (T_s - T_c)`` with ``T_s`` the
+  elastic part of the measured tension and ``T_c`` the planned tension (column 1 of the
+  table): the reel pays out faster while the cable pulls harder than planned, which
+  damps the axial oscillation,
+* a speed limit ``|l'| <= v_max`` and an acceleration limit ``|l''| <= a_max``.
+
+The demanded reel speed is::
+
+    tau >= LAG_FLOOR:  v_d = db(l_c - l) / tau                               + k (T_s - T_c)
+    tau <  LAG_FLOOR:  v_d = (l_c' - tau l_c'') + db(l_c - tau l_c' - l) / RESTORE
+                                                                             + k (T_s - T_c)
+
+clipped at ``+-v_max``; ``db(e) = sign(e) max(|e| - b, 0)``. A lag shorter than
+:data:`LAG_FLOOR` would make the equations stiff for the explicit integrator, so it is
+applied as its first-order effect, the command delayed by ``tau`` (``l_c - tau l_c'``),
+tracked with feed-forward; the difference from the true lag is ``O(tau^2 l_c'')``, below
+a micrometre for the paper's law. With ``tau = 0`` this is the ideal reel, whose
+position loop (time constant :data:`RESTORE`, slow beside the axial period of 0.05 to
+0.1 s, so that a tension feedback can act) only removes the offsets that saturation,
+the dead band or the feedback leave.
+
+Without an acceleration limit the reel speed is the demand, ``l' = v_d``, and the state
+``v`` is unused (its rate is zero). With one, ``l' = v`` and::
+
+    v' = clip(v_d' + (v_d - v) / LAG_FLOOR, -a_max, a_max)
+
+so the reel speed follows the demand exactly while it can (``v_d'`` in closed form) and
+catches up in ``LAG_FLOOR`` after a saturation.
+
+State ``(L, L', theta, theta', phi, phi', l, v)``; the 3-D equations of motion are those
+of the elastic model, with the reduced mass of two possibly unequal end bodies. The
+monitor is the stretch ``L - l``: it reaching zero is a slack event. Parameters: the
+common vector of :mod:`~tetherdeploy.core.models.protocol` extended by the entries
+``P_LAG`` .. ``P_TENSION_GAIN`` (see :func:`reel_parameters`); table: program 0 the
+reel command ``l_c``, program 1 (from :data:`TENSION_COLUMN`) the planned tension
+``T_c``. Numba caches this file's functions without seeing edits of
+:mod:`~tetherdeploy.core.models.reel_table` (whose ``program_at`` they inline): clear
+``__pycache__/elastic_reel*.nb[ic]`` after such an edit.
+
+References
+----------
+.. [1] SPEC.md, "Equations of motion" and "The feedforward law", item 4.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from tetherdeploy.core.models.elastic import cable_tension
+from tetherdeploy.core.models.protocol import (
+    N_PARAMS,
+    P_DAMPING,
+    P_EF,
+    P_H,
+    P_NODES,
+    P_OMEGA,
+    P_REDUCED_MASS,
+    P_T_FIRST,
+    InitialConditions,
+    Model,
+)
+from tetherdeploy.core.models.reel_table import program_at
+
+__all__ = [
+    "LAG_FLOOR",
+    "MODEL",
+    "N_REEL_PARAMS",
+    "P_DEAD_BAND",
+    "P_LAG",
+    "P_MAX_ACCEL",
+    "P_MAX_SPEED",
+    "P_TENSION_GAIN",
+    "RESTORE",
+    "TENSION_COLUMN",
+    "initial_state",
+    "monitor",
+    "reel_diagnostics",
+    "reel_parameters",
+    "rhs",
+]
+
+P_LAG = N_PARAMS  #: first-order lag time constant tau, s
+P_MAX_SPEED = N_PARAMS + 1  #: reel speed limit, m/s (inf: none)
+P_MAX_ACCEL = N_PARAMS + 2  #: reel acceleration limit, m/s^2 (inf: none)
+P_DEAD_BAND = N_PARAMS + 3  #: dead band of the length error, m
+P_TENSION_GAIN = N_PARAMS + 4  #: tension feedback gain on the reel rate, (m/s)/N
+N_REEL_PARAMS = N_PARAMS + 5
+
+#: First table column of the planned tension (program 1; six columns per program).
+TENSION_COLUMN = 6
+
+#: Shortest lag integrated as a lag, s; shorter ones are applied as a delay (see above).
+LAG_FLOOR = 0.01
+
+#: Time constant of the ideal reel's position loop, s.
+RESTORE = 0.5
+
+
+def reel_parameters(
+    base: np.ndarray,
+    *,
+    lag: float = 0.0,
+    max_speed: float = math.inf,
+    max_accel: float = math.inf,
+    dead_band: float = 0.0,
+    tension_gain: float = 0.0,
+) -> np.ndarray:
+    """Return the reel model's ``params``: the common vector ``base`` and the reel's.
+
+    Parameters
+    ----------
+    base : ndarray, shape (N_PARAMS,)
+        From :func:`tetherdeploy.core.models.protocol.model_parameters`.
+    lag : float
+        First-order lag time constant, s (0: none).
+    max_speed, max_accel : float
+        Reel speed (m/s) and acceleration (m/s^2) limits (``inf``: none).
+    dead_band : float
+        Length error the servo ignores, m.
+    tension_gain : float
+        Gain of the tension error on the reel rate, (m/s)/N.
+    """
+    p = np.empty(N_REEL_PARAMS)
+    p[:N_PARAMS] = base[:N_PARAMS]
+    p[P_LAG] = lag
+    p[P_MAX_SPEED] = max_speed
+    p[P_MAX_ACCEL] = max_accel
+    p[P_DEAD_BAND] = dead_band
+    p[P_TENSION_GAIN] = tension_gain
+    return p
+
+
+@numba.njit(cache=True, inline="always")
+def _dead_band(e, band):
+    if e > band:
+        return e - band, 1.0
+    if e < -band:
+        return e + band, 1.0
+    return 0.0, 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _reel(t, y, params, table):
+    """Return the reel's rates and what limited them.
+
+    Returns ``(l', v', v_d unclipped, speed clipped, accel clipped, T_s)``.
+    """
+    tf = params[P_T_FIRST]
+    h = params[P_H]
+    nn = params[P_NODES]
+    lc, lcd, lcdd = program_at(table, 0, tf, h, nn, t)
+    Tc, Tcd, _ = program_at(table, TENSION_COLUMN, tf, h, nn, t)
+    L = y[0]
+    Ld = y[1]
+    l = y[6]
+    v = y[7]
+    tau = params[P_LAG]
+    vmax = params[P_MAX_SPEED]
+    amax = params[P_MAX_ACCEL]
+    k = params[P_TENSION_GAIN]
+    EF = params[P_EF]
+    limited_accel = amax < math.inf
+    ld_now = v if limited_accel else lcd  # rate used in the demand's derivative only
+    if tau >= LAG_FLOOR:
+        e, on = _dead_band(lc - l, params[P_DEAD_BAND])
+        vd = e / tau
+        vd_dot = on * (lcd - ld_now) / tau
+    else:
+        e, on = _dead_band(lc - tau * lcd - l, params[P_DEAD_BAND])
+        vd = (lcd - tau * lcdd) + e / RESTORE
+        vd_dot = lcdd + on * (lcd - tau * lcdd - ld_now) / RESTORE
+    Ts = 0.0
+    if k != 0.0:
+        stretch = L - l
+        if stretch > 0.0:
+            Ts = EF * stretch / l
+            vd_dot += k * (EF * (Ld * l - L * ld_now) / (l * l) - Tcd)
+        else:
+            vd_dot -= k * Tcd
+        vd += k * (Ts - Tc)
+    raw = vd
+    speed_clipped = 0.0
+    if vd > vmax:
+        vd = vmax
+        vd_dot = 0.0
+        speed_clipped = 1.0
+    elif vd < -vmax:
+        vd = -vmax
+        vd_dot = 0.0
+        speed_clipped = 1.0
+    if not limited_accel:
+        return vd, 0.0, raw, speed_clipped, 0.0, Ts
+    a = vd_dot + (vd - v) / LAG_FLOOR
+    accel_clipped = 0.0
+    if a > amax:
+        a = amax
+        accel_clipped = 1.0
+    elif a < -amax:
+        a = -amax
+        accel_clipped = 1.0
+    return v, a, raw, speed_clipped, accel_clipped, Ts
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rhs(t, y, params, table, dydt):
+    """Write the derivative of ``(L, L', theta, theta', phi, phi', l, v)`` at ``t`` (s)."""
+    ld, vd, _, _, _, _ = _reel(t, y, params, table)
+    omega = params[P_OMEGA]
+    L = y[0]
+    Ld = y[1]
+    theta_d = y[3]
+    phi_d = y[5]
+    T = cable_tension(L, Ld, y[6], ld, params[P_EF], params[P_DAMPING])
+    w = theta_d + omega
+    st = math.sin(y[2])
+    ct = math.cos(y[2])
+    sp = math.sin(y[4])
+    cp = math.cos(y[4])
+    rate = Ld / L
+    oo = omega * omega
+    dydt[0] = Ld
+    dydt[1] = (L * (phi_d * phi_d + w * w * cp * cp + oo * (3.0 * ct * ct * cp * cp - 1.0))
+               - T / params[P_REDUCED_MASS])
+    dydt[2] = theta_d
+    dydt[3] = -2.0 * w * (rate - phi_d * sp / cp) - 3.0 * oo * st * ct
+    dydt[4] = phi_d
+    dydt[5] = -2.0 * rate * phi_d - (w * w + 3.0 * oo * ct * ct) * sp * cp
+    dydt[6] = ld
+    dydt[7] = vd
+
+
+@numba.njit(cache=True, error_model="numpy")
+def monitor(t, y, params, table):
+    """Return the stretch ``L - l``, m: it reaching 0 is a slack event."""
+    return y[0] - y[6]
+
+
+@numba.njit(cache=True)
+def _diagnostics(times, Y, params, table, out):
+    tf = params[P_T_FIRST]
+    h = params[P_H]
+    nn = params[P_NODES]
+    for k in range(times.size):
+        y = Y[k]
+        ld, _, raw, sc, ac, _ = _reel(times[k], y, params, table)
+        lc, _, _ = program_at(table, 0, tf, h, nn, times[k])
+        out[0, k] = lc - y[6]
+        out[1, k] = ld
+        out[2, k] = raw
+        out[3, k] = sc
+        out[4, k] = ac
+        out[5, k] = cable_tension(y[0], y[1], y[6], ld, params[P_EF], params[P_DAMPING])
+
+
+def reel_diagnostics(t, Y, params, table) -> dict:
+    """Return what the reel did at the samples ``t`` (s) of the states ``Y``.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (m,)
+        ``tracking_error`` ``l_c - l`` (m), ``reel_speed`` ``l'`` (m/s),
+        ``demanded_speed`` before the speed limit (m/s), ``speed_saturated`` and
+        ``accel_saturated`` (bool), ``tension`` (N).
+    """
+    t = np.ascontiguousarray(t, dtype=float)
+    Y = np.ascontiguousarray(Y, dtype=float)
+    out = np.full((6, t.size), np.nan)
+    _diagnostics(t, Y, params, np.ascontiguousarray(table), out)
+    return {
+        "tracking_error": out[0],
+        "reel_speed": out[1],
+        "demanded_speed": out[2],
+        "speed_saturated": out[3] > 0.5,
+        "accel_saturated": out[4] > 0.5,
+        "tension": out[5],
+    }
+
+
+def initial_state(ic: InitialConditions, reel_length: float | None = None,
+                  reel_speed: float = 0.0) -> np.ndarray:
+    """Return ``(L, L', theta, theta', phi, phi', l, v)`` at push-off.
+
+    Parameters
+    ----------
+    ic : InitialConditions
+    reel_length : float
+        Unstretched length paid out at push-off, m (the command's first value).
+    reel_speed : float
+        Reel speed at push-off, m/s.
+    """
+    if reel_length is None:
+        raise TypeError("the reel model needs reel_length, the paid-out length at push-off")
+    return np.array([ic.length, ic.length_rate, ic.pitch, ic.spin_rate, ic.roll,
+                     ic.roll_rate, reel_length, reel_speed], dtype=float)
+
+
+def tension(t, Y, params, table) -> np.ndarray:
+    """Return the cable tension at the samples, N."""
+    return reel_diagnostics(t, Y, params, table)["tension"]
+
+
+def spherical(t, Y, params, table, pitch0: float = 0.0) -> dict:
+    """Return the common spherical view (the first six states)."""
+    names = ("length", "length_rate", "pitch", "spin_rate", "roll", "roll_rate")
+    return {n: Y[:, i].copy() for i, n in enumerate(names)}
+
+
+MODEL = Model(
+    name="elastic_reel",
+    description="elastic unilateral cable paid out by a lagging, limited reel servo, 3-D",
+    state_names=("length", "length_rate", "pitch", "spin_rate", "roll", "roll_rate",
+                 "reel_length", "reel_speed"),
+    state_units=("m", "m/s", "rad", "rad/s", "rad", "rad/s", "m", "m/s"),
+    command="unstretched_length",
+    monitor_meaning="the stretch L - l reaches zero (the cable goes slack)",
+    rhs=rhs,
+    monitor=monitor,
+    initial_state=initial_state,
+    tension=tension,
+    spherical=spherical,
+)
