@@ -106,7 +106,9 @@ def retrieval_length(
     )
     drop = np.maximum(drop, 0.0)
     total = np.sum(drop, axis=-1)
-    negative = Ld < 0
+    # rounding leaves |L'| ~ 1e-13 m/s at the ends, where L' = 0 by construction
+    noise = 1e-9 * np.max(np.abs(Ld), axis=-1, keepdims=True)
+    negative = Ld < -noise
     any_neg = np.any(negative, axis=-1)
     first = np.argmax(negative, axis=-1)
     last = L.shape[-1] - 1 - np.argmax(negative[..., ::-1], axis=-1)
