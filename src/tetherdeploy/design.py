@@ -37,6 +37,20 @@ SUMMARY_UNITS = {
     "reel_work": "J",
 }
 
+#: Readable names of the summary keys, for tables.
+SUMMARY_LABELS = {
+    "final_length": "final length L_F",
+    "initial_tension": "initial tension",
+    "final_tension": "final tension",
+    "min_tension": "minimum tension",
+    "max_tension": "maximum tension",
+    "max_elongation": "maximum elongation",
+    "max_reel_speed": "maximum reel speed",
+    "retrieval_length": "cable to retrieve",
+    "overshoot": "length overshoot",
+    "reel_work": "reel work",
+}
+
 
 def law_parameters(scenarios: Sequence[Scenario]) -> LawParameters:
     """Return the parameter arrays of a batch of scenarios (SI units)."""

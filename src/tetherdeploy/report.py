@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tetherdeploy.design import SUMMARY_UNITS, Design
+from tetherdeploy.design import SUMMARY_LABELS, SUMMARY_UNITS, Design
 from tetherdeploy.design import design as _design
 from tetherdeploy.scenario import Scenario, key_unit
 
@@ -25,18 +25,7 @@ from tetherdeploy.scenario import Scenario, key_unit
 SECTIONS = ("Scenario", "Summary", "Feasibility", "Permissible ranges", "Figures")
 
 #: Readable names of the summary keys.
-LABELS = {
-    "final_length": "final length L_F",
-    "initial_tension": "initial tension",
-    "final_tension": "final tension",
-    "min_tension": "minimum tension",
-    "max_tension": "maximum tension",
-    "max_elongation": "maximum elongation",
-    "max_reel_speed": "maximum reel speed",
-    "retrieval_length": "cable to retrieve",
-    "overshoot": "length overshoot",
-    "reel_work": "reel work",
-}
+LABELS = SUMMARY_LABELS
 
 #: Parameters whose permissible range the report gives, with the scan window as
 #: factors of the design's value.

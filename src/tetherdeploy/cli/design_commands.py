@@ -14,26 +14,14 @@ from tetherdeploy.cli.common import (
     print_json,
     table,
 )
+from tetherdeploy.design import SUMMARY_LABELS
 from tetherdeploy.errors import ScenarioError
-
-_LABELS = {
-    "final_length": "final length L_F",
-    "initial_tension": "initial tension",
-    "final_tension": "final tension",
-    "min_tension": "minimum tension",
-    "max_tension": "maximum tension",
-    "max_elongation": "maximum elongation",
-    "max_reel_speed": "maximum reel speed",
-    "retrieval_length": "cable to retrieve",
-    "overshoot": "length overshoot",
-    "reel_work": "reel work",
-}
 
 
 def summary_text(d) -> str:
     """Return the readable summary of a design: a table with units, feasibility in words."""
     s = d.scenario.deployment
-    rows = [(_LABELS[k], f"{d.scalars[k]:.6g}", SUMMARY_UNITS[k]) for k in SUMMARY_UNITS]
+    rows = [(SUMMARY_LABELS[k], f"{d.scalars[k]:.6g}", SUMMARY_UNITS[k]) for k in SUMMARY_UNITS]
     head = (
         f"Deployment law: L0 = {s.initial_length:g} m, w0 = {s.initial_spin_rate:g} rad/s"
         f" -> wF = {s.final_spin_rate:g} rad/s, {s.turns:g} turns in {s.duration:g} s"
