@@ -282,6 +282,8 @@ def prepare(
     atol: float = 1e-10,
     damping: float = 0.0,
     replan_stop: float = REPLAN_STOP,
+    length_rate: str = "plan",
+    length_source: str = "reel",
     max_steps: int = 10_000_000,
 ) -> FlightSetup:
     """Design ``scenario`` and tabulate what every run of it shares.
@@ -302,6 +304,12 @@ def prepare(
     replan_stop : float
         No re-planning in the last ``replan_stop`` seconds of the deployment (see
         :mod:`tetherdeploy.core.closed_loop`).
+    length_rate : {"plan", "measured"}
+        Initial length rate of a re-plan: the plan in force's (default) or the measured
+        one (pumps the cable's axial oscillation; see the closed-loop notes).
+    length_source : {"reel", "measured"}
+        Initial length of a re-plan: the paid-out length stretched by the planned tension
+        (default) or the measured one (carries the axial oscillation).
     max_steps : int
         Integrator step budget per run.
 
@@ -323,6 +331,12 @@ def prepare(
         if not ok:
             raise ScenarioError(f"{name} = {value!r} is not allowed: expected a finite "
                                 f"number {'>= 0' if zero else '> 0'}")
+    if length_rate not in ("plan", "measured"):
+        raise ScenarioError(f"length_rate = {length_rate!r} is not allowed: expected 'plan' "
+                            "or 'measured'")
+    if length_source not in ("reel", "measured"):
+        raise ScenarioError(f"length_source = {length_source!r} is not allowed: expected "
+                            "'reel' or 'measured'")
     if replan_stop >= T_F:
         raise ScenarioError(f"replan_stop = {replan_stop!r} is not allowed: expected a time "
                             f"below deployment.duration = {T_F:g} s")
@@ -358,6 +372,8 @@ def prepare(
         gravity_total=float(P["gravity_integral"][-1]),
         gravity_at_replans=np.asarray(d.gravity_integral_at(times), dtype=float),
         initial_reel_length=float(P["reel_length"][0]), reel_lag=scenario.reel.lag,
+        length_rate=length_rate, length_source=length_source,
+        initial_tension=float(P["tension"][0]),
     )
     return FlightSetup(scenario, d, t_eval, table, grid, design_length, settings,
                        float(rtol), float(atol), float(damping), int(max_steps))
@@ -384,10 +400,6 @@ def _reel_outputs(t, Y, params, table) -> dict:
             "reel_command": Y[:, 6] + r["tracking_error"],
             "tracking_error": r["tracking_error"], "reel_speed": r["reel_speed"],
             "speed_saturated": r["speed_saturated"], "accel_saturated": r["accel_saturated"]}
-
-
-def _reel_speed(t, Y, params, table) -> np.ndarray:
-    return elastic_reel.reel_diagnostics(t, Y, params, table)["reel_speed"]
 
 
 def _integrate_legs(rhs, monitor, y0, t_eval, T_F, params, table, rtol, atol, max_steps):
@@ -538,8 +550,7 @@ def fly(setup: FlightSetup, plant: Plant, *, mode: str | None = None,
             else:
                 noise = np.zeros((n, 4))
             Y, out, nsteps, nfev, status, n_events, t_first, report = fly_closed_loop(
-                model.rhs, model.monitor, y0, t, params, cfg, noise, outputs,
-                _reel_speed if reel else None,
+                model.rhs, model.monitor, y0, t, params, cfg, noise, outputs, reel=reel,
                 rtol=setup.rtol, atol=setup.atol, max_steps=setup.max_steps)
         variables = model.spherical(t, Y, params, setup.table, pitch0=ic.pitch)
         variables.update(out)

@@ -1,47 +1,68 @@
 """Closed-loop re-planning flown segment by segment with the compiled integrator.
 
-At every re-planning instant ``t_k = k / rate`` the measured state (pitch, spin rate,
-length, length rate, each with optional Gaussian noise) starts a new pitch polynomial
-over the time left (:func:`tetherdeploy.core.replan.replan`); its reel program (the
-unstretched length to pay out, with its rate and acceleration) and its tension are
-tabulated over the next interval and that segment is integrated.
+At every re-planning instant ``t_k = k / rate`` the measured pitch and spin rate (with
+optional Gaussian noise) start a new pitch polynomial over the time left
+(:func:`tetherdeploy.core.replan.replan`, end conditions of SPEC.md); its reel program
+(the unstretched length to pay out, with its rate and acceleration) and its tension are
+tabulated over the next interval and that segment is integrated with the compiled loop.
+Everything below was chosen by flying the alternatives (``tests/test_closed_loop.py``
+and the README's comparison hold the numbers):
 
-The reel command of a new plan is built from what the reel itself knows (its command,
-its paid-out length ``l`` and speed ``l'``) and the cable tension ``T`` (a load cell)::
+* **Length and spin.** The measured length and spin rate carry the axial oscillation of
+  the elastic cable (10 to 18 Hz for the paper's tether, with the spin modulated by it
+  through the angular momentum), which 10-Hz re-planning cannot resolve. By default
+  (``length_source="reel"``) the new plan starts at the slow length, the paid-out
+  length stretched by the planned tension, ``L = l (1 + T_plan / EF_hat)``, and at the
+  spin that the measured angular momentum ``(omega + theta') L_m^2`` gives at that
+  length; the measured length then only calibrates the stretch (``EF_hat``, below).
+  Starting from the measured length instead (``length_source="measured"``) re-bases the
+  command on the oscillating bodies every interval and lets the oscillation grow in
+  runs with a reel lag near 20 ms (measured).
+* **Length rate.** The measured length rate carries the axial oscillation of the
+  elastic cable (10 to 18 Hz for the paper's tether), which 10-Hz re-planning cannot
+  resolve: fed into the new plan (as the pitch acceleration, through the pitch
+  equation) it pumps that oscillation, and a 0.03 % error of the reduced mass then
+  grows into metres within seconds (measured). By default (``length_rate="plan"``) the
+  new plan takes ``L' = L g`` with ``g`` of the plan in force, so the second and third
+  pitch derivatives stay continuous across re-plans and only the slow states (pitch,
+  spin, length) are re-based; ``length_rate="measured"`` feeds the measurement (and
+  its noise) instead.
+* **Stretch.** The reel pays out ``l = L / (1 + T / EF_hat)``. ``EF_hat`` is the cable's
+  stiffness identified on line from the load cell and the paid-out length, the least
+  squares of ``T = EF (L - l) / l`` over the re-plans so far (the nominal ``EF`` until
+  the first one): computed with the nominal stiffness, a 10 % error of ``EF`` adds the
+  stretch error (about 6 mm at push-off) at every re-plan and the tether collapses
+  within seconds (measured).
+* **Reel lag.** The command leads the plan by the reel's first-order lag,
+  ``l_c = l + tau_hat l'``, with ``tau_hat`` identified from the reel's own lead over
+  the last interval, ``l_c - l = tau l'`` (:func:`identify_lag`; ``reel.lag`` until a
+  fit is accepted). Without the lead a 20-ms lag makes the loop diverge (measured).
+* **Steps.** The command steps at a re-plan by the difference between the new plan and
+  the command in force (``max_command_jump``; zero without errors): fading the step in
+  over the interval (tried) delays the correction by half an interval, and at 10 Hz
+  that delay makes the loop unstable (measured).
 
-    l_c(s) = l_plan(s) - l_plan(0) + l + l (T - T_plan(0)) / EF_nominal + tau_hat l_plan'(s)
-
-* It starts from the paid-out length, not from the plan's absolute ``l_plan(0)`` (the
-  measured length less the stretch of the planned tension): re-basing the command on
-  the measured length every interval adds the stretch error of a mis-modelled
-  stiffness at every re-plan (10 % of ``EF`` shortens the tether by about 6 mm per
-  re-plan: collapse within seconds, measured).
-* The tension term steps the command so that the cable pulls with the planned tension
-  at once (to first order, with the nominal stiffness; a 10 % stiffness error leaves
-  10 % of the step, which the next re-plan removes). Fading the step in over the
-  interval instead (tried) delays it by about half an interval, and at 10 Hz that
-  delay makes the loop unstable (an error growing at the re-planning Nyquist frequency
-  from t = 25 s on, measured). Without errors the step is zero.
-* ``tau_hat`` leads the plan by the reel's first-order lag, identified on line from the
-  reel's own lead, ``tau_hat = (l_c - l) / l'`` (exact for a first-order lag; updated
-  while ``|l'| > LEAD_MIN_SPEED``; ``reel.lag`` until then). Without the lead a reel
-  lagging by 20 ms or more makes the loop diverge (measured).
-* With a reel lag, the tension steps ring the axial mode of the cable (10 to 18 Hz, not
-  resolved by 10-Hz re-planning; the measured length rate then carries the ringing
-  into the next plan): a tension feedback on the reel rate
-  (``control.tension_feedback``, about 1e-3 (m/s)/N for the paper's tether) damps it;
-  without it a 50-ms lag combined with a 1 % spin error or a 10 % stiffness error
-  diverges (measured, see the README's comparison).
+Damping. Nothing here damps the axial oscillation of the cable, and a push-off with a
+stiffness error excites it (the cable is pre-stretched for the nominal stiffness): late
+in the deployment, when the stretch is a few millimetres, it slackens the cable in both
+loops. A tension feedback on the reel rate (``control.tension_feedback``, 1e-3 (m/s)/N
+for the paper's tether, about ``1 / sqrt(m* EF / l)``) damps it; the lag identification
+then accepts fits with residuals up to :data:`FIT_TOLERANCE` = 20 % (the feedback moves
+the reel by more than its lag alone: at 5 % the fits are refused and a fifth of the
+reference-set runs diverge, measured).
 
 Re-planning stops ``stop`` seconds before the end of the deployment: a 7th-degree
 polynomial that must meet four end conditions in a vanishing time left demands
-corrections that grow like ``(time left)^-k`` in its k-th derivative (the reel speed
-and acceleration explode and the 8x8 boundary-value system becomes ill-conditioned), so
-the last plan is flown to ``T_F`` unchanged.
+corrections that grow like ``(time left)^-k`` in its k-th derivative (reel speed and
+acceleration explode and the 8x8 boundary-value system becomes ill-conditioned), so the
+last plan is flown to ``T_F`` unchanged (see :data:`tetherdeploy.flight.REPLAN_STOP`
+for the measured choice).
 
 A plan whose reel speed over its interval would exceed ``speed_limit`` is not flown (the
 reel cannot give it): the plan in force continues, and the refusal is counted and
-reported. Failures of the integration are returned as a status, never raised.
+reported. Slack-event counts restart with every segment (a crossing exactly on a
+re-planning instant is not seen). Failures of the integration are returned as a status,
+never raised.
 """
 
 from __future__ import annotations
@@ -57,7 +78,8 @@ from tetherdeploy.core.models.reel_table import build_table
 from tetherdeploy.core.plan_segment import segment_programs
 from tetherdeploy.core.replan import Plan, replan
 
-__all__ = ["ClosedLoopReport", "ReplanSettings", "fly_closed_loop", "replan_times"]
+__all__ = ["ClosedLoopReport", "ReplanSettings", "fly_closed_loop", "identify_lag",
+           "replan_times"]
 
 
 @dataclass(frozen=True)
@@ -94,7 +116,13 @@ class ReplanSettings:
         Unstretched length paid out at push-off, m.
     reel_lag : float
         The nominal reel lag, s: the lead of the command until the reel's own lag is
-        identified (see :func:`fly_closed_loop`).
+        identified.
+    length_rate : {"plan", "measured"}
+        Where the new plan's initial length rate comes from (see the module notes).
+    length_source : {"reel", "measured"}
+        Where the new plan's initial length (and spin) come from (see the module notes).
+    initial_tension : float
+        Designed tension at push-off, N.
     """
 
     turns: float
@@ -115,6 +143,9 @@ class ReplanSettings:
     gravity_at_replans: np.ndarray = field(repr=False)
     initial_reel_length: float = math.nan
     reel_lag: float = 0.0
+    length_rate: str = "plan"
+    length_source: str = "reel"
+    initial_tension: float = math.nan
 
     @property
     def replan_times(self) -> np.ndarray:
@@ -153,6 +184,8 @@ class ClosedLoopReport:
         Largest step of the reel command at a re-plan, m.
     lag_estimate : float
         The reel lag the command led by at the last re-plan, s.
+    stiffness_estimate : float
+        The identified ``EF`` at the last re-plan, N.
     """
 
     replans: int = 0
@@ -164,13 +197,39 @@ class ClosedLoopReport:
     final_spin_target: float = math.nan
     max_command_jump: float = 0.0
     lag_estimate: float = 0.0
+    stiffness_estimate: float = math.nan
 
 
-#: Reel speed above which the reel's lag is identified from its lead, m/s.
-LEAD_MIN_SPEED = 1e-3
+#: Reel speed above which a sample enters the identification of the reel's lag, m/s.
+FIT_MIN_SPEED = 1e-3
+
+#: Largest relative residual of a first-order-lag fit that is accepted.
+FIT_TOLERANCE = 0.2
 
 #: Largest reel lag the command leads by, s.
 LAG_MAX = 1.0
+
+
+def identify_lag(lead: np.ndarray, speed: np.ndarray, previous: float) -> float:
+    """Return the lag of a reel from its lead ``l_c - l`` (m) and speed ``l'`` (m/s).
+
+    A first-order lag obeys ``l_c - l = tau l'``: ``tau`` is the least-squares slope
+    over the samples faster than :data:`FIT_MIN_SPEED`. A fit whose relative residual
+    exceeds :data:`FIT_TOLERANCE` (the reel is not behaving as a lag: at rest, right
+    after a step, saturated, an ideal servo absorbing an offset) or whose slope lies
+    outside ``[0, LAG_MAX]`` is refused and ``previous`` (s) kept.
+    """
+    sel = np.abs(speed) > FIT_MIN_SPEED
+    if np.count_nonzero(sel) < 3:
+        return previous
+    a, v = lead[sel], speed[sel]
+    tau = float(np.dot(a, v) / np.dot(v, v))
+    norm = float(np.dot(a, a))
+    if norm > 0.0:
+        resid = math.sqrt(float(np.dot(a - tau * v, a - tau * v)) / norm)
+        if resid > FIT_TOLERANCE:
+            return previous
+    return tau if 0.0 <= tau <= LAG_MAX else previous
 
 
 def _plan_jerk(plan: Plan, t: float) -> float:
@@ -180,14 +239,25 @@ def _plan_jerk(plan: Plan, t: float) -> float:
     return float(sum(i * (i - 1) * (i - 2) * c[i] * x ** (i - 3) for i in range(3, 8)))
 
 
-def _programs(plan: Plan, t0: float, span: float, h: float, cfg: ReplanSettings):
+def _plan_length_rate(plan: Plan, t: float, length: float, omega: float) -> float:
+    """Return ``L' = L g`` with ``g`` of the length law of ``plan`` at time ``t``, m/s."""
+    x = t - plan.t_start
+    c = plan.coefficients
+    th = sum(c[i] * x**i for i in range(8))
+    w = sum(i * c[i] * x ** (i - 1) for i in range(1, 8))
+    a = sum(i * (i - 1) * c[i] * x ** (i - 2) for i in range(2, 8))
+    return -length * (3.0 * omega**2 * math.sin(2.0 * th) + 2.0 * a) / (4.0 * (omega + w))
+
+
+def _programs(plan: Plan, t0: float, span: float, h: float, cfg: ReplanSettings,
+              stiffness: float):
     """Return the node times (absolute) and the programs of ``plan`` over ``[t0, t0+span]``."""
     n = max(2, int(math.ceil(span / h - 1e-9))) + 1
     local = np.linspace(0.0, span, n) + (t0 - plan.t_start)
     prog = segment_programs(plan.coefficients, local, omega=cfg.omega,
                             initial_length=plan.initial_length,
                             initial_spin_rate=plan.initial_spin_rate,
-                            reduced_mass=cfg.reduced_mass, axial_stiffness=cfg.axial_stiffness)
+                            reduced_mass=cfg.reduced_mass, axial_stiffness=stiffness)
     return t0 + (local - local[0]), prog
 
 
@@ -200,8 +270,8 @@ def fly_closed_loop(
     cfg: ReplanSettings,
     noise: np.ndarray,
     outputs,
-    reel_speed=None,
     *,
+    reel: bool,
     rtol: float,
     atol: float,
     max_steps: int = 10_000_000,
@@ -225,10 +295,10 @@ def fly_closed_loop(
     outputs : callable
         ``outputs(t, Y, params, table) -> dict of (m_seg,) arrays`` (tension, command, ...)
         evaluated on each segment's samples with the segment's table.
-    reel_speed : callable, optional
-        ``reel_speed(t, Y, params, table) -> ndarray``: the speed of a modelled reel
-        (its last two states are the paid-out length and speed); None for an ideal reel,
-        which pays out the command itself.
+    reel : bool
+        True for a modelled reel (the states 6 and 7 are its paid-out length and speed,
+        and ``outputs`` gives its ``tracking_error`` and ``reel_speed``); False for an
+        ideal reel, which pays out the command itself.
 
     Returns
     -------
@@ -252,13 +322,14 @@ def fly_closed_loop(
     t_first = math.nan
     params = params.copy()
 
-    reel = reel_speed is not None
     lag = cfg.reel_lag
     table = None
     y = y0.copy()
     plan = Plan(0.0, T_F, np.asarray(cfg.design_coefficients, dtype=float), float(y0[0]),
                 float(y0[3]), cfg.final_spin_rate)
     cmd = None  # the command in force at the end of the last segment, m
+    sum_te = sum_ee = 0.0
+    T_plan = cfg.initial_tension  # planned tension at the next re-plan, N
     i_out = 0
     segments = []
     for k, t_k in enumerate(times):
@@ -267,13 +338,23 @@ def fly_closed_loop(
         if not last and T_F - t_next <= 0.0:
             t_next = T_F
         meas = y[[2, 3, 0, 1]] + sigma * noise[k]
+        # The reel knows what it paid out; the load cell gives the tension.
         l_now = float(y[6]) if reel else (cfg.initial_reel_length if cmd is None else cmd)
         T_meas = max(params[P_EF] * (y[0] - l_now) / l_now, 0.0)
-        if reel and cmd is not None:
-            # A first-order lag leads by tau l': identify tau from the reel's own lead.
-            v_now = float(reel_speed(np.array([t_k]), y[None, :], params, table)[0])
-            if abs(v_now) > LEAD_MIN_SPEED:
-                lag = min(max((cmd - l_now) / v_now, 0.0), LAG_MAX)
+        strain = (float(meas[2]) - l_now) / l_now
+        if strain > 0.0 and T_meas > 0.0:
+            sum_te += T_meas * strain
+            sum_ee += strain * strain
+        stiffness = sum_te / sum_ee if sum_ee > 0.0 else cfg.axial_stiffness
+        if cfg.length_source == "reel":
+            # The slow length: what the reel paid out, stretched by the planned tension;
+            # the slow spin: the measured angular momentum at that length.
+            K = (cfg.omega + float(meas[1])) * float(meas[2]) ** 2
+            meas[2] = l_now * (1.0 + T_plan / stiffness)
+            meas[1] = K / float(meas[2]) ** 2 - cfg.omega
+        if cfg.length_rate == "plan":
+
+            meas[3] = _plan_length_rate(plan, float(t_k), float(meas[2]), cfg.omega)
         jerk = _plan_jerk(plan, t_k)
         try:
             new = replan(
@@ -287,7 +368,7 @@ def fly_closed_loop(
         span = t_next - t_k
         node_t = prog = None
         if new is not None and np.all(np.isfinite(new.coefficients)):
-            node_t, prog = _programs(new, t_k, span, h, cfg)
+            node_t, prog = _programs(new, t_k, span, h, cfg, stiffness)
             speed = float(np.max(np.abs(prog["reel_speed"])))
             if not np.all(np.isfinite(prog["reel_length"])):
                 prog = None
@@ -303,13 +384,10 @@ def fly_closed_loop(
                 report.last_replan_time = float(t_k)
                 report.max_plan_speed = max(report.max_plan_speed, speed)
         if prog is None:  # keep flying the plan in force
-            node_t, prog = _programs(plan, t_k, span, h, cfg)
+            node_t, prog = _programs(plan, t_k, span, h, cfg, stiffness)
         value, rate, accel = prog["reel_length"], prog["reel_speed"], prog["reel_accel"]
-        # Start where the reel is, corrected so that the cable pulls with the planned
-        # tension (first order, with the nominal stiffness: robust to its error), and
-        # lead the plan by the reel's lag so that the lagging reel pays out the plan.
-        corr = l_now * (T_meas - prog["tension"][0]) / cfg.axial_stiffness
-        value = value + (l_now + corr - value[0]) + lag * rate
+        # Lead the plan by the reel's lag, so that a lagging reel pays out the plan.
+        value = value + lag * rate
         rate = rate + lag * accel
         accel = accel + lag * prog["reel_jerk"]
         if cmd is not None:
@@ -319,6 +397,7 @@ def fly_closed_loop(
                                             prog["tension_accel"])])
         params[P_T_FIRST], params[P_H], params[P_NODES] = grid
         cmd = float(value[-1])
+        T_plan = float(prog["tension"][-1])
         segments.append((float(t_k), t_next, table, params.copy()))
         # Integrate this segment.
         j = i_out
@@ -335,13 +414,17 @@ def fly_closed_loop(
             t_first = tf
         n_events += ne
         Y[i_out:j] = Ys[:seg_t.size]
-        pieces.append((slice(i_out, j), outputs(seg_t, Ys[:seg_t.size], params, table)))
+        seg_out = outputs(seg_t, Ys[:seg_t.size], params, table)
+        pieces.append((slice(i_out, j), seg_out))
+        if reel:
+            lag = identify_lag(seg_out["tracking_error"], seg_out["reel_speed"], lag)
         i_out = j
         y = Ys[-1].copy()
         if status != 0 or t_next >= T_F:
             break
     report.final_spin_target = plan.final_spin_rate
     report.lag_estimate = lag
+    report.stiffness_estimate = stiffness
     if status == 0 and i_out < t_eval.size:
         # The free phase: the last table holds its final value, the reel is stopped.
         _, _, table, seg_params = segments[-1]

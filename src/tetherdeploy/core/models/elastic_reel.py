@@ -22,10 +22,13 @@ clipped at ``+-v_max``; ``db(e) = sign(e) max(|e| - b, 0)``. A lag shorter than
 :data:`LAG_FLOOR` would make the equations stiff for the explicit integrator, so it is
 applied as its first-order effect, the command delayed by ``tau`` (``l_c - tau l_c'``),
 tracked with feed-forward; the difference from the true lag is ``O(tau^2 l_c'')``, below
-a micrometre for the paper's law. With ``tau = 0`` this is the ideal reel, whose
-position loop (time constant :data:`RESTORE`, slow beside the axial period of 0.05 to
-0.1 s, so that a tension feedback can act) only removes the offsets that saturation,
-the dead band or the feedback leave.
+a micrometre for the paper's law. With ``tau = 0`` this is the ideal reel. Offsets from
+the delayed command (a step of the command, a saturation, the dead band, the tension
+feedback) are removed by the position loop with the time constant :data:`RESTORE`
+(= ``LAG_FLOOR``): a fast reel follows a step of the command within about 10 ms. (A
+slow position loop, 0.5 s, tried so that a tension feedback could act against it,
+follows the steps of closed-loop re-planning far too slowly: the loop then diverges in
+a quarter of the reference-set runs with lags below 20 ms, measured.)
 
 Without an acceleration limit the reel speed is the demand, ``l' = v_d``, and the state
 ``v`` is unused (its rate is zero). With one, ``l' = v`` and::
@@ -103,8 +106,8 @@ TENSION_COLUMN = 6
 #: Shortest lag integrated as a lag, s; shorter ones are applied as a delay (see above).
 LAG_FLOOR = 0.01
 
-#: Time constant of the ideal reel's position loop, s.
-RESTORE = 0.5
+#: Time constant of the position loop of a reel faster than LAG_FLOOR, s.
+RESTORE = LAG_FLOOR
 
 
 def reel_parameters(

@@ -1,0 +1,460 @@
+"""monte_carlo(scenario, runs, seed) -> MonteCarloResult: dispersions, open and closed loop.
+
+Each run flies the nominal design with hardware drawn from ``[uncertainty]``
+(:mod:`tetherdeploy.uncertainty`, :func:`tetherdeploy.flight.plant`). The design, its
+reel command and the output samples are made once (:func:`tetherdeploy.flight.prepare`):
+none of the dispersed quantities changes the law, only the plant that flies it (the
+stiffness and mass errors change the tension and the stretch the plant sees, not the
+command the reel is given).
+
+Runs go through the executors of :mod:`tetherdeploy.executors` in batches and, given an
+output file, are kept on disk as they finish and resumed when a study is started again
+(:mod:`tetherdeploy.resumable`). Results depend only on the seed: the errors are drawn
+in the parent (all of them, also for Latin hypercube and Sobol sampling) and the
+measurement noise of run ``i`` comes from its own stream (:func:`item_rngs` on
+``(seed, NOISE_STREAM)``), so any worker count, executor or batch size gives the same
+bits. Every loop asked for (``"open"``, ``"closed"``) flies the same samples.
+
+The result holds, per loop and run, the summary of :data:`FLIGHT_SUMMARY_UNITS` (the
+``simulate --json`` keys plus what the reel and re-planning did), a status and a reason,
+and the sampled errors beside them (``error_<key>``).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tetherdeploy.errors import ScenarioError, Status, TetherDeployError
+from tetherdeploy.executors import Executor, auto_batch_size, item_rngs
+from tetherdeploy.flight import (
+    ERROR_KEYS,
+    FLIGHT_SUMMARY_UNITS,
+    LENGTH_TOLERANCE,
+    REPLAN_STOP,
+    FlightSetup,
+    fly,
+    plant,
+    prepare,
+)
+from tetherdeploy.resumable import ResultStore, fingerprint, run_batched
+from tetherdeploy.scenario import Scenario
+from tetherdeploy.uncertainty import sample
+
+__all__ = [
+    "COMPARED",
+    "NOISE_STREAM",
+    "RUN_KEYS",
+    "MonteCarloResult",
+    "comparison_table",
+    "monte_carlo",
+    "run_batch",
+]
+
+#: The per-run variables of a study: the flight summary less the integrator's status
+#: (a failed integration is ``loop_status`` = Status.INTEGRATION_FAILED).
+RUN_KEYS = tuple(k for k in FLIGHT_SUMMARY_UNITS if k != "status")
+
+#: Second entropy word of the measurement-noise streams (the errors use the seed alone).
+NOISE_STREAM = 1
+
+#: Estimated cost of one run on one core, s (open, closed loop): sizes the batches.
+_RUN_SECONDS = {"open": 0.02, "closed": 0.2}
+
+#: The metrics of the open/closed comparison: (key, tail, label). The tail is the
+#: statistic that matters: "abs99" the 99th percentile of |x| (signed errors), "p99"
+#: the 99th percentile, "p1" the 1st (where low values are the danger).
+COMPARED = (
+    ("final_length_error", "abs99", "final length error |L - L_F|"),
+    ("final_length_amplitude", "p99", "residual axial oscillation (amplitude)"),
+    ("spin_rate_mean", "abs99_wF", "final spin error |w - wF|"),
+    ("pitch_error_at_end", "abs99", "final alignment error |theta(T_F) - 2 pi n|"),
+    ("max_length_deviation", "p99", "largest length error during deployment"),
+    ("max_roll", "p99", "largest roll"),
+    ("min_tension", "p1", "minimum tension"),
+    ("max_tension", "p99", "maximum tension"),
+    ("tension_ripple", "p99", "tension ripple after deployment"),
+    ("slack_events", "p99", "slack events"),
+    ("min_clearance", "p1", "closest approach to the spacecraft"),
+    ("reel_tracking_error", "p99", "reel tracking error"),
+    ("max_reel_speed", "p99", "reel speed"),
+)
+
+
+def _modes(scenario: Scenario, closed_loop: bool | None, compare: bool) -> tuple[str, ...]:
+    if compare:
+        return ("open", "closed")
+    if closed_loop is None:
+        return (scenario.control.mode,)
+    return ("closed",) if closed_loop else ("open",)
+
+
+def run_batch(setup: FlightSetup, errors: dict, modes: tuple, seed: int, items: range) -> dict:
+    """Fly the runs ``items`` in every loop of ``modes``: the batch function.
+
+    Parameters
+    ----------
+    setup : FlightSetup
+        Shared by all runs.
+    errors : dict of str to ndarray, shape (runs,)
+        The sampled errors of every run (keys of :data:`ERROR_KEYS`).
+    modes : tuple of str
+        Loops to fly each run in.
+    seed : int
+        Root seed; run ``i``'s noise stream is ``item_rngs((seed, NOISE_STREAM), [i])``.
+    items : range
+        Run indices.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Every key of :data:`RUN_KEYS`, shape ``(len(items), len(modes))``,
+        ``status`` and ``reason`` (``(len(items),)``: the worst over the loops, and the
+        reason of each failed loop).
+    """
+    n, m = len(items), len(modes)
+    out = {k: np.full((n, m), np.nan) for k in RUN_KEYS}
+    loop_status = np.zeros((n, m), dtype=np.int32)
+    status = np.zeros(n, dtype=np.int32)
+    reasons = []
+    for row, i in enumerate(items):
+        why = []
+        try:
+            p = plant(setup.scenario, {k: float(errors[k][i]) for k in ERROR_KEYS},
+                      setup.design)
+        except TetherDeployError as exc:
+            status[row] = Status.INVALID
+            loop_status[row, :] = Status.INVALID
+            reasons.append(str(exc))
+            continue
+        for col, mode in enumerate(modes):
+            rng = item_rngs((seed, NOISE_STREAM), [i])[0]
+            f = fly(setup, p, mode=mode, noise_rng=rng)
+            numbers = f.numbers()
+            for k in RUN_KEYS:
+                out[k][row, col] = numbers[k]
+            if f.status != 0:
+                loop_status[row, col] = Status.INTEGRATION_FAILED
+                why.append(f"{mode} loop: {f.message}")
+        status[row] = int(loop_status[row].max())
+        reasons.append("; ".join(why))
+    out["loop_status"] = loop_status
+    out["status"] = status
+    out["reason"] = np.array(reasons, dtype=str)
+    return out
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """The runs of a Monte Carlo study and their statistics.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        With its ``[uncertainty]``.
+    runs, seed : int
+    modes : tuple of str
+        The loops flown (``"open"``, ``"closed"``), the same samples in each.
+    errors : dict of str to ndarray, shape (runs,)
+        The sampled errors (units in :data:`tetherdeploy.flight.ERROR_KEYS`).
+    results : dict of str to ndarray, shape (len(modes), runs)
+        The per-run summary (:data:`RUN_KEYS`, units in :data:`FLIGHT_SUMMARY_UNITS`)
+        and ``loop_status`` (the :class:`~tetherdeploy.errors.Status` of each loop).
+    status : ndarray of int, shape (runs,)
+        Worst :class:`~tetherdeploy.errors.Status` over the loops.
+    reason : ndarray of str, shape (runs,)
+    elapsed : float
+        Wall-clock time of the study, s.
+    design_final_length, design_final_spin_rate : float
+        m, rad/s.
+    """
+
+    scenario: Scenario
+    runs: int
+    seed: int
+    modes: tuple
+    errors: dict
+    results: dict
+    status: np.ndarray
+    reason: np.ndarray
+    elapsed: float = 0.0
+    design_final_length: float = math.nan
+    design_final_spin_rate: float = math.nan
+    settings: dict = field(default_factory=dict)
+
+    def loop(self, mode: str) -> dict[str, np.ndarray]:
+        """Return the per-run summary of one loop, each array of shape ``(runs,)``."""
+        if mode not in self.modes:
+            raise ScenarioError(f"loop {mode!r} was not flown: the study has "
+                                + ", ".join(self.modes))
+        j = self.modes.index(mode)
+        return {k: v[j] for k, v in self.results.items()}
+
+    def ok(self, mode: str) -> np.ndarray:
+        """Mask of the runs of ``mode`` that were flown to the end."""
+        return self.loop(mode)["loop_status"] == 0
+
+    def statistics(self) -> dict[str, dict[str, dict[str, float]]]:
+        """Return ``{loop: {metric: {mean, std, p1, p50, p99, n}}}`` over the good runs.
+
+        Also ``{loop: {"failures": {...}}}``: counts of runs that failed to fly
+        (``integration_failed``, ``invalid``), went slack, saturated the reel, had a plan
+        refused, snapped the cable (above ``limits.max_tension``), or missed the final
+        length or left an oscillation beyond 1 mm.
+        """
+        s = self.scenario
+        out: dict[str, Any] = {}
+        for mode in self.modes:
+            r = self.loop(mode)
+            ok = self.ok(mode)
+            stats = {}
+            for k in RUN_KEYS:
+                x = r[k][ok]
+                x = x[np.isfinite(x)]
+                if x.size:
+                    p1, p50, p99 = np.percentile(x, [1, 50, 99])
+                    stats[k] = {"mean": float(np.mean(x)), "std": float(np.std(x)),
+                                "p1": float(p1), "p50": float(p50), "p99": float(p99),
+                                "n": int(x.size)}
+                else:
+                    stats[k] = {"mean": math.nan, "std": math.nan, "p1": math.nan,
+                                "p50": math.nan, "p99": math.nan, "n": 0}
+            ls = r["loop_status"]
+            with np.errstate(invalid="ignore"):
+                stats["failures"] = {
+                    "runs": int(self.runs),
+                    "integration_failed": int(np.count_nonzero(ls == Status.INTEGRATION_FAILED)),
+                    "invalid": int(np.count_nonzero(ls == Status.INVALID)),
+                    "slack": int(np.count_nonzero(r["slack_events"] > 0)),
+                    "reel_speed_saturated": int(np.count_nonzero(r["reel_speed_saturated"] > 0)),
+                    "reel_accel_saturated": int(np.count_nonzero(r["reel_accel_saturated"] > 0)),
+                    "replans_rejected": int(np.count_nonzero(r["replans_rejected"] > 0)),
+                    "snapped": int(np.count_nonzero(r["max_tension"] > s.limits.max_tension)),
+                    "final_length_miss": int(np.count_nonzero(
+                        np.abs(r["final_length_error"]) > LENGTH_TOLERANCE)),
+                    "oscillation_above_1mm": int(np.count_nonzero(
+                        r["final_length_amplitude"] > LENGTH_TOLERANCE)),
+                }
+            out[mode] = stats
+        return out
+
+    def tail(self, mode: str, key: str, kind: str) -> float:
+        """Return the tail statistic ``kind`` of ``key`` over the good runs of ``mode``."""
+        x = self.loop(mode)[key][self.ok(mode)]
+        if kind == "abs99_wF":
+            x = np.abs(x - self.design_final_spin_rate)
+            kind = "p99"
+        elif kind == "abs99":
+            x = np.abs(x)
+            kind = "p99"
+        x = x[np.isfinite(x)]
+        if not x.size:
+            return math.nan
+        return float(np.percentile(x, 1 if kind == "p1" else 99))
+
+    def to_xarray(self):
+        """Return the study as an xarray Dataset (dimensions ``loop``, ``run``).
+
+        Write it with ``.to_netcdf(path, engine="h5netcdf")``.
+        """
+        import xarray as xr
+
+        data = {}
+        for k in RUN_KEYS:
+            data[k] = (("loop", "run"), self.results[k], {"units": FLIGHT_SUMMARY_UNITS[k]})
+        data["loop_status"] = (("loop", "run"), self.results["loop_status"].astype(np.int32))
+        for k, unit in ERROR_KEYS.items():
+            data["error_" + k] = ("run", self.errors[k], {
+                "units": unit, "distribution": getattr(self.scenario.uncertainty, k)})
+        data["status"] = ("run", self.status.astype(np.int32))
+        data["reason"] = ("run", self.reason.astype(str))
+        ds = xr.Dataset(data, coords={"loop": ("loop", list(self.modes)),
+                                      "run": ("run", np.arange(self.runs))})
+        ds.attrs.update({
+            "runs": int(self.runs), "seed": int(self.seed),
+            "sampling": self.scenario.uncertainty.sampling,
+            "design_final_length": self.design_final_length,
+            "design_final_spin_rate": self.design_final_spin_rate,
+            "elapsed": float(self.elapsed),
+            "scenario": self.scenario.to_toml(),
+        })
+        for k, v in self.settings.items():
+            ds.attrs[k] = v
+        return ds
+
+    def summary_text(self) -> str:
+        """Return the statistics and (with two loops) the comparison as text tables."""
+        stats = self.statistics()
+        lines = [f"Monte Carlo: {self.runs} runs, seed {self.seed}, sampling "
+                 f"{self.scenario.uncertainty.sampling}, loops {', '.join(self.modes)}, "
+                 f"{self.elapsed:.1f} s"]
+        for mode in self.modes:
+            lines.append(f"\n{mode} loop: mean, std, 1st, 50th, 99th percentile (SI units)")
+            for k in RUN_KEYS:
+                unit = FLIGHT_SUMMARY_UNITS[k]
+                st = stats[mode][k]
+                lines.append(f"  {k:<26} {st['mean']:>12.5g} {st['std']:>11.4g} "
+                             f"{st['p1']:>11.5g} {st['p50']:>11.5g} {st['p99']:>11.5g}  {unit}")
+            lines.append("  failures: " + ", ".join(
+                f"{k} {v}" for k, v in stats[mode]["failures"].items()))
+        if len(self.modes) > 1:
+            lines.append("")
+            lines.append(comparison_table(self))
+        return "\n".join(lines)
+
+
+def comparison_table(result: MonteCarloResult, columns: Sequence[tuple[str, MonteCarloResult,
+                     str]] | None = None, markdown: bool = False) -> str:
+    """Return the tail of every compared metric side by side.
+
+    Parameters
+    ----------
+    result : MonteCarloResult
+        A study with the loops to compare (used when ``columns`` is None: one column
+        per loop).
+    columns : sequence of (title, result, loop), optional
+        Columns from several studies on the same samples (for instance with and without
+        tension feedback).
+    markdown : bool
+        A Markdown table instead of plain text.
+    """
+    if columns is None:
+        columns = [(f"{m} loop", result, m) for m in result.modes]
+    head = ["metric", "statistic", *[c[0] for c in columns], "unit"]
+    rows = []
+    for key, kind, label in COMPARED:
+        stat = {"abs99": "99% of |x|", "abs99_wF": "99% of |x|", "p99": "99%",
+                "p1": "1%"}[kind]
+        values = [f"{r.tail(m, key, kind):.4g}" for _, r, m in columns]
+        rows.append([label, stat, *values, FLIGHT_SUMMARY_UNITS[key]])
+    counts = [("runs that went slack", "slack"), ("runs that failed to fly",
+                                                  "integration_failed")]
+    for label, k in counts:
+        rows.append([label, "count", *[str(r.statistics()[m]["failures"][k])
+                                       for _, r, m in columns], ""])
+    if markdown:
+        out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        out += ["| " + " | ".join(r) + " |" for r in rows]
+        return "\n".join(out)
+    widths = [max(len(str(x[i])) for x in [head, *rows]) for i in range(len(head))]
+    fmt = "  ".join(f"{{:<{w}}}" if i < 2 else f"{{:>{w}}}" for i, w in enumerate(widths))
+    return "\n".join(fmt.format(*r) for r in [head, *rows])
+
+
+def monte_carlo(
+    scenario: Scenario,
+    runs: int,
+    seed: int,
+    *,
+    closed_loop: bool | None = None,
+    compare: bool = False,
+    executor: Executor | None = None,
+    output: str | Path | None = None,
+    restart: bool = False,
+    batch_size: int | None = None,
+    progress: bool = False,
+    t_end: float | None = None,
+    samples: int | None = None,
+    replan_stop: float = REPLAN_STOP,
+    rtol: float = 1e-10,
+    atol: float = 1e-10,
+) -> MonteCarloResult:
+    """Fly ``runs`` deployments of ``scenario`` with hardware drawn from ``[uncertainty]``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    runs : int
+        Number of runs, >= 1.
+    seed : int
+        Root seed: the same seed gives the same bits on any executor and worker count.
+    closed_loop : bool, optional
+        Fly closed-loop re-planning (True) or the feedforward law (False); default
+        ``control.mode``.
+    compare : bool
+        Fly both loops on the same samples (for :func:`comparison_table`).
+    executor : Executor, optional
+        Default serial, in this process.
+    output : path, optional
+        The study's netCDF file: batches are kept in ``OUTPUT.partial/`` as they finish
+        and a study started again resumes there; the file is written at the end.
+    restart : bool
+        Discard partial results of a previous, interrupted study.
+    batch_size : int, optional
+        Runs per batch (default: several batches per worker).
+    progress : bool
+        Show a progress bar on stderr.
+    t_end, samples, replan_stop, rtol, atol
+        Passed to :func:`tetherdeploy.flight.prepare`.
+
+    Returns
+    -------
+    MonteCarloResult
+
+    Raises
+    ------
+    ScenarioError
+        For a bad ``runs`` or ``seed`` or a bad option of :func:`prepare`.
+    """
+    start = time.perf_counter()
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
+        raise ScenarioError(f"--runs {runs!r} is not allowed: expected an integer >= 1")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ScenarioError(f"--seed {seed!r} is not allowed: expected an integer >= 0")
+    runs, seed = int(runs), int(seed)
+    modes = _modes(scenario, closed_loop, compare)
+    setup = prepare(scenario, t_end=t_end, samples=samples, rtol=rtol, atol=atol,
+                    replan_stop=replan_stop)
+    errors = sample(scenario.uncertainty, runs, seed)
+    fn = functools.partial(run_batch, setup, errors, modes, seed)
+    store = None
+    if output is not None:
+        store = ResultStore(output, fingerprint(
+            "montecarlo", scenario, runs, seed, list(modes), setup.t_eval, replan_stop,
+            float(rtol), float(atol), _version()), restart=restart)
+    workers = getattr(executor, "workers", 1) or 1
+    item_seconds = max(_RUN_SECONDS[m] for m in modes) * len(modes)
+    size = batch_size or auto_batch_size(runs, workers, item_seconds=item_seconds)
+    arrays = run_batched(fn, runs, executor=executor, store=store, batch_size=size,
+                         progress=progress, desc="montecarlo", on_batch_error="fill",
+                         failed_status=int(Status.ERROR))
+    results = {}
+    for k in [*RUN_KEYS, "loop_status"]:
+        a = np.asarray(arrays[k])
+        if a.ndim == 1:  # a failed batch filled without the loop axis
+            a = np.repeat(a[:, None], len(modes), axis=1)
+        results[k] = a.T.copy()
+    failed = arrays["status"] == Status.ERROR
+    results["loop_status"][:, failed] = Status.ERROR
+
+    d = setup.design
+    result = MonteCarloResult(
+        scenario=scenario, runs=runs, seed=seed, modes=modes, errors=errors,
+        results=results, status=np.asarray(arrays["status"]),
+        reason=np.asarray(arrays["reason"]).astype(str),
+        elapsed=time.perf_counter() - start,
+        design_final_length=float(d.scalars["final_length"]),
+        design_final_spin_rate=float(scenario.deployment.final_spin_rate),
+        settings={"replan_stop": float(replan_stop), "rtol": float(rtol),
+                  "atol": float(atol), "t_end": float(setup.t_eval[-1])},
+    )
+    if store is not None:
+        store.finalize(lambda path: result.to_xarray().to_netcdf(path, engine="h5netcdf"))
+    return result
+
+
+def _version() -> str:
+    """Return the installed package version (part of a study's fingerprint)."""
+    try:
+        from importlib.metadata import version
+
+        return version("tetherdeploy")
+    except Exception:  # noqa: BLE001 - an uninstalled checkout still runs
+        return "unknown"
