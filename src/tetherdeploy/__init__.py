@@ -11,7 +11,9 @@ from tetherdeploy.errors import (
     Status,
     TetherDeployError,
 )
+from tetherdeploy.flight import FLIGHT_SUMMARY_UNITS, Flight, Plant, deploy, fly, plant, prepare
 from tetherdeploy.inverse_design import SolveResult, solve_for
+from tetherdeploy.montecarlo import MonteCarloResult, comparison_table, monte_carlo
 from tetherdeploy.permissible import RangeResult, permissible_ranges
 from tetherdeploy.region import region_map
 from tetherdeploy.report import write_report
@@ -26,6 +28,7 @@ from tetherdeploy.simulate import (
     simulate,
 )
 from tetherdeploy.sweeps import open_sweep, sweep
+from tetherdeploy.uncertainty import REFERENCE_SET
 
 __all__ = [
     "LENGTH_TOLERANCE",
@@ -54,4 +57,15 @@ __all__ = [
     "write_report",
     "solve_for",
     "valid_keys",
+    "FLIGHT_SUMMARY_UNITS",
+    "REFERENCE_SET",
+    "Flight",
+    "MonteCarloResult",
+    "Plant",
+    "comparison_table",
+    "deploy",
+    "fly",
+    "monte_carlo",
+    "plant",
+    "prepare",
 ]

@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import sys
 
-from tetherdeploy.cli import design_commands, simulate_command, study_commands
+from tetherdeploy.cli import design_commands, montecarlo_command, simulate_command, study_commands
 from tetherdeploy.cli.common import EXIT_BAD_INPUT, OneLineParser
 from tetherdeploy.errors import TetherDeployError
 
 #: Modules that each add their subcommands with ``register(subparsers)``.
-COMMAND_MODULES = [design_commands, study_commands, simulate_command]
+COMMAND_MODULES = [design_commands, study_commands, simulate_command, montecarlo_command]
 
 
 def build_parser() -> OneLineParser:

@@ -1,0 +1,104 @@
+"""Subcommand ``montecarlo``: dispersed runs of the design, open and closed loop.
+
+Exit codes: 0 every run was flown, 1 some runs could not be flown (integration
+failure or impossible hardware: the table counts them), 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from tetherdeploy import REFERENCE_SET, monte_carlo
+from tetherdeploy.cli.common import (
+    EXIT_INFEASIBLE,
+    EXIT_OK,
+    add_scenario_options,
+    load_scenario,
+    print_json,
+)
+from tetherdeploy.cli.study_commands import add_executor_options, make_executor_from
+from tetherdeploy.errors import ScenarioError
+from tetherdeploy.scenario import parse_number
+
+
+def _positive_int(name: str, text: str) -> int:
+    try:
+        value = int(text)
+    except (TypeError, ValueError):
+        value = -1
+    if value < 0 or str(text).strip().lstrip("+") != str(value):
+        raise ScenarioError(f"{name} {text!r} is not allowed: expected an integer >= 0")
+    return value
+
+
+def _cmd_montecarlo(args: argparse.Namespace) -> int:
+    runs = _positive_int("--runs", args.runs)
+    if runs < 1:
+        raise ScenarioError(f"--runs {args.runs!r} is not allowed: expected an integer >= 1")
+    seed = _positive_int("--seed", args.seed)
+    if not args.out.endswith(".nc"):
+        raise ScenarioError(f"--out {args.out!r} is not allowed: expected a FILE.nc path")
+    scenario = load_scenario(args)
+    if args.reference:
+        scenario = scenario.with_overrides(REFERENCE_SET)
+    options = {}
+    if args.t_end is not None:
+        options["t_end"] = parse_number("--t-end", args.t_end)
+    if args.replan_stop is not None:
+        options["replan_stop"] = parse_number("--replan-stop", args.replan_stop)
+    figures = Path(args.figures) if args.figures else None
+    executor = make_executor_from(args)
+    with executor:
+        result = monte_carlo(
+            scenario, runs, seed, closed_loop=True if args.closed_loop else None,
+            compare=args.compare, executor=executor, output=args.out, restart=args.restart,
+            batch_size=args.batch_size, progress=not args.quiet, **options)
+    written = [args.out]
+    if figures is not None:
+        from tetherdeploy.plotting_montecarlo import save_figures
+
+        written += [str(p) for p in save_figures(result, figures)]
+    stats = result.statistics()
+    failed = sum(stats[m]["failures"]["integration_failed"] + stats[m]["failures"]["invalid"]
+                 for m in result.modes)
+    if args.json:
+        print_json({"runs": runs, "seed": seed, "loops": list(result.modes),
+                    "elapsed": result.elapsed, "statistics": stats, "written": written})
+    else:
+        print(result.summary_text())
+        print("wrote " + ", ".join(written))
+    return EXIT_INFEASIBLE if failed else EXIT_OK
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``montecarlo`` subcommand."""
+    p = sub.add_parser(
+        "montecarlo",
+        help="fly the design with dispersed hardware ([uncertainty]), open or closed loop",
+        description="N simulations (elastic model with the reel of [reel]) with the errors "
+        "of [uncertainty] drawn by seed; per-run summary and statistics to netCDF. "
+        "Resumable: run the same command again after an interruption.",
+    )
+    p.add_argument("--runs", required=True, metavar="N", help="number of runs")
+    p.add_argument("--seed", required=True, metavar="S", help="root seed (integer >= 0)")
+    loop = p.add_mutually_exclusive_group()
+    loop.add_argument("--closed-loop", action="store_true",
+                      help="re-plan from the measured state (default: control.mode)")
+    loop.add_argument("--compare", action="store_true",
+                      help="fly open and closed loop on the same samples and compare them")
+    p.add_argument("--reference", action="store_true",
+                   help="use the README's reference uncertainty set (on top of --set)")
+    p.add_argument("--out", required=True, metavar="FILE.nc", help="netCDF file to write")
+    p.add_argument("--restart", action="store_true",
+                   help="discard partial results of an interrupted run of this study")
+    p.add_argument("--figures", metavar="DIR", help="also write histograms and scatter plots")
+    p.add_argument("--t-end", metavar="S", default=None,
+                   help="end of each run, s, >= deployment.duration (default twice it)")
+    p.add_argument("--replan-stop", metavar="S", default=None,
+                   help="no re-planning in the last S seconds of the deployment (default 1)")
+    add_scenario_options(p)
+    add_executor_options(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_montecarlo)
