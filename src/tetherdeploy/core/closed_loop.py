@@ -391,7 +391,7 @@ def fly_closed_loop(
         rate = rate + lag * accel
         accel = accel + lag * prog["reel_jerk"]
         if cmd is not None:
-            report.max_command_jump = max(report.max_command_jump, abs(value[0] - cmd))
+            report.max_command_jump = max(report.max_command_jump, abs(float(value[0]) - cmd))
         table, grid = build_table(node_t, [(value, rate, accel),
                                            (prog["tension"], prog["tension_rate"],
                                             prog["tension_accel"])])
