@@ -70,7 +70,11 @@ __all__ = [
 #: (as in :mod:`tetherdeploy.simulate`).
 LENGTH_TOLERANCE = 1e-3
 
-#: Default time before ``T_F`` after which no new plan is made, s.
+#: Default time before ``T_F`` after which no new plan is made, s. Measured on 40
+#: reference-set runs with tension feedback 1e-3 (m/s)/N (99th percentiles): stopping
+#: 0.3 s before the end aligns the tether to 3e-4 rad but leaves 1.4 mm of final length
+#: error and 0.8 mm of axial oscillation (the last plans' corrections shake the cable);
+#: 1 s gives 4e-3 rad, 0.04 mm and 0.014 mm; 2 s about the same as 1 s.
 REPLAN_STOP = 1.0
 
 #: The dispersed quantities (the ``[uncertainty]`` keys) and their units.
