@@ -123,10 +123,6 @@ FLIGHT_SUMMARY_UNITS = {
     "status": "1",
 }
 
-#: Summary entries that are integers or flags.
-INTEGER_KEYS = ("slack_events", "reel_speed_saturated", "reel_accel_saturated", "replans",
-                "replans_rejected", "nsteps", "status")
-
 _MAX_DEFAULT_SAMPLES = 400_001
 
 

@@ -7,8 +7,8 @@ cable: the paid-out unstretched length ``l`` follows the command through
 * a first-order lag of time constant ``tau`` (``tau l' + l = l_c``),
 * a dead band ``b``: length errors ``|l_c - l| <= b`` are ignored,
 * an optional tension feedback on the reel rate, ``k (T_s - T_c)`` with ``T_s`` the
-  elastic part of the measured tension and ``T_c`` the planned tension (column 1 of the
-  table): the reel pays out faster while the cable pulls harder than planned, which
+  elastic part of the measured tension and ``T_c`` the planned tension (program 1 of
+  the table): the reel pays out faster while the cable pulls harder than planned, which
   damps the axial oscillation,
 * a speed limit ``|l'| <= v_max`` and an acceleration limit ``|l''| <= a_max``.
 
