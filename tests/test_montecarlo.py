@@ -18,7 +18,14 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from tetherdeploy import REFERENCE_SET, Scenario, Status, monte_carlo, simulate
+from tetherdeploy import (
+    REFERENCE_SET,
+    Scenario,
+    Status,
+    load_montecarlo,
+    monte_carlo,
+    simulate,
+)
 from tetherdeploy.cli import main
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.executors import make_executor
@@ -108,6 +115,10 @@ def test_results_statistics_and_netcdf(tmp_path):
     assert ds["error_pitch"].attrs["distribution"] == REFERENCE_SET["uncertainty.pitch"]
     np.testing.assert_array_equal(ds["error_roll"].values, r.errors["roll"])
     ds.close()
+    back = load_montecarlo(tmp_path / "s.nc")
+    _same(back.results, r.results)
+    _same(back.errors, r.errors)
+    assert back.scenario == r.scenario and back.modes == r.modes
     stats = r.statistics()
     for mode in ("open", "closed"):
         st = stats[mode]["pitch_error_at_end"]

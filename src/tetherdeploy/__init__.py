@@ -13,7 +13,12 @@ from tetherdeploy.errors import (
 )
 from tetherdeploy.flight import FLIGHT_SUMMARY_UNITS, Flight, Plant, deploy, fly, plant, prepare
 from tetherdeploy.inverse_design import SolveResult, solve_for
-from tetherdeploy.montecarlo import MonteCarloResult, comparison_table, monte_carlo
+from tetherdeploy.montecarlo import (
+    MonteCarloResult,
+    comparison_table,
+    load_montecarlo,
+    monte_carlo,
+)
 from tetherdeploy.permissible import RangeResult, permissible_ranges
 from tetherdeploy.region import region_map
 from tetherdeploy.report import write_report
@@ -65,6 +70,7 @@ __all__ = [
     "comparison_table",
     "deploy",
     "fly",
+    "load_montecarlo",
     "monte_carlo",
     "plant",
     "prepare",

@@ -54,6 +54,7 @@ __all__ = [
     "RUN_KEYS",
     "MonteCarloResult",
     "comparison_table",
+    "load_montecarlo",
     "monte_carlo",
     "run_batch",
 ]
@@ -72,10 +73,10 @@ _RUN_SECONDS = {"open": 0.02, "closed": 0.2}
 #: statistic that matters: "abs99" the 99th percentile of |x| (signed errors), "p99"
 #: the 99th percentile, "p1" the 1st (where low values are the danger).
 COMPARED = (
-    ("final_length_error", "abs99", "final length error |L - L_F|"),
+    ("final_length_error", "abs99", "final length error, L - L_F"),
     ("final_length_amplitude", "p99", "residual axial oscillation (amplitude)"),
-    ("spin_rate_mean", "abs99_wF", "final spin error |w - wF|"),
-    ("pitch_error_at_end", "abs99", "final alignment error |theta(T_F) - 2 pi n|"),
+    ("spin_rate_mean", "abs99_wF", "final spin error, w - wF"),
+    ("pitch_error_at_end", "abs99", "final alignment error, theta(T_F) - 2 pi n"),
     ("max_length_deviation", "p99", "largest length error during deployment"),
     ("max_roll", "p99", "largest roll"),
     ("min_tension", "p1", "minimum tension"),
@@ -330,8 +331,8 @@ def comparison_table(result: MonteCarloResult, columns: Sequence[tuple[str, Mont
     head = ["metric", "statistic", *[c[0] for c in columns], "unit"]
     rows = []
     for key, kind, label in COMPARED:
-        stat = {"abs99": "99% of |x|", "abs99_wF": "99% of |x|", "p99": "99%",
-                "p1": "1%"}[kind]
+        stat = {"abs99": "99th pct of abs", "abs99_wF": "99th pct of abs",
+                "p99": "99th pct", "p1": "1st pct"}[kind]
         values = [f"{r.tail(m, key, kind):.4g}" for _, r, m in columns]
         rows.append([label, stat, *values, FLIGHT_SUMMARY_UNITS[key]])
     counts = [("runs that went slack", "slack"), ("runs that failed to fly",
@@ -448,6 +449,33 @@ def monte_carlo(
     if store is not None:
         store.finalize(lambda path: result.to_xarray().to_netcdf(path, engine="h5netcdf"))
     return result
+
+
+def load_montecarlo(path: str | Path) -> MonteCarloResult:
+    """Read a study written by :func:`monte_carlo` (``output=``) back into a result."""
+    import sys
+
+    import xarray as xr
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        scenario = Scenario.from_dict(tomllib.loads(ds.attrs["scenario"]))
+        modes = tuple(str(m) for m in ds["loop"].values)
+        results = {k: ds[k].values.copy() for k in [*RUN_KEYS, "loop_status"]}
+        errors = {k: ds["error_" + k].values.copy() for k in ERROR_KEYS}
+        settings = {k: float(ds.attrs[k]) for k in ("replan_stop", "rtol", "atol", "t_end")
+                    if k in ds.attrs}
+        return MonteCarloResult(
+            scenario=scenario, runs=int(ds.attrs["runs"]), seed=int(ds.attrs["seed"]),
+            modes=modes, errors=errors, results=results, status=ds["status"].values.copy(),
+            reason=ds["reason"].values.astype(str), elapsed=float(ds.attrs["elapsed"]),
+            design_final_length=float(ds.attrs["design_final_length"]),
+            design_final_spin_rate=float(ds.attrs["design_final_spin_rate"]),
+            settings=settings)
 
 
 def _version() -> str:
