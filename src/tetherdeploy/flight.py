@@ -31,14 +31,9 @@ import numpy as np
 from tetherdeploy.core.clearance import clearance_series
 from tetherdeploy.core.closed_loop import ClosedLoopReport, ReplanSettings, fly_closed_loop
 from tetherdeploy.core.closed_loop import replan_times as _replan_times
-from tetherdeploy.core.integrate import STATUS_MESSAGES, integrate
+from tetherdeploy.core.integrate import STATUS_MESSAGES
 from tetherdeploy.core.models import elastic, elastic_reel
-from tetherdeploy.core.models.centre_of_mass import (
-    body_positions,
-    clearance,
-    cw_position,
-    segment_distance,
-)
+from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position, segment_distance
 from tetherdeploy.core.models.protocol import (
     P_H,
     P_NODES,
@@ -51,7 +46,15 @@ from tetherdeploy.core.models.reel_table import build_table, programs_at
 from tetherdeploy.design import Design
 from tetherdeploy.design import design as _design
 from tetherdeploy.errors import ScenarioError
+from tetherdeploy.run_summary import (
+    LENGTH_TOLERANCE,
+    RUN_NUMBER_UNITS,
+    argmax_time,
+    run_numbers,
+    slack_sentence,
+)
 from tetherdeploy.scenario import Scenario
+from tetherdeploy.simulate import check_t_end, integrate_legs, sample_times
 
 __all__ = [
     "ERROR_KEYS",
@@ -65,10 +68,6 @@ __all__ = [
     "plant",
     "prepare",
 ]
-
-#: How far the length may leave the design and still count as following it, m
-#: (as in :mod:`tetherdeploy.simulate`).
-LENGTH_TOLERANCE = 1e-3
 
 #: Default time before ``T_F`` after which no new plan is made, s. Measured on 40
 #: reference-set runs with tension feedback 1e-3 (m/s)/N (99th percentiles): stopping
@@ -93,23 +92,7 @@ ERROR_KEYS = {
 
 #: Per-run summary: the keys of ``simulate --json`` and what the reel and re-planning did.
 FLIGHT_SUMMARY_UNITS = {
-    "final_length_mean": "m",
-    "final_length_amplitude": "m",
-    "final_length_error": "m",
-    "spin_rate_mean": "rad/s",
-    "spin_rate_ripple": "rad/s",
-    "tension_mean": "N",
-    "tension_ripple": "N",
-    "pitch_error_at_end": "rad",
-    "max_length_deviation": "m",
-    "max_length_deviation_time": "s",
-    "max_roll": "rad",
-    "min_tension": "N",
-    "max_tension": "N",
-    "slack_events": "1",
-    "first_slack_time": "s",
-    "min_clearance": "m",
-    "min_clearance_time": "s",
+    **RUN_NUMBER_UNITS,
     "reel_tracking_error": "m",
     "reel_tracking_error_time": "s",
     "max_reel_speed": "m/s",
@@ -122,8 +105,6 @@ FLIGHT_SUMMARY_UNITS = {
     "nsteps": "1",
     "status": "1",
 }
-
-_MAX_DEFAULT_SAMPLES = 400_001
 
 
 @dataclass(frozen=True)
@@ -246,32 +227,6 @@ class FlightSetup:
         return int(np.searchsorted(self.t_eval, self.scenario.deployment.duration))
 
 
-def _sample_times(scenario: Scenario, d: Design, t_end: float, samples: int | None):
-    """Return the output times of :func:`tetherdeploy.simulate` (elastic model)."""
-    T_F = scenario.deployment.duration
-    omega = scenario.orbit.rate
-    spin = float(np.max(np.abs(d.programs["spin_rate"]))) + abs(
-        scenario.initial_errors.spin_rate) + omega
-    least = int(math.ceil(t_end * 8.0 * spin / (2.0 * np.pi))) + 2
-    if samples is None:
-        dt = 2.0 * np.pi / (32.0 * spin)
-        m = scenario.tether.end_mass
-        shortest = float(np.min(d.programs["reel_length"]))
-        axial = math.sqrt(scenario.tether.axial_stiffness / (reduced_mass(m, m) * shortest))
-        dt = min(dt, 2.0 * np.pi / (16.0 * axial))
-        samples = min(max(int(math.ceil(t_end / dt)) + 1, least), _MAX_DEFAULT_SAMPLES)
-    elif isinstance(samples, bool) or int(samples) != samples or samples < least:
-        raise ScenarioError(f"samples = {samples!r} is not allowed: expected an integer >= "
-                            f"{least} (8 samples per turn of the fastest spin)")
-    samples = int(samples)
-    if t_end == T_F:
-        return np.linspace(0.0, T_F, samples)
-    n_dep = max(2, int(round(samples * T_F / t_end)))
-    n_free = max(1, samples - n_dep)
-    return np.concatenate([np.linspace(0.0, T_F, n_dep),
-                           np.linspace(T_F, t_end, n_free + 1)[1:]])
-
-
 def prepare(
     scenario: Scenario,
     *,
@@ -320,8 +275,6 @@ def prepare(
     SingularLawError
         When the law of the scenario is singular.
     """
-    from tetherdeploy.simulate import check_t_end
-
     T_F = scenario.deployment.duration
     t_end = check_t_end(t_end, scenario)
     for name, value, zero in (("rtol", rtol, False), ("atol", atol, False),
@@ -349,7 +302,7 @@ def prepare(
     tension_accel = np.gradient(P["tension_rate"], d.t)
     table, grid = build_table(d.t, [(P["reel_length"], P["reel_speed"], P["reel_accel"]),
                                     (P["tension"], P["tension_rate"], tension_accel)])
-    t_eval = _sample_times(scenario, d, t_end, samples)
+    t_eval = sample_times(scenario, d, t_end, samples)
     dep = t_eval <= T_F
     design_length = np.full(t_eval.size, np.nan)
     # Interpolated from the design's samples as simulate() does (within 1e-12 m of the
@@ -400,24 +353,6 @@ def _reel_outputs(t, Y, params, table) -> dict:
             "reel_command": Y[:, 6] + r["tracking_error"],
             "tracking_error": r["tracking_error"], "reel_speed": r["reel_speed"],
             "speed_saturated": r["speed_saturated"], "accel_saturated": r["accel_saturated"]}
-
-
-def _integrate_legs(rhs, monitor, y0, t_eval, T_F, params, table, rtol, atol, max_steps):
-    """Integrate the deployment and the free phase, restarting on the reel stop at T_F."""
-    dep = t_eval <= T_F
-    Y, nsteps, nfev, status, n_events, t_first = integrate(
-        rhs, monitor, 0.0, y0, t_eval[dep], params, table, rtol, atol, max_steps=max_steps)
-    if dep.all() or status != 0:
-        if not dep.all():
-            Y = np.vstack([Y, np.full((np.count_nonzero(~dep), Y.shape[1]), np.nan)])
-        return Y, nsteps, nfev, status, n_events, t_first
-    Y2, nsteps2, nfev2, status, n2, t2 = integrate(
-        rhs, monitor, T_F, Y[-1], t_eval[~dep], params, table, rtol, atol,
-        max_steps=max(0, max_steps - nsteps))
-    if n_events == 0:
-        t_first = t2
-    return (np.vstack([Y, Y2]), nsteps + nsteps2, nfev + nfev2, status, n_events + n2,
-            t_first)
 
 
 @dataclass(frozen=True)
@@ -535,9 +470,9 @@ def fly(setup: FlightSetup, plant: Plant, *, mode: str | None = None,
     report = None
     with np.errstate(all="ignore"):
         if mode == "open":
-            Y, nsteps, nfev, status, n_events, t_first = _integrate_legs(
-                model.rhs, model.monitor, y0, t, T_F, params, setup.table, setup.rtol,
-                setup.atol, setup.max_steps)
+            Y, nsteps, nfev, status, n_events, t_first = integrate_legs(
+                model, y0, t, T_F, params, setup.table, setup.rtol, setup.atol,
+                setup.max_steps)
             out = outputs(t, Y, params, setup.table)
         else:
             cfg = setup.replan
@@ -574,55 +509,19 @@ def clearance_reference(s: Scenario, p: Plant, t: np.ndarray, v: dict) -> np.nda
     return segment_distance(np.zeros(3), lower, upper)
 
 
-def _half_range(a: np.ndarray) -> float:
-    return float(0.5 * (np.max(a) - np.min(a))) if a.size else math.nan
-
-
-def _argmax_time(t: np.ndarray, a: np.ndarray) -> tuple[float, float]:
-    if not a.size or not np.any(np.isfinite(a)):
-        return math.nan, math.nan
-    k = int(np.nanargmax(a))
-    return float(a[k]), float(t[k])
-
-
 def _summary(f: Flight) -> dict[str, Any]:
     """Compute the summary of a flight (the definitions of ``Trajectory.summary``)."""
     setup = f.setup
     s = setup.scenario
-    T_F = s.deployment.duration
     t = f.time
     v = f.variables
-    free = t > T_F
-    dep = ~free
-    L, spin, T = v["length"], v["spin_rate"], v["tension"]
-    ok = np.isfinite(L)
-    design_LF = float(setup.design.scalars["final_length"])
-
-    def over_free(a):
-        sel = a[free & ok]
-        if sel.size:
-            return float(np.mean(sel)), _half_range(sel)
-        last = a[ok]
-        return (float(last[-1]) if last.size else math.nan), math.nan
-
-    out: dict[str, Any] = {}
-    out["final_length_mean"], out["final_length_amplitude"] = over_free(L)
-    out["final_length_error"] = out["final_length_mean"] - design_LF
-    out["spin_rate_mean"], out["spin_rate_ripple"] = over_free(spin)
-    out["tension_mean"], out["tension_ripple"] = over_free(T)
-    i_end = setup.i_end
-    out["pitch_error_at_end"] = float(v["pitch"][i_end] - 2.0 * np.pi * s.deployment.turns)
-    dev = np.abs(L[dep] - setup.design_length[dep])
-    out["max_length_deviation"], out["max_length_deviation_time"] = _argmax_time(t[dep], dev)
-    out["max_roll"] = float(np.nanmax(np.abs(v["roll"]))) if ok.any() else math.nan
-    out["min_tension"] = float(np.nanmin(T)) if ok.any() else math.nan
-    out["max_tension"] = float(np.nanmax(T)) if ok.any() else math.nan
-    out["slack_events"] = f.slack_events
-    out["first_slack_time"] = f.first_slack_time
-    c_min, c_time, recedes = clearance(t[ok], v["clearance"][ok])
-    out["min_clearance"], out["min_clearance_time"] = c_min, c_time
+    out, recedes = run_numbers(
+        t, v, setup.design_length, duration=s.deployment.duration, turns=s.deployment.turns,
+        final_length=float(setup.design.scalars["final_length"]),
+        slack_events=f.slack_events, first_slack_time=f.first_slack_time)
+    ok = np.isfinite(v["length"])
     err = np.abs(v["tracking_error"])
-    out["reel_tracking_error"], out["reel_tracking_error_time"] = _argmax_time(t, err)
+    out["reel_tracking_error"], out["reel_tracking_error_time"] = argmax_time(t, err)
     out["max_reel_speed"] = float(np.nanmax(np.abs(v["reel_speed"]))) if ok.any() else math.nan
     out["reel_speed_saturated"] = int(np.any(v["speed_saturated"]))
     out["reel_accel_saturated"] = int(np.any(v["accel_saturated"]))
@@ -652,8 +551,7 @@ def _sentences(f: Flight, out: dict, recedes: bool) -> tuple[list[str], list[str
     if out["status"] != 0:
         misses.append(f"the integration stopped: {f.message}")
     if out["slack_events"]:
-        misses.append(f"the cable went slack {out['slack_events']} time(s), first at "
-                      f"t = {out['first_slack_time']:.4f} s")
+        misses.append(slack_sentence(out))
     if abs(out["final_length_error"]) > tol:
         misses.append(f"the final length is off the design by "
                       f"{out['final_length_error'] * 1e3:+.3f} mm (tolerance {tol * 1e3:g} mm)")

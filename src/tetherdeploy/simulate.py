@@ -23,12 +23,7 @@ import scipy.fft
 
 from tetherdeploy.core.integrate import STATUS_MESSAGES, integrate
 from tetherdeploy.core.models import cartesian, elastic, rigid
-from tetherdeploy.core.models.centre_of_mass import (
-    body_positions,
-    clearance,
-    cw_position,
-    segment_distance,
-)
+from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position, segment_distance
 from tetherdeploy.core.models.protocol import (
     SPHERICAL_UNITS,
     InitialConditions,
@@ -40,6 +35,7 @@ from tetherdeploy.core.models.reel_table import build_table, programs_at
 from tetherdeploy.design import Design
 from tetherdeploy.design import design as _design
 from tetherdeploy.errors import ScenarioError
+from tetherdeploy.run_summary import LENGTH_TOLERANCE, run_numbers, slack_sentence
 from tetherdeploy.scenario import Scenario
 
 __all__ = [
@@ -49,15 +45,13 @@ __all__ = [
     "SPIN_RATE_TOLERANCE",
     "Trajectory",
     "check_t_end",
+    "integrate_legs",
+    "sample_times",
     "simulate",
 ]
 
 #: The dynamics models by name (one file each under ``core/models``).
 MODELS: dict[str, Model] = {m.name: m for m in (rigid.MODEL, elastic.MODEL, cartesian.MODEL)}
-
-#: How far the simulated length may leave the design (during deployment, mean and
-#: oscillation amplitude after it) and still count as following it, m.
-LENGTH_TOLERANCE = 1e-3
 
 #: How far the mean spin rate after deployment may be from ``wF``, rad/s.
 SPIN_RATE_TOLERANCE = 1e-3
@@ -113,11 +107,6 @@ _VARIABLE_UNITS = {
 _DESIGN_COMPARED = ("length", "length_rate", "pitch", "spin_rate", "tension", "reel_length")
 
 _MAX_DEFAULT_SAMPLES = 400_001
-
-
-def _half_range(a: np.ndarray) -> float:
-    """Return half the peak-to-peak range of ``a`` (NaN when empty)."""
-    return float(0.5 * (np.max(a) - np.min(a))) if a.size else math.nan
 
 
 def dominant_frequency(t: np.ndarray, signal: np.ndarray) -> float:
@@ -287,65 +276,27 @@ class Trajectory:
         it follows it: ``follows_design``), ``notes`` what else is worth knowing.
         """
         s = self.scenario
-        T_F = s.deployment.duration
         t = self.time
         v = self.variables
-        free = self.free_phase
-        dep = self.deployment
         L, spin, T = v["length"], v["spin_rate"], v["tension"]
         design_LF = float(self.design.scalars["final_length"])
-        wF = s.deployment.final_spin_rate
         ok = np.isfinite(L)
-
-        def over_free(a):
-            sel = a[free & ok]
-            if sel.size:
-                return float(np.mean(sel)), _half_range(sel)
-            last = a[ok]
-            return (float(last[-1]) if last.size else math.nan), math.nan
-
-        L_mean, L_amp = over_free(L)
-        spin_mean, spin_ripple = over_free(spin)
-        T_mean, T_ripple = over_free(T)
-        sel = free & ok
-        spin_freq = dominant_frequency(t[sel], spin[sel]) if np.count_nonzero(sel) else math.nan
-
-        i_end = int(np.searchsorted(t, T_F))
-        pitch_error = float(v["pitch"][i_end] - 2.0 * np.pi * s.deployment.turns)
-        dev = np.abs(L[dep] - self.design_programs["length"][dep])
-        if dev.size and np.any(np.isfinite(dev)):
-            k = int(np.nanargmax(dev))
-            max_dev, max_dev_time = float(dev[k]), float(t[dep][k])
-        else:
-            max_dev, max_dev_time = math.nan, math.nan
-        c_min, c_time, recedes = clearance(t[ok], v["clearance"][ok])
-        roll_max = float(np.nanmax(np.abs(v["roll"]))) if ok.any() else math.nan
+        numbers, recedes = run_numbers(
+            t, v, self.design_programs["length"], duration=s.deployment.duration,
+            turns=s.deployment.turns, final_length=design_LF,
+            slack_events=self.slack_events, first_slack_time=self.first_slack_time)
+        sel = self.free_phase & ok
+        numbers["spin_ripple_frequency"] = (dominant_frequency(t[sel], spin[sel])
+                                            if np.count_nonzero(sel) else math.nan)
+        numbers["design_final_length"] = design_LF
+        numbers["design_final_spin_rate"] = s.deployment.final_spin_rate
 
         out: dict[str, Any] = {
             "model": self.model,
             "compensated": self.compensated,
             "damping": self.damping,
             "t_end": float(t[-1]),
-            "final_length_mean": L_mean,
-            "final_length_amplitude": L_amp,
-            "design_final_length": design_LF,
-            "final_length_error": L_mean - design_LF,
-            "spin_rate_mean": spin_mean,
-            "spin_rate_ripple": spin_ripple,
-            "spin_ripple_frequency": spin_freq,
-            "design_final_spin_rate": wF,
-            "tension_mean": T_mean,
-            "tension_ripple": T_ripple,
-            "pitch_error_at_end": pitch_error,
-            "max_length_deviation": max_dev,
-            "max_length_deviation_time": max_dev_time,
-            "max_roll": roll_max,
-            "min_tension": float(np.nanmin(T)) if ok.any() else math.nan,
-            "max_tension": float(np.nanmax(T)) if ok.any() else math.nan,
-            "slack_events": int(self.slack_events),
-            "first_slack_time": float(self.first_slack_time),
-            "min_clearance": c_min,
-            "min_clearance_time": c_time,
+            **{k: numbers[k] for k in SIMULATION_SUMMARY_UNITS},  # in the documented order
             "status": int(self.status),
             "message": self.message,
             "nsteps": int(self.nsteps),
@@ -353,11 +304,12 @@ class Trajectory:
         }
         misses = self._misses(out)
         notes = list(self.notes)
-        if recedes and np.isfinite(c_min):
+        if recedes and np.isfinite(out["min_clearance"]):
             notes.append(
                 "the clearance grows throughout the run: the tether never turns back "
                 "towards the spacecraft (min_clearance is the clearance at the end)"
             )
+        roll_max = out["max_roll"]
         if self.model != "cartesian" and roll_max > ROLL_WARNING:
             notes.append(
                 f"the roll reaches {math.degrees(roll_max):.1f} deg: the spherical "
@@ -389,10 +341,7 @@ class Trajectory:
             reached = float(done[-1]) if done.size else 0.0
             misses.append(f"the integration stopped after t = {reached:.4g} s: {out['message']}")
         if out["slack_events"]:
-            misses.append(
-                f"the cable went slack {out['slack_events']} time(s), first at "
-                f"t = {out['first_slack_time']:.4f} s"
-            )
+            misses.append(slack_sentence(out))
         if abs(out["final_length_error"]) > tol:
             misses.append(
                 f"the final length {out['final_length_mean']:.6f} m misses the designed "
@@ -518,9 +467,14 @@ def _direction(value: Sequence[float]) -> np.ndarray:
     return d / norm
 
 
-def _sample_times(scenario: Scenario, spec: Model, d: Design, t_end: float,
-                  samples: int | None) -> np.ndarray:
-    """Return output times over ``[0, t_end]`` with ``T_F`` among them."""
+def sample_times(scenario: Scenario, d: Design, t_end: float, samples: int | None, *,
+                 elastic: bool = True) -> np.ndarray:
+    """Return output times over ``[0, t_end]`` with ``T_F`` among them, s.
+
+    ``samples`` None gives 32 per turn of the fastest spin and, for an ``elastic`` cable,
+    16 per period of its axial oscillation at the shortest reel length (at most
+    400001); a given count must be an integer of at least 8 per turn.
+    """
     T_F = scenario.deployment.duration
     omega = scenario.orbit.rate
     spin = float(np.max(np.abs(d.programs["spin_rate"]))) + abs(
@@ -529,7 +483,7 @@ def _sample_times(scenario: Scenario, spec: Model, d: Design, t_end: float,
     least = int(math.ceil(t_end * 8.0 * spin / (2.0 * np.pi))) + 2
     if samples is None:
         dt = 2.0 * np.pi / (32.0 * spin)
-        if spec.command == "unstretched_length":
+        if elastic:
             m = scenario.tether.end_mass
             shortest = float(np.min(d.programs["reel_length"]))
             axial = math.sqrt(scenario.tether.axial_stiffness / (reduced_mass(m, m) * shortest))
@@ -580,7 +534,7 @@ def _design_programs_at(d: Design, t: np.ndarray, dep: np.ndarray, m_star: float
     return out
 
 
-def _integrate_legs(spec: Model, y0, t_eval, T_F, params, table, rtol, atol, max_steps):
+def integrate_legs(spec: Model, y0, t_eval, T_F, params, table, rtol, atol, max_steps):
     """Integrate the deployment and the free phase as two legs, restarting at ``T_F``.
 
     The reel stops at ``T_F``: the command's rate and acceleration jump there, and a
@@ -726,10 +680,11 @@ def simulate(
         notes.append("the reel paid out l = L (uncompensated): the cable stretch of the "
                      "design's tension was not paid out in advance")
     y0 = spec.initial_state(ic)
-    t_eval = _sample_times(scenario, spec, d, t_end, samples)
+    t_eval = sample_times(scenario, d, t_end, samples,
+                          elastic=spec.command == "unstretched_length")
 
     start = _time.perf_counter()
-    Y, nsteps, nfev, status, n_events, t_first = _integrate_legs(
+    Y, nsteps, nfev, status, n_events, t_first = integrate_legs(
         spec, y0, t_eval, T_F, params, table, rtol, atol, max_steps)
     elapsed = _time.perf_counter() - start
 

@@ -1,0 +1,134 @@
+"""The summary numbers of one run, shared by :func:`simulate` and the Monte Carlo runs.
+
+:meth:`tetherdeploy.simulate.Trajectory.summary` and the per-run summary of
+:mod:`tetherdeploy.flight` compute these keys by the same rules on the same samples, so
+a Monte Carlo run without errors reproduces :func:`simulate` bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from tetherdeploy.core.models.centre_of_mass import clearance
+
+__all__ = [
+    "LENGTH_TOLERANCE",
+    "RUN_NUMBER_UNITS",
+    "argmax_time",
+    "half_range",
+    "run_numbers",
+    "slack_sentence",
+]
+
+#: How far the simulated length may leave the design (during deployment, mean and
+#: oscillation amplitude after it) and still count as following it, m.
+LENGTH_TOLERANCE = 1e-3
+
+#: The keys of :func:`run_numbers`, in its order, with units.
+RUN_NUMBER_UNITS = {
+    "final_length_mean": "m",
+    "final_length_amplitude": "m",
+    "final_length_error": "m",
+    "spin_rate_mean": "rad/s",
+    "spin_rate_ripple": "rad/s",
+    "tension_mean": "N",
+    "tension_ripple": "N",
+    "pitch_error_at_end": "rad",
+    "max_length_deviation": "m",
+    "max_length_deviation_time": "s",
+    "max_roll": "rad",
+    "min_tension": "N",
+    "max_tension": "N",
+    "slack_events": "1",
+    "first_slack_time": "s",
+    "min_clearance": "m",
+    "min_clearance_time": "s",
+}
+
+
+def half_range(a: np.ndarray) -> float:
+    """Return half the peak-to-peak range of ``a`` (NaN when empty)."""
+    return float(0.5 * (np.max(a) - np.min(a))) if a.size else math.nan
+
+
+def argmax_time(t: np.ndarray, a: np.ndarray) -> tuple[float, float]:
+    """Return the largest finite value of ``a`` and its time in ``t`` (NaN, NaN if none)."""
+    if not a.size or not np.any(np.isfinite(a)):
+        return math.nan, math.nan
+    k = int(np.nanargmax(a))
+    return float(a[k]), float(t[k])
+
+
+def run_numbers(t: np.ndarray, variables: dict, design_length: np.ndarray, *,
+                duration: float, turns: float, final_length: float, slack_events: int,
+                first_slack_time: float) -> tuple[dict[str, Any], bool]:
+    """Return the summary numbers of a run and whether its clearance recedes throughout.
+
+    Parameters
+    ----------
+    t : ndarray, shape (m,)
+        Sample times, s, with ``duration`` among them.
+    variables : dict of str to ndarray
+        ``length`` m, ``spin_rate`` rad/s, ``tension`` N, ``pitch`` rad, ``roll`` rad
+        and ``clearance`` m at ``t`` (NaN where the integration stopped).
+    design_length : ndarray, shape (m,)
+        The designed length at ``t``, m (only the deployment's samples are read).
+    duration : float
+        ``T_F``, s.
+    turns : float
+        Designed turns of the pitch over the deployment.
+    final_length : float
+        Designed final length, m.
+    slack_events : int
+        Slack events of the run.
+    first_slack_time : float
+        Time of the first, s (NaN when none).
+
+    Returns
+    -------
+    numbers : dict
+        The keys of :data:`RUN_NUMBER_UNITS`, in its order. Means and half ranges
+        (amplitudes, ripples) are over the free phase ``t > T_F`` (the last finite
+        sample and NaN without one); the deviation is the largest ``|L - L_design|``
+        during deployment.
+    recedes : bool
+        Whether the clearance grows throughout (``min_clearance`` is then the last).
+    """
+    free = t > duration
+    dep = ~free
+    L, spin, T = variables["length"], variables["spin_rate"], variables["tension"]
+    ok = np.isfinite(L)
+
+    def over_free(a):
+        sel = a[free & ok]
+        if sel.size:
+            return float(np.mean(sel)), half_range(sel)
+        last = a[ok]
+        return (float(last[-1]) if last.size else math.nan), math.nan
+
+    out: dict[str, Any] = {}
+    out["final_length_mean"], out["final_length_amplitude"] = over_free(L)
+    out["final_length_error"] = out["final_length_mean"] - final_length
+    out["spin_rate_mean"], out["spin_rate_ripple"] = over_free(spin)
+    out["tension_mean"], out["tension_ripple"] = over_free(T)
+    i_end = int(np.searchsorted(t, duration))
+    out["pitch_error_at_end"] = float(variables["pitch"][i_end] - 2.0 * np.pi * turns)
+    dev = np.abs(L[dep] - design_length[dep])
+    out["max_length_deviation"], out["max_length_deviation_time"] = argmax_time(t[dep], dev)
+    out["max_roll"] = float(np.nanmax(np.abs(variables["roll"]))) if ok.any() else math.nan
+    out["min_tension"] = float(np.nanmin(T)) if ok.any() else math.nan
+    out["max_tension"] = float(np.nanmax(T)) if ok.any() else math.nan
+    out["slack_events"] = int(slack_events)
+    out["first_slack_time"] = float(first_slack_time)
+    c_min, c_time, recedes = clearance(t[ok], variables["clearance"][ok])
+    out["min_clearance"], out["min_clearance_time"] = c_min, c_time
+    return out, recedes
+
+
+def slack_sentence(out: dict) -> str:
+    """Return the sentence of a run whose cable went slack (``out`` from :func:`run_numbers`)."""
+    return (f"the cable went slack {out['slack_events']} time(s), first at "
+            f"t = {out['first_slack_time']:.4f} s")
