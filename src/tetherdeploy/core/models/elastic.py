@@ -43,7 +43,7 @@ from tetherdeploy.core.models.protocol import (
 )
 from tetherdeploy.core.models.reel_table import program_at
 
-__all__ = ["MODEL", "cable_tension", "monitor", "rhs"]
+__all__ = ["MODEL", "cable_tension", "monitor", "rhs", "spherical", "spherical_rates"]
 
 
 @numba.njit(cache=True, inline="always")
@@ -68,16 +68,17 @@ def cable_tension(L, Ld, l, ld, stiffness, damping):
     return T if T > 0.0 else 0.0
 
 
-@numba.njit(cache=True, error_model="numpy")
-def rhs(t, y, params, table, dydt):
-    """Write the derivative of ``(L, L', theta, theta', phi, phi')`` at ``t`` (s)."""
-    l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
-    omega = params[P_OMEGA]
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def spherical_rates(y, omega, T, reduced_mass, dydt):
+    """Write the derivative of ``(L, L', theta, theta', phi, phi')``, the first six of ``y``.
+
+    The 3-D equations of motion above under the cable tension ``T`` (N), with the orbit
+    rate ``omega`` (rad/s) and the reduced mass ``m*`` (kg); into ``dydt[:6]``.
+    """
     L = y[0]
     Ld = y[1]
     theta_d = y[3]
     phi_d = y[5]
-    T = cable_tension(L, Ld, l, ld, params[P_EF], params[P_DAMPING])
     w = theta_d + omega
     st = math.sin(y[2])
     ct = math.cos(y[2])
@@ -87,11 +88,19 @@ def rhs(t, y, params, table, dydt):
     oo = omega * omega
     dydt[0] = Ld
     dydt[1] = (L * (phi_d * phi_d + w * w * cp * cp + oo * (3.0 * ct * ct * cp * cp - 1.0))
-               - T / params[P_REDUCED_MASS])
+               - T / reduced_mass)
     dydt[2] = theta_d
     dydt[3] = -2.0 * w * (rate - phi_d * sp / cp) - 3.0 * oo * st * ct
     dydt[4] = phi_d
     dydt[5] = -2.0 * rate * phi_d - (w * w + 3.0 * oo * ct * ct) * sp * cp
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rhs(t, y, params, table, dydt):
+    """Write the derivative of ``(L, L', theta, theta', phi, phi')`` at ``t`` (s)."""
+    l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
+    T = cable_tension(y[0], y[1], l, ld, params[P_EF], params[P_DAMPING])
+    spherical_rates(y, params[P_OMEGA], T, params[P_REDUCED_MASS], dydt)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -134,7 +143,7 @@ def tension(t, Y, params, table) -> np.ndarray:
 
 
 def spherical(t, Y, params, table, pitch0: float = 0.0) -> dict:
-    """Return the common spherical view (the state itself)."""
+    """Return the common spherical view (the first six states)."""
     names = ("length", "length_rate", "pitch", "spin_rate", "roll", "roll_rate")
     return {n: Y[:, i].copy() for i, n in enumerate(names)}
 

@@ -45,7 +45,8 @@ common vector of :mod:`~tetherdeploy.core.models.protocol` extended by the entri
 ``P_LAG`` .. ``P_TENSION_GAIN`` (see :func:`reel_parameters`); table: program 0 the
 reel command ``l_c``, program 1 (from :data:`TENSION_COLUMN`) the planned tension
 ``T_c``. Numba caches this file's functions without seeing edits of
-:mod:`~tetherdeploy.core.models.reel_table` (whose ``program_at`` they inline): clear
+:mod:`~tetherdeploy.core.models.reel_table` or :mod:`~tetherdeploy.core.models.elastic`
+(whose ``program_at``, ``cable_tension`` and ``spherical_rates`` they inline): clear
 ``__pycache__/elastic_reel*.nb[ic]`` after such an edit.
 
 References
@@ -60,7 +61,7 @@ import math
 import numba
 import numpy as np
 
-from tetherdeploy.core.models.elastic import cable_tension
+from tetherdeploy.core.models.elastic import cable_tension, spherical, spherical_rates
 from tetherdeploy.core.models.protocol import (
     N_PARAMS,
     P_DAMPING,
@@ -219,26 +220,8 @@ def _reel(t, y, params, table):
 def rhs(t, y, params, table, dydt):
     """Write the derivative of ``(L, L', theta, theta', phi, phi', l, v)`` at ``t`` (s)."""
     ld, vd, _, _, _, _ = _reel(t, y, params, table)
-    omega = params[P_OMEGA]
-    L = y[0]
-    Ld = y[1]
-    theta_d = y[3]
-    phi_d = y[5]
-    T = cable_tension(L, Ld, y[6], ld, params[P_EF], params[P_DAMPING])
-    w = theta_d + omega
-    st = math.sin(y[2])
-    ct = math.cos(y[2])
-    sp = math.sin(y[4])
-    cp = math.cos(y[4])
-    rate = Ld / L
-    oo = omega * omega
-    dydt[0] = Ld
-    dydt[1] = (L * (phi_d * phi_d + w * w * cp * cp + oo * (3.0 * ct * ct * cp * cp - 1.0))
-               - T / params[P_REDUCED_MASS])
-    dydt[2] = theta_d
-    dydt[3] = -2.0 * w * (rate - phi_d * sp / cp) - 3.0 * oo * st * ct
-    dydt[4] = phi_d
-    dydt[5] = -2.0 * rate * phi_d - (w * w + 3.0 * oo * ct * ct) * sp * cp
+    T = cable_tension(y[0], y[1], y[6], ld, params[P_EF], params[P_DAMPING])
+    spherical_rates(y, params[P_OMEGA], T, params[P_REDUCED_MASS], dydt)
     dydt[6] = ld
     dydt[7] = vd
 
@@ -311,12 +294,6 @@ def initial_state(ic: InitialConditions, reel_length: float | None = None,
 def tension(t, Y, params, table) -> np.ndarray:
     """Return the cable tension at the samples, N."""
     return reel_diagnostics(t, Y, params, table)["tension"]
-
-
-def spherical(t, Y, params, table, pitch0: float = 0.0) -> dict:
-    """Return the common spherical view (the first six states)."""
-    names = ("length", "length_rate", "pitch", "spin_rate", "roll", "roll_rate")
-    return {n: Y[:, i].copy() for i, n in enumerate(names)}
 
 
 MODEL = Model(
