@@ -175,7 +175,12 @@ def test_properties_over_random_valid_scenarios(s):
     # bounded by integral |3 omega^2 sin 2theta / (4 (omega + theta'))| dt
     est = d.initial_length * math.sqrt((om + d.initial_spin_rate) / (om + d.final_spin_rate))
     bound = 3 * om**2 * d.duration / (4 * np.min(np.abs(om + des.spin_rate)))
-    assert abs(math.log(summ["final_length"] / est)) <= bound * (1 + 1e-9) + 1e-12
+    # plus rounding: theta'(T_F) sums terms up to `cond` times larger than itself (7000
+    # for T = 11 s, w0 = 3 rad/s, wF = 0.06 rad/s), and ln L_F carries half its error
+    cond = sum(abs(i * c[i] * d.duration ** (i - 1)) for i in range(1, 8)) / abs(
+        om + d.final_spin_rate)
+    rounding = 1e-12 + 8 * np.finfo(float).eps * cond
+    assert abs(math.log(summ["final_length"] / est)) <= bound * (1 + 1e-9) + rounding
     assert summ["feasible"] == (not summ["violations"])
     assert summ["retrieval_length"] >= 0 and summ["overshoot"] >= 0
     assert summ["overshoot"] <= summ["retrieval_length"] + 1e-9

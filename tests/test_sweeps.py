@@ -69,13 +69,17 @@ def test_sweep_equals_point_by_point_design():
             point = {"deployment.turns": n, "deployment.duration": T}
             d = design(BASE.with_overrides(point), samples=ds.attrs["samples"])
             p = ds.sel(point)
-            for k in SUMMARY_UNITS:  # the same numbers, not merely close ones
-                assert float(p[k]) == d.scalars[k], k
+            # design() takes the NumPy route, a sweep the compiled kernel: the same
+            # numbers to their rounding, a few 1e-15 of each scale (test_law_kernel.py)
+            for k in SUMMARY_UNITS:
+                assert float(p[k]) == pytest.approx(d.scalars[k], rel=1e-13, abs=1e-12), k
             assert np.array_equal(p["pitch_coefficients"].values, d.coefficients)
             assert bool(p["feasible"]) == d.feasible
             assert str(p["violations"].values).splitlines() == d.violations
             for k in PROGRAM_UNITS:
-                assert np.array_equal(p[k].values, d.programs[k][::stride]), k
+                ref = d.programs[k]
+                np.testing.assert_allclose(p[k].values, ref[::stride], rtol=0,
+                                           atol=1e-12 * np.max(np.abs(ref)), err_msg=k)
             assert np.array_equal(p["time"].values, d.t[::stride])
             assert int(p["status"]) == (Status.OK if d.feasible else Status.INFEASIBLE)
 
@@ -86,7 +90,8 @@ def test_one_duration_uses_time_in_seconds_and_all_samples():
     assert ds["time"].attrs["units"] == "s" and ds.sizes["time"] == 2001
     assert ds["time"].values[-1] == BASE.deployment.duration
     d = design(BASE.with_overrides({"deployment.turns": 60}))
-    assert np.array_equal(ds["tension"].sel({"deployment.turns": 60}).values, d.tension)
+    np.testing.assert_allclose(ds["tension"].sel({"deployment.turns": 60}).values, d.tension,
+                               rtol=0, atol=1e-13 * np.max(d.tension))  # kernel vs NumPy
     assert ds["final_length"].attrs["units"] == "m"
     assert ds["deployment.turns"].attrs["units"] == "1"
 

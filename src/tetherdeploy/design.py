@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from tetherdeploy.core import feasibility
+from tetherdeploy.core import feasibility, law_kernel
 from tetherdeploy.core.deployment_law import (
     PROGRAM_UNITS,
     LawParameters,
@@ -267,11 +267,11 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     )
 
 
-#: Designs computed together inside :func:`design_batch`. Enough to amortise the
-#: per-call overhead of NumPy, few enough that the (designs x samples x quadrature
-#: nodes) temporaries stay in the CPU cache: one block of 64 designs costs about twice
-#: as much per design as blocks of 16. Every design is computed on its own row, so the
-#: block size does not change a single bit of the results.
+#: Designs computed together by the NumPy route of :func:`design_batch`
+#: (``compiled=False``). Enough to amortise the per-call overhead of NumPy, few enough
+#: that the (designs x samples x quadrature nodes) temporaries stay in the CPU cache:
+#: one block of 64 designs costs about twice as much per design as blocks of 16. Every
+#: design is computed on its own row, so the block size does not change a single bit.
 BATCH_BLOCK = 16
 
 
@@ -279,8 +279,78 @@ def _block(p: LawParameters, sl: slice) -> LawParameters:
     return LawParameters(*(getattr(p, f)[sl] for f in LawParameters.__dataclass_fields__))
 
 
-def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None) -> dict:
-    """Design many scenarios at once (vectorised), never raising for one bad point.
+def _singular_times(coeffs: np.ndarray, omega: np.ndarray, duration: np.ndarray) -> list:
+    """Return :func:`spin_zero_crossing` of every design (s, or None), bit for bit.
+
+    The same operations as the one-design function, with the companion-matrix
+    eigenvalues of all designs in one batched call (LAPACK runs matrix by matrix, so
+    each design gets the eigenvalues ``np.roots`` would give it); the few designs that
+    ``np.roots`` would trim (a zero leading coefficient) take the one-design function.
+    """
+    P = coeffs.shape[1]
+    T = [float(x) for x in duration]
+    powers = np.array([[x**j for x in T] for j in range(7)])  # Python's pow, as there
+    d = (np.arange(1, 8)[:, None] * coeffs[1:8]) * powers
+    d[0] = d[0] + np.asarray(omega, dtype=float)
+    out: list = [None] * P
+    zero = d[0] == 0.0
+    scale = np.max(np.abs(d), axis=0)
+    regular = ~zero & np.any(d[1:] != 0, axis=0) & (d[6] != 0)
+    for i in np.flatnonzero(~regular & ~zero):
+        out[i] = spin_zero_crossing(coeffs[:, i], float(omega[i]), T[i])
+    for i in np.flatnonzero(zero):
+        out[i] = 0.0
+    idx = np.flatnonzero(regular)
+    if idx.size:
+        poly = (d[::-1, idx] / scale[idx]).T  # np.roots' coefficients, highest first
+        A = np.zeros((idx.size, 6, 6))
+        A[:, np.arange(1, 6), np.arange(5)] = 1.0
+        A[:, 0, :] = -poly[:, 1:] / poly[:, :1]
+        roots = np.linalg.eigvals(A)
+        real = np.where(np.abs(roots.imag) <= 1e-7, roots.real, np.nan)
+        inside = np.where((real >= -1e-12) & (real <= 1 + 1e-12), real, np.inf)
+        first = np.min(inside, axis=1)
+        for m, i in enumerate(idx):
+            if np.isfinite(first[m]):
+                out[i] = float(np.clip(first[m], 0.0, 1.0) * T[i])
+    return out
+
+
+def _law_batch_numpy(p: LawParameters, samples: int, singular: np.ndarray) -> dict:
+    """Return :func:`law_batch` of all designs, in blocks (the route of :func:`design`)."""
+    with np.errstate(all="ignore"):
+        blocks = [law_batch(_block(p, slice(i, i + BATCH_BLOCK)), samples)
+                  for i in range(0, p.size, BATCH_BLOCK)]
+    out = {k: np.concatenate([b[k] for b in blocks], axis=1 if k == "coefficients" else 0)
+           for k in blocks[0]}
+    for k, v in list(out.items()):
+        if v.dtype.kind == "f" and k not in ("t", "coefficients"):
+            v[singular] = np.nan
+    return out
+
+
+def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
+                 programs: bool = True, compiled: bool = True) -> dict:
+    """Design many scenarios at once, never raising for one bad point.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+    samples : int, optional
+        Samples per program, the same for every design (default: enough for the
+        fastest-spinning design, as :func:`design` chooses for one).
+    programs : bool
+        Return the sampled programs (``"t"``, the keys of
+        :data:`~tetherdeploy.core.deployment_law.PROGRAM_UNITS` and
+        ``"gravity_integral"``, each of shape (P, N)). Without them every scalar still
+        comes back, faster: on a grid, storing the programs costs more than computing
+        them.
+    compiled : bool
+        Compute the law with the compiled kernel
+        (:func:`tetherdeploy.core.law_kernel.law_batch`, the default), or with the
+        NumPy route of :func:`design` (bit for bit its numbers, about 30 times slower;
+        also taken for fewer than 3 samples). The two agree to a few 1e-15 of each
+        program's scale.
 
     Returns
     -------
@@ -297,17 +367,15 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None) -
     coeffs = closed_form_coefficients(
         p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega
     )
-    t_sing = [spin_zero_crossing(coeffs[:, i], float(p.omega[i]), float(p.duration[i]))
-              for i in range(len(scenarios))]
+    t_sing = _singular_times(coeffs, p.omega, p.duration)
     singular = np.array([ts is not None for ts in t_sing], dtype=bool)
-    with np.errstate(all="ignore"):
-        blocks = [law_batch(_block(p, slice(i, i + BATCH_BLOCK)), samples)
-                  for i in range(0, len(scenarios), BATCH_BLOCK)]
-    out = {k: np.concatenate([b[k] for b in blocks], axis=1 if k == "coefficients" else 0)
-           for k in blocks[0]}
-    for k, v in list(out.items()):
-        if v.dtype.kind == "f" and k not in ("t", "coefficients"):
-            v[singular] = np.nan
+    if compiled and samples >= 3:
+        out = law_kernel.law_batch(p, samples, skip=singular, programs=programs)
+    else:
+        out = _law_batch_numpy(p, samples, singular)
+        if not programs:
+            for k in ("t", "gravity_integral", *PROGRAM_UNITS):
+                del out[k]
     m = feasibility.margins(out, limit_arrays(scenarios), singular)
     margin, binding = feasibility.overall_margin(m)
     for k, v in m.items():
@@ -319,12 +387,12 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None) -
                                                           Status.INFEASIBLE))
     out["status"] = status.astype(int)
     scalar_keys = [k for k, v in out.items() if v.ndim == 1 and v.dtype.kind == "f"]
+    columns = {k: out[k].tolist() for k in scalar_keys}
     reasons = []
     for i, s in enumerate(scenarios):
         if singular[i]:
             reasons.append(singular_message(s, t_sing[i]))
         else:
-            scal = {k: float(out[k][i]) for k in scalar_keys}
-            reasons.append("; ".join(_violations(s, scal)))
+            reasons.append("; ".join(_violations(s, {k: c[i] for k, c in columns.items()})))
     out["reason"] = np.array(reasons, dtype=object)
     return out
