@@ -4,7 +4,9 @@ Run by hand: ``python benchmarks/bench_design_batch.py [--turns N] [--durations 
 [--repeat N] [--no-parallel] [--compile] [--profile]``.
 
 The baseline, measured in the same run, is :func:`tetherdeploy.design` called point by
-point (singular points caught). Against it are timed, over the whole grid:
+point (singular points caught), each design dropped at once; the same loop keeping its
+designs shows what holding the programs of a whole grid in memory costs. Against the
+baseline are timed, over the whole grid:
 
 * :func:`design_batch` on the compiled kernel (:mod:`tetherdeploy.core.law_kernel`),
   with the sampled programs (16 arrays of points x samples) and without them;
@@ -113,9 +115,19 @@ def main() -> None:
             except SingularLawError:
                 pass
 
+    def loop_keep() -> list:
+        kept = []
+        for s in scenarios:
+            try:
+                kept.append(design(s))
+            except SingularLawError:
+                pass
+        return kept
+
     cpu, wall = time.process_time, time.perf_counter
     variants = {
         "loop": (loop, cpu),
+        "keep": (loop_keep, cpu),
         "batch": (lambda: design_batch(scenarios), cpu),
         "lean": (lambda: design_batch(scenarios, programs=False), cpu),
         "numpy": (lambda: design_batch(scenarios, compiled=False), cpu),
@@ -145,6 +157,7 @@ def main() -> None:
           f"{'vs loop':>8}")
     rows = [
         ("design() in a Python loop (baseline)", "loop"),
+        ("design() in a Python loop, keeping the designs", "keep"),
         ("design_batch, compiled kernel", "batch"),
         ("design_batch(programs=False), compiled kernel", "lean"),
         ("design_batch(compiled=False): NumPy law_batch route", "numpy"),

@@ -735,7 +735,12 @@ def law_batch(p: LawParameters, samples: int | None = None, *, skip=None,
         allocated: the programs of a grid take more memory bandwidth to store than to
         compute.
     parallel : bool
-        Spread the designs over Numba's threads.
+        Spread the designs over Numba's threads. On a shared 2-core machine this gains
+        1.2x (diagnostics only) to 1.5x (with programs, where storing them dominates)
+        in wall-clock time, for 2.4 s more of compilation on first use. Numba's default
+        (workqueue) threading layer aborts the process when such a function is called
+        from two Python threads at once, and the executors already spread work over
+        processes: :func:`tetherdeploy.design_batch` stays serial.
 
     Returns
     -------
