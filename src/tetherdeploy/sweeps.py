@@ -319,8 +319,8 @@ def evaluate_points(
     parts: list[tuple[np.ndarray, dict]] = []
     if scenarios:
         try:
-            parts.append((np.array(valid), _design_point_arrays(
-                design_batch(scenarios, samples=samples), stride, programs)))
+            out = design_batch(scenarios, samples=samples, programs=programs)
+            parts.append((np.array(valid), _design_point_arrays(out, stride, programs)))
         except Exception:  # noqa: BLE001 - one bad point must not sink its batch
             for j, s in zip(valid, scenarios, strict=True):
                 parts.append((np.array([j]), _design_one(scenario, s, samples, stride,
@@ -337,7 +337,8 @@ def evaluate_points(
 def _design_one(base: Scenario, s: Scenario, samples: int, stride: int,
                 programs: bool) -> dict[str, np.ndarray]:
     try:
-        return _design_point_arrays(design_batch([s], samples=samples), stride, programs)
+        return _design_point_arrays(design_batch([s], samples=samples, programs=programs),
+                                    stride, programs)
     except Exception as exc:  # noqa: BLE001 - stored as the point's reason
         template = _template(base, samples, stride, programs)
         return _failed_point_arrays(template, 1, Status.ERROR, f"{type(exc).__name__}: {exc}")
@@ -346,7 +347,8 @@ def _design_one(base: Scenario, s: Scenario, samples: int, stride: int,
 @functools.lru_cache(maxsize=8)
 def _template(scenario: Scenario, samples: int, stride: int, programs: bool) -> dict:
     """Return the arrays of one point, to shape the placeholders of failed points."""
-    return _design_point_arrays(design_batch([scenario], samples=samples), stride, programs)
+    return _design_point_arrays(
+        design_batch([scenario], samples=samples, programs=programs), stride, programs)
 
 
 def simulation_keys(model: str) -> dict[str, str]:
