@@ -32,7 +32,7 @@ import warnings
 import numpy as np
 import pytest
 from hypothesis import given, settings
-from hypothesis import strategies as st
+from scenario_strategies import scenarios
 
 from tetherdeploy import Scenario, design, design_batch
 from tetherdeploy.core import deployment_law, law_kernel
@@ -189,26 +189,6 @@ def test_each_gravity_quadrature_matches_on_coarser_grids(samples, rule):
     assert_same_law(ref, law_kernel.law_batch(p, samples), [0])
 
 
-scenarios = st.builds(
-    lambda L0, w0, ratio, n_rel, T, m, EF, mu: BASE.with_overrides({
-        "deployment.initial_length": L0,
-        "deployment.initial_spin_rate": w0,
-        "deployment.final_spin_rate": w0 * ratio,
-        "deployment.turns": n_rel * (w0 + w0 * ratio) / 2 * T / (2 * np.pi),
-        "deployment.duration": T,
-        "tether.end_mass": m,
-        "tether.axial_stiffness": EF,
-        "orbit.mu": mu,
-    }),
-    L0=st.floats(0.5, 50.0),
-    w0=st.floats(0.5, 30.0),
-    ratio=st.floats(0.02, 0.9),
-    n_rel=st.floats(0.3, 1.5),
-    T=st.floats(10.0, 300.0),
-    m=st.floats(0.5, 500.0),
-    EF=st.floats(1e3, 1e8),
-    mu=st.sampled_from([0.0, 3.986004418e14, 4.9e12]),
-)
 
 
 @settings(max_examples=40, deadline=None)
