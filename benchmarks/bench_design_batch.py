@@ -41,8 +41,8 @@ import numpy as np
 
 from tetherdeploy import Scenario, SingularLawError, design, design_batch
 from tetherdeploy.core import law_kernel
-from tetherdeploy.design import law_parameters
 from tetherdeploy.executors import ProcessExecutor, default_workers
+from tetherdeploy.feedforward import law_parameters
 from tetherdeploy.sweeps import sweep
 
 

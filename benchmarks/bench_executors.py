@@ -11,7 +11,7 @@ loop in this process, measured in the same run. Reported:
   ideal time ``n d / workers`` over measured wall time, and the shortest ``d`` that
   keeps the overhead under 5 %. Divide it by the cost of one item to get the smallest
   batch size (``min_size`` of :func:`~tetherdeploy.executors.auto_batch_size`);
-* the cost of :class:`~tetherdeploy.resumable.ResultStore` per saved batch.
+* the cost of :class:`~tetherdeploy.result_store.ResultStore` per saved batch.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from tetherdeploy.executors import (
     SerialExecutor,
     batches,
 )
-from tetherdeploy.resumable import ResultStore, run_batched
+from tetherdeploy.result_store import ResultStore, run_batched
 
 
 def tiny(items: range) -> dict[str, np.ndarray]:

@@ -23,7 +23,7 @@ from tetherdeploy.executors import (
     item_seed_sequences,
     make_executor,
 )
-from tetherdeploy.resumable import run_batched
+from tetherdeploy.result_store import run_batched
 
 N_ITEMS = 37
 

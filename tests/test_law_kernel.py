@@ -37,7 +37,7 @@ from scenario_strategies import scenarios
 from tetherdeploy import Scenario, design, design_batch
 from tetherdeploy.core import deployment_law, law_kernel
 from tetherdeploy.core.pitch_program import closed_form_coefficients, spin_zero_crossing
-from tetherdeploy.design import _singular_times, law_parameters
+from tetherdeploy.feedforward import _singular_times, law_parameters
 
 BASE = Scenario.default()
 RTOL = 1e-13

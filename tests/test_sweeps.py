@@ -301,8 +301,7 @@ def test_sweep_with_simulation_stores_the_simulate_json_keys():
 def test_failed_simulation_is_a_point_status(monkeypatch):
     import importlib
 
-    # By its full name: the package attribute tetherdeploy.simulate is the function.
-    simulate_module = importlib.import_module("tetherdeploy.simulate")
+    simulate_module = importlib.import_module("tetherdeploy.simulation")
 
     def broken(*args, **kwargs):
         raise RuntimeError("step size underflow")

@@ -3,7 +3,6 @@
 The public API; everything a user or the command line needs is re-exported here.
 """
 
-from tetherdeploy.design import SUMMARY_UNITS, Design, design, design_batch
 from tetherdeploy.errors import (
     ScenarioError,
     SingularLawError,
@@ -11,6 +10,7 @@ from tetherdeploy.errors import (
     Status,
     TetherDeployError,
 )
+from tetherdeploy.feedforward import SUMMARY_UNITS, Design, design, design_batch
 from tetherdeploy.flight import FLIGHT_SUMMARY_UNITS, Flight, Plant, deploy, fly, plant, prepare
 from tetherdeploy.inverse_design import SolveResult, solve_for
 from tetherdeploy.montecarlo import (
@@ -23,7 +23,7 @@ from tetherdeploy.permissible import RangeResult, permissible_ranges
 from tetherdeploy.region import region_map
 from tetherdeploy.report import write_report
 from tetherdeploy.scenario import Scenario, valid_keys
-from tetherdeploy.simulate import (
+from tetherdeploy.simulation import (
     LENGTH_TOLERANCE,
     MODELS,
     SIMULATION_SUMMARY_UNITS,

@@ -64,7 +64,7 @@ class BatchFailure:
     """An exception that escaped a whole batch, or a worker that died running it.
 
     Executors yield this in place of the batch's result so that the other batches go
-    on; :func:`tetherdeploy.resumable.run_batched` reports it and a re-run retries it.
+    on; :func:`tetherdeploy.result_store.run_batched` reports it and a re-run retries it.
 
     Attributes
     ----------

@@ -43,10 +43,10 @@ from tetherdeploy.core.models.protocol import (
     reduced_mass,
 )
 from tetherdeploy.core.models.reel_table import build_table, programs_at
-from tetherdeploy.design import Design
-from tetherdeploy.design import design as _design
 from tetherdeploy.errors import ScenarioError
-from tetherdeploy.run_summary import (
+from tetherdeploy.feedforward import Design
+from tetherdeploy.feedforward import design as _design
+from tetherdeploy.run_metrics import (
     LENGTH_TOLERANCE,
     RUN_NUMBER_UNITS,
     argmax_time,
@@ -54,7 +54,7 @@ from tetherdeploy.run_summary import (
     slack_sentence,
 )
 from tetherdeploy.scenario import Scenario
-from tetherdeploy.simulate import check_t_end, integrate_legs, sample_times
+from tetherdeploy.simulation import check_t_end, integrate_legs, sample_times
 
 __all__ = [
     "ERROR_KEYS",

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from tetherdeploy.design import SUMMARY_UNITS, design
 from tetherdeploy.errors import ScenarioError, SolveError, TetherDeployError
+from tetherdeploy.feedforward import SUMMARY_UNITS, design
 from tetherdeploy.scenario import Scenario, parse_number
 
 

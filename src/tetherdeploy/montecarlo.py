@@ -9,7 +9,7 @@ command the reel is given).
 
 Runs go through the executors of :mod:`tetherdeploy.executors` in batches and, given an
 output file, are kept on disk as they finish and resumed when a study is started again
-(:mod:`tetherdeploy.resumable`). Results depend only on the seed: the errors are drawn
+(:mod:`tetherdeploy.result_store`). Results depend only on the seed: the errors are drawn
 in the parent (all of them, also for Latin hypercube and Sobol sampling) and the
 measurement noise of run ``i`` comes from its own stream (:func:`item_rngs` on
 ``(seed, NOISE_STREAM)``), so any worker count, executor or batch size gives the same
@@ -44,7 +44,7 @@ from tetherdeploy.flight import (
     plant,
     prepare,
 )
-from tetherdeploy.resumable import ResultStore, fingerprint, run_batched
+from tetherdeploy.result_store import ResultStore, fingerprint, run_batched
 from tetherdeploy.scenario import Scenario
 from tetherdeploy.uncertainty import sample
 

@@ -283,9 +283,9 @@ def simulation_for_figures(scenario: Scenario, *, model: str = "elastic",
         empty reason, or None and why there is no run.
     """
     try:
-        from tetherdeploy.simulate import simulate
+        from tetherdeploy.simulation import simulate
     except ImportError as exc:
-        return None, f"tetherdeploy.simulate is not available ({exc})"
+        return None, f"tetherdeploy.simulation is not available ({exc})"
     try:
         return simulate(scenario, model=model, t_end=t_end), ""
     except Exception as exc:  # noqa: BLE001 - a figure that cannot be drawn is reported
@@ -358,7 +358,7 @@ def write_figures(
     """
     from tqdm.auto import tqdm
 
-    from tetherdeploy.design import design
+    from tetherdeploy.feedforward import design
     from tetherdeploy.inverse_design import solve_for
     from tetherdeploy.permissible import permissible_ranges
 
@@ -416,7 +416,7 @@ def write_figures(
 
 def _comparison(scenario, band, r0, fine, solved) -> dict:
     """Return this project's figures' numbers beside the paper's."""
-    from tetherdeploy.design import design
+    from tetherdeploy.feedforward import design
 
     # The paper's band edges, whether or not they are on the grid of the figures.
     at = {n: design(scenario.with_overrides({"deployment.turns": n})).scalars

@@ -1,6 +1,6 @@
 """Figures of simulated deployments: the paper's Fig. 12 and Fig. 13.
 
-Each function takes a :class:`~tetherdeploy.simulate.Trajectory` and ``ax=None`` and
+Each function takes a :class:`~tetherdeploy.simulation.Trajectory` and ``ax=None`` and
 returns the figure; the Agg backend is used when no display is available (as in
 :mod:`tetherdeploy.plotting`).
 """

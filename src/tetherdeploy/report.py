@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tetherdeploy.design import SUMMARY_LABELS, SUMMARY_UNITS, Design
-from tetherdeploy.design import design as _design
+from tetherdeploy.feedforward import SUMMARY_LABELS, SUMMARY_UNITS, Design
+from tetherdeploy.feedforward import design as _design
 from tetherdeploy.scenario import Scenario, key_unit
 
 #: Section titles, in page order (the tests check that every one is present).
@@ -235,7 +235,7 @@ def write_report(
     design : Design, optional
         The design of ``scenario`` if already computed.
     trajectory : Trajectory, optional
-        A simulation of ``scenario`` (:func:`tetherdeploy.simulate.simulate`): adds its
+        A simulation of ``scenario`` (:func:`tetherdeploy.simulation.simulate`): adds its
         summary and the spin-ripple and trajectory figures.
     executor : Executor, optional
         For the region map and margin scans; default serial.
@@ -256,7 +256,7 @@ def write_report(
     from tqdm.auto import tqdm
 
     from tetherdeploy.core.feasibility import CONSTRAINTS
-    from tetherdeploy.design import design_batch
+    from tetherdeploy.feedforward import design_batch
 
     d = design if design is not None else _design(scenario)
     out = Path(out_dir)

@@ -4,7 +4,7 @@ A grid is one or more scenario keys, each with its values; the sweep visits thei
 Cartesian product. Points are computed in batches by :func:`design_batch` (vectorised
 over the points of a batch) on any executor of :mod:`tetherdeploy.executors`, and
 with an output file every finished batch is kept on disk by
-:mod:`tetherdeploy.resumable`: the same call after an interruption resumes and ends
+:mod:`tetherdeploy.result_store`: the same call after an interruption resumes and ends
 with exactly the dataset of an uninterrupted run.
 
 Every point is computed on its own with a sample count fixed for the whole grid, so
@@ -25,8 +25,8 @@ import numpy as np
 
 from tetherdeploy.core.deployment_law import PROGRAM_UNITS
 from tetherdeploy.core.feasibility import CONSTRAINTS
-from tetherdeploy.design import SUMMARY_UNITS, design_batch
 from tetherdeploy.errors import ScenarioError, Status, TetherDeployError
+from tetherdeploy.feedforward import SUMMARY_UNITS, design_batch
 from tetherdeploy.scenario import Scenario, is_numeric, key_unit, parse_number, valid_keys
 
 #: Samples kept per stored program unless asked otherwise (every 10th of 2001).
@@ -357,14 +357,14 @@ def simulation_keys(model: str) -> dict[str, str]:
     Raises
     ------
     ScenarioError
-        When ``model`` is not a dynamics model of :mod:`tetherdeploy.simulate`, or the
+        When ``model`` is not a dynamics model of :mod:`tetherdeploy.simulation`, or the
         simulation is not available.
     """
     import importlib
 
     try:
         # By its full name: the package re-exports the function simulate() as well.
-        simulate_module = importlib.import_module("tetherdeploy.simulate")
+        simulate_module = importlib.import_module("tetherdeploy.simulation")
     except ImportError as exc:
         raise ScenarioError(f"--simulate {model}: the simulation is not available ({exc})") \
             from None
@@ -390,7 +390,7 @@ def simulation_names(model: str) -> dict[str, str]:
 def _simulate_points(scenario: Scenario, grid: Grid, index: np.ndarray, res: dict,
                      model: str) -> dict[str, np.ndarray]:
     """Simulate every designed point; failures set status and reason."""
-    from tetherdeploy.simulate import simulate
+    from tetherdeploy.simulation import simulate
 
     names = simulation_names(model)
     n = len(index)
@@ -431,7 +431,7 @@ def study_fingerprint(scenario: Scenario, grid: Grid, samples: int, stride: int,
     """Return the fingerprint of a sweep's inputs (what decides its results)."""
     from importlib.metadata import PackageNotFoundError, version
 
-    from tetherdeploy.resumable import fingerprint
+    from tetherdeploy.result_store import fingerprint
 
     try:
         ver = version("tetherdeploy")
@@ -469,7 +469,7 @@ def sweep(
         dimensions follow this order.
     simulate : str, optional
         Also simulate every designable point with this dynamics model
-        (:func:`tetherdeploy.simulate.simulate`) and store its summary.
+        (:func:`tetherdeploy.simulation.simulate`) and store its summary.
     executor : Executor, optional
         Where the batches run (:func:`tetherdeploy.executors.make_executor`); default
         serial. It is not closed here.
@@ -513,7 +513,7 @@ def sweep(
     ScenarioError
         A malformed grid, an unknown key, or a value not allowed for its key.
     """
-    from tetherdeploy.resumable import ResultStore, run_batched
+    from tetherdeploy.result_store import ResultStore, run_batched
 
     g = Grid.build(scenario, grid)
     if time_samples is not None and int(time_samples) < 2:

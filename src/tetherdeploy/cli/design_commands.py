@@ -14,8 +14,8 @@ from tetherdeploy.cli.common import (
     print_json,
     table,
 )
-from tetherdeploy.design import SUMMARY_LABELS
 from tetherdeploy.errors import ScenarioError
+from tetherdeploy.feedforward import SUMMARY_LABELS
 
 
 def summary_text(d) -> str:

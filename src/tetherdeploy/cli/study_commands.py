@@ -64,7 +64,7 @@ def _command_line() -> str:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from tetherdeploy.resumable import (
+    from tetherdeploy.result_store import (
         BatchFailedError,
         FingerprintMismatchError,
         StoreLockedError,
@@ -145,14 +145,14 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from tetherdeploy.design import design
+    from tetherdeploy.feedforward import design
     from tetherdeploy.report import write_report
 
     scenario = load_scenario(args)
     d = design(scenario)
     traj = None
     if args.simulate:
-        from tetherdeploy.simulate import simulate
+        from tetherdeploy.simulation import simulate
 
         traj = simulate(scenario, model=args.simulate)
     page = write_report(scenario, args.out, design=d, trajectory=traj,

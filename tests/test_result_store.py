@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from tetherdeploy.executors import BatchFailure, ProcessExecutor, SerialExecutor, item_rngs
-from tetherdeploy.resumable import (
+from tetherdeploy.result_store import (
     BatchFailedError,
     FingerprintMismatchError,
     ResultStore,
@@ -36,7 +36,7 @@ STUDY = textwrap.dedent(
     import xarray as xr
 
     from tetherdeploy.executors import ProcessExecutor, item_rngs
-    from tetherdeploy.resumable import ResultStore, fingerprint, run_batched
+    from tetherdeploy.result_store import ResultStore, fingerprint, run_batched
 
     N_ITEMS, SEED = 60, 11
 

@@ -1,6 +1,6 @@
 """The summary numbers of one run, shared by :func:`simulate` and the Monte Carlo runs.
 
-:meth:`tetherdeploy.simulate.Trajectory.summary` and the per-run summary of
+:meth:`tetherdeploy.simulation.Trajectory.summary` and the per-run summary of
 :mod:`tetherdeploy.flight` compute these keys by the same rules on the same samples, so
 a Monte Carlo run without errors reproduces :func:`simulate` bit for bit.
 """

@@ -32,10 +32,10 @@ from tetherdeploy.core.models.protocol import (
     reduced_mass,
 )
 from tetherdeploy.core.models.reel_table import build_table, programs_at
-from tetherdeploy.design import Design
-from tetherdeploy.design import design as _design
 from tetherdeploy.errors import ScenarioError
-from tetherdeploy.run_summary import LENGTH_TOLERANCE, run_numbers, slack_sentence
+from tetherdeploy.feedforward import Design
+from tetherdeploy.feedforward import design as _design
+from tetherdeploy.run_metrics import LENGTH_TOLERANCE, run_numbers, slack_sentence
 from tetherdeploy.scenario import Scenario
 
 __all__ = [
