@@ -1,17 +1,60 @@
-"""Domain exceptions and per-sample status codes.
+"""Domain exceptions, per-sample status codes, and the exit code of each failure.
 
 Single calls raise a :class:`TetherDeployError` (a ``ValueError``) whose message names
 the parameter, its value and what is allowed; batch work stores a :class:`Status` code
 and a reason string per sample instead, and keeps going.
+
+Two families of errors, told apart by :attr:`TetherDeployError.exit_code`:
+
+* **bad input** (exit code :data:`EXIT_BAD_INPUT`, 2): :class:`ScenarioError`,
+  :class:`SingularLawError`, :class:`SolveError`, and a partial store that belongs to
+  another study (``FingerprintMismatchError``: run with ``restart=True``);
+* **I/O and infrastructure** (exit code :data:`EXIT_INFRASTRUCTURE`, 3):
+  :class:`InfrastructureError` and its subclasses :class:`StoreError` (the partial
+  store or the output file cannot be read or written, is locked by another run, or
+  whole batches failed) and :class:`ExecutorError` (the workers cannot be reached or
+  died). Re-running the same study after fixing the cause resumes it.
+
+A command line maps an error to its exit code with ``exit_code_of(exc)``.
 """
 
 from __future__ import annotations
 
 import enum
 
+__all__ = [
+    "EXIT_BAD_INPUT",
+    "EXIT_INFRASTRUCTURE",
+    "ExecutorError",
+    "InfrastructureError",
+    "ScenarioError",
+    "SingularLawError",
+    "SolveError",
+    "Status",
+    "StoreError",
+    "TetherDeployError",
+    "exit_code_of",
+    "integration_status",
+]
+
+#: Exit code of bad input: a key, a value, a path or a combination the tool refuses.
+EXIT_BAD_INPUT = 2
+#: Exit code of an I/O or infrastructure failure: disk full, permissions, a locked or
+#: unreadable store, workers that died or cannot be reached. The inputs were fine;
+#: re-running after fixing the cause resumes from the partial store.
+EXIT_INFRASTRUCTURE = 3
+
 
 class TetherDeployError(ValueError):
-    """Base class of every error the library raises on purpose."""
+    """Base class of every error the library raises on purpose.
+
+    Attributes
+    ----------
+    exit_code : int
+        The command line's exit code for this error (class attribute).
+    """
+
+    exit_code = EXIT_BAD_INPUT
 
 
 class ScenarioError(TetherDeployError):
@@ -26,8 +69,53 @@ class SolveError(TetherDeployError):
     """An inverse-design or root-finding problem has no solution in the given bounds."""
 
 
+class InfrastructureError(TetherDeployError, RuntimeError):
+    """An I/O or infrastructure failure: not the inputs' fault (exit code 3).
+
+    Also a ``RuntimeError``, so that code catching the errors of the store and the
+    executors as such keeps working.
+    """
+
+    exit_code = EXIT_INFRASTRUCTURE
+
+
+class StoreError(InfrastructureError):
+    """The partial store or the final output cannot be used (disk full, permissions,
+    locked by another run, whole batches failed)."""
+
+
+class ExecutorError(InfrastructureError):
+    """The executor cannot run the batches: no scheduler at the address, a cluster with
+    no workers, or worker processes that keep dying."""
+
+
+def exit_code_of(exc: BaseException) -> int:
+    """Return the command-line exit code for `exc` (2 unless it says otherwise)."""
+    return int(getattr(exc, "exit_code", EXIT_BAD_INPUT))
+
+
+_ADVICE = {
+    "OK": "",
+    "INFEASIBLE": "a limit is violated (see the reason); relax [limits] or change the "
+    "design parameters, e.g. within the permissible ranges of `tetherdeploy range`",
+    "SINGULAR": "the absolute spin omega + theta' reaches zero; use fewer turns, a "
+    "longer duration or spins of the same sign",
+    "INVALID": "the parameters do not make a valid scenario together (see the reason)",
+    "INTEGRATION_FAILED": "loosen rtol/atol or raise max_steps if the integrator ran "
+    "out of steps; a step underflow or a non-finite state means the model left its "
+    "domain: check the parameters and the initial errors",
+    "ERROR": "an unexpected error escaped the computation of this sample (see the "
+    "reason); please report it",
+}
+
+
 class Status(enum.IntEnum):
-    """Outcome of one sample of a batch (sweep point, Monte Carlo run)."""
+    """Outcome of one sample of a batch (sweep point, Monte Carlo run) or one run.
+
+    The integer values are stored in datasets and never change. Each member has an
+    :attr:`advice`: what to do about it. :func:`integration_status` maps the
+    integrator's own codes onto these members.
+    """
 
     OK = 0
     INFEASIBLE = 1
@@ -35,3 +123,45 @@ class Status(enum.IntEnum):
     INVALID = 3
     INTEGRATION_FAILED = 4
     ERROR = 5
+
+    @property
+    def advice(self) -> str:
+        """Return what to do about this outcome (empty for :attr:`OK`)."""
+        return _ADVICE[self.name]
+
+    @property
+    def label(self) -> str:
+        """Return the lower-case name used in datasets' ``flag_meanings``."""
+        return self.name.lower()
+
+
+#: The integrator's status codes (``tetherdeploy.core.integrate``) by name; the values
+#: are those of its ``STATUS_SUCCESS``, ``STATUS_MAX_STEPS``, ``STATUS_STEP_UNDERFLOW``
+#: and ``STATUS_NONFINITE`` (``tests/test_errors.py`` checks they agree).
+INTEGRATOR_CODES = {"success": 0, "max_steps": 1, "step_underflow": 2, "nonfinite": 3}
+
+
+def integration_status(code: int) -> tuple[Status, str]:
+    """Map an integrator status code onto :class:`Status`, with its message.
+
+    Parameters
+    ----------
+    code : int
+        The ``status`` returned by ``tetherdeploy.core.integrate.integrate``: 0 success,
+        1 max steps, 2 step underflow, 3 non-finite state.
+
+    Returns
+    -------
+    (Status, str)
+        :attr:`Status.OK` and the integrator's sentence for 0;
+        :attr:`Status.INTEGRATION_FAILED` and the integrator's sentence for the other
+        codes (an unknown code gives ``"unknown integrator status N"``).
+    """
+    # Imported here: core never imports this module, and this module stays cheap to
+    # import (the integrator pulls in Numba).
+    from tetherdeploy.core.integrate import STATUS_MESSAGES
+
+    code = int(code)
+    message = STATUS_MESSAGES.get(code, f"unknown integrator status {code}")
+    return (Status.OK if code == INTEGRATOR_CODES["success"] else Status.INTEGRATION_FAILED,
+            message)

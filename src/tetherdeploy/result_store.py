@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
+from tetherdeploy.errors import EXIT_BAD_INPUT, ExecutorError, StoreError
 from tetherdeploy.executors import (
     BatchFailure,
     BatchFn,
@@ -79,15 +80,21 @@ _LOCK = "lock"
 _BATCH = re.compile(r"^items-(\d+)-(\d+)\.npz$")
 
 
-class FingerprintMismatchError(ValueError):
-    """The partial results on disk belong to a study with other inputs."""
+class FingerprintMismatchError(StoreError):
+    """The partial results on disk belong to a study with other inputs.
+
+    Bad input rather than a fault (exit code 2): run with the same inputs to resume, or
+    with ``restart=True`` (``--restart``) to discard them.
+    """
+
+    exit_code = EXIT_BAD_INPUT
 
 
-class StoreLockedError(RuntimeError):
+class StoreLockedError(StoreError):
     """Another process is running the same study into the same partial directory."""
 
 
-class BatchFailedError(RuntimeError):
+class BatchFailedError(ExecutorError):
     """Whole batches failed (an exception escaped ``fn``, or a worker died).
 
     The other batches ran to the end and, with a store, are saved; running the study
