@@ -391,7 +391,30 @@ def test_fingerprint_tells_values_apart():
         assert other != base
     with pytest.raises(TypeError, match="cannot fingerprint a object"):
         fingerprint(object())
-    assert len(base) == 64
+    assert fingerprint(1) != fingerprint(1.0) != fingerprint(True)
+    assert fingerprint(0.0) != fingerprint(-0.0)
+    assert fingerprint([1, 2]) != fingerprint((1, 2))
+    assert len(base) == 32 and int(base, 16) >= 0
+
+
+def test_fingerprint_is_the_same_in_another_process():
+    code = (
+        "import numpy as np, dataclasses;"
+        "from tetherdeploy.result_store import fingerprint;"
+        "from tetherdeploy.scenario import Scenario;"
+        "from tetherdeploy.errors import Status;"
+        "print(fingerprint('sweep', Scenario.default(), Scenario.default().to_dict(),"
+        " np.linspace(45, 90, 46), Status.OK, None, True, {'b': [1, 2.5], 'a': 'x'}))"
+    )
+    from tetherdeploy.errors import Status
+    from tetherdeploy.scenario import Scenario
+
+    here = fingerprint("sweep", Scenario.default(), Scenario.default().to_dict(),
+                       np.linspace(45, 90, 46), Status.OK, None, True,
+                       {"a": "x", "b": [1, 2.5]})
+    there = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True).stdout.strip()
+    assert here == there
 
 
 def test_serial_executor_and_default_give_the_same(tmp_path):

@@ -28,9 +28,6 @@ A sweep that writes netCDF (``evaluate_points`` is a module-level function)::
 from __future__ import annotations
 
 import contextlib
-import dataclasses
-import enum
-import hashlib
 import json
 import os
 import re
@@ -111,56 +108,55 @@ class BatchFailedError(ExecutorError):
         self.failures = failures
 
 
-def _canonical(obj: Any) -> Any:
-    """Turn `obj` into JSON data that identifies its value exactly."""
-    if obj is None or isinstance(obj, bool | int | str):
-        return obj
-    if isinstance(obj, float):
-        return {"float": obj.hex()}  # exact, and 1 != 1.0
-    if isinstance(obj, enum.Enum):
-        return {"enum": f"{type(obj).__qualname__}.{obj.name}"}
-    if isinstance(obj, np.ndarray | np.generic):
-        arr = np.asarray(obj)
-        if arr.dtype.hasobject:
-            return {"object_array": list(arr.shape), "items": _canonical(arr.ravel().tolist())}
-        digest = hashlib.sha256(np.ascontiguousarray(arr).tobytes()).hexdigest()
-        return {"array": arr.dtype.str, "shape": list(arr.shape), "sha256": digest}
-    if isinstance(obj, bytes):
-        return {"bytes": hashlib.sha256(obj).hexdigest()}
-    if isinstance(obj, os.PathLike):
-        return {"path": os.fspath(obj)}
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        fields = {f.name: _canonical(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
-        return {"dataclass": type(obj).__qualname__, "fields": fields}
-    if isinstance(obj, Mapping):
-        pairs = [[_canonical(k), _canonical(v)] for k, v in obj.items()]
-        return {"mapping": sorted(pairs, key=lambda kv: json.dumps(kv[0], sort_keys=True))}
-    if isinstance(obj, list | tuple):
-        return [_canonical(x) for x in obj]
-    if isinstance(obj, set | frozenset):
-        return {"set": sorted((_canonical(x) for x in obj), key=json.dumps)}
-    raise TypeError(
-        f"cannot fingerprint a {type(obj).__qualname__}: pass the values it is built from "
-        "(numbers, strings, arrays, lists, dicts, dataclasses)"
-    )
-
-
 def fingerprint(*parts: Any) -> str:
     """Hash the inputs that determine a study's results into a hex digest.
 
+    The digest is ``dask.base.tokenize(*parts)`` with deterministic hashing enforced:
+    it is the same in every process and on every machine with the same Dask version.
     Two calls agree exactly when their parts have the same values: numbers (an int
-    differs from the equal float), strings, NumPy arrays (dtype, shape and bytes),
-    lists, tuples, dicts, sets, enums, paths and dataclasses of those. Include whatever
-    changes the results (scenario, grid, model, seed, and the package version), and
-    leave out what does not (executor, worker count, batch size).
+    differs from the equal float, ``0.0`` from ``-0.0``), strings, NumPy arrays (dtype,
+    shape and bytes), lists, tuples, dicts (in any order), sets, enums, paths and
+    dataclasses of those. Include whatever changes the results (scenario, grid, model,
+    seed, and the package version), and leave out what does not (executor, worker
+    count, batch size).
+
+    Another Dask version may hash the same inputs differently: the store then refuses
+    the old partial results as another study's (a refusal, never a wrong resume).
 
     Returns
     -------
     str
-        A SHA-256 hex digest.
+        A hex digest (32 characters).
+
+    Raises
+    ------
+    TypeError
+        A part cannot be hashed deterministically (an arbitrary object).
     """
-    text = json.dumps(_canonical(list(parts)), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()
+    import dask
+    from dask.base import tokenize
+
+    try:
+        with dask.config.set({"tokenize.ensure-deterministic": True}):
+            return tokenize(*parts)
+    except Exception as exc:  # dask.tokenize.TokenizationError, a RuntimeError
+        bad = next((p for p in parts if not _hashable(p)), parts)
+        raise TypeError(
+            f"cannot fingerprint a {type(bad).__qualname__}: pass the values it is built "
+            "from (numbers, strings, arrays, lists, dicts, dataclasses)"
+        ) from exc
+
+
+def _hashable(part: Any) -> bool:
+    import dask
+    from dask.base import tokenize
+
+    try:
+        with dask.config.set({"tokenize.ensure-deterministic": True}):
+            tokenize(part)
+    except Exception:  # noqa: BLE001 - any failure means "not this part"
+        return False
+    return True
 
 
 def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
@@ -200,7 +196,7 @@ class ResultStore:
     def __init__(self, output: str | os.PathLike, fingerprint: str, *, restart: bool = False):
         if not isinstance(fingerprint, str) or not fingerprint:
             raise TypeError(
-                f"fingerprint must be a non-empty str (use resumable.fingerprint(...)), "
+                f"fingerprint must be a non-empty str (use result_store.fingerprint(...)), "
                 f"got {fingerprint!r}"
             )
         self.output = Path(output)
