@@ -73,3 +73,21 @@ def test_solve_reports_unreachable_target():
         solve_for(BASE, "deployment.initial_length", "final_length", -5.0)
     with pytest.raises(ScenarioError, match="--target 'bogus'"):
         solve_for(BASE, "deployment.initial_length", "bogus", 1.0)
+
+
+def test_margin_at_is_the_margin_of_a_sweep():
+    """One design_batch call gives, bit for bit, what a sweep of the key stores."""
+    from tetherdeploy.region import margins
+
+    values = np.linspace(5, 90, 18)  # singular, overshooting, feasible, retrieving
+    m, b = margin_at(BASE, "deployment.turns", values)
+    ds = margins(BASE, {"deployment.turns": values})
+    assert np.array_equal(m, ds["margin"].values, equal_nan=True)
+    assert b == [str(x) for x in ds["binding"].values]
+
+
+def test_readme_band_of_turns_and_durations():
+    (lo, hi), = permissible_ranges(BASE, "deployment.turns", 45, 90).intervals
+    assert (round(lo, 2), round(hi, 2)) == (55.08, 73.62)
+    (a, b), = permissible_ranges(BASE, "deployment.duration", 30, 80, grid=51).intervals
+    assert (round(a, 2), round(b, 2)) == (47.54, 63.55)

@@ -7,8 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from tetherdeploy.core.feasibility import CONSTRAINTS
 from tetherdeploy.errors import ScenarioError
-from tetherdeploy.region import margins
+from tetherdeploy.feedforward import design_batch
 from tetherdeploy.scenario import Scenario, key_unit, parse_number
 
 
@@ -48,9 +49,46 @@ class RangeResult:
 
 
 def margin_at(scenario: Scenario, key: str, values) -> tuple[np.ndarray, list]:
-    """Return the overall feasibility margin and the binding constraint at ``values``."""
-    ds = margins(scenario, {key: np.atleast_1d(np.asarray(values, dtype=float))})
-    return ds["margin"].values, [str(b) for b in ds["binding"].values]
+    """Return the overall feasibility margin and the binding constraint at ``values``.
+
+    One :func:`~tetherdeploy.feedforward.design_batch` call without programs over every
+    value, with one sample count for all of them (enough for the fastest-spinning
+    one), exactly as a sweep of ``key`` over ``values`` computes them. A combination
+    that makes no valid scenario, or that the batch cannot design, has a NaN margin
+    and no binding constraint (``""``).
+
+    Raises
+    ------
+    ScenarioError
+        A value of ``key`` is not allowed on its own (the message names it).
+    """
+    values = np.atleast_1d(np.asarray(values, dtype=float))
+    n = values.size
+    margin = np.full(n, np.nan)
+    binding = [""] * n
+    scenarios, where = [], []
+    for i, v in enumerate(values):
+        try:
+            scenarios.append(scenario.with_overrides({key: float(v)}))
+        except ScenarioError as exc:
+            raise ScenarioError(f"range of {key}: value {v:g}: {exc}") from None
+        where.append(i)
+    if not scenarios:
+        return margin, binding
+    try:
+        groups = [(where, design_batch(scenarios, programs=False))]
+    except Exception:  # noqa: BLE001 - as a sweep does: one bad point must not sink all
+        groups = []
+        for i, s in zip(where, scenarios, strict=True):
+            try:
+                groups.append(([i], design_batch([s], programs=False)))
+            except Exception:  # noqa: BLE001 - its margin stays NaN
+                continue
+    for idx, out in groups:
+        for j, i in enumerate(idx):
+            margin[i] = out["margin"][j]
+            binding[i] = CONSTRAINTS[int(out["binding"][j])]
+    return margin, binding
 
 
 def permissible_ranges(
@@ -64,8 +102,10 @@ def permissible_ranges(
 ) -> RangeResult:
     """Find the intervals of ``key`` in ``[lower, upper]`` where the design is feasible.
 
-    A grid of ``grid`` values brackets the changes of feasibility; each edge is then
-    located by Brent's method on the continuous feasibility margin.
+    A grid of ``grid`` values brackets the changes of feasibility (one
+    :func:`~tetherdeploy.feedforward.design_batch` call over the whole grid, see
+    :func:`margin_at`); each edge is then located by Brent's method on the continuous
+    feasibility margin, one single-design call per evaluation.
 
     Parameters
     ----------
