@@ -42,7 +42,11 @@ def test_range_treats_singular_values_as_infeasible():
 
 
 def test_range_bad_input():
-    with pytest.raises(ScenarioError, match="--to > --from"):
+    with pytest.raises(ScenarioError, match=r"range of deployment.turns \(lower\) = 'x'"):
+        permissible_ranges(BASE, "deployment.turns", "x", 90)
+    with pytest.raises(ScenarioError, match="grid = 2 is not allowed"):
+        permissible_ranges(BASE, "deployment.turns", 45, 90, grid=2)
+    with pytest.raises(ScenarioError, match="upper > lower"):
         permissible_ranges(BASE, "deployment.turns", 90, 45)
     with pytest.raises(ScenarioError, match="unknown scenario key"):
         permissible_ranges(BASE, "deployment.tunrs", 45, 90)
@@ -71,7 +75,7 @@ def test_solve_initial_length_is_linear_in_the_final_length():
 def test_solve_reports_unreachable_target():
     with pytest.raises(SolveError, match="no value of deployment.initial_length"):
         solve_for(BASE, "deployment.initial_length", "final_length", -5.0)
-    with pytest.raises(ScenarioError, match="--target 'bogus'"):
+    with pytest.raises(ScenarioError, match="target = 'bogus'"):
         solve_for(BASE, "deployment.initial_length", "bogus", 1.0)
 
 

@@ -266,7 +266,7 @@ def test_other_inputs_are_refused_unless_restarting(tmp_path):
     out = tmp_path / "sweep.nc"
     with ResultStore(out, fingerprint({"turns": 60.0})) as store, pytest.raises(KeyboardInterrupt):
         run_batched(Counted(stop_after=1), 10, store=store, batch_size=3, progress=False)
-    with pytest.raises(FingerprintMismatchError, match="other inputs.*--restart"):
+    with pytest.raises(FingerprintMismatchError, match="other inputs.*restart=True"):
         run_batched(Counted(), 10, store=ResultStore(out, fingerprint({"turns": 61.0})))
     with pytest.raises(FingerprintMismatchError, match="of 10 items, not 11"):
         run_batched(Counted(), 11, store=ResultStore(out, fingerprint({"turns": 60.0})))

@@ -55,6 +55,7 @@ def test_bad_grids_are_scenario_errors(text, needle):
         key, values = parse_param(text)
         sweep(BASE, {key: values}, progress=False)
     assert needle in str(info.value) and "\n" not in str(info.value)
+    assert "--" not in str(info.value)  # the library names parameters, the CLI its flags
 
 
 # --- equality with design() ----------------------------------------------------------
@@ -237,7 +238,8 @@ def test_other_study_in_the_way_is_refused_then_restarted(tmp_path, capsys):
     argv = ["sweep", "--param", "deployment.turns=60,70", "--out", str(out), "--serial"]
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert "--restart" in err and len(err.strip().splitlines()) == 1
+    # The library says restart=True; the CLI is to map it back to its flag --restart.
+    assert "restart" in err and len(err.strip().splitlines()) == 1
     assert main(argv + ["--restart"]) == 0 and out.exists()
 
 
@@ -316,5 +318,7 @@ def test_failed_simulation_is_a_point_status(monkeypatch):
 
 
 def test_unknown_model_is_refused():
-    with pytest.raises(ScenarioError, match="rigid, elastic, cartesian"):
+    with pytest.raises(ScenarioError, match="model 'nope'.*rigid, elastic, cartesian"):
         sweep(BASE, {"deployment.turns": [70.0]}, simulate="nope", progress=False)
+    with pytest.raises(ScenarioError, match="grid is empty"):
+        sweep(BASE, {}, progress=False)

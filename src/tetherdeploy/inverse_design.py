@@ -77,9 +77,9 @@ def solve_for(
     """
     if target not in SUMMARY_UNITS:
         raise ScenarioError(
-            f"--target {target!r} is not allowed: choose one of {', '.join(SUMMARY_UNITS)}"
+            f"target = {target!r} is not allowed: choose one of {', '.join(SUMMARY_UNITS)}"
         )
-    want = parse_number(f"--target {target}", value)
+    want = parse_number(f"target {target} value", value)
     x0 = scenario.get(key)
 
     def f(x: float) -> float:

@@ -124,16 +124,16 @@ def permissible_ranges(
     -------
     RangeResult
     """
-    lo = parse_number(f"{key} (--from)", lower)
-    hi = parse_number(f"{key} (--to)", upper)
+    lo = parse_number(f"range of {key} (lower)", lower)
+    hi = parse_number(f"range of {key} (upper)", upper)
     scenario.get(key)  # unknown keys fail here with the list of valid ones
     if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
         raise ScenarioError(
-            f"range of {key}: --from {lo!r} --to {hi!r} is not allowed: expected finite"
-            f" bounds with --to > --from ({key_unit(key)})"
+            f"range of {key}: lower = {lo!r}, upper = {hi!r} is not allowed: expected"
+            f" finite bounds with upper > lower ({key_unit(key)})"
         )
     if int(grid) < 3:
-        raise ScenarioError(f"--grid {grid!r} is not allowed: expected an integer >= 3")
+        raise ScenarioError(f"grid = {grid!r} is not allowed: expected an integer >= 3")
     for v in (lo, hi):
         scenario.with_overrides({key: v})  # both ends must be valid scenarios
     xtol = 1e-6 * (hi - lo) if xtol is None else xtol

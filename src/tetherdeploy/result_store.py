@@ -81,7 +81,7 @@ class FingerprintMismatchError(StoreError):
     """The partial results on disk belong to a study with other inputs.
 
     Bad input rather than a fault (exit code 2): run with the same inputs to resume, or
-    with ``restart=True`` (``--restart``) to discard them.
+    with ``restart=True`` to discard them.
     """
 
     exit_code = EXIT_BAD_INPUT
@@ -402,7 +402,7 @@ def _mismatch_message(directory: Path, found: Mapping, wanted: Mapping) -> str:
         what = f"a study of {found.get('n_items')} items, not {wanted['n_items']}"
     return (
         f"{directory} holds the partial results of {what}. Run again with the same inputs "
-        "to resume it, or restart (restart=True, --restart) to discard it."
+        "to resume it, or restart=True to discard it."
     )
 
 

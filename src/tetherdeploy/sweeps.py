@@ -43,7 +43,7 @@ _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?inf"
 
 def _spec_error(key: str, spec: str, why: str) -> ScenarioError:
     return ScenarioError(
-        f"--param {key}={spec} is not allowed: {why}; expected A:B:N (N values from A to "
+        f"grid of {key}: {spec!r} is not allowed: {why}; expected A:B:N (N values from A to "
         f"B), log:A:B:N (N values spaced by equal ratios), or a list a,b,c ({key_unit(key)})"
     )
 
@@ -73,7 +73,7 @@ def parse_values(key: str, spec: Any) -> np.ndarray:
     key_unit(key)  # unknown keys fail here with the list of valid ones
     if not is_numeric(key):
         raise ScenarioError(
-            f"--param {key}: this key holds a word or a distribution, not a number, and "
+            f"grid of {key}: this key holds a word or a distribution, not a number, and "
             f"cannot be swept; sweepable keys are the numeric ones: "
             + ", ".join(k for k in valid_keys() if is_numeric(k)))
     if isinstance(spec, str):
@@ -84,8 +84,8 @@ def parse_values(key: str, spec: Any) -> np.ndarray:
             a_text, b_text, n_text = parts[-3:]
             if not re.fullmatch(r"\s*\d+\s*", n_text) or int(n_text) < 1:
                 raise _spec_error(key, spec, f"N = {n_text.strip()!r} is not an integer >= 1")
-            a = parse_number(f"--param {key} (start)", a_text)
-            b = parse_number(f"--param {key} (stop)", b_text)
+            a = parse_number(f"grid of {key} (start)", a_text)
+            b = parse_number(f"grid of {key} (stop)", b_text)
             n = int(n_text)
             if not (math.isfinite(a) and math.isfinite(b)):
                 raise _spec_error(key, spec, "the bounds must be finite")
@@ -131,7 +131,7 @@ def parse_param(text: str) -> tuple[str, np.ndarray]:
     key, sep, spec = text.partition("=")
     if not sep or not spec.strip():
         raise ScenarioError(
-            f"--param {text!r} is not allowed: expected SECTION.KEY=SPEC, e.g. "
+            f"grid entry {text!r} is not allowed: expected SECTION.KEY=SPEC, e.g. "
             f"deployment.turns=45:90:46"
         )
     return key.strip(), parse_values(key.strip(), spec)
@@ -161,7 +161,7 @@ class Grid:
         together are stored as points with status ``INVALID``.
         """
         if not grid:
-            raise ScenarioError("a sweep needs at least one --param SECTION.KEY=SPEC")
+            raise ScenarioError("grid is empty: a sweep needs at least one key, {key: spec}")
         keys, axes = [], []
         for key, spec in grid.items():
             values = parse_values(key, spec)
@@ -366,11 +366,11 @@ def simulation_keys(model: str) -> dict[str, str]:
         # By its full name: the package re-exports the function simulate() as well.
         simulate_module = importlib.import_module("tetherdeploy.simulation")
     except ImportError as exc:
-        raise ScenarioError(f"--simulate {model}: the simulation is not available ({exc})") \
+        raise ScenarioError(f"model {model!r}: the simulation is not available ({exc})") \
             from None
     models = getattr(simulate_module, "MODELS", {})
     if model not in models:
-        raise ScenarioError(f"--simulate {model!r} is not allowed: choose one of "
+        raise ScenarioError(f"model {model!r} is not allowed: choose one of "
                             + ", ".join(models))
     return dict(simulate_module.SIMULATION_SUMMARY_UNITS)
 
