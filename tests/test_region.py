@@ -7,7 +7,8 @@ import pytest
 
 from tetherdeploy import Scenario, ScenarioError, design_batch, permissible_ranges
 from tetherdeploy.core.feasibility import CONSTRAINTS
-from tetherdeploy.region import margins, plot_margins_1d, plot_region, region_map
+from tetherdeploy.plotting.region import plot_margins_1d, plot_region
+from tetherdeploy.region import margins, region_map
 
 BASE = Scenario.default()
 TURNS = np.linspace(45.0, 90.0, 19)

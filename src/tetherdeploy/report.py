@@ -90,7 +90,8 @@ def _ranges_words(ranges: dict, scenario: Scenario) -> list[str]:
 
 def _figures(d: Design, ranges: dict, trajectory, executor) -> list[_Figure]:
     from tetherdeploy.plotting import _caption, plot_law
-    from tetherdeploy.region import margins, plot_margins_1d, plot_region, region_map
+    from tetherdeploy.plotting.region import plot_margins_1d, plot_region
+    from tetherdeploy.region import margins, region_map
 
     s = d.scenario
     cap = _caption(s)
