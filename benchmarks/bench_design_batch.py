@@ -8,11 +8,11 @@ point (singular points caught), each design dropped at once; the same loop keepi
 designs shows what holding the programs of a whole grid in memory costs. Against the
 baseline are timed, over the whole grid:
 
-* :func:`design_batch` on the compiled kernel (:mod:`tetherdeploy.core.law_kernel`),
+* :func:`design_batch` on the compiled law (:mod:`tetherdeploy.core.deployment_law`),
   with the sampled programs (16 arrays of points x samples) and without them;
-* :func:`design_batch` with ``compiled=False``: the NumPy route of ``design`` in blocks
-  of ``BATCH_BLOCK`` designs (what ``design_batch`` did before the kernel);
-* the kernel alone, serial and on Numba's threads (wall clock);
+* the NumPy reference of the law (``tests/reference_law.py``, what ``design`` ran before
+  the law was compiled), in blocks of ``BATCH_BLOCK`` designs;
+* the compiled law alone, serial and on Numba's threads (wall clock);
 * :func:`tetherdeploy.sweeps.sweep` without programs, serially and on local processes.
 
 The variants take turns; each time is the best of ``--repeat`` runs (the median is
@@ -36,14 +36,31 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
 from tetherdeploy import Scenario, SingularLawError, design, design_batch
-from tetherdeploy.core import law_kernel
+from tetherdeploy.core import deployment_law
 from tetherdeploy.executors import ProcessExecutor, default_workers
 from tetherdeploy.feedforward import law_parameters
 from tetherdeploy.sweeps import sweep
+
+#: Designs per call of the NumPy reference: enough to amortise NumPy's per-call overhead,
+#: few enough that its (designs x samples x nodes) temporaries stay in the CPU cache.
+BATCH_BLOCK = 16
+
+
+def reference_blocks(p: deployment_law.LawParameters) -> list:
+    """Return the NumPy reference law of every design of ``p``, in blocks of BATCH_BLOCK."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    import reference_law
+
+    fields = deployment_law.LawParameters.__dataclass_fields__
+    with np.errstate(all="ignore"):
+        return [reference_law.law_batch(deployment_law.LawParameters(
+            *(getattr(p, f)[i:i + BATCH_BLOCK] for f in fields)))
+            for i in range(0, p.size, BATCH_BLOCK)]
 
 
 def interleaved(variants: dict, repeat: int) -> dict:
@@ -130,16 +147,16 @@ def main() -> None:
         "keep": (loop_keep, cpu),
         "batch": (lambda: design_batch(scenarios), cpu),
         "lean": (lambda: design_batch(scenarios, programs=False), cpu),
-        "numpy": (lambda: design_batch(scenarios, compiled=False), cpu),
-        "kernel": (lambda: law_kernel.law_batch(params), wall),
+        "numpy": (lambda: reference_blocks(params), cpu),
+        "kernel": (lambda: deployment_law.law_batch(params), wall),
         "sweep": (lambda: sweep(base, grid, programs=False, progress=False), cpu),
     }
     if not args.no_parallel:
-        variants["kernel_par"] = (lambda: law_kernel.law_batch(params, parallel=True), wall)
+        variants["kernel_par"] = (lambda: deployment_law.law_batch(params, parallel=True), wall)
     design_batch(scenarios[:4])  # warm caches, lazy imports, the compiled kernels
     design_batch(scenarios[:4], programs=False)
     if not args.no_parallel:
-        law_kernel.law_batch(law_parameters(scenarios[:4]), parallel=True)
+        deployment_law.law_batch(law_parameters(scenarios[:4]), parallel=True)
     t = interleaved(variants, args.repeat)
     workers = default_workers()
     with ProcessExecutor(workers) as ex:
@@ -160,9 +177,9 @@ def main() -> None:
         ("design() in a Python loop, keeping the designs", "keep"),
         ("design_batch, compiled kernel", "batch"),
         ("design_batch(programs=False), compiled kernel", "lean"),
-        ("design_batch(compiled=False): NumPy law_batch route", "numpy"),
+        ("NumPy reference law (tests/reference_law.py)", "numpy"),
         ("kernel alone, with programs, 1 thread (wall)", "kernel"),
-        (f"kernel alone, with programs, {law_kernel.numba.get_num_threads()} threads (wall)",
+        (f"kernel alone, with programs, {deployment_law.numba.get_num_threads()} threads (wall)",
          "kernel_par"),
         ("sweep(programs=False), serial", "sweep"),
         (f"sweep(programs=False), {workers} processes (wall)", "par"),

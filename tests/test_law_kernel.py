@@ -1,4 +1,8 @@
-"""The compiled law kernel against the NumPy route, and design_batch on top of it.
+"""The compiled law against the NumPy reference, and design/design_batch on top of it.
+
+The package computes the law once, compiled (``tetherdeploy.core.deployment_law``);
+``reference_law.py`` (in this directory) is the readable NumPy route of the same law,
+kept here as the independent check.
 
 Tolerances, as measured on 600 random valid designs (the strategy below) at the default
 sampling, and why they are not zero:
@@ -31,13 +35,14 @@ import warnings
 
 import numpy as np
 import pytest
+import reference_law
 from hypothesis import given, settings
 from scenario_strategies import scenarios
 
 from tetherdeploy import Scenario, design, design_batch
-from tetherdeploy.core import deployment_law, law_kernel
+from tetherdeploy.core import deployment_law, feasibility
 from tetherdeploy.core.pitch_program import closed_form_coefficients, spin_zero_crossing
-from tetherdeploy.feedforward import _singular_times, law_parameters
+from tetherdeploy.feedforward import _singular_times, law_parameters, limit_arrays
 
 BASE = Scenario.default()
 RTOL = 1e-13
@@ -67,7 +72,7 @@ def _singular(p):
 def _numpy_route(p, samples):
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
-        return deployment_law.law_batch(p, samples)
+        return reference_law.law_batch(p, samples)
 
 
 def assert_same_law(ref: dict, got: dict, rows) -> None:
@@ -97,7 +102,7 @@ def assert_same_law(ref: dict, got: dict, rows) -> None:
                     scale *= reel
                 np.testing.assert_allclose(b, a, rtol=0, atol=RTOL * scale, err_msg=k)
         power = np.abs(ref["tension"][i] * ref["length_rate"][i])
-        for k in law_kernel.SCALARS:
+        for k in deployment_law.SCALARS:
             a, b = float(ref[k][i]), float(got[k][i])
             if math.isnan(a) or math.isnan(b):
                 assert math.isnan(a) and math.isnan(b), k
@@ -123,7 +128,7 @@ def assert_same_law(ref: dict, got: dict, rows) -> None:
 # --- the pieces --------------------------------------------------------------------
 @pytest.mark.parametrize("m", [5, 7])
 def test_hermite_rule_is_exact_to_its_degree(m):
-    b = law_kernel.hermite_weights(m)
+    b = deployment_law.hermite_weights(m)
     h = 0.37
     for i in range(2 * m + 3):  # f = t^i: F_k(0) = [i == k], F_k(h) = C(i, k) h^(i-k)
         rule = sum(b[k] * h ** (k + 1) * ((i == k) + (-1) ** k * math.comb(i, k) * h ** (i - k))
@@ -136,18 +141,18 @@ def test_hermite_rule_is_exact_to_its_degree(m):
 
 
 def test_short_series_match_the_library():
-    x = np.linspace(-law_kernel.XMAX, law_kernel.XMAX, 1001)
+    x = np.linspace(-deployment_law.XMAX, deployment_law.XMAX, 1001)
     eps = np.finfo(float).eps
-    assert max(abs(law_kernel._sin_small(v) - math.sin(v)) for v in x) <= 2 * eps
-    assert max(abs(law_kernel._cos_small(v) - math.cos(v)) for v in x) <= 2 * eps
-    for v in x * (law_kernel.XEXP / law_kernel.XMAX):
-        assert abs(law_kernel._exp_small(v) / math.exp(v) - 1) <= 2 * eps
+    assert max(abs(deployment_law._sin_small(v) - math.sin(v)) for v in x) <= 2 * eps
+    assert max(abs(deployment_law._cos_small(v) - math.cos(v)) for v in x) <= 2 * eps
+    for v in x * (deployment_law.XEXP / deployment_law.XMAX):
+        assert abs(deployment_law._exp_small(v) / math.exp(v) - 1) <= 2 * eps
 
 
 # --- against the NumPy route ---------------------------------------------------------
 def test_kernel_matches_numpy_route_on_the_baseline():
     p = law_parameters([BASE])
-    assert_same_law(_numpy_route(p, None), law_kernel.law_batch(p), [0])
+    assert_same_law(_numpy_route(p, None), deployment_law.law_batch(p), [0])
 
 
 def test_kernel_matches_numpy_route_over_a_grid_and_skips_singular_points():
@@ -157,7 +162,7 @@ def test_kernel_matches_numpy_route_over_a_grid_and_skips_singular_points():
     sing = _singular(p)
     assert 0 < sing.sum() < len(scen)
     ref = _numpy_route(p, 2001)
-    got = law_kernel.law_batch(p, 2001, skip=sing)
+    got = deployment_law.law_batch(p, 2001, skip=sing)
     assert_same_law(ref, got, np.flatnonzero(~sing))
     for k, v in got.items():
         if k not in ("t", "coefficients"):
@@ -168,14 +173,14 @@ def test_kernel_matches_numpy_route_over_a_grid_and_skips_singular_points():
 def test_singular_design_without_skip_gives_non_finite_numbers_not_an_error():
     p = law_parameters([BASE.with_overrides({"deployment.turns": 10.0})])
     assert _singular(p)[0]
-    out = law_kernel.law_batch(p, 2001)
+    out = deployment_law.law_batch(p, 2001)
     assert not np.all(np.isfinite(out["length"]))
 
 
 @pytest.mark.parametrize("samples", [3, 4, 201, 2000, 2001])
 def test_odd_even_and_few_samples(samples):  # Simpson's end rule for even counts
     p = law_parameters([BASE, BASE.with_overrides({"deployment.turns": 50.0})])
-    assert_same_law(_numpy_route(p, samples), law_kernel.law_batch(p, samples), [0, 1])
+    assert_same_law(_numpy_route(p, samples), deployment_law.law_batch(p, samples), [0, 1])
 
 
 @pytest.mark.parametrize("samples,rule", [(2001, "hermite 5"), (701, "hermite 7"),
@@ -184,9 +189,9 @@ def test_each_gravity_quadrature_matches_on_coarser_grids(samples, rule):
     p = law_parameters([BASE])
     ref = _numpy_route(p, samples)
     phase = np.max(np.abs(np.diff(2 * ref["pitch"][0])))
-    assert rule == ("hermite 5" if phase <= law_kernel.XMAX else "hermite 7"
-                    if phase <= law_kernel.PHASE_HERMITE else "gauss-legendre")
-    assert_same_law(ref, law_kernel.law_batch(p, samples), [0])
+    assert rule == ("hermite 5" if phase <= deployment_law.XMAX else "hermite 7"
+                    if phase <= deployment_law.PHASE_HERMITE else "gauss-legendre")
+    assert_same_law(ref, deployment_law.law_batch(p, samples), [0])
 
 
 
@@ -197,7 +202,7 @@ def test_kernel_matches_numpy_route_over_random_valid_scenarios(s):
     p = law_parameters([s])
     if _singular(p)[0]:
         return
-    assert_same_law(_numpy_route(p, None), law_kernel.law_batch(p), [0])
+    assert_same_law(_numpy_route(p, None), deployment_law.law_batch(p), [0])
 
 
 # --- batches ---------------------------------------------------------------------------
@@ -207,24 +212,24 @@ GRID = [BASE.with_overrides({"deployment.turns": n, "deployment.duration": T})
 
 def test_batch_split_and_programs_flag_do_not_change_a_bit():
     p = law_parameters(GRID)
-    whole = law_kernel.law_batch(p, 2001)
-    scalars = law_kernel.law_batch(p, 2001, programs=False)
-    assert set(scalars) == {"coefficients", *law_kernel.SCALARS}
+    whole = deployment_law.law_batch(p, 2001)
+    scalars = deployment_law.law_batch(p, 2001, programs=False)
+    assert set(scalars) == {"coefficients", *deployment_law.SCALARS}
     for i in range(p.size):
         one = law_parameters([GRID[i]])
-        single = law_kernel.law_batch(one, 2001)
+        single = deployment_law.law_batch(one, 2001)
         for k, v in whole.items():
             if k != "coefficients":
                 assert np.array_equal(v[i], single[k][0], equal_nan=True), k
-    for k in law_kernel.SCALARS:
+    for k in deployment_law.SCALARS:
         assert np.array_equal(scalars[k], whole[k], equal_nan=True), k
 
 
 @pytest.mark.slow
 def test_parallel_kernel_gives_the_same_bits():
     p = law_parameters(GRID)
-    serial = law_kernel.law_batch(p, 2001)
-    parallel = law_kernel.law_batch(p, 2001, parallel=True)
+    serial = deployment_law.law_batch(p, 2001)
+    parallel = deployment_law.law_batch(p, 2001, parallel=True)
     for k, v in serial.items():
         assert np.array_equal(parallel[k], v, equal_nan=True), k
 
@@ -251,23 +256,26 @@ def test_batched_singular_times_are_spin_zero_crossing_bit_for_bit():
     assert _singular_times(c, p.omega, p.duration) == expected
 
 
-def test_design_batch_routes():
+def test_design_batch_and_design_are_one_law():
     scen = [BASE.with_overrides({"deployment.turns": n}) for n in (10.0, 45.0, 70.0, 88.0)]
     fast = design_batch(scen)
-    ref = design_batch(scen, compiled=False)
-    assert list(fast) == list(ref)
-    for k, v in ref.items():
-        assert fast[k].shape == v.shape and fast[k].dtype == v.dtype, k
-    for k in ("status", "binding", "feasible", "reason", "coefficients", "t"):
+    p = law_parameters(scen)
+    ref = _numpy_route(p, None)
+    for k in ("coefficients", "t"):
         assert np.array_equal(fast[k], ref[k]), k
-    assert_same_law(ref, fast, [1, 2, 3])
-    # the NumPy route is design() itself, bit for bit
+    m = feasibility.margins(ref, limit_arrays(scen), _singular(p))
+    margin, binding = feasibility.overall_margin(m)
+    assert np.array_equal(binding, fast["binding"])
+    assert np.array_equal(margin >= 0, fast["feasible"])
+    assert_same_law({k: ref[k] for k in fast if k in ref},
+                    {k: fast[k] for k in fast if k in ref}, [1, 2, 3])
+    # design() is the same compiled law: the batch's bits
     for i, s in enumerate(scen[1:], start=1):
         d = design(s)
         for k, v in d.scalars.items():
-            assert np.array_equal(ref[k][i], v, equal_nan=True), k
+            assert np.array_equal(fast[k][i], v, equal_nan=True), k
         for k, v in d.programs.items():
-            assert np.array_equal(ref[k][i], v), k
+            assert np.array_equal(fast[k][i], v), k
     # without programs: the same scalars, no (P, N) arrays
     lean = design_batch(scen, programs=False)
     assert "length" not in lean and "t" not in lean

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from reference_law import gravity_integral_table, gravity_integrand
 from scipy.integrate import quad, solve_ivp
 
 from tetherdeploy import Scenario, design
 from tetherdeploy.core.jets import derivatives
-from tetherdeploy.core.length_program import gravity_integral_table, gravity_integrand
 from tetherdeploy.core.pitch_program import pitch_jet
 
 BASE = Scenario.default()

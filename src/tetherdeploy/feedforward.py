@@ -1,4 +1,10 @@
-"""design(scenario) -> Design: the feedforward law, its diagnostics and feasibility."""
+"""design(scenario) -> Design: the feedforward law, its diagnostics and feasibility.
+
+The law itself (docs/method.md) is computed in one place, the compiled
+:mod:`tetherdeploy.core.deployment_law`: :func:`design`, :func:`design_batch` and
+:meth:`Design.evaluate` call it, and a design gives the bits of the same point of a
+batch.
+"""
 
 from __future__ import annotations
 
@@ -10,15 +16,15 @@ from typing import Any
 
 import numpy as np
 
-from tetherdeploy.core import feasibility, law_kernel
+from tetherdeploy.core import feasibility
 from tetherdeploy.core.deployment_law import (
     PROGRAM_UNITS,
     LawParameters,
     default_samples,
+    gravity_integral_at,
     law_arrays,
     law_batch,
 )
-from tetherdeploy.core.length_program import gravity_integral_at
 from tetherdeploy.core.pitch_program import closed_form_coefficients, spin_zero_crossing
 from tetherdeploy.errors import SingularLawError, Status
 from tetherdeploy.scenario import Scenario
@@ -184,10 +190,8 @@ class Design:
         T = self.scenario.deployment.duration
         if np.any((t < 0) | (t > T)):
             raise ValueError(f"t must lie in [0, {T:g}] s (the deployment)")
-        p = law_parameters([self.scenario])
-        scal = LawParameters(*(getattr(p, f)[0] for f in LawParameters.__dataclass_fields__))
-        c = self.coefficients[(...,) + (None,) * t.ndim]
-        return law_arrays(scal, c, t, self.gravity_integral_at(t))
+        return law_arrays(law_parameters([self.scenario]), self.coefficients, t,
+                          self.gravity_integral_at(t))
 
     def gravity_integral_at(self, t) -> np.ndarray:
         """Return the gravity part ``G_g(t)`` of the length-law integral (dimensionless)."""
@@ -236,8 +240,8 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     ----------
     scenario : Scenario
     samples : int, optional
-        Number of samples of the programs over ``[0, T_F]`` (default: at least 2001 and
-        enough to resolve the spin).
+        Number of samples of the programs over ``[0, T_F]``, at least 3 (default: at
+        least 2001 and enough to resolve the spin).
 
     Returns
     -------
@@ -265,18 +269,6 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
         scalars=scalars,
         violations=_violations(scenario, scalars),
     )
-
-
-#: Designs computed together by the NumPy route of :func:`design_batch`
-#: (``compiled=False``). Enough to amortise the per-call overhead of NumPy, few enough
-#: that the (designs x samples x quadrature nodes) temporaries stay in the CPU cache:
-#: one block of 64 designs costs about twice as much per design as blocks of 16. Every
-#: design is computed on its own row, so the block size does not change a single bit.
-BATCH_BLOCK = 16
-
-
-def _block(p: LawParameters, sl: slice) -> LawParameters:
-    return LawParameters(*(getattr(p, f)[sl] for f in LawParameters.__dataclass_fields__))
 
 
 def _singular_times(coeffs: np.ndarray, omega: np.ndarray, duration: np.ndarray) -> list:
@@ -316,41 +308,22 @@ def _singular_times(coeffs: np.ndarray, omega: np.ndarray, duration: np.ndarray)
     return out
 
 
-def _law_batch_numpy(p: LawParameters, samples: int, singular: np.ndarray) -> dict:
-    """Return :func:`law_batch` of all designs, in blocks (the route of :func:`design`)."""
-    with np.errstate(all="ignore"):
-        blocks = [law_batch(_block(p, slice(i, i + BATCH_BLOCK)), samples)
-                  for i in range(0, p.size, BATCH_BLOCK)]
-    out = {k: np.concatenate([b[k] for b in blocks], axis=1 if k == "coefficients" else 0)
-           for k in blocks[0]}
-    for k, v in list(out.items()):
-        if v.dtype.kind == "f" and k not in ("t", "coefficients"):
-            v[singular] = np.nan
-    return out
-
-
 def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
-                 programs: bool = True, compiled: bool = True) -> dict:
+                 programs: bool = True) -> dict:
     """Design many scenarios at once, never raising for one bad point.
 
     Parameters
     ----------
     scenarios : sequence of Scenario
     samples : int, optional
-        Samples per program, the same for every design (default: enough for the
-        fastest-spinning design, as :func:`design` chooses for one).
+        Samples per program, at least 3, the same for every design (default: enough for
+        the fastest-spinning design, as :func:`design` chooses for one).
     programs : bool
         Return the sampled programs (``"t"``, the keys of
         :data:`~tetherdeploy.core.deployment_law.PROGRAM_UNITS` and
         ``"gravity_integral"``, each of shape (P, N)). Without them every scalar still
         comes back, faster: on a grid, storing the programs costs more than computing
         them.
-    compiled : bool
-        Compute the law with the compiled kernel
-        (:func:`tetherdeploy.core.law_kernel.law_batch`, the default), or with the
-        NumPy route of :func:`design` (bit for bit its numbers, about 30 times slower;
-        also taken for fewer than 3 samples). The two agree to a few 1e-15 of each
-        program's scale.
 
     Returns
     -------
@@ -369,13 +342,7 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
     )
     t_sing = _singular_times(coeffs, p.omega, p.duration)
     singular = np.array([ts is not None for ts in t_sing], dtype=bool)
-    if compiled and samples >= 3:
-        out = law_kernel.law_batch(p, samples, skip=singular, programs=programs)
-    else:
-        out = _law_batch_numpy(p, samples, singular)
-        if not programs:
-            for k in ("t", "gravity_integral", *PROGRAM_UNITS):
-                del out[k]
+    out = law_batch(p, samples, skip=singular, programs=programs)
     m = feasibility.margins(out, limit_arrays(scenarios), singular)
     margin, binding = feasibility.overall_margin(m)
     for k, v in m.items():

@@ -1,9 +1,58 @@
-"""The whole feedforward law for a batch of designs, on plain arrays.
+"""The feedforward law, compiled: one implementation for designs and re-plans.
 
-Every function here is vectorised over a leading sample axis ``P``: parameters are
-arrays of shape ``(P,)`` and programs come back as ``(P, N)`` arrays on per-design
-uniform time grids ``t = T_F * linspace(0, 1, N)``. :func:`tetherdeploy.design`
-is the single-design case; sweeps call :func:`law_batch` directly.
+The law of ``docs/method.md`` ("Feedforward law, as implemented") over one segment,
+parameterised by its start: a pitch polynomial in the local time ``s = t - t0`` and the
+length ``L(t0)`` and spin rate ``theta'(t0)`` it starts from. A design is the segment
+that starts at ``t0 = 0`` with ``L0`` and ``w0`` and runs to ``T_F``; a closed-loop
+re-plan is a segment that starts at the re-planning instant. Every entry point runs the
+same compiled passes:
+
+* :func:`law_batch`: programs and diagnostics of a batch of designs on uniform grids
+  (:func:`tetherdeploy.design`, :func:`tetherdeploy.design_batch`);
+* :func:`law_arrays`: the programs of one design at arbitrary times, from ``G_g`` there
+  (:meth:`tetherdeploy.Design.evaluate`), with :func:`gravity_integral_at`;
+* :func:`segment_law`: the reel and tension programs of a re-plan, to the reel jerk,
+  callable from other compiled code (:func:`segment_programs` from Python).
+
+The passes over the samples of a segment:
+
+1. The Taylor coefficients ``theta_k = theta^(k)/k!``, ``k = 0..7``, of the pitch
+   polynomial at every sample, by the Horner steps of
+   :func:`~tetherdeploy.core.pitch_program.pitch_jet`.
+2. ``sin 2theta`` and ``cos 2theta``. The C library gives them every :data:`ANCHOR`
+   samples. In between, the previous sample's pair is rotated by the step
+   ``2 (theta_{j+1} - theta_j)``, which is exact in floating point (the two values are
+   close); its sine and cosine come from Taylor series valid to :data:`XMAX`. A larger
+   step goes back to the library.
+3. The gravity part ``G_g = integral 3 omega^2 sin 2theta / (4 (omega + theta'))``, by
+   the two-point Hermite (Obreshkov) rule on every sample interval. The rule takes the
+   Taylor coefficients of the integrand at both ends, which the jet recurrences give,
+   so nothing is evaluated between samples. It uses order 5 (exact to degree 11) where
+   every phase step is within :data:`XMAX`, order 7 (degree 15) up to
+   :data:`PHASE_HERMITE`, and Gauss-Legendre quadrature on each interval beyond (coarse
+   grids; a re-plan's few nodes). Over random valid designs at the default sampling the
+   Hermite rules agree with 8-node Gauss-Legendre to the rounding of the cumulative sum
+   (about 1e-17 absolute).
+4. The jets of ``L`` (to order 5), ``T`` (order 3) and ``l = L / (1 + T/EF)`` (order 3)
+   by the truncated Taylor recurrences (Griewank & Walther, *Evaluating Derivatives*,
+   ch. 13) written out for these orders, in :func:`_length_jet` and
+   :func:`_tension_reel_jet`: the one place where the law's formulas are. The
+   closed-form part of the integral enters without its logarithm:
+   ``L = L0 sqrt((omega + w0)/(omega + theta')) exp(-G_g)``. Designs store the orders
+   they report (the compiler drops the rest); re-plans take them all.
+5. The diagnostics of a design (extrema refined by a parabola, turning points of the
+   cubic Hermite interpolant of ``L``, retrieval length, reel work by scipy's composite
+   Simpson rule with its end correction for even ``N``).
+
+The readable NumPy route of the same law, in ``tests/reference_law.py``, is the
+independent check: ``tests/test_law_kernel.py`` holds this module to it (a few 1e-15
+of each program's scale). Every design is computed alone, so a batch gives the same
+bits however it is split, and :func:`tetherdeploy.design` gives the bits of
+:func:`tetherdeploy.design_batch`.
+
+Numba compiles the passes once per machine, on first use, and caches them next to this
+file (``cache=True``). Numba does not track edits to jitted functions in other modules;
+this file calls none.
 """
 
 from __future__ import annotations
@@ -11,18 +60,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
-from scipy.integrate import simpson
 
-from tetherdeploy.core import extrema, jets
-from tetherdeploy.core.length_program import gravity_integral_table, length_jet
 from tetherdeploy.core.pitch_program import closed_form_coefficients
-from tetherdeploy.core.tension import angular_momentum, gravity_torque, reel_jet, tension_jet
 
-#: Highest derivative of L carried (T needs L'', the reel acceleration needs T'').
-LENGTH_ORDER = 4
+__all__ = [
+    "ARRAYS", "DEFAULT_NODES", "PROGRAM_UNITS", "SCALARS", "SEGMENT_ROWS", "LawParameters",
+    "default_samples", "gravity_integral_at", "law_arrays", "law_batch", "segment_law",
+    "segment_programs",
+]
 
-#: Programme arrays returned by :func:`law_arrays`, with their units.
+#: Programme arrays of a design, with their units.
 PROGRAM_UNITS = {
     "pitch": "rad",
     "spin_rate": "rad/s",
@@ -63,122 +112,968 @@ class LawParameters:
 def default_samples(p: LawParameters) -> int:
     """Return a sample count resolving the spin: at least 2001, >= 8 per half turn of 2theta."""
     rate = np.max(np.abs(np.concatenate([
-        p.initial_spin_rate, p.final_spin_rate, 2 * np.pi * p.turns / p.duration
+        np.ravel(p.initial_spin_rate), np.ravel(p.final_spin_rate),
+        np.ravel(2 * np.pi * p.turns / p.duration)
     ])))
     per_interval = np.pi / (2.0 * 2.0 * max(float(rate), 1e-12))  # quarter period of sin 2theta
     intervals = math.ceil(float(np.max(p.duration)) / per_interval)
     return int(max(2000, min(intervals, 200_000))) + 1
 
 
-def law_arrays(p: LawParameters, coeffs: np.ndarray, t: np.ndarray, G_grav: np.ndarray) -> dict:
-    """Return every program of SPEC.md at times ``t``.
+#: Sampled arrays of one design, in the order of the kernel's output block.
+ARRAYS = ("t", *PROGRAM_UNITS, "gravity_integral")
 
-    Parameters
-    ----------
-    p : LawParameters
-        Parameter arrays broadcasting with ``t`` (give them shape ``(P, 1)``).
-    coeffs : ndarray, shape (8, ...)
-        Pitch coefficients broadcasting with ``t``.
-    t : ndarray
-        Times, s.
-    G_grav : ndarray
-        Gravity part of the length-law integral at ``t``.
+#: Scalar diagnostics of a design, in the order of the kernel's output block.
+SCALARS = (
+    "final_length", "initial_tension", "final_tension",
+    "min_tension", "min_tension_time", "max_tension", "max_tension_time",
+    "max_elongation", "max_elongation_time", "max_reel_speed", "max_reel_speed_time",
+    "retrieval_length", "retrieval_start", "retrieval_end",
+    "overshoot", "overshoot_time", "reel_work",
+)
 
-    Returns
-    -------
-    dict of str to ndarray
-        Keys and units in :data:`PROGRAM_UNITS`.
+#: Rows of :func:`segment_law`'s output, with their units.
+SEGMENT_ROWS = {
+    "reel_length": "m",
+    "reel_speed": "m/s",
+    "reel_accel": "m/s^2",
+    "reel_jerk": "m/s^3",
+    "tension": "N",
+    "tension_rate": "N/s",
+    "tension_accel": "N/s^2",
+    "length": "m",
+}
+
+# Rows of the output block (compile-time constants in the kernel).
+(_T, _PITCH, _SPIN, _SPIN_ACC, _L, _LD, _LDD, _TEN, _TEN_D, _ELONG, _RL, _RLD, _RLDD,
+ _TORQUE, _MOMENTUM, _GRAV) = range(16)
+assert ARRAYS == ("t", "pitch", "spin_rate", "spin_accel", "length", "length_rate",
+                  "length_accel", "tension", "tension_rate", "elongation", "reel_length",
+                  "reel_speed", "reel_accel", "gravity_torque", "angular_momentum",
+                  "gravity_integral")
+
+(_FINAL_L, _T0, _TF, _TMIN, _TMIN_T, _TMAX, _TMAX_T, _EMAX, _EMAX_T, _VMAX, _VMAX_T,
+ _RETR, _RETR_0, _RETR_1, _OVER, _OVER_T, _WORK) = range(17)
+
+#: Samples between two library evaluations of ``sin 2theta``, ``cos 2theta`` and
+#: ``exp(-G_g)``; each step between them adds about one rounding.
+ANCHOR = 32
+
+#: Largest phase step (rad) whose sine and cosine come from the Taylor series below
+#: (the first omitted terms are below 2e-18 there); also the largest for which the
+#: order-5 Hermite rule is used.
+XMAX = 1.6
+
+#: Largest phase step (rad) for the order-7 Hermite rule; beyond it the gravity
+#: integral takes Gauss-Legendre quadrature on each interval.
+PHASE_HERMITE = 3.2
+
+#: Gauss-Legendre nodes per interval where the Hermite rule is not used (exact for
+#: polynomials of degree 15).
+DEFAULT_NODES = 8
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(DEFAULT_NODES)
+
+#: Largest step of ``G_g`` whose exponential comes from the series below (the first
+#: omitted term is below 2e-25).
+XEXP = 1e-3
+
+# Taylor coefficients of sin (x^3..x^21), cos (x^2..x^22) and exp (x^3..x^6)
+_S3, _S5, _S7, _S9, _S11, _S13, _S15, _S17, _S19, _S21 = (
+    (-1) ** i / math.factorial(2 * i + 1) for i in range(1, 11))
+_C2, _C4, _C6, _C8, _C10, _C12, _C14, _C16, _C18, _C20, _C22 = (
+    (-1) ** i / math.factorial(2 * i) for i in range(1, 12))
+_E3, _E4, _E5, _E6 = (1.0 / math.factorial(i) for i in range(3, 7))
+
+
+def hermite_weights(m: int) -> tuple[float, ...]:
+    """Return ``b_k`` of the two-point Hermite rule with derivatives to order ``m``.
+
+    ``integral_0^h f = sum_k b_k h^(k+1) [F_k(0) + (-1)^k F_k(h)]`` with the Taylor
+    coefficients ``F_k = f^(k)/k!``, exact for polynomials of degree ``2m + 1``;
+    ``b_k = C(m+1, k+1) / (C(2m+2, k+1) (k+1))``.
     """
-    L, th = length_jet(
-        coeffs, p.omega, p.initial_length, p.initial_spin_rate, t, G_grav, LENGTH_ORDER
-    )
-    T = tension_jet(L, th, p.omega, p.reduced_mass)
-    rl = reel_jet(L, T, p.axial_stiffness)
-    Ld, Td, thd, rld = jets.derivatives(L), jets.derivatives(T), jets.derivatives(th), \
-        jets.derivatives(rl)
-    return {
-        "pitch": thd[0],
-        "spin_rate": thd[1],
-        "spin_accel": thd[2],
-        "length": Ld[0],
-        "length_rate": Ld[1],
-        "length_accel": Ld[2],
-        "tension": Td[0],
-        "tension_rate": Td[1],
-        "elongation": Ld[0] - rld[0],
-        "reel_length": rld[0],
-        "reel_speed": rld[1],
-        "reel_accel": rld[2],
-        "gravity_torque": gravity_torque(Ld[0], thd[0], p.omega, p.reduced_mass),
-        "angular_momentum": angular_momentum(Ld[0], thd[1], p.omega, p.reduced_mass),
-    }
+    return tuple(math.comb(m + 1, k + 1) / (math.comb(2 * m + 2, k + 1) * (k + 1))
+                 for k in range(m + 1))
 
 
-def _col(a: np.ndarray) -> np.ndarray:
-    return np.asarray(a, dtype=float).reshape(-1, 1)
+_B5 = hermite_weights(5)
+_B7 = hermite_weights(7)
+
+# Scratch rows of one segment.
+_TH = 0  # theta_0..theta_7 in rows 0..7
+_STEP, _STEP_S, _STEP_C, _SIN2, _COS2, _H, _HPLUS, _HMINUS, _EXPG, _GSEG = range(8, 18)
+_SCRATCH_ROWS = 18
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+# Small helpers are inlined in Numba's IR (a call left in a loop stops vectorisation);
+# the passes, called once per segment, are compiled once each (inlining them all would
+# triple the first compile).
+_jit_inline = numba.njit(cache=True, inline="always", error_model="numpy")
+_jit_pass = numba.njit(cache=True, error_model="numpy")
 
 
-def law_batch(p: LawParameters, samples: int | None = None) -> dict:
+@_jit_inline
+def _sin_small(x):
+    x2 = x * x
+    p = (((((((((_S21 * x2 + _S19) * x2 + _S17) * x2 + _S15) * x2 + _S13) * x2 + _S11)
+              * x2 + _S9) * x2 + _S7) * x2 + _S5) * x2 + _S3)
+    return x + x * (x2 * p)
+
+
+@_jit_inline
+def _cos_small(x):
+    x2 = x * x
+    p = ((((((((((_C22 * x2 + _C20) * x2 + _C18) * x2 + _C16) * x2 + _C14) * x2 + _C12)
+               * x2 + _C10) * x2 + _C8) * x2 + _C6) * x2 + _C4) * x2 + _C2)
+    return 1.0 + x2 * p
+
+
+@_jit_pass
+def _pitch_taylor(c, t, w, n):
+    """Rows 0..7 of ``w``: ``theta_k(t)``, by the Horner scheme of ``pitch_jet``.
+
+    ``theta_k = sum_i C(i, k) c_i t^(i-k)``; the products ``C(i, k) c_i`` and the Horner
+    steps are those of :func:`~tetherdeploy.core.pitch_program.pitch_jet`.
+    """
+    c0, c1, c2, c3, c4, c5, c6, c7 = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
+    b12, b13, b14, b15, b16, b17 = 2.0 * c2, 3.0 * c3, 4.0 * c4, 5.0 * c5, 6.0 * c6, 7.0 * c7
+    b23, b24, b25, b26, b27 = 3.0 * c3, 6.0 * c4, 10.0 * c5, 15.0 * c6, 21.0 * c7
+    b34, b35, b36, b37 = 4.0 * c4, 10.0 * c5, 20.0 * c6, 35.0 * c7
+    b45, b46, b47 = 5.0 * c5, 15.0 * c6, 35.0 * c7
+    b56, b57 = 6.0 * c6, 21.0 * c7
+    b67 = 7.0 * c7
+    r0, r1, r2, r3 = w[_TH], w[_TH + 1], w[_TH + 2], w[_TH + 3]
+    r4, r5, r6, r7 = w[_TH + 4], w[_TH + 5], w[_TH + 6], w[_TH + 7]
+    for j in range(n):
+        x = t[j]
+        r0[j] = ((((((c7 * x + c6) * x + c5) * x + c4) * x + c3) * x + c2) * x + c1) * x + c0
+        r1[j] = (((((b17 * x + b16) * x + b15) * x + b14) * x + b13) * x + b12) * x + c1
+        r2[j] = ((((b27 * x + b26) * x + b25) * x + b24) * x + b23) * x + c2
+        r3[j] = (((b37 * x + b36) * x + b35) * x + b34) * x + c3
+        r4[j] = ((b47 * x + b46) * x + b45) * x + c4
+        r5[j] = (b57 * x + b56) * x + c5
+        r6[j] = b67 * x + c6
+        r7[j] = c7
+
+
+@_jit_pass
+def _sin_cos_2theta(w, n):
+    """Rows ``_SIN2``, ``_COS2``: ``sin 2theta``, ``cos 2theta`` at every sample.
+
+    Returns the largest phase step ``|2 (theta_{j+1} - theta_j)|``, rad.
+    """
+    th0 = w[_TH]
+    step, ss, sc = w[_STEP], w[_STEP_S], w[_STEP_C]
+    for j in range(n - 1):
+        d = 2.0 * (th0[j + 1] - th0[j])
+        step[j] = d
+        ss[j] = _sin_small(d)
+        sc[j] = _cos_small(d)
+    sin2, cos2 = w[_SIN2], w[_COS2]
+    s = 0.0
+    c = 1.0
+    top = 0.0
+    for j in range(n):
+        a = abs(step[j - 1]) if j > 0 else 0.0
+        if not a <= top:
+            top = a  # NaN included
+        if j % ANCHOR == 0 or not a <= XMAX:
+            x = 2.0 * th0[j]
+            s = math.sin(x)
+            c = math.cos(x)
+        else:
+            s, c = s * sc[j - 1] + c * ss[j - 1], c * sc[j - 1] - s * ss[j - 1]
+        sin2[j] = s
+        cos2[j] = c
+    return top
+
+
+@_jit_pass
+def _hermite_halves_7(omega, w, n):
+    """Rows ``_HPLUS``, ``_HMINUS``: each sample's share of its two intervals' integrals.
+
+    The integral of ``sin 2theta / (omega + theta')`` over interval ``j`` is
+    ``HPLUS[j] + HMINUS[j + 1]``. Row ``_H`` holds the interval widths shifted by one
+    (``H[j]`` is the width left of sample ``j``, ``H[0] = H[n] = 0``).
+    """
+    th1, th2, th3, th4 = w[_TH + 1], w[_TH + 2], w[_TH + 3], w[_TH + 4]
+    th5, th6, th7 = w[_TH + 5], w[_TH + 6], w[_TH + 7]
+    sin2, cos2, hh = w[_SIN2], w[_COS2], w[_H]
+    hp, hm = w[_HPLUS], w[_HMINUS]
+    b0, b1, b2, b3, b4, b5, b6, b7 = _B7
+    for j in range(n):
+        # jets of sin 2theta and cos 2theta to order 7 (f = 2 theta)
+        f1, f2, f3, f4 = 2.0 * th1[j], 4.0 * th2[j], 6.0 * th3[j], 8.0 * th4[j]
+        f5, f6, f7 = 10.0 * th5[j], 12.0 * th6[j], 14.0 * th7[j]  # k f_k
+        S0, C0 = sin2[j], cos2[j]
+        S1 = f1 * C0
+        C1 = -(f1 * S0)
+        S2 = (f1 * C1 + f2 * C0) * 0.5
+        C2 = -(f1 * S1 + f2 * S0) * 0.5
+        S3 = (f1 * C2 + f2 * C1 + f3 * C0) * (1.0 / 3.0)
+        C3 = -(f1 * S2 + f2 * S1 + f3 * S0) * (1.0 / 3.0)
+        S4 = (f1 * C3 + f2 * C2 + f3 * C1 + f4 * C0) * 0.25
+        C4 = -(f1 * S3 + f2 * S2 + f3 * S1 + f4 * S0) * 0.25
+        S5 = (f1 * C4 + f2 * C3 + f3 * C2 + f4 * C1 + f5 * C0) * 0.2
+        C5 = -(f1 * S4 + f2 * S3 + f3 * S2 + f4 * S1 + f5 * S0) * 0.2
+        S6 = (f1 * C5 + f2 * C4 + f3 * C3 + f4 * C2 + f5 * C1 + f6 * C0) * (1.0 / 6.0)
+        C6 = -(f1 * S5 + f2 * S4 + f3 * S3 + f4 * S2 + f5 * S1 + f6 * S0) * (1.0 / 6.0)
+        S7 = (f1 * C6 + f2 * C5 + f3 * C4 + f4 * C3 + f5 * C2 + f6 * C1 + f7 * C0) * (
+            1.0 / 7.0)
+        # jet of the integrand without 3 omega^2 / 4: Q = S / W (a jet quotient), with
+        # W = omega + theta', W_k = (k + 1) theta_{k+1}
+        W1, W2, W3 = 2.0 * th2[j], 3.0 * th3[j], 4.0 * th4[j]
+        W4, W5, W6 = 5.0 * th5[j], 6.0 * th6[j], 7.0 * th7[j]
+        R0 = 1.0 / (omega + th1[j])
+        Q0 = S0 * R0
+        Q1 = (S1 - W1 * Q0) * R0
+        Q2 = (S2 - (W1 * Q1 + W2 * Q0)) * R0
+        Q3 = (S3 - (W1 * Q2 + W2 * Q1 + W3 * Q0)) * R0
+        Q4 = (S4 - (W1 * Q3 + W2 * Q2 + W3 * Q1 + W4 * Q0)) * R0
+        Q5 = (S5 - (W1 * Q4 + W2 * Q3 + W3 * Q2 + W4 * Q1 + W5 * Q0)) * R0
+        Q6 = (S6 - (W1 * Q5 + W2 * Q4 + W3 * Q3 + W4 * Q2 + W5 * Q1 + W6 * Q0)) * R0
+        Q7 = (S7 - (W1 * Q6 + W2 * Q5 + W3 * Q4 + W4 * Q3 + W5 * Q2 + W6 * Q1)) * R0
+        a0, a1, a2, a3 = b0 * Q0, b1 * Q1, b2 * Q2, b3 * Q3
+        a4, a5, a6, a7 = b4 * Q4, b5 * Q5, b6 * Q6, b7 * Q7
+        h = hh[j + 1]
+        hp[j] = h * (a0 + h * (a1 + h * (a2 + h * (a3 + h * (a4 + h * (a5 + h * (
+            a6 + h * a7)))))))
+        h = hh[j]
+        hm[j] = h * (a0 - h * (a1 - h * (a2 - h * (a3 - h * (a4 - h * (a5 - h * (
+            a6 - h * a7)))))))
+
+
+@_jit_pass
+def _hermite_halves_5(omega, w, n):
+    """:func:`_hermite_halves_7` with the Taylor coefficients to order 5 (degree 11)."""
+    th1, th2, th3, th4, th5, th6 = w[_TH + 1], w[_TH + 2], w[_TH + 3], w[_TH + 4], w[_TH + 5], w[
+        _TH + 6]
+    sin2, cos2, hh = w[_SIN2], w[_COS2], w[_H]
+    hp, hm = w[_HPLUS], w[_HMINUS]
+    b0, b1, b2, b3, b4, b5 = _B5
+    for j in range(n):
+        f1, f2, f3, f4, f5 = 2.0 * th1[j], 4.0 * th2[j], 6.0 * th3[j], 8.0 * th4[j], 10.0 * th5[j]
+        S0, C0 = sin2[j], cos2[j]
+        S1 = f1 * C0
+        C1 = -(f1 * S0)
+        S2 = (f1 * C1 + f2 * C0) * 0.5
+        C2 = -(f1 * S1 + f2 * S0) * 0.5
+        S3 = (f1 * C2 + f2 * C1 + f3 * C0) * (1.0 / 3.0)
+        C3 = -(f1 * S2 + f2 * S1 + f3 * S0) * (1.0 / 3.0)
+        S4 = (f1 * C3 + f2 * C2 + f3 * C1 + f4 * C0) * 0.25
+        C4 = -(f1 * S3 + f2 * S2 + f3 * S1 + f4 * S0) * 0.25
+        S5 = (f1 * C4 + f2 * C3 + f3 * C2 + f4 * C1 + f5 * C0) * 0.2
+        W1, W2, W3, W4, W5 = 2.0 * th2[j], 3.0 * th3[j], 4.0 * th4[j], 5.0 * th5[j], 6.0 * th6[j]
+        R0 = 1.0 / (omega + th1[j])
+        Q0 = S0 * R0
+        Q1 = (S1 - W1 * Q0) * R0
+        Q2 = (S2 - (W1 * Q1 + W2 * Q0)) * R0
+        Q3 = (S3 - (W1 * Q2 + W2 * Q1 + W3 * Q0)) * R0
+        Q4 = (S4 - (W1 * Q3 + W2 * Q2 + W3 * Q1 + W4 * Q0)) * R0
+        Q5 = (S5 - (W1 * Q4 + W2 * Q3 + W3 * Q2 + W4 * Q1 + W5 * Q0)) * R0
+        a0, a1, a2, a3, a4, a5 = b0 * Q0, b1 * Q1, b2 * Q2, b3 * Q3, b4 * Q4, b5 * Q5
+        h = hh[j + 1]
+        hp[j] = h * (a0 + h * (a1 + h * (a2 + h * (a3 + h * (a4 + h * a5)))))
+        h = hh[j]
+        hm[j] = h * (a0 - h * (a1 - h * (a2 - h * (a3 - h * (a4 - h * a5)))))
+
+
+@_jit_inline
+def _integrand(c, omega, x):
+    """``sin 2theta / (omega + theta')`` at local time ``x`` (gravity integrand / 0.75 omega^2)."""
+    c0, c1, c2, c3, c4, c5, c6, c7 = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
+    th = ((((((c7 * x + c6) * x + c5) * x + c4) * x + c3) * x + c2) * x + c1) * x + c0
+    sp = (((((7.0 * c7 * x + 6.0 * c6) * x + 5.0 * c5) * x + 4.0 * c4) * x + 3.0 * c3)
+          * x + 2.0 * c2) * x + c1
+    return math.sin(2.0 * th) / (omega + sp)
+
+
+@_jit_inline
+def _gl_piece(c, omega, a, b, xq, wq):
+    """Gauss-Legendre integral of :func:`_integrand` over ``[a, b]``."""
+    half = 0.5 * (b - a)
+    mid = 0.5 * (a + b)
+    acc = 0.0
+    for q in range(xq.size):
+        acc += _integrand(c, omega, mid + half * xq[q]) * wq[q]
+    return half * acc
+
+
+@_jit_pass
+def _gauss_legendre(omega, c, t, w, n, xq, wq):
+    """:func:`_hermite_halves_7` by Gauss-Legendre quadrature on each interval.
+
+    Far beyond :data:`PHASE_HERMITE` rad per step the Taylor polynomials of the Hermite
+    rule no longer follow the oscillating integrand (and grow without bound); sampling
+    it, as Gauss-Legendre does, stays bounded. Row ``_HPLUS`` takes each interval's
+    integral, row ``_HMINUS`` zeros.
+    """
+    hp, hm = w[_HPLUS], w[_HMINUS]
+    for j in range(n):
+        hm[j] = 0.0
+        hp[j] = 0.0
+    for j in range(n - 1):
+        hp[j] = _gl_piece(c, omega, t[j], t[j + 1], xq, wq)
+
+
+@_jit_inline
+def _exp_small(x):
+    return 1.0 + x * (1.0 + x * (0.5 + x * (_E3 + x * (_E4 + x * (_E5 + x * _E6)))))
+
+
+@_jit_pass
+def _gravity_integral(omega, w, g_out, n, G0):
+    """``g_out``: the cumulative gravity integral ``G_g`` from ``G0``; row ``_EXPG``: ``exp(-G_g)``.
+
+    ``exp(-G_g)`` comes from the library every :data:`ANCHOR` samples and after a step
+    of ``G_g`` above :data:`XEXP`; in between it is multiplied by the exponential of
+    each step (a short series).
+    """
+    hp, hm, ex = w[_HPLUS], w[_HMINUS], w[_EXPG]
+    step, factor = w[_STEP], w[_STEP_S]
+    k = 0.75 * (omega * omega)
+    for j in range(n - 1):
+        d = k * (hp[j] + hm[j + 1])
+        step[j] = d
+        factor[j] = _exp_small(-d)
+    G = G0
+    e = 1.0
+    for j in range(n):
+        if j % ANCHOR == 0 or not abs(step[j - 1]) <= XEXP:
+            e = math.exp(-G)
+        g_out[j] = G
+        ex[j] = e
+        if j < n - 1:
+            G = G + step[j]
+            e = e * factor[j]
+
+
+@_jit_pass
+def _segment_gravity(omega, c, t, G0, xq, wq, w, g_out, n):
+    """Passes 1 to 3 over the local times ``t`` of a segment whose ``G_g(t[0]) = G0``.
+
+    Fills the pitch jets, ``sin 2theta``, ``cos 2theta``, ``exp(-G_g)`` in ``w`` and
+    ``G_g`` in ``g_out``. The quadrature follows the largest phase step (module notes).
+    """
+    _pitch_taylor(c, t, w, n)
+    phase = _sin_cos_2theta(w, n)
+    hh = w[_H]
+    hh[0] = 0.0
+    hh[n] = 0.0
+    for j in range(n - 1):
+        hh[j + 1] = t[j + 1] - t[j]
+    if phase <= XMAX:
+        _hermite_halves_5(omega, w, n)
+    elif phase <= PHASE_HERMITE:
+        _hermite_halves_7(omega, w, n)
+    else:
+        _gauss_legendre(omega, c, t, w, n, xq, wq)
+    _gravity_integral(omega, w, g_out, n, G0)
+
+
+@_jit_inline
+def _sin_cos_jet(t1, t2, t3, t4, S0, C0):
+    """Jets of ``sin 2theta`` to order 4 and ``cos 2theta`` to order 3 (``f = 2 theta``)."""
+    f1, f2, f3, f4 = 2.0 * t1, 2.0 * (2.0 * t2), 3.0 * (2.0 * t3), 4.0 * (2.0 * t4)  # k f_k
+    S1 = f1 * C0
+    C1 = -(f1 * S0)
+    S2 = (f1 * C1 + f2 * C0) / 2.0
+    C2 = -(f1 * S1 + f2 * S0) / 2.0
+    S3 = (f1 * C2 + f2 * C1 + f3 * C0) / 3.0
+    C3 = -(f1 * S2 + f2 * S1 + f3 * S0) / 3.0
+    S4 = (f1 * C3 + f2 * C2 + f3 * C1 + f4 * C0) / 4.0
+    return S1, S2, S3, S4, C1, C2, C3
+
+
+@_jit_inline
+def _length_jet(omega, L0, w0r, t1, t2, t3, t4, t5, t6, S0, C0, ex):
+    """Return ``L^(k)/k!``, ``k = 0..5``: the length law ``L = L0 exp(-G)``, ``G' = g``.
+
+    ``g = (3 omega^2 sin 2theta + 2 theta'') / (4 (omega + theta'))``;
+    ``exp(-G) = sqrt((omega + w0)/(omega + theta')) exp(-G_g)`` with ``w0r = omega + w0``
+    and ``ex = exp(-G_g)``. ``t_k = theta^(k)/k!``; ``S0, C0 = sin 2theta, cos 2theta``.
+    """
+    k3 = 3.0 * (omega * omega)
+    # theta' and theta'' jets
+    sp1, sp2, sp3, sp4, sp5 = 2.0 * t2, 3.0 * t3, 4.0 * t4, 5.0 * t5, 6.0 * t6
+    ac1, ac2, ac3, ac4 = 2.0 * sp2, 3.0 * sp3, 4.0 * sp4, 5.0 * sp5
+    S1, S2, S3, S4, _, _, _ = _sin_cos_jet(t1, t2, t3, t4, S0, C0)
+    # g (a quotient of jets)
+    inv = 1.0 / (4.0 * t1 + 4.0 * omega)
+    d1, d2, d3, d4 = 4.0 * sp1, 4.0 * sp2, 4.0 * sp3, 4.0 * sp4
+    g0 = (k3 * S0 + 2.0 * sp1) * inv
+    g1 = (k3 * S1 + 2.0 * ac1 - d1 * g0) * inv
+    g2 = (k3 * S2 + 2.0 * ac2 - (d1 * g1 + d2 * g0)) * inv
+    g3 = (k3 * S3 + 2.0 * ac3 - (d1 * g2 + d2 * g1 + d3 * g0)) * inv
+    g4 = (k3 * S4 + 2.0 * ac4 - (d1 * g3 + d2 * g2 + d3 * g1 + d4 * g0)) * inv
+    # L = L0 exp(-G) (the exponential of a jet)
+    E0 = L0 * math.sqrt(w0r / (omega + t1)) * ex
+    E1 = -(g0 * E0)
+    E2 = -(g0 * E1 + g1 * E0) / 2.0
+    E3 = -(g0 * E2 + g1 * E1 + g2 * E0) / 3.0
+    E4 = -(g0 * E3 + g1 * E2 + g2 * E1 + g3 * E0) / 4.0
+    E5 = -(g0 * E4 + g1 * E3 + g2 * E2 + g3 * E1 + g4 * E0) / 5.0
+    return E0, E1, E2, E3, E4, E5
+
+
+@_jit_inline
+def _tension_reel_jet(omega, ms, inv_EF, t1, t2, t3, t4, S0, C0, E0, E1, E2, E3, E4, E5):
+    """Return the jets ``T^(k)/k!`` and ``l^(k)/k!``, ``k = 0..3``, from the length jet.
+
+    ``T = m* {-L'' + L [(omega + theta')^2 + 3 omega^2 cos^2 theta - omega^2]}`` and the
+    unstretched length ``l = L / (1 + T/EF)``. ``T_k`` takes ``E_(k+2)``.
+    """
+    o2 = omega * omega
+    k15 = 1.5 * o2
+    S1, S2, _, _, C1, C2, C3 = _sin_cos_jet(t1, t2, t3, t4, S0, C0)
+    W0, W1, W2, W3 = t1 + omega, 2.0 * t2, 3.0 * t3, 4.0 * t4  # omega + theta'
+    B0 = W0 * W0 + k15 * C0 + k15 - o2  # 3 cos^2 theta = 1.5 (1 + cos 2theta)
+    B1 = (W0 * W1 + W1 * W0) + k15 * C1
+    B2 = (W0 * W2 + W1 * W1 + W2 * W0) + k15 * C2
+    B3 = (W0 * W3 + W1 * W2 + W2 * W1 + W3 * W0) + k15 * C3
+    T0 = ms * (-(2.0 * E2) + E0 * B0)
+    T1 = ms * (-(6.0 * E3) + (E0 * B1 + E1 * B0))
+    T2 = ms * (-(12.0 * E4) + (E0 * B2 + E1 * B1 + E2 * B0))
+    T3 = ms * (-(20.0 * E5) + (E0 * B3 + E1 * B2 + E2 * B1 + E3 * B0))
+    q1, q2, q3 = T1 * inv_EF, T2 * inv_EF, T3 * inv_EF
+    rr = 1.0 / (T0 * inv_EF + 1.0)
+    l0 = E0 * rr
+    l1 = (E1 - q1 * l0) * rr
+    l2 = (E2 - (q1 * l1 + q2 * l0)) * rr
+    l3 = (E3 - (q1 * l2 + q2 * l1 + q3 * l0)) * rr
+    return T0, T1, T2, T3, l0, l1, l2, l3
+
+
+@_jit_pass
+def _programs(omega, L0, w0, ms, EF, w, out, r, n):
+    """Every program of the design in row ``r`` from the pitch jets, sines and ``exp(-G_g)``.
+
+    Three loops, each writing few arrays: with more, the compiler no longer proves the
+    stores independent and gives up vectorising.
+    """
+    th0, th1, th2, th3, th4, th5, th6 = (w[_TH], w[_TH + 1], w[_TH + 2], w[_TH + 3],
+                                         w[_TH + 4], w[_TH + 5], w[_TH + 6])
+    sin2, cos2, ex = w[_SIN2], w[_COS2], w[_EXPG]
+    L2s, L3s, L4s = w[_STEP], w[_STEP_S], w[_STEP_C]  # free again: L^(k)/k!, k = 2..4
+    o_L, o_Ld, o_Ldd = out[_L, r], out[_LD, r], out[_LDD, r]
+    w0r = omega + w0
+    for j in range(n):
+        E0, E1, E2, E3, E4, _ = _length_jet(omega, L0, w0r, th1[j], th2[j], th3[j], th4[j],
+                                            th5[j], th6[j], sin2[j], cos2[j], ex[j])
+        o_L[j] = E0
+        o_Ld[j] = E1
+        o_Ldd[j] = 2.0 * E2
+        L2s[j] = E2
+        L3s[j] = E3
+        L4s[j] = E4
+    _tension_reel(omega, ms, EF, w, out, r, n)
+    o_pitch, o_spin, o_acc = out[_PITCH, r], out[_SPIN, r], out[_SPIN_ACC, r]
+    o_M, o_K = out[_TORQUE, r], out[_MOMENTUM, r]
+    kM = -1.5 * (omega * omega) * ms
+    for j in range(n):
+        o_pitch[j] = th0[j]
+        o_spin[j] = th1[j]
+        o_acc[j] = 2.0 * th2[j]
+        L2 = o_L[j] * o_L[j]
+        o_M[j] = kM * L2 * sin2[j]  # gravity-gradient torque -3 omega^2 m* L^2 sin cos
+        o_K[j] = ms * L2 * (omega + th1[j])  # relative angular momentum
+
+
+@_jit_pass
+def _tension_reel(omega, ms, EF, w, out, r, n):
+    """Tension and reel command of a design (:func:`_tension_reel_jet` to order 2)."""
+    th1, th2, th3, th4 = w[_TH + 1], w[_TH + 2], w[_TH + 3], w[_TH + 4]
+    sin2, cos2 = w[_SIN2], w[_COS2]
+    L2s, L3s, L4s = w[_STEP], w[_STEP_S], w[_STEP_C]
+    o_L, o_Ld = out[_L, r], out[_LD, r]
+    o_T, o_Td, o_el = out[_TEN, r], out[_TEN_D, r], out[_ELONG, r]
+    o_l, o_ld, o_ldd = out[_RL, r], out[_RLD, r], out[_RLDD, r]
+    inv_EF = 1.0 / EF
+    for j in range(n):
+        E0 = o_L[j]
+        T0, T1, _, _, l0, l1, l2, _ = _tension_reel_jet(
+            omega, ms, inv_EF, th1[j], th2[j], th3[j], th4[j], sin2[j], cos2[j],
+            E0, o_Ld[j], L2s[j], L3s[j], L4s[j], 0.0)
+        o_T[j] = T0
+        o_Td[j] = T1
+        o_el[j] = E0 - l0
+        o_l[j] = l0
+        o_ld[j] = l1
+        o_ldd[j] = 2.0 * l2
+
+
+@_jit_inline
+def _value(y, j, mode):
+    v = y[j]
+    if mode == 1:
+        return -v
+    if mode == 2:
+        return abs(v)
+    return v
+
+
+@_jit_inline
+def _refine(t, y, mode, i, best):
+    """Parabolic refinement of ``extrema.refined_max`` around the first maximum ``i``."""
+    n = y.size
+    k = min(max(i, 1), n - 2)
+    ym, y0, yp = _value(y, k - 1, mode), _value(y, k, mode), _value(y, k + 1, mode)
+    curv = yp - 2.0 * y0 + ym
+    if 0 < i < n - 1 and curv < 0:
+        return y0 - 0.125 * (yp - ym) ** 2 / curv, t[k] + 0.5 * (ym - yp) / curv * (t[1] - t[0])
+    return best, t[i]
+
+
+@_jit_pass
+def _refined_max(t, y, mode):
+    """``extrema.refined_max`` of ``y`` (mode 0), ``-y`` (1) or ``|y|`` (2), NaN included."""
+    n = y.size
+    i = 0
+    best = _value(y, 0, mode)
+    if best == best:
+        for j in range(1, n):
+            v = _value(y, j, mode)
+            if v > best or v != v:
+                i = j
+                best = v
+                if v != v:
+                    break
+    return _refine(t, y, mode, i, best)
+
+
+@_jit_inline
+def _hermite_turn(t, y, dy, j):
+    """Turning value and time of the cubic Hermite interpolant in ``[t_j, t_j+1]``."""
+    h = t[j + 1] - t[j]
+    d0, d1 = dy[j], dy[j + 1]
+    s = d0 / (d0 - d1)
+    s2 = s * s
+    s3 = s2 * s
+    h00 = 2 * s3 - 3 * s2 + 1
+    h10 = s3 - 2 * s2 + s
+    h01 = -2 * s3 + 3 * s2
+    h11 = s3 - s2
+    return h00 * y[j] + h10 * h * d0 + h01 * y[j + 1] + h11 * h * d1, t[j] + s * h
+
+
+@_jit_pass
+def _diagnostics(t, out, r, scal, i):
+    """Scalar diagnostics of design ``i`` (docs/method.md, extrema and retrieval).
+
+    One pass finds every extremum and the retrieval; a design with a NaN or an
+    infinity in its programs takes :func:`_diagnostics_exact` instead, which follows
+    NumPy's rules for them (``argmax`` stops at the first NaN).
+    """
+    L, Ld, T, el, v = out[_L, r], out[_LD, r], out[_TEN, r], out[_ELONG, r], out[_RLD, r]
+    n = L.size
+    bad = (L[0] + Ld[0] + T[0] + el[0] + v[0]) * 0.0
+    iTmax = iTmin = iE = iV = iL = 0
+    Tmax = Tmin = T[0]
+    Emax = el[0]
+    Vmax = abs(v[0])
+    Lmax = L[0]
+    big = abs(Ld[0])
+    total = 0.0
+    turn_max = -np.inf
+    turn_t = 0.0
+    for j in range(1, n):
+        Tj, Ej, Vj, Lj, dj = T[j], el[j], abs(v[j]), L[j], Ld[j]
+        bad += (Tj + Ej + Vj + Lj + dj) * 0.0
+        if Tj > Tmax:
+            Tmax, iTmax = Tj, j
+        if Tj < Tmin:
+            Tmin, iTmin = Tj, j
+        if Ej > Emax:
+            Emax, iE = Ej, j
+        if Vj > Vmax:
+            Vmax, iV = Vj, j
+        if Lj > Lmax:
+            Lmax, iL = Lj, j
+        big = max(big, abs(dj))
+        d0 = Ld[j - 1]
+        if d0 * dj < 0:
+            Lt, tt = _hermite_turn(t, L, Ld, j - 1)
+            drop = Lt - Lj if d0 > 0 else L[j - 1] - Lt
+            if d0 > 0 and Lt > turn_max:
+                turn_max, turn_t = Lt, tt
+        else:
+            drop = max(0.0, L[j - 1] - Lj)
+        total += max(drop, 0.0)
+    if not bad == 0.0:
+        _diagnostics_exact(t, out, r, scal, i)
+        return
+    scal[_FINAL_L, i] = L[n - 1]
+    scal[_T0, i] = T[0]
+    scal[_TF, i] = T[n - 1]
+    vmin, tmin = _refine(t, T, 1, iTmin, -Tmin)
+    scal[_TMIN, i], scal[_TMIN_T, i] = -vmin, tmin
+    scal[_TMAX, i], scal[_TMAX_T, i] = _refine(t, T, 0, iTmax, Tmax)
+    scal[_EMAX, i], scal[_EMAX_T, i] = _refine(t, el, 0, iE, Emax)
+    scal[_VMAX, i], scal[_VMAX_T, i] = _refine(t, v, 2, iV, Vmax)
+    Lmax_t = t[iL]
+    if turn_max > Lmax:
+        Lmax, Lmax_t = turn_max, turn_t
+    noise = 1e-9 * big
+    first = -1
+    for j in range(n):
+        if Ld[j] < -noise:
+            first = j
+            break
+    last = -1
+    for j in range(n - 1, -1, -1):
+        if Ld[j] < -noise:
+            last = j
+            break
+    scal[_RETR, i] = total
+    scal[_RETR_0, i] = t[first] if first >= 0 else np.nan
+    scal[_RETR_1, i] = t[last] if last >= 0 else np.nan
+    scal[_OVER, i] = max(Lmax - L[n - 1], 0.0)
+    scal[_OVER_T, i] = Lmax_t
+    scal[_WORK, i] = _reel_work(t, T, Ld)
+
+
+@_jit_pass
+def _reel_work(t, T, Ld):
+    """``scipy.integrate.simpson(T * L', dx=1) * dt`` (composite Simpson, scipy's end rule)."""
+    n = T.size
+    acc = 0.0
+    stop = n - 2 if n % 2 == 1 else n - 3
+    for j in range(0, stop, 2):
+        acc += T[j] * Ld[j] + 4.0 * (T[j + 1] * Ld[j + 1]) + T[j + 2] * Ld[j + 2]
+    work = acc * (1.0 / 3.0)
+    if n % 2 == 0:
+        work += ((5.0 / 12.0) * (T[n - 1] * Ld[n - 1]) + (4.0 / 6.0) * (T[n - 2] * Ld[n - 2])
+                 - (1.0 / 12.0) * (T[n - 3] * Ld[n - 3]))
+    return work * (t[1] - t[0])
+
+
+@_jit_pass
+def _diagnostics_exact(t, out, r, scal, i):
+    """:func:`_diagnostics` in several passes, with NumPy's rules for NaN."""
+    L, Ld, T = out[_L, r], out[_LD, r], out[_TEN, r]
+    n = L.size
+    scal[_FINAL_L, i] = L[n - 1]
+    scal[_T0, i] = T[0]
+    scal[_TF, i] = T[n - 1]
+    v, tv = _refined_max(t, T, 1)
+    scal[_TMIN, i], scal[_TMIN_T, i] = -v, tv
+    scal[_TMAX, i], scal[_TMAX_T, i] = _refined_max(t, T, 0)
+    scal[_EMAX, i], scal[_EMAX_T, i] = _refined_max(t, out[_ELONG, r], 0)
+    scal[_VMAX, i], scal[_VMAX_T, i] = _refined_max(t, out[_RLD, r], 2)
+    # retrieval (extrema.retrieval_length) and overshoot (extrema.hermite_max)
+    total = 0.0
+    Lmax = L[0]
+    Lmax_t = t[0]
+    big = abs(Ld[0])
+    for j in range(1, n):
+        if L[j] > Lmax or (L[j] != L[j] and Lmax == Lmax):
+            Lmax, Lmax_t = L[j], t[j]
+        if not abs(Ld[j]) <= big:
+            big = abs(Ld[j]) if big == big else big  # a NaN stays
+    turn_max = -np.inf
+    turn_t = 0.0
+    for j in range(n - 1):
+        d0, d1 = Ld[j], Ld[j + 1]
+        if d0 * d1 < 0:
+            Lt, tt = _hermite_turn(t, L, Ld, j)
+            drop = Lt - L[j + 1] if d0 > 0 else L[j] - Lt
+            if d0 > 0 and Lt > turn_max:
+                turn_max, turn_t = Lt, tt
+        else:
+            drop = max(0.0, L[j] - L[j + 1])
+        total += max(drop, 0.0)
+    if turn_max > Lmax:
+        Lmax, Lmax_t = turn_max, turn_t
+    noise = 1e-9 * big
+    first = -1
+    last = -1
+    for j in range(n):
+        if Ld[j] < -noise:
+            if first < 0:
+                first = j
+            last = j
+    scal[_RETR, i] = total
+    scal[_RETR_0, i] = t[first] if first >= 0 else np.nan
+    scal[_RETR_1, i] = t[last] if last >= 0 else np.nan
+    scal[_OVER, i] = max(Lmax - L[n - 1], 0.0)
+    scal[_OVER_T, i] = Lmax_t
+    scal[_WORK, i] = _reel_work(t, T, Ld)
+
+
+@_jit_pass
+def _design(i, r, params, coeffs, lin, skip, xq, wq, out, scal, w):
+    """Fill ``scal[:, i]`` and ``out[:, r]`` (``r = i``, or 0 when ``out`` is scratch).
+
+    Design ``i`` is the segment from ``t0 = 0`` with ``L0``, ``w0`` and ``G_g(0) = 0``.
+    ``w`` is scratch of shape ``(_SCRATCH_ROWS, N + 1)``.
+    """
+    omega, L0, w0, ms, EF, TF = (params[i, 0], params[i, 1], params[i, 2], params[i, 3],
+                                 params[i, 4], params[i, 5])
+    n = lin.size
+    t = out[_T, r]
+    for j in range(n):
+        t[j] = TF * lin[j]
+    if skip[i]:
+        for k in range(1, out.shape[0]):
+            out[k, r, :] = np.nan
+        scal[:, i] = np.nan
+        return
+    _segment_gravity(omega, coeffs[i], t, 0.0, xq, wq, w, out[_GRAV, r], n)
+    _programs(omega, L0, w0, ms, EF, w, out, r, n)
+    _diagnostics(t, out, r, scal, i)
+
+
+@_jit
+def _kernel(params, coeffs, lin, skip, xq, wq, out, scal, keep):
+    w = np.empty((_SCRATCH_ROWS, lin.size + 1))
+    for i in range(params.shape[0]):
+        _design(i, i if keep else 0, params, coeffs, lin, skip, xq, wq, out, scal, w)
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def _kernel_parallel(params, coeffs, lin, skip, xq, wq, out, scal, keep):
+    for k in numba.prange(params.shape[0]):
+        i = np.int64(k)  # the parfor index is unsigned: keep r an int64
+        w = np.empty((_SCRATCH_ROWS, lin.size + 1))
+        _design(i, i if keep else np.int64(0), params, coeffs, lin, skip, xq, wq, out, scal, w)
+
+
+@_jit
+def segment_law(c, s, omega, L0, w0, m_star, EF, xq, wq, out):
+    """Fill ``out`` (8, n) with the reel and tension programs of a segment at local times ``s``.
+
+    The segment starts at ``s = 0`` with length ``L0`` (m) and spin rate ``w0`` (rad/s);
+    ``c`` (8,) is its pitch polynomial in ``s``; ``s`` increases from ``s[0] >= 0``. The
+    gravity integral starts at ``s = 0``: over ``[0, s[0]]`` by Gauss-Legendre with nodes
+    ``xq`` and weights ``wq`` on pieces no wider than the first node interval, between
+    the nodes as a design does (Hermite rule, or Gauss-Legendre with ``xq``, ``wq``
+    beyond :data:`PHASE_HERMITE` rad per interval). Rows in the order of
+    :data:`SEGMENT_ROWS`: reel_length m, reel_speed m/s, reel_accel m/s^2, reel_jerk
+    m/s^3, tension N, tension_rate N/s, tension_accel N/s^2, length m.
+    """
+    n = s.size
+    if n == 0:
+        return
+    w = np.empty((_SCRATCH_ROWS, n + 1))
+    G0 = 0.0
+    if s[0] > 0.0:
+        width = s[1] - s[0] if n > 1 else s[0]
+        pieces = 1
+        if width > 0.0 and s[0] > width:
+            pieces = int(math.ceil(s[0] / width))
+        acc = 0.0
+        for k in range(pieces):
+            acc += _gl_piece(c, omega, s[0] * k / pieces, s[0] * (k + 1) / pieces, xq, wq)
+        G0 = 0.75 * (omega * omega) * acc
+    _segment_gravity(omega, c, s, G0, xq, wq, w, w[_GSEG], n)
+    th1, th2, th3, th4 = w[_TH + 1], w[_TH + 2], w[_TH + 3], w[_TH + 4]
+    th5, th6 = w[_TH + 5], w[_TH + 6]
+    sin2, cos2, ex = w[_SIN2], w[_COS2], w[_EXPG]
+    w0r = omega + w0
+    inv_EF = 1.0 / EF
+    for j in range(n):
+        S0, C0 = sin2[j], cos2[j]
+        E0, E1, E2, E3, E4, E5 = _length_jet(omega, L0, w0r, th1[j], th2[j], th3[j], th4[j],
+                                             th5[j], th6[j], S0, C0, ex[j])
+        T0, T1, T2, T3, l0, l1, l2, l3 = _tension_reel_jet(
+            omega, m_star, inv_EF, th1[j], th2[j], th3[j], th4[j], S0, C0,
+            E0, E1, E2, E3, E4, E5)
+        out[0, j] = l0
+        out[1, j] = l1
+        out[2, j] = 2.0 * l2
+        out[3, j] = 6.0 * l3
+        out[4, j] = T0
+        out[5, j] = T1
+        out[6, j] = 2.0 * T2
+        out[7, j] = E0
+
+
+@_jit
+def _at_times(params, c, t, G, out):
+    """Rows of ``out[:, 0]``: the programs of one design at times ``t``, where ``G_g = G``."""
+    n = t.size
+    w = np.empty((_SCRATCH_ROWS, n + 1))
+    _pitch_taylor(c, t, w, n)
+    _sin_cos_2theta(w, n)
+    ex = w[_EXPG]
+    o_t, o_G = out[_T, 0], out[_GRAV, 0]
+    for j in range(n):
+        ex[j] = math.exp(-G[j])
+        o_t[j] = t[j]
+        o_G[j] = G[j]
+    _programs(params[0], params[1], params[2], params[3], params[4], w, out, 0, n)
+
+
+@_jit
+def _gravity_at(t, t_grid, table, c, omega, xq, wq, out):
+    """``G_g`` at times ``t`` from the grid table: the table plus one piece from the grid."""
+    m = t_grid.size
+    k = 0.75 * (omega * omega)
+    for j in range(t.size):
+        x = t[j]
+        i = np.searchsorted(t_grid, x, side="right") - 1
+        i = min(max(i, 0), m - 2)
+        out[j] = table[i] + k * _gl_piece(c, omega, t_grid[i], x, xq, wq)
+
+
+# --- Python entry points ----------------------------------------------------------------
+def law_batch(p: LawParameters, samples: int | None = None, *, skip=None,
+              programs: bool = True, parallel: bool = False) -> dict:
     """Return programs and scalar diagnostics for a batch of designs.
 
     Parameters
     ----------
     p : LawParameters
-        Parameter arrays of shape ``(P,)``; every design must be non-singular.
+        Parameter arrays of shape ``(P,)``.
     samples : int, optional
-        Samples per program (default :func:`default_samples`).
+        Samples per program, at least 3 (default :func:`default_samples`).
+    skip : array_like of bool, shape (P,), optional
+        Designs not to compute (singular ones): their programs and diagnostics are NaN,
+        their times and coefficients are filled. A singular design not skipped gives
+        non-finite numbers, not an error.
+    programs : bool
+        Return the sampled programs, ``"t"`` and ``"gravity_integral"``. Without them
+        only ``"coefficients"`` and the diagnostics come back, and no (P, N) array is
+        allocated: the programs of a grid take more memory bandwidth to store than to
+        compute.
+    parallel : bool
+        Spread the designs over Numba's threads. On a shared 2-core machine this gains
+        1.2x (diagnostics only) to 1.5x (with programs, where storing them dominates)
+        in wall-clock time, for 2.4 s more of compilation on first use. Numba's default
+        (workqueue) threading layer aborts the process when such a function is called
+        from two Python threads at once, and the executors already spread work over
+        processes: :func:`tetherdeploy.design_batch` stays serial.
 
     Returns
     -------
     dict
-        ``"t"`` (P, N) times in s, ``"coefficients"`` (8, P), the programs of
-        :data:`PROGRAM_UNITS` as (P, N) arrays, ``"gravity_integral"`` (P, N), and the
-        scalar diagnostics (P,) arrays: ``final_length`` m, ``initial_tension``,
-        ``final_tension``, ``min_tension``, ``max_tension`` N (with ``*_time`` s),
-        ``max_elongation`` m, ``max_reel_speed`` m/s (with time), ``retrieval_length`` m
-        (with ``retrieval_start``, ``retrieval_end`` s), ``overshoot`` m (with time),
-        ``reel_work`` J.
+        ``"t"`` (P, N) times in s on ``T_F * linspace(0, 1, N)``, ``"coefficients"``
+        (8, P), the programs of :data:`PROGRAM_UNITS` as (P, N) arrays,
+        ``"gravity_integral"`` (P, N), and the scalar diagnostics of :data:`SCALARS` as
+        (P,) arrays: ``final_length`` m, ``initial_tension``, ``final_tension``,
+        ``min_tension``, ``max_tension`` N (with ``*_time`` s), ``max_elongation`` m,
+        ``max_reel_speed`` m/s (with time), ``retrieval_length`` m (with
+        ``retrieval_start``, ``retrieval_end`` s), ``overshoot`` m (with time),
+        ``reel_work`` J. The (P, N) arrays are views into one block of shape
+        ``(len(ARRAYS), P, N)``, the diagnostics views into one of shape
+        ``(len(SCALARS), P)``.
     """
-    n = samples or default_samples(p)
-    t = _col(p.duration) * np.linspace(0.0, 1.0, n)
+    n = int(samples or default_samples(p))
+    if n < 3:
+        raise ValueError(f"samples = {n} is too few for the law: at least 3")
+    P = p.size
     coeffs = closed_form_coefficients(
         p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega
-    )
-    cb = coeffs[..., None]
-    G = gravity_integral_table(coeffs, p.omega, t)
-    cols = LawParameters(*(_col(getattr(p, f)) for f in LawParameters.__dataclass_fields__))
-    out = law_arrays(cols, cb, t, G)
-    out["t"] = t
-    out["coefficients"] = coeffs
-    out["gravity_integral"] = G
-    out.update(diagnostics(t, out))
-    return out
+    ).reshape(8, P)
+    params = np.ascontiguousarray(np.stack([
+        np.ravel(a) for a in (p.omega, p.initial_length, p.initial_spin_rate, p.reduced_mass,
+                              p.axial_stiffness, p.duration)
+    ], axis=-1), dtype=float).reshape(P, 6)
+    skip = np.zeros(P, bool) if skip is None else np.ascontiguousarray(skip, dtype=bool)
+    out = np.empty((len(ARRAYS), P if programs else 1, n))
+    scal = np.empty((len(SCALARS), P))
+    kernel = _kernel_parallel if parallel else _kernel
+    kernel(params, np.ascontiguousarray(coeffs.T), np.linspace(0.0, 1.0, n), skip, _GL_X,
+           _GL_W, out, scal, bool(programs))
+    res: dict = {}
+    if programs:
+        res.update({k: out[ARRAYS.index(k)] for k in PROGRAM_UNITS})
+        res["t"] = out[_T]
+    res["coefficients"] = coeffs
+    if programs:
+        res["gravity_integral"] = out[_GRAV]
+    res.update({k: scal[m] for m, k in enumerate(SCALARS)})
+    return res
 
 
-def diagnostics(t: np.ndarray, prog: dict) -> dict:
-    """Return the scalar diagnostics of sampled programs (see :func:`law_batch`)."""
-    L, T = prog["length"], prog["tension"]
-    d: dict[str, np.ndarray] = {}
-    d["final_length"] = L[..., -1]
-    d["initial_tension"] = T[..., 0]
-    d["final_tension"] = T[..., -1]
-    d["min_tension"], d["min_tension_time"] = extrema.refined_min(t, T)
-    d["max_tension"], d["max_tension_time"] = extrema.refined_max(t, T)
-    d["max_elongation"], d["max_elongation_time"] = extrema.refined_max(t, prog["elongation"])
-    speed = np.abs(prog["reel_speed"])
-    d["max_reel_speed"], d["max_reel_speed_time"] = extrema.refined_max(t, speed)
-    d["retrieval_length"], d["retrieval_start"], d["retrieval_end"] = extrema.retrieval_length(
-        t, L, prog["length_rate"]
-    )
-    Lmax, Lmax_t = extrema.hermite_max(t, L, prog["length_rate"])
-    d["overshoot"] = np.maximum(Lmax - L[..., -1], 0.0)
-    d["overshoot_time"] = Lmax_t
-    power = T * prog["length_rate"]
-    dt = t[..., 1] - t[..., 0]
-    d["reel_work"] = _simpson(power, dt)
-    return d
+def _scalar(a) -> float:
+    v = np.asarray(a, dtype=float)
+    if v.size != 1:
+        raise ValueError("law_arrays evaluates one design: give scalar parameters")
+    return float(v.reshape(()))
 
 
-def _simpson(y: np.ndarray, dt: np.ndarray) -> np.ndarray:
-    """Integrate uniform samples along the last axis (composite Simpson; N odd)."""
-    return simpson(y, dx=1.0, axis=-1) * dt
+def law_arrays(p: LawParameters, coeffs, t, G_grav) -> dict:
+    """Return every program of one design at arbitrary times ``t``.
+
+    Parameters
+    ----------
+    p : LawParameters
+        One design's parameters (scalars, or arrays of one element).
+    coeffs : array_like, 8 values
+        Pitch polynomial in the time ``t`` (trailing axes of length 1 are allowed).
+    t : array_like
+        Times, s, any shape and order.
+    G_grav : array_like, shape of ``t``
+        Gravity part of the length-law integral at ``t`` (:func:`gravity_integral_at`).
+
+    Returns
+    -------
+    dict of str to ndarray, shape of ``t``
+        Keys and units in :data:`PROGRAM_UNITS`.
+    """
+    t = np.asarray(t, dtype=float)
+    G = np.broadcast_to(np.asarray(G_grav, dtype=float), t.shape)
+    params = np.array([_scalar(x) for x in (p.omega, p.initial_length, p.initial_spin_rate,
+                                            p.reduced_mass, p.axial_stiffness)])
+    c = np.ascontiguousarray(np.asarray(coeffs, dtype=float).reshape(8))
+    out = np.empty((len(ARRAYS), 1, t.size))
+    _at_times(params, c, np.ascontiguousarray(t.ravel()), np.ascontiguousarray(G.ravel()), out)
+    return {k: out[ARRAYS.index(k), 0].reshape(t.shape) for k in PROGRAM_UNITS}
+
+
+def gravity_integral_at(t, t_grid: np.ndarray, table: np.ndarray, coeffs: np.ndarray, omega,
+                        nodes: int = DEFAULT_NODES) -> np.ndarray:
+    """Return ``G_g(t)`` at arbitrary times of one design from its grid table.
+
+    Parameters
+    ----------
+    t : array_like
+        Times in ``[0, T]``, s.
+    t_grid, table : ndarray, shape (N,)
+        The design's grid and its ``gravity_integral`` program there.
+    coeffs : ndarray, shape (8,)
+    omega : float
+    nodes : int
+        Gauss-Legendre nodes of the piece from the grid time below ``t`` to ``t``.
+    """
+    t = np.asarray(t, dtype=float)
+    xq, wq = (_GL_X, _GL_W) if nodes == DEFAULT_NODES else np.polynomial.legendre.leggauss(
+        nodes)
+    out = np.empty(t.size)
+    _gravity_at(np.ascontiguousarray(t.ravel()), np.ascontiguousarray(t_grid, dtype=float),
+                np.ascontiguousarray(table, dtype=float),
+                np.ascontiguousarray(np.asarray(coeffs, dtype=float).reshape(8)), float(omega),
+                xq, wq, out)
+    return out.reshape(t.shape)
+
+
+def segment_programs(coefficients, s, *, omega: float, initial_length: float,
+                     initial_spin_rate: float, reduced_mass: float,
+                     axial_stiffness: float, nodes: int = DEFAULT_NODES) -> dict:
+    """Return the reel and tension programs of a segment at local times ``s`` (from 0).
+
+    Parameters
+    ----------
+    coefficients : ndarray, shape (8,)
+        The segment's pitch polynomial in local time (rad/s^i).
+    s : ndarray, shape (n,)
+        Local times, s, increasing from ``s[0] >= 0``; the gravity integral starts at 0.
+    omega, initial_length, initial_spin_rate, reduced_mass, axial_stiffness : float
+        rad/s, m, rad/s, kg, N (the segment's ``L`` and ``theta'`` at ``s = 0``).
+    nodes : int
+        Gauss-Legendre nodes per interval where the quadrature takes them.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (n,)
+        The rows of :func:`segment_law`, keys and units in :data:`SEGMENT_ROWS`.
+    """
+    s = np.ascontiguousarray(s, dtype=float)
+    xq, wq = (_GL_X, _GL_W) if nodes == DEFAULT_NODES else np.polynomial.legendre.leggauss(
+        nodes)
+    out = np.empty((8, s.size))
+    segment_law(np.ascontiguousarray(coefficients, dtype=float), s, float(omega),
+                float(initial_length), float(initial_spin_rate), float(reduced_mass),
+                float(axial_stiffness), xq, wq, out)
+    return dict(zip(SEGMENT_ROWS, out, strict=True))
