@@ -4,6 +4,11 @@ A plain maximum over samples is off by ``O(dt^2)``; root finding on a feasibilit
 margin (permissible ranges) needs margins that vary smoothly with the parameters, so
 extrema are refined by a parabola through the three samples around them, and the
 retrieval length uses the cubic Hermite interpolant of ``L`` and ``L'``.
+
+These are the definitions of the diagnostics in docs/method.md, for sampled arrays;
+the compiled law (:mod:`tetherdeploy.core.deployment_law`) computes a design's
+diagnostics by the same rules in its own pass, and the tests' NumPy reference uses
+these functions.
 """
 
 from __future__ import annotations

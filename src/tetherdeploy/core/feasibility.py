@@ -22,7 +22,7 @@ def margins(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
     Parameters
     ----------
     d : dict of ndarray
-        Scalar diagnostics from :func:`tetherdeploy.core.deployment_law.diagnostics`.
+        Scalar diagnostics from :func:`tetherdeploy.core.deployment_law.law_batch`.
     limits : dict of array_like
         ``retrieval_tolerance`` m, ``min_tension`` N, ``max_tension`` N,
         ``max_reel_speed`` m/s.

@@ -1,8 +1,10 @@
 """Pitch program: the 7th-degree polynomial law ``theta(t) = sum c_i t^i``.
 
 Two independent routes to the coefficients: the paper's closed form (19), corrected
-as in SPEC.md (a polynomial in ``t``, ``c1 = w0``), and a linear solve of the eight
-boundary conditions, which also serves re-planning from an arbitrary state.
+(a polynomial in ``t``, ``c1 = w0``; docs/method.md and the README's errata table), and
+a linear solve of the eight boundary conditions, which also serves re-planning from an
+arbitrary state. The compiled law (:mod:`tetherdeploy.core.deployment_law`) evaluates
+the polynomial with the Horner steps of :func:`pitch_jet`, bit for bit.
 All functions broadcast over the parameter arrays; coefficient arrays carry the
 coefficient index on their leading axis, shape ``(8, ...)``.
 """
@@ -37,7 +39,7 @@ def closed_form_coefficients(w0, wF, turns, duration, omega) -> np.ndarray:
 
     References
     ----------
-    Paper eq. (19), with the errata of SPEC.md.
+    Paper eq. (19), corrected (docs/method.md; the README's errata table).
     """
     w0, wF, n, T, om = np.broadcast_arrays(*map(np.asarray, (w0, wF, turns, duration, omega)))
     w0, wF, n, T, om = (np.asarray(a, dtype=float) for a in (w0, wF, n, T, om))
@@ -59,7 +61,7 @@ def closed_form_coefficients(w0, wF, turns, duration, omega) -> np.ndarray:
 
 
 def boundary_conditions(w0, wF, turns, omega) -> tuple[tuple, tuple]:
-    """Return the start and end states ``(theta, theta', theta'', theta''')`` of SPEC.md.
+    """Return the start and end states ``(theta, theta', theta'', theta''')`` of the law.
 
     ``theta'''`` follows from ``L'' = 0`` at both ends (paper (13), (17) corrected).
     """
