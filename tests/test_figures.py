@@ -9,6 +9,7 @@ import pytest
 
 from tetherdeploy import Scenario, design
 from tetherdeploy import paper_figures as pf
+from tetherdeploy.plotting import paper as draw
 
 BASE = Scenario.default()
 
@@ -46,23 +47,24 @@ def test_headless_backend():
 @pytest.mark.parametrize("number", sorted(pf.TURNS_FIGURES))
 def test_turns_figures(turns, tmp_path, number):
     program, label = pf.TURNS_FIGURES[number]
-    fig = pf.plot_turns_surface(turns, program, label=label, number=number)
+    fig = draw.plot_turns_surface(turns, program, label=label, number=number)
     assert fig.axes[0].get_zlabel() == label and "[" in label
     _written(fig, tmp_path / "s.png")
-    fig = pf.plot_turns_map(turns, program, band=[(55.08, 73.62)], number=number)
+    fig = draw.plot_turns_map(turns, program, band=[(55.08, 73.62)], paper_band=(60, 80),
+                             number=number)
     assert "scenario:" in fig._suptitle.get_text() and f"Fig. {number}" in fig._suptitle.get_text()
     _written(fig, tmp_path / "m.pdf")
 
 
 @pytest.mark.parametrize("program", ["length", "length_rate"])
 def test_r0_figures(r0, tmp_path, program):
-    _written(pf.plot_r0_programs(r0, program, number=9), tmp_path / "l.png")
-    _written(pf.plot_r0_surface(r0, program, number=10), tmp_path / "s.png")
+    _written(draw.plot_r0_programs(r0, program, number=9), tmp_path / "l.png")
+    _written(draw.plot_r0_surface(r0, program, number=10), tmp_path / "s.png")
     assert np.allclose(r0["deployment.initial_length"].values, 2 * r0["r0"].values)
 
 
 def test_gravity_torque_figure(tmp_path):
-    fig = pf.plot_gravity_torque(design(BASE, samples=4001))
+    fig = draw.plot_gravity_torque(pf.gravity_torque(design(BASE, samples=4001)))
     assert fig.axes[0].get_ylabel() == "gravitational torque M [N m]"
     _written(fig, tmp_path / "g.png")
 

@@ -9,6 +9,10 @@ rate after deployment and Fig. 13 the 3-D path of the upper body (both from the
 simulation). :func:`write_figures` writes them all with the numbers the paper reports
 set beside ours.
 
+This module computes: :func:`figure_data` designs, sweeps, solves and simulates into a
+:class:`PaperFigureData`; :func:`draw_figures` hands it to
+:mod:`tetherdeploy.plotting.paper`, which draws and computes nothing.
+
 References
 ----------
 Wang & Zakrzhevskyi, Figs. 2-13; SPEC.md, "What the paper reports".
@@ -20,13 +24,13 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from tetherdeploy.plotting import _caption, plt
 from tetherdeploy.scenario import Scenario
 
-#: Figs. 2-8: program name, axis label with unit, paper figure number.
+#: Figs. 2-8: paper figure number -> (program name, axis label with unit).
 TURNS_FIGURES = {
     2: ("length", "length L [m]"),
     3: ("length_rate", "length rate L' [m/s]"),
@@ -76,200 +80,34 @@ def r0_study(scenario: Scenario | None = None, r0: Sequence[float] = R0, *, exec
                                 {"units": "m", "long_name": "initial half-length r0"}))
 
 
-def _figure_3d(ax):
-    if ax is None:
-        fig = plt.figure(figsize=(8, 6), layout="constrained")
-        ax = fig.add_subplot(projection="3d")
-    return ax.figure, ax
+@dataclass(frozen=True)
+class GravityTorque:
+    """The data of Fig. 11: the gravitational torque and its envelope.
 
-
-def _figure_2d(ax, size=(8, 5)):
-    if ax is None:
-        fig, ax = plt.subplots(figsize=size, layout="constrained")
-    return ax.figure, ax
-
-
-def _scenario_of(ds) -> Scenario:
-    from tetherdeploy.scenario import tomllib
-
-    return Scenario.from_dict(tomllib.loads(ds.attrs["scenario"]))
-
-
-def _time_turns(ds, program: str):
-    t = ds["time"].values
-    n = ds["deployment.turns"].values
-    return t, n, ds[program].values
-
-
-def plot_turns_surface(ds, program: str, ax=None, *, label: str | None = None,
-                       number: int | None = None):
-    """Draw one program as a 3-D surface over time and turns, as the paper does.
-
-    Parameters
+    Attributes
     ----------
-    ds : xarray.Dataset
-        From :func:`turns_study`.
-    program : str
-        A program of :data:`~tetherdeploy.core.deployment_law.PROGRAM_UNITS`.
-    ax : mpl_toolkits.mplot3d.Axes3D, optional
-    label : str, optional
-        Axis label with unit (default from :data:`TURNS_FIGURES`).
-    number : int, optional
-        The paper's figure number, for the title.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
+    t : ndarray
+        s.
+    torque : ndarray
+        ``M = -3 omega^2 m* L^2 sin theta cos theta``, N m.
+    envelope : ndarray
+        ``1.5 omega^2 m* L^2``, the amplitude at every instant, N m.
+    scenario : Scenario
     """
-    fig, ax = _figure_3d(ax)
-    t, n, z = _time_turns(ds, program)
-    label = label or _program_label(program)
-    tt, nn = np.meshgrid(t, n)
-    ax.plot_surface(tt, nn, z, cmap="viridis", rcount=len(n), ccount=min(len(t), 120),
-                    linewidth=0.1, edgecolor="k", alpha=0.95)
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel("turns n_rot")
-    ax.set_zlabel(label)
-    ax.view_init(elev=28, azim=-125)
-    _title(fig, number, f"{label.split(' [')[0]} over time and turns (surface)",
-           _scenario_of(ds))
-    return fig
+
+    t: np.ndarray
+    torque: np.ndarray
+    envelope: np.ndarray
+    scenario: Scenario
 
 
-def plot_turns_map(ds, program: str, ax=None, *, band: Sequence[tuple[float, float]] = (),
-                   label: str | None = None, number: int | None = None):
-    """Draw one program as a colour map over time and turns, the permissible band marked.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        From :func:`turns_study`.
-    program : str
-    ax : matplotlib.axes.Axes, optional
-    band : sequence of (float, float)
-        Feasible intervals of ``n`` (this project's), drawn as solid lines; the
-        paper's (60, 80) is drawn dotted.
-    label : str, optional
-    number : int, optional
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    fig, ax = _figure_2d(ax)
-    t, n, z = _time_turns(ds, program)
-    label = label or _program_label(program)
-    cmap, norm = "viridis", None
-    signed = program in ("length_rate", "spin_accel")
-    if signed:
-        import matplotlib.colors as mcolors
-
-        # A sign change means retrieval (L' < 0) or spin-up (theta'' > 0); the retrieval
-        # at many turns is small, so a symmetric log scale keeps it visible.
-        lim = float(np.nanmax(np.abs(z)))
-        cmap, norm = "RdBu_r", mcolors.SymLogNorm(1e-3 * lim, vmin=-lim, vmax=lim)
-    mesh = ax.pcolormesh(t, n, z, cmap=cmap, norm=norm, shading="nearest", rasterized=True)
-    fig.colorbar(mesh, ax=ax, label=label)
-    if signed:
-        # Both ends are zero by design: contour the interior only.
-        inner = slice(1, -1)
-        cs = ax.contour(t[inner], n, z[:, inner], levels=[0.0], colors="k", linewidths=0.8)
-        ax.clabel(cs, fmt={0.0: "0"}, fontsize=7)
-    for i, (lo, hi) in enumerate(band):
-        for v in (lo, hi):
-            ax.axhline(v, color="w", lw=2.2)
-            ax.axhline(v, color="k", lw=1.0,
-                       label="permissible band (this project)" if i == 0 and v == lo else None)
-            ax.annotate(f"n = {v:.2f}", (1.0, v), xycoords=("axes fraction", "data"),
-                        xytext=(-4, 2), textcoords="offset points", ha="right",
-                        va="bottom", fontsize=7, color="k",
-                        bbox={"fc": "w", "ec": "none", "alpha": 0.7, "pad": 0.5})
-    for v in PAPER["turns_band"]:
-        ax.axhline(v, color="m", lw=1.2, ls=":",
-                   label="band the paper names (60, 80)" if v == PAPER["turns_band"][0] else None)
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel("turns n_rot")
-    if band or PAPER["turns_band"]:
-        ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
-    _title(fig, number, f"{label.split(' [')[0]} over time and turns (map)", _scenario_of(ds))
-    return fig
-
-
-def _program_label(program: str) -> str:
-    for name, label in (*TURNS_FIGURES.values(), ("gravity_torque", "torque M [N m]")):
-        if name == program:
-            return label
-    from tetherdeploy.core.deployment_law import PROGRAM_UNITS
-
-    return f"{program} [{PROGRAM_UNITS[program]}]"
-
-
-def _title(fig, number: int | None, what: str, scenario: Scenario) -> None:
-    head = f"Fig. {number}: {what}" if number else what
-    fig.suptitle(f"{head}\nscenario: {_caption(scenario)}", fontsize=9)
-
-
-def plot_r0_programs(ds, program: str, ax=None, *, number: int | None = None):
-    """Draw ``L(t)`` or ``L'(t)`` for every ``r0`` of :func:`r0_study`, one line each."""
-    fig, ax = _figure_2d(ax)
-    t = ds["time"].values
-    r0 = ds["r0"].values
-    colours = plt.get_cmap("plasma")(np.linspace(0.0, 0.85, len(r0)))
-    for i, r in enumerate(r0):
-        ax.plot(t, ds[program].values[i], color=colours[i], lw=1.2, label=f"r0 = {r:.1f} m")
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel(_program_label(program))
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
-    _title(fig, number, f"{_program_label(program).split(' [')[0]} over r0 = L0/2",
-           _scenario_of(ds))
-    return fig
-
-
-def plot_r0_surface(ds, program: str, ax=None, *, number: int | None = None):
-    """Draw ``L(t)`` or ``L'(t)`` over time and ``r0`` as a 3-D surface."""
-    fig, ax = _figure_3d(ax)
-    t, r0 = ds["time"].values, ds["r0"].values
-    tt, rr = np.meshgrid(t, r0)
-    ax.plot_surface(tt, rr, ds[program].values, cmap="plasma", rcount=len(r0),
-                    ccount=min(len(t), 120), linewidth=0.1, edgecolor="k")
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel("r0 = L0/2 [m]")
-    ax.set_zlabel(_program_label(program))
-    ax.view_init(elev=25, azim=-125)
-    _title(fig, number, f"{_program_label(program).split(' [')[0]} over time and r0",
-           _scenario_of(ds))
-    return fig
-
-
-def plot_gravity_torque(design, ax=None, *, number: int | None = 11):
-    """Draw the gravitational torque on the tether during deployment (Fig. 11).
-
-    Parameters
-    ----------
-    design : Design
-        Best sampled finely (the torque oscillates at twice the spin).
-    ax : matplotlib.axes.Axes, optional
-    number : int, optional
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    fig, ax = _figure_2d(ax, size=(9, 4.5))
-    t, M = design.t, design.programs["gravity_torque"]
-    ax.plot(t, M, lw=0.5, color="tab:blue", label="M(t)")
-    # Envelope = -3 omega^2 m* L^2 / 2: what the amplitude would be at every instant.
-    omega = design.scenario.orbit.rate
-    amp = 1.5 * omega**2 * design.scenario.tether.end_mass / 2.0 * design.programs["length"]**2
-    ax.plot(t, amp, color="k", lw=1.0, ls="--", label="envelope 1.5 ω² m* L²")
-    ax.plot(t, -amp, color="k", lw=1.0, ls="--")
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel("gravitational torque M [N m]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
-    _title(fig, number, "gravitational torque during deployment", design.scenario)
-    return fig
+def gravity_torque(design) -> GravityTorque:
+    """Return the data of Fig. 11 from a design (best sampled finely)."""
+    s = design.scenario
+    m_star = s.tether.end_mass / 2.0
+    envelope = 1.5 * s.orbit.rate**2 * m_star * design.programs["length"] ** 2
+    return GravityTorque(t=design.t, torque=design.programs["gravity_torque"],
+                         envelope=envelope, scenario=s)
 
 
 def simulation_for_figures(scenario: Scenario, *, model: str = "elastic",
@@ -282,10 +120,8 @@ def simulation_for_figures(scenario: Scenario, *, model: str = "elastic",
         The run (deployment, then ``t_end - T_F`` seconds with the reel stopped) and an
         empty reason, or None and why there is no run.
     """
-    try:
-        from tetherdeploy.simulation import simulate
-    except ImportError as exc:
-        return None, f"tetherdeploy.simulation is not available ({exc})"
+    from tetherdeploy.simulation import simulate
+
     try:
         return simulate(scenario, model=model, t_end=t_end), ""
     except Exception as exc:  # noqa: BLE001 - a figure that cannot be drawn is reported
@@ -311,12 +147,196 @@ class FigureSet:
     missing: dict = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class SimulatedRun:
+    """The data of Fig. 12 or Fig. 13: a simulated run, or why there is none.
+
+    Attributes
+    ----------
+    number : int
+        12 or 13.
+    stem : str
+        File name without extension.
+    what : str
+        Title of the figure.
+    scenario : Scenario
+        The scenario flown.
+    trajectory : Trajectory or None
+    summary : dict or None
+        ``trajectory.summary()``.
+    missing : str
+        Why there is no run (empty when there is).
+    """
+
+    number: int
+    stem: str
+    what: str
+    scenario: Scenario
+    trajectory: Any = None
+    summary: dict | None = None
+    missing: str = ""
+
+
+@dataclass(frozen=True)
+class PaperFigureData:
+    """Everything Figs. 2-13 draw, computed once (:func:`figure_data`).
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The baseline.
+    turns : xarray.Dataset
+        The sweep of Figs. 2-8 over ``deployment.turns`` (:func:`turns_study`).
+    band : RangeResult
+        The permissible range of the turns over the sweep's span.
+    r0 : xarray.Dataset
+        The sweep of Figs. 9-10 over ``r0`` (:func:`r0_study`).
+    torque : GravityTorque
+        Fig. 11.
+    solved : SolveResult
+        The initial length giving a 16 m final length (Fig. 13).
+    runs : tuple of SimulatedRun
+        Figs. 12 and 13.
+    comparison : dict
+        This project's numbers beside the paper's (``comparison.json``).
+    """
+
+    scenario: Scenario
+    turns: Any
+    band: Any
+    r0: Any
+    torque: GravityTorque
+    solved: Any
+    runs: tuple
+    comparison: dict
+
+
+def _check_model(model: str) -> None:
+    from tetherdeploy.errors import ScenarioError
+    from tetherdeploy.simulation import MODELS
+
+    if not isinstance(model, str) or model not in MODELS:
+        raise ScenarioError(
+            f"model = {model!r} is not allowed: expected one of {', '.join(MODELS)}")
+
+
+def figure_data(
+    scenario: Scenario | None = None,
+    *,
+    executor=None,
+    model: str = "elastic",
+    turns: Sequence[float] = TURNS,
+    r0: Sequence[float] = R0,
+    progress: bool = False,
+) -> PaperFigureData:
+    """Compute the data of Figs. 2-13: the sweeps, the designs, the solve, the runs.
+
+    Parameters are those of :func:`write_figures`.
+
+    Returns
+    -------
+    PaperFigureData
+
+    Raises
+    ------
+    ScenarioError
+        When ``model`` is not a dynamics model.
+    """
+    from tqdm.auto import tqdm
+
+    from tetherdeploy.feedforward import design
+    from tetherdeploy.inverse_design import solve_for
+    from tetherdeploy.permissible import permissible_ranges
+
+    _check_model(model)
+    scenario = scenario or Scenario.default()
+    with tqdm(total=6, desc="figures' data", unit="step", delay=1.0,
+              disable=not progress) as bar:
+        band = permissible_ranges(scenario, "deployment.turns", min(turns), max(turns))
+        turns_ds = turns_study(scenario, turns, executor=executor)
+        bar.update()
+        r0_ds = r0_study(scenario, r0, executor=executor)
+        bar.update()
+        fine = design(scenario, samples=20001)
+        torque = gravity_torque(fine)
+        bar.update()
+        solved = solve_for(scenario, "deployment.initial_length", "final_length", 16.0)
+        comparison = _comparison(scenario, band, r0_ds, fine, solved)
+        bar.update()
+        runs = []
+        # Fig. 12: the paper's baseline after deployment; Fig. 13: the 16 m deployment.
+        for number, scn, stem, what in (
+            (12, scenario, "fig12_spin_ripple", "spin rate after deployment"),
+            (13, solved.scenario, "fig13_trajectory_3d",
+             f"trajectory of the upper body, L0 = {solved.value:.4f} m for L_F = 16 m"),
+        ):
+            traj, why = simulation_for_figures(scn, model=model)
+            summary = traj.summary() if traj is not None else None
+            runs.append(SimulatedRun(number, stem, what, scn, traj, summary, why))
+            if summary is not None:
+                comparison[f"fig{number}_simulation"] = _simulation_comparison(summary)
+            bar.update()
+    comparison["missing_figures"] = {str(r.number): r.missing for r in runs if r.missing}
+    comparison["paper"] = {k: list(v) if isinstance(v, tuple) else v for k, v in PAPER.items()}
+    return PaperFigureData(scenario=scenario, turns=turns_ds, band=band, r0=r0_ds,
+                           torque=torque, solved=solved, runs=tuple(runs),
+                           comparison=comparison)
+
+
 def _save(fig, out: Path, stem: str, formats: Sequence[str], paths: list) -> None:
+    from tetherdeploy.plotting import plt
+
     for ext in formats:
         path = out / f"{stem}.{ext}"
         fig.savefig(path, dpi=130)
         paths.append(path)
     plt.close(fig)
+
+
+def draw_figures(data: PaperFigureData, out_dir: str | Path,
+                 formats: Sequence[str] = ("png", "pdf"), *, progress: bool = False
+                 ) -> list[Path]:
+    """Draw every figure of ``data`` into ``out_dir``; return the files written.
+
+    Computes nothing: :mod:`tetherdeploy.plotting.paper` draws the data as it is.
+    """
+    from tqdm.auto import tqdm
+
+    from tetherdeploy.plotting import paper as draw
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths: list[Path] = []
+    bar = tqdm(total=len(TURNS_FIGURES) + len(R0_FIGURES) + 1 + len(data.runs),
+               desc="figures", unit="fig", delay=1.0, disable=not progress)
+    for number, (program, label) in TURNS_FIGURES.items():
+        stem = f"fig{number:02d}_{program}"
+        _save(draw.plot_turns_surface(data.turns, program, label=label, number=number), out,
+              stem + "_surface", formats, paths)
+        _save(draw.plot_turns_map(data.turns, program, band=data.band.intervals,
+                                  paper_band=PAPER["turns_band"], label=label, number=number),
+              out, stem + "_map", formats, paths)
+        bar.update()
+    for number, (program, _) in R0_FIGURES.items():
+        stem = f"fig{number:02d}_r0_{program}"
+        _save(draw.plot_r0_programs(data.r0, program, number=number), out, stem, formats,
+              paths)
+        _save(draw.plot_r0_surface(data.r0, program, number=number), out, stem + "_surface",
+              formats, paths)
+        bar.update()
+    _save(draw.plot_gravity_torque(data.torque), out, "fig11_gravity_torque", formats, paths)
+    bar.update()
+    for run in data.runs:
+        if run.trajectory is not None:
+            if run.number == 12:
+                fig = draw.plot_spin_ripple_figure(run.trajectory, run.summary,
+                                                   number=run.number)
+            else:
+                fig = draw.plot_path_figure(run.trajectory, number=run.number, what=run.what)
+            _save(fig, out, run.stem, formats, paths)
+        bar.update()
+    bar.close()
+    return paths
 
 
 def write_figures(
@@ -332,6 +352,9 @@ def write_figures(
 ) -> FigureSet:
     """Write Figs. 2-13 of the paper and ``comparison.json`` / ``comparison.md``.
 
+    Computes the figures' data (:func:`figure_data`), then draws it
+    (:func:`draw_figures`).
+
     Parameters
     ----------
     out_dir : str or path
@@ -344,7 +367,7 @@ def write_figures(
     formats : sequence of str
         File types (matplotlib names).
     model : str
-        Dynamics model of Figs. 12-13.
+        Dynamics model of Figs. 12-13 (a key of :data:`tetherdeploy.simulation.MODELS`).
     turns : sequence of float
         Turns of Figs. 2-8 (default the paper's 45 to 90, step 1).
     r0 : sequence of float
@@ -355,61 +378,20 @@ def write_figures(
     Returns
     -------
     FigureSet
+
+    Raises
+    ------
+    ScenarioError
+        When ``model`` is not a dynamics model (the message names ``model``).
     """
-    from tqdm.auto import tqdm
-
-    from tetherdeploy.feedforward import design
-    from tetherdeploy.inverse_design import solve_for
-    from tetherdeploy.permissible import permissible_ranges
-
-    scenario = scenario or Scenario.default()
+    data = figure_data(scenario, executor=executor, model=model, turns=turns, r0=r0,
+                       progress=progress)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    res = FigureSet()
-    bar = tqdm(total=15, desc="figures", unit="fig", delay=1.0, disable=not progress)
-    band = permissible_ranges(scenario, "deployment.turns", min(turns), max(turns))
-    turns = turns_study(scenario, turns, executor=executor)
-    for number, (program, label) in TURNS_FIGURES.items():
-        stem = f"fig{number:02d}_{program}"
-        _save(plot_turns_surface(turns, program, label=label, number=number), out,
-              stem + "_surface", formats, res.paths)
-        _save(plot_turns_map(turns, program, band=band.intervals, label=label, number=number),
-              out, stem + "_map", formats, res.paths)
-        bar.update()
-    r0 = r0_study(scenario, r0, executor=executor)
-    for number, (program, _) in R0_FIGURES.items():
-        stem = f"fig{number:02d}_r0_{program}"
-        _save(plot_r0_programs(r0, program, number=number), out, stem, formats, res.paths)
-        _save(plot_r0_surface(r0, program, number=number), out, stem + "_surface", formats,
-              res.paths)
-        bar.update()
-    fine = design(scenario, samples=20001)
-    _save(plot_gravity_torque(fine), out, "fig11_gravity_torque", formats, res.paths)
-    bar.update()
-    solved = solve_for(scenario, "deployment.initial_length", "final_length", 16.0)
-    comparison = _comparison(scenario, band, r0, fine, solved)
-    # Fig. 12: the paper's baseline after deployment; Fig. 13: the 16 m deployment.
-    for number, scn, name in ((12, scenario, "fig12_spin_ripple"),
-                              (13, solved.scenario, "fig13_trajectory_3d")):
-        traj, why = simulation_for_figures(scn, model=model)
-        if traj is None:
-            res.missing[number] = why
-            continue
-        from tetherdeploy import plotting_dynamics as pdyn
-
-        fig = (pdyn.plot_spin_ripple(traj) if number == 12 else pdyn.plot_trajectory_3d(traj))
-        what = ("spin rate after deployment" if number == 12 else
-                f"trajectory of the upper body, L0 = {solved.value:.4f} m for L_F = 16 m")
-        _title(fig, number, what, scn)
-        _save(fig, out, name, formats, res.paths)
-        comparison[f"fig{number}_simulation"] = _simulation_comparison(traj)
-    bar.update(2)
-    bar.close()
-    comparison["missing_figures"] = {str(k): v for k, v in res.missing.items()}
-    comparison["paper"] = {k: list(v) if isinstance(v, tuple) else v for k, v in PAPER.items()}
-    res.comparison = comparison
-    (out / "comparison.json").write_text(json.dumps(comparison, indent=2, default=float))
-    (out / "comparison.md").write_text(comparison_markdown(comparison))
+    res = FigureSet(comparison=data.comparison,
+                    missing={r.number: r.missing for r in data.runs if r.missing})
+    res.paths += draw_figures(data, out, formats, progress=progress)
+    (out / "comparison.json").write_text(json.dumps(data.comparison, indent=2, default=float))
+    (out / "comparison.md").write_text(comparison_markdown(data.comparison))
     res.paths += [out / "comparison.json", out / "comparison.md"]
     return res
 
@@ -451,11 +433,10 @@ def _comparison(scenario, band, r0, fine, solved) -> dict:
     }
 
 
-def _simulation_comparison(traj) -> dict:
+def _simulation_comparison(summary: dict) -> dict:
     """Return the numbers of a simulation the paper reports (SI units)."""
     keep = ("model", "final_length_mean", "final_length_amplitude", "spin_rate_mean",
             "spin_rate_ripple", "spin_ripple_frequency", "tension_ripple", "follows_design")
-    summary = traj.summary()
     return {k: summary[k] for k in keep if k in summary}
 
 

@@ -8,7 +8,7 @@ __all__ = ["LAW_PANELS", "plot_law"]
 
 #: The four panels: (program, axis label with unit).
 LAW_PANELS = (
-    ("length", "length [m]"),
+    ("length", "length L, l [m]"),
     ("length_rate", "length rate L' [m/s]"),
     ("spin_rate", "spin rate θ' [rad/s]"),
     ("tension", "tension T [N]"),

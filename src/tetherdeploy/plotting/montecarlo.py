@@ -5,7 +5,9 @@ or its dataset (``MonteCarloResult.to_xarray()``, or a study file opened with xa
 draws every loop of the study on the same axes (the same samples, so the loops compare
 run for run) and returns the figure; :func:`save_figures` writes the standard set as
 PNG. Histograms and scatter plots show a quantity in the same unit, from
-:data:`METRICS` and :data:`ERRORS`.
+:data:`METRICS` and :data:`ERRORS` (they cover every sampled error and every metric the
+standard figures draw; any other key is shown by name, with the unit its dataset
+records). The module imports nothing of the simulation: it reads the study's arrays.
 """
 
 from __future__ import annotations
@@ -14,9 +16,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-# The one import of the per-run and sampled-error units (their home may move).
-from tetherdeploy.flight import ERROR_KEYS, FLIGHT_SUMMARY_UNITS
 
 __all__ = ["ERRORS", "HISTOGRAMS", "METRICS", "SCATTERS", "histograms", "save_figures",
            "scatter"]
@@ -68,7 +67,7 @@ def _shown(table: dict, units: dict, key: str) -> tuple[str, float, str]:
     if key in table:
         return table[key]
     unit = units.get(key, "")
-    return key.replace("_", " "), 1.0, "" if unit == "1" else unit
+    return key.replace("_", " "), 1.0, "count" if unit == "1" else unit
 
 
 def _axis_label(label: str, unit: str) -> str:
@@ -85,6 +84,7 @@ class _Study:
     errors: dict
     metrics: dict   # mode -> key -> ndarray (runs,)
     ok: dict        # mode -> bool ndarray (runs,)
+    units: dict     # key (metric or error) -> unit recorded with the data, where known
 
 
 def _study(data) -> _Study:
@@ -92,7 +92,7 @@ def _study(data) -> _Study:
         return _Study(runs=int(data.runs), seed=int(data.seed), modes=tuple(data.modes),
                       errors=dict(data.errors),
                       metrics={m: data.loop(m) for m in data.modes},
-                      ok={m: data.ok(m) for m in data.modes})
+                      ok={m: data.ok(m) for m in data.modes}, units={})
     modes = tuple(str(m) for m in data["loop"].values)
     metrics, ok = {}, {}
     for j, m in enumerate(modes):
@@ -101,9 +101,11 @@ def _study(data) -> _Study:
         ok[m] = metrics[m]["loop_status"] == 0
     errors = {k[len("error_"):]: data[k].values for k in data.data_vars
               if k.startswith("error_")}
+    units = {k.removeprefix("error_"): str(data[k].attrs["units"]) for k in data.data_vars
+             if "units" in data[k].attrs}
     return _Study(runs=int(data.attrs.get("runs", data.sizes["run"])),
                   seed=int(data.attrs.get("seed", -1)), modes=modes, errors=errors,
-                  metrics=metrics, ok=ok)
+                  metrics=metrics, ok=ok, units=units)
 
 
 def histograms(data, keys=HISTOGRAMS, fig=None):
@@ -125,7 +127,7 @@ def histograms(data, keys=HISTOGRAMS, fig=None):
     fig = fig or plt.figure(figsize=(4.0 * cols, 2.8 * rows + 0.4), layout="constrained")
     axes = fig.subplots(rows, cols, squeeze=False)
     for ax, key in zip(axes.flat, keys, strict=False):
-        label, scale, unit = _shown(METRICS, FLIGHT_SUMMARY_UNITS, key)
+        label, scale, unit = _shown(METRICS, st.units, key)
         values = {m: st.metrics[m][key][st.ok[m]] * scale for m in st.modes}
         finite = np.concatenate([d[np.isfinite(d)] for d in values.values()])
         if finite.size and np.ptp(finite) > 0:
@@ -152,8 +154,8 @@ def scatter(data, error: str, metric: str, ax=None):
 
     st = _study(data)
     fig, ax, _ = new_axes(ax, size=(5.0, 3.6))
-    xlabel, xscale, xunit = _shown(ERRORS, ERROR_KEYS, error)
-    ylabel, yscale, yunit = _shown(METRICS, FLIGHT_SUMMARY_UNITS, metric)
+    xlabel, xscale, xunit = _shown(ERRORS, st.units, error)
+    ylabel, yscale, yunit = _shown(METRICS, st.units, metric)
     x = st.errors[error] * xscale
     for mode in st.modes:
         ok = st.ok[mode]
