@@ -18,7 +18,7 @@ from pathlib import Path
 
 from tetherdeploy import REFERENCE_SET, Scenario, comparison_table, monte_carlo
 from tetherdeploy.executors import make_executor
-from tetherdeploy.plotting_montecarlo import save_figures
+from tetherdeploy.plotting.montecarlo import save_figures
 
 FEEDBACK = 1e-3  # (m/s)/N
 

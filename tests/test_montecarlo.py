@@ -30,7 +30,7 @@ from tetherdeploy.cli import main
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.executors import make_executor
 from tetherdeploy.montecarlo import RUN_KEYS, comparison_table
-from tetherdeploy.plotting_montecarlo import save_figures
+from tetherdeploy.plotting.montecarlo import save_figures
 
 BASE = Scenario.default()
 REFERENCE = BASE.with_overrides(REFERENCE_SET)

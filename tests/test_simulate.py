@@ -341,7 +341,7 @@ def test_cli_simulate_bad_input_exits_2_with_one_line(argv, capsys):
 
 
 def test_figures_render_headless(runs):
-    from tetherdeploy.plotting_dynamics import plot_spin_ripple, plot_trajectory_3d
+    from tetherdeploy.plotting import plot_spin_ripple, plot_trajectory_3d
 
     fig = plot_spin_ripple(runs["elastic"])
     assert fig.axes and "ripple" in fig.axes[0].get_title()

@@ -56,7 +56,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
             batch_size=args.batch_size, progress=not args.quiet, **options)
     written = [args.out]
     if figures is not None:
-        from tetherdeploy.plotting_montecarlo import save_figures
+        from tetherdeploy.plotting.montecarlo import save_figures
 
         written += [str(p) for p in save_figures(result, figures)]
     stats = result.statistics()

@@ -74,8 +74,6 @@ if _chosen_backend() is None and not _has_display():
 import matplotlib.pyplot as plt  # noqa: E402  (after the backend policy)
 
 from tetherdeploy.plotting._style import caption  # noqa: E402
-
-_caption = caption  # transitional: paper_figures and report until they move
 from tetherdeploy.plotting.dynamics import plot_spin_ripple, plot_trajectory_3d  # noqa: E402
 from tetherdeploy.plotting.law import plot_law  # noqa: E402
 from tetherdeploy.plotting.montecarlo import histograms, save_figures, scatter  # noqa: E402
