@@ -100,13 +100,17 @@ def test_table_rejects_a_bad_grid():
 # One conformance test over every model
 # ---------------------------------------------------------------------------------
 def _setup(model: Model, d, ic: InitialConditions):
-    names = (("length", "length_rate", "length_accel") if model.command == "length"
-             else ("reel_length", "reel_speed", "reel_accel"))
-    table, grid = _table(d, names)
+    P = d.programs
+    if model.command == "length":
+        table, grid = _table(d, ("length", "length_rate", "length_accel"))
+    else:  # the reel command and the planned tension, as a flight tabulates them
+        table, grid = build_table(d.t, [
+            (P["reel_length"], P["reel_speed"], P["reel_accel"]),
+            (P["tension"], P["tension_rate"], np.gradient(P["tension_rate"], d.t))])
     s = d.scenario
-    params = model_parameters(s.orbit.rate, reduced_mass(10.0, 10.0),
-                              s.tether.axial_stiffness, 0.0, grid)
-    return model.initial_state(ic), params, table
+    params = model.parameters(model_parameters(s.orbit.rate, reduced_mass(10.0, 10.0),
+                                               s.tether.axial_stiffness, 0.0, grid))
+    return model.initial_state(ic, params, table), params, table
 
 
 @pytest.mark.parametrize("name", sorted(MODELS))

@@ -151,9 +151,9 @@ def test_figures_are_written(tmp_path):
 
 
 def test_bad_inputs_raise_one_line_errors():
-    with pytest.raises(ScenarioError, match="--runs 0"):
+    with pytest.raises(ScenarioError, match="runs = 0"):
         monte_carlo(BASE, 0, seed=1)
-    with pytest.raises(ScenarioError, match="--seed -1"):
+    with pytest.raises(ScenarioError, match="seed = -1"):
         monte_carlo(BASE, 3, seed=-1)
     with pytest.raises(ScenarioError, match="loop 'closed' was not flown"):
         monte_carlo(BASE, 1, seed=1).loop("closed")

@@ -12,17 +12,16 @@ import math
 import numpy as np
 import pytest
 
-from tetherdeploy import Scenario, deploy, design, plant, prepare
+from tetherdeploy import Scenario, design, simulate
 from tetherdeploy.core.integrate import integrate
 from tetherdeploy.core.models import elastic, elastic_reel
 from tetherdeploy.core.models.protocol import InitialConditions, model_parameters
 from tetherdeploy.core.models.reel_table import build_table, programs_at
 from tetherdeploy.errors import ScenarioError
-from tetherdeploy.flight import fly
+from tetherdeploy.hardware import build_plant
 
 BASE = Scenario.default()
 D = design(BASE)
-SETUP = prepare(BASE, design=D)
 
 
 def _tables(d=D):
@@ -46,7 +45,8 @@ def test_ideal_reel_model_reproduces_the_elastic_model():
     table, grid = _tables()
     P = D.programs
     t = np.linspace(0.0, 50.0, 501)
-    y0 = elastic_reel.initial_state(_ic(), P["reel_length"][0], P["reel_speed"][0])
+    y0 = elastic_reel.initial_state(_ic(), reel_length=P["reel_length"][0],
+                                    reel_speed=P["reel_speed"][0])
     Y, _, _, status, n_ev, _ = integrate(elastic_reel.rhs, elastic_reel.monitor, 0.0, y0, t,
                                          _params(grid), table, 1e-10, 1e-10)
     params = model_parameters(BASE.orbit.rate, 5.0, BASE.tether.axial_stiffness, 0.0, grid)
@@ -63,7 +63,7 @@ def test_reel_rate_is_the_first_order_lag(lag):
     """tau >= LAG_FLOOR: l' = (l_c - l) / tau; below it the command delayed by tau."""
     table, grid = _tables()
     params = _params(grid, lag=lag)
-    y = elastic_reel.initial_state(_ic(), 5.0, 0.0)
+    y = elastic_reel.initial_state(_ic(), reel_length=5.0, reel_speed=0.0)
     t = 30.0
     lc, lcd, lcdd = (float(v) for v in programs_at(table, grid, 0, [t])[:, 0])
     y[6] = lc - 0.01  # 1 cm behind the command
@@ -79,7 +79,7 @@ def test_reel_rate_is_the_first_order_lag(lag):
 
 def test_speed_limit_and_dead_band_pointwise():
     table, grid = _tables()
-    y = elastic_reel.initial_state(_ic(), 5.0, 0.0)
+    y = elastic_reel.initial_state(_ic(), reel_length=5.0, reel_speed=0.0)
     dydt = np.empty(8)
     lc = float(programs_at(table, grid, 0, [30.0])[0, 0])
     y[6] = lc - 0.01
@@ -94,7 +94,7 @@ def test_speed_limit_and_dead_band_pointwise():
 
 def test_acceleration_limit_clips_the_speed_rate():
     table, grid = _tables()
-    y = elastic_reel.initial_state(_ic(), 5.0, 0.0)
+    y = elastic_reel.initial_state(_ic(), reel_length=5.0, reel_speed=0.0)
     y[6] = float(programs_at(table, grid, 0, [30.0])[0, 0]) - 0.01
     dydt = np.empty(8)
     elastic_reel.rhs(30.0, y, _params(grid, lag=0.05, max_accel=0.3), table, dydt)
@@ -103,7 +103,7 @@ def test_acceleration_limit_clips_the_speed_rate():
 
 
 def test_lagging_reel_tracking_error_is_tau_times_speed():
-    f = deploy(BASE, {"reel_lag": 0.05}, design=D)
+    f = simulate(BASE, errors={"reel_lag": 0.05}, design=D)
     v = f.variables
     dep = (f.time > 10.0) & (f.time < 49.0)
     # Slowly varying command: l_c - l = tau l' to within tau^2 l'' (< 0.1 mm).
@@ -118,7 +118,7 @@ def test_lagging_reel_tracking_error_is_tau_times_speed():
 def test_a_reel_that_cannot_follow_is_reported():
     """The design needs 0.81 m/s and 0.18 m/s^2; a slower reel saturates, and says so."""
     s = BASE.with_overrides({"reel.max_speed": 0.5})
-    f = deploy(s, design=design(s))
+    f = simulate(s, design=design(s))
     out = f.summary()
     assert out["reel_speed_saturated"] == 1
     assert out["max_reel_speed"] <= 0.5 + 1e-12
@@ -127,7 +127,7 @@ def test_a_reel_that_cannot_follow_is_reported():
     assert any("reel cannot follow" in m and "reel.max_speed = 0.5" in m
                for m in out["misses"])
     s = BASE.with_overrides({"reel.max_accel": 0.05})
-    out = deploy(s, design=design(s)).summary()
+    out = simulate(s, design=design(s)).summary()
     assert out["reel_accel_saturated"] == 1
     assert any("reel.max_accel = 0.05" in m for m in out["misses"])
 
@@ -135,9 +135,9 @@ def test_a_reel_that_cannot_follow_is_reported():
 def test_tension_feedback_damps_the_axial_oscillation():
     """A 10 % stiffness error rings the cable at push-off; the feedback damps it."""
     errors = {"stiffness": 0.1}
-    ringing = fly(SETUP, plant(BASE, errors, D)).summary()
+    ringing = simulate(BASE, errors=errors, design=D).summary()
     s = BASE.with_overrides({"control.tension_feedback": 1e-3})
-    damped = fly(prepare(s, design=D), plant(s, errors, D)).summary()
+    damped = simulate(s, errors=errors, design=D).summary()
     assert ringing["slack_events"] > 0  # the oscillation outgrows the final stretch
     assert damped["slack_events"] == 0
     assert damped["final_length_amplitude"] < ringing["final_length_amplitude"] / 100
@@ -156,10 +156,10 @@ def test_reel_diagnostics_tension_is_the_cable_tension():
 
 def test_bad_plant_errors_are_one_line_errors():
     with pytest.raises(ScenarioError, match="mass_mismatch = 2.5"):
-        plant(BASE, {"mass_mismatch": 2.5}, D)
+        build_plant(BASE, D, {"mass_mismatch": 2.5})
     with pytest.raises(ScenarioError, match="stiffness"):
-        plant(BASE, {"stiffness": -1.0}, D)
-    with pytest.raises(ScenarioError, match="error 'spin' is not allowed"):
-        plant(BASE, {"spin": 0.1}, D)
+        build_plant(BASE, D, {"stiffness": -1.0})
+    with pytest.raises(ScenarioError, match="errors key 'spin' is not allowed"):
+        build_plant(BASE, D, {"spin": 0.1})
     with pytest.raises(ScenarioError, match="reel.lag"):
         BASE.with_overrides({"reel.lag": -0.1})

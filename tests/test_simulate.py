@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 from tetherdeploy import (
-    LENGTH_TOLERANCE,
     MODELS,
     SIMULATION_SUMMARY_UNITS,
     Scenario,
@@ -26,10 +25,14 @@ from tetherdeploy import (
     solve_for,
 )
 from tetherdeploy.cli import main
+from tetherdeploy.run_metrics import LENGTH_TOLERANCE
 
 BASE = Scenario.default()
 T_F = BASE.deployment.duration
 OMEGA = BASE.orbit.rate
+#: The physics models a user picks; ``elastic_reel`` is the reel the flight adds to
+#: ``elastic`` (tests/test_reel.py, and the conformance test of tests/test_models.py).
+PHYSICS = ("cartesian", "elastic", "rigid")
 PERTURBED = BASE.with_overrides({"initial_errors.roll": 0.01, "initial_errors.spin_rate": 0.05})
 
 #: Keys the issue requires in ``simulate --json``.
@@ -48,7 +51,7 @@ def baseline_design():
 @pytest.fixture(scope="module")
 def runs(baseline_design):
     """The nominal 100-s run of every model (compensated)."""
-    return {name: simulate(BASE, name, design=baseline_design) for name in MODELS}
+    return {name: simulate(BASE, model=name, design=baseline_design) for name in PHYSICS}
 
 
 # ---------------------------------------------------------------------------------
@@ -83,7 +86,7 @@ def test_compensated_elastic_follows_the_design(runs):
 
 
 def test_uncompensated_reel_shows_the_error_it_causes(baseline_design):
-    r = simulate(BASE, "elastic", compensate=False, design=baseline_design)
+    r = simulate(BASE, model="elastic", compensate=False, design=baseline_design)
     s = r.summary()
     assert r.compensated is False
     # Paying out l = L leaves the cable unstretched at push-off: it bounces and goes slack.
@@ -97,8 +100,8 @@ def test_uncompensated_reel_shows_the_error_it_causes(baseline_design):
 
 
 def test_elastic_and_cartesian_agree():
-    e = simulate(PERTURBED, "elastic")
-    c = simulate(PERTURBED, "cartesian")
+    e = simulate(PERTURBED, model="elastic")
+    c = simulate(PERTURBED, model="cartesian")
     se, sc = e.summary(), c.summary()
     assert abs(se["final_length_mean"] / sc["final_length_mean"] - 1) < 1e-6
     assert np.max(np.abs(e.length - c.length)) < 1e-6  # m, throughout
@@ -110,11 +113,11 @@ def test_elastic_and_cartesian_agree():
 def test_stiff_cable_tends_to_the_rigid_model():
     """Perturbed runs: the elastic-rigid difference falls as 1 / EF."""
     t_end = T_F
-    rigid = simulate(PERTURBED, "rigid", t_end, samples=4001)
+    rigid = simulate(PERTURBED, model="rigid", t_end=t_end, samples=4001)
     gaps = []
     for stiffness in (2.6e5, 2.6e6, 2.6e7):
         s = PERTURBED.with_overrides({"tether.axial_stiffness": stiffness})
-        e = simulate(s, "elastic", t_end, samples=4001)
+        e = simulate(s, model="elastic", t_end=t_end, samples=4001)
         gaps.append(max(np.max(np.abs(e.pitch - rigid.pitch)),
                         np.max(np.abs(e.length - rigid.length)),
                         np.max(np.abs(e.roll - rigid.roll))))
@@ -125,35 +128,35 @@ def test_stiff_cable_tends_to_the_rigid_model():
 # ---------------------------------------------------------------------------------
 # Invariants and convergence
 # ---------------------------------------------------------------------------------
-@pytest.mark.parametrize("name", sorted(MODELS))
+@pytest.mark.parametrize("name", PHYSICS)
 def test_angular_momentum_is_conserved_without_gravity(name):
     s = PERTURBED.with_overrides({"orbit.mu": 0.0})
-    r = simulate(s, name)
+    r = simulate(s, model=name)
     K = r.angular_momentum()
     assert r.status == 0
     assert np.max(np.abs(K / K[0] - 1)) < 1e-7  # relative, over deployment and after
 
 
-@pytest.mark.parametrize("name", sorted(MODELS))
+@pytest.mark.parametrize("name", PHYSICS)
 def test_jacobi_integral_is_conserved_in_the_free_phase(name):
-    r = simulate(PERTURBED, name)
+    r = simulate(PERTURBED, model=name)
     J = r.jacobi_integral()[r.free_phase]
     assert np.ptp(J) / abs(np.mean(J)) < 1e-9  # relative
 
 
 def test_solutions_converge_as_tolerances_tighten():
-    reference = simulate(PERTURBED, "elastic", 60.0, rtol=1e-13, atol=1e-13)
+    reference = simulate(PERTURBED, model="elastic", t_end=60.0, rtol=1e-13, atol=1e-13)
     errors = []
     for tol in (1e-6, 1e-8, 1e-10):
-        r = simulate(PERTURBED, "elastic", 60.0, rtol=tol, atol=tol)
+        r = simulate(PERTURBED, model="elastic", t_end=60.0, rtol=tol, atol=tol)
         errors.append(np.max(np.abs(r.length - reference.length)))
     assert errors[0] > 10 * errors[1] and errors[1] > 5 * errors[2]
     assert errors[2] < 1e-7  # m at the default tolerances
 
 
-@pytest.mark.parametrize("name", sorted(MODELS))
+@pytest.mark.parametrize("name", PHYSICS)
 def test_roll_perturbation_gives_bounded_roll(name):
-    r = simulate(BASE.with_overrides({"initial_errors.roll": 0.01}), name)
+    r = simulate(BASE.with_overrides({"initial_errors.roll": 0.01}), model=name)
     s = r.summary()
     # The spin plane is tilted by the initial roll and stays tilted: |phi| <= 0.01 rad.
     assert s["max_roll"] < 0.0101
@@ -187,7 +190,7 @@ def test_sixteen_metre_deployment_from_inverse_design():
     solved = solve_for(BASE, "deployment.initial_length", "final_length", 16.0)
     assert solved.value == pytest.approx(4.1304, abs=5e-3)  # the paper's interpolation
     for name in ("elastic", "cartesian"):
-        s = simulate(solved.scenario, name).summary()
+        s = simulate(solved.scenario, model=name).summary()
         assert abs(s["final_length_mean"] - 16.0) < 1e-6  # m
         assert s["final_length_amplitude"] < 1e-6
         assert s["follows_design"]
@@ -198,7 +201,7 @@ def test_sixteen_metre_deployment_from_inverse_design():
 # ---------------------------------------------------------------------------------
 def test_slack_and_collapse_are_reported_not_raised():
     s = BASE.with_overrides({"initial_errors.length_rate": -30.0})
-    r = simulate(s, "elastic", 60.0)
+    r = simulate(s, model="elastic", t_end=60.0)
     summary = r.summary()
     assert summary["slack_events"] > 0 and math.isfinite(summary["first_slack_time"])
     assert not summary["follows_design"]
@@ -210,8 +213,8 @@ def test_roll_through_the_pole_is_reported():
     cartesian; every model returns a summary."""
     s = BASE.with_overrides({"initial_errors.roll_rate": 15.0,
                              "initial_errors.spin_rate": -15.0})
-    for name in MODELS:
-        summary = simulate(s, name, 55.0).summary()
+    for name in PHYSICS:
+        summary = simulate(s, model=name, t_end=55.0).summary()
         assert isinstance(summary["message"], str)
         assert not summary["follows_design"]
         if name != "cartesian":
@@ -221,8 +224,9 @@ def test_roll_through_the_pole_is_reported():
 def test_in_plane_push_sweeps_the_spacecraft():
     """Pushed along the velocity, the spinning tether passes over the spacecraft;
     pushed along the spin axis, it never comes back."""
-    along = simulate(BASE, "elastic", 60.0, separation_direction=(0, 1, 0)).summary()
-    normal = simulate(BASE, "elastic", 60.0).summary()
+    along = simulate(BASE, model="elastic", t_end=60.0,
+                     separation_direction=(0, 1, 0)).summary()
+    normal = simulate(BASE, model="elastic", t_end=60.0).summary()
     assert along["min_clearance"] < 0.05 and along["min_clearance_time"] < 5.0
     assert normal["min_clearance"] == pytest.approx(0.2 * 60.0, rel=1e-3)
     assert any("never turns back" in n for n in normal["notes"])
@@ -250,7 +254,7 @@ def test_bad_input_raises_a_one_line_scenario_error(kwargs, match):
     kwargs = dict(kwargs)
     model = kwargs.pop("model", "elastic")
     with pytest.raises(ScenarioError, match=match) as info:
-        simulate(BASE, model, **kwargs)
+        simulate(BASE, model=model, **kwargs)
     assert "\n" not in str(info.value)
 
 

@@ -1,8 +1,12 @@
 """tetherdeploy: design and verify the deployment of a rotating two-body space tether.
 
-The public API; everything a user or the command line needs is re-exported here.
+The public API: everything a user or the command line needs is re-exported here, and
+``__all__`` lists it. The implementation modules are named after what they hold
+(``feedforward``, ``simulation``, ``sweeps``, ...), so no module is shadowed by a
+function of the same name.
 """
 
+from tetherdeploy.core.models.protocol import InitialConditions, Model
 from tetherdeploy.errors import (
     ScenarioError,
     SingularLawError,
@@ -10,8 +14,9 @@ from tetherdeploy.errors import (
     Status,
     TetherDeployError,
 )
+from tetherdeploy.executors import make_executor
 from tetherdeploy.feedforward import SUMMARY_UNITS, Design, design, design_batch
-from tetherdeploy.flight import FLIGHT_SUMMARY_UNITS, Flight, Plant, deploy, fly, plant, prepare
+from tetherdeploy.hardware import ERROR_KEYS
 from tetherdeploy.inverse_design import SolveResult, solve_for
 from tetherdeploy.montecarlo import (
     MonteCarloResult,
@@ -23,55 +28,64 @@ from tetherdeploy.permissible import RangeResult, permissible_ranges
 from tetherdeploy.region import region_map
 from tetherdeploy.report import write_report
 from tetherdeploy.scenario import Scenario, valid_keys
-from tetherdeploy.simulation import (
-    LENGTH_TOLERANCE,
-    MODELS,
-    SIMULATION_SUMMARY_UNITS,
-    SPIN_RATE_TOLERANCE,
-    Trajectory,
-    check_t_end,
-    simulate,
-)
+from tetherdeploy.simulation import MODELS, SIMULATION_SUMMARY_UNITS, Trajectory, simulate
 from tetherdeploy.sweeps import open_sweep, sweep
 from tetherdeploy.uncertainty import REFERENCE_SET
 
 __all__ = [
-    "LENGTH_TOLERANCE",
-    "MODELS",
-    "SIMULATION_SUMMARY_UNITS",
-    "SPIN_RATE_TOLERANCE",
-    "Trajectory",
-    "check_t_end",
-    "simulate",
-    "SUMMARY_UNITS",
-    "RangeResult",
-    "SolveResult",
     "Design",
+    "ERROR_KEYS",
+    "InitialConditions",
+    "MODELS",
+    "Model",
+    "MonteCarloResult",
+    "REFERENCE_SET",
+    "RangeResult",
+    "SIMULATION_SUMMARY_UNITS",
+    "SUMMARY_UNITS",
     "Scenario",
     "ScenarioError",
     "SingularLawError",
     "SolveError",
+    "SolveResult",
     "Status",
     "TetherDeployError",
+    "Trajectory",
+    "__version__",
+    "comparison_table",
     "design",
     "design_batch",
-    "permissible_ranges",
-    "open_sweep",
-    "region_map",
-    "sweep",
-    "write_report",
-    "solve_for",
-    "valid_keys",
-    "FLIGHT_SUMMARY_UNITS",
-    "REFERENCE_SET",
-    "Flight",
-    "MonteCarloResult",
-    "Plant",
-    "comparison_table",
-    "deploy",
-    "fly",
     "load_montecarlo",
+    "make_executor",
     "monte_carlo",
-    "plant",
-    "prepare",
+    "open_sweep",
+    "permissible_ranges",
+    "region_map",
+    "simulate",
+    "solve_for",
+    "sweep",
+    "valid_keys",
+    "write_figures",
+    "write_report",
 ]
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("tetherdeploy")
+    except Exception:  # noqa: BLE001 - an uninstalled checkout still imports
+        return "0+unknown"
+
+
+__version__ = _version()
+
+
+def __getattr__(name: str):
+    # The paper's figures pull in Matplotlib: imported on first use only.
+    if name == "write_figures":
+        from tetherdeploy.paper_figures import write_figures
+
+        return write_figures
+    raise AttributeError(f"module 'tetherdeploy' has no attribute {name!r}")

@@ -1,8 +1,10 @@
 """monte_carlo(scenario, runs, seed) -> MonteCarloResult: dispersions, open and closed loop.
 
 Each run flies the nominal design with hardware drawn from ``[uncertainty]``
-(:mod:`tetherdeploy.uncertainty`, :func:`tetherdeploy.flight.plant`). The design, its
-reel command and the output samples are made once (:func:`tetherdeploy.flight.prepare`):
+(:mod:`tetherdeploy.uncertainty`, :mod:`tetherdeploy.hardware`). The design, its reel
+command and the output samples are made once (:func:`tetherdeploy.simulation.prepare_flight`)
+and every run is flown by :func:`tetherdeploy.simulation.fly`, the steps of
+:func:`~tetherdeploy.simulation.simulate`:
 none of the dispersed quantities changes the law, only the plant that flies it (the
 stiffness and mass errors change the tension and the stretch the plant sees, not the
 command the reel is given).
@@ -15,7 +17,7 @@ measurement noise of run ``i`` comes from its own stream (:func:`item_rngs` on
 ``(seed, NOISE_STREAM)``), so any worker count, executor or batch size gives the same
 bits. Every loop asked for (``"open"``, ``"closed"``) flies the same samples.
 
-The result holds, per loop and run, the summary of :data:`FLIGHT_SUMMARY_UNITS` (the
+The result holds, per loop and run, the summary of :data:`RUN_SUMMARY_UNITS` (the
 ``simulate --json`` keys plus what the reel and re-planning did), a status and a reason,
 and the sampled errors beside them (``error_<key>``).
 """
@@ -34,18 +36,17 @@ import numpy as np
 
 from tetherdeploy.errors import ScenarioError, Status, TetherDeployError
 from tetherdeploy.executors import Executor, auto_batch_size, item_rngs
-from tetherdeploy.flight import (
-    ERROR_KEYS,
-    FLIGHT_SUMMARY_UNITS,
-    LENGTH_TOLERANCE,
-    REPLAN_STOP,
-    FlightSetup,
-    fly,
-    plant,
-    prepare,
-)
+from tetherdeploy.hardware import ERROR_KEYS, build_plant
 from tetherdeploy.result_store import ResultStore, fingerprint, run_batched
 from tetherdeploy.scenario import Scenario
+from tetherdeploy.simulation import (
+    LENGTH_TOLERANCE,
+    REPLAN_STOP,
+    RUN_SUMMARY_UNITS,
+    FlightPlan,
+    fly,
+    prepare_flight,
+)
 from tetherdeploy.uncertainty import sample
 
 __all__ = [
@@ -61,7 +62,7 @@ __all__ = [
 
 #: The per-run variables of a study: the flight summary less the integrator's status
 #: (a failed integration is ``loop_status`` = Status.INTEGRATION_FAILED).
-RUN_KEYS = tuple(k for k in FLIGHT_SUMMARY_UNITS if k != "status")
+RUN_KEYS = tuple(k for k in RUN_SUMMARY_UNITS if k != "status")
 
 #: Second entropy word of the measurement-noise streams (the errors use the seed alone).
 NOISE_STREAM = 1
@@ -97,17 +98,15 @@ def _modes(scenario: Scenario, closed_loop: bool | None, compare: bool) -> tuple
     return ("closed",) if closed_loop else ("open",)
 
 
-def run_batch(setup: FlightSetup, errors: dict, modes: tuple, seed: int, items: range) -> dict:
-    """Fly the runs ``items`` in every loop of ``modes``: the batch function.
+def run_batch(plans: tuple[FlightPlan, ...], errors: dict, seed: int, items: range) -> dict:
+    """Fly the runs ``items`` in every loop of ``plans``: the batch function.
 
     Parameters
     ----------
-    setup : FlightSetup
-        Shared by all runs.
+    plans : tuple of FlightPlan
+        One per loop flown (open, closed), shared by all runs.
     errors : dict of str to ndarray, shape (runs,)
         The sampled errors of every run (keys of :data:`ERROR_KEYS`).
-    modes : tuple of str
-        Loops to fly each run in.
     seed : int
         Root seed; run ``i``'s noise stream is ``item_rngs((seed, NOISE_STREAM), [i])``.
     items : range
@@ -116,34 +115,34 @@ def run_batch(setup: FlightSetup, errors: dict, modes: tuple, seed: int, items: 
     Returns
     -------
     dict of str to ndarray
-        Every key of :data:`RUN_KEYS`, shape ``(len(items), len(modes))``,
+        Every key of :data:`RUN_KEYS`, shape ``(len(items), len(plans))``,
         ``status`` and ``reason`` (``(len(items),)``: the worst over the loops, and the
         reason of each failed loop).
     """
-    n, m = len(items), len(modes)
+    n, m = len(items), len(plans)
     out = {k: np.full((n, m), np.nan) for k in RUN_KEYS}
     loop_status = np.zeros((n, m), dtype=np.int32)
     status = np.zeros(n, dtype=np.int32)
     reasons = []
     for row, i in enumerate(items):
         why = []
+        run_errors = {k: float(errors[k][i]) for k in ERROR_KEYS}
         try:
-            p = plant(setup.scenario, {k: float(errors[k][i]) for k in ERROR_KEYS},
-                      setup.design)
+            build_plant(plans[0].scenario, plans[0].design, run_errors, plans[0].direction)
         except TetherDeployError as exc:
             status[row] = Status.INVALID
             loop_status[row, :] = Status.INVALID
             reasons.append(str(exc))
             continue
-        for col, mode in enumerate(modes):
+        for col, plan in enumerate(plans):
             rng = item_rngs((seed, NOISE_STREAM), [i])[0]
-            f = fly(setup, p, mode=mode, noise_rng=rng)
+            f = fly(plan, run_errors, noise_rng=rng)
             numbers = f.numbers()
             for k in RUN_KEYS:
                 out[k][row, col] = numbers[k]
             if f.status != 0:
                 loop_status[row, col] = Status.INTEGRATION_FAILED
-                why.append(f"{mode} loop: {f.message}")
+                why.append(f"{plan.mode} loop: {f.message}")
         status[row] = int(loop_status[row].max())
         reasons.append("; ".join(why))
     out["loop_status"] = loop_status
@@ -164,9 +163,9 @@ class MonteCarloResult:
     modes : tuple of str
         The loops flown (``"open"``, ``"closed"``), the same samples in each.
     errors : dict of str to ndarray, shape (runs,)
-        The sampled errors (units in :data:`tetherdeploy.flight.ERROR_KEYS`).
+        The sampled errors (units in :data:`tetherdeploy.hardware.ERROR_KEYS`).
     results : dict of str to ndarray, shape (len(modes), runs)
-        The per-run summary (:data:`RUN_KEYS`, units in :data:`FLIGHT_SUMMARY_UNITS`)
+        The per-run summary (:data:`RUN_KEYS`, units in :data:`RUN_SUMMARY_UNITS`)
         and ``loop_status`` (the :class:`~tetherdeploy.errors.Status` of each loop).
     status : ndarray of int, shape (runs,)
         Worst :class:`~tetherdeploy.errors.Status` over the loops.
@@ -269,7 +268,7 @@ class MonteCarloResult:
 
         data = {}
         for k in RUN_KEYS:
-            data[k] = (("loop", "run"), self.results[k], {"units": FLIGHT_SUMMARY_UNITS[k]})
+            data[k] = (("loop", "run"), self.results[k], {"units": RUN_SUMMARY_UNITS[k]})
         data["loop_status"] = (("loop", "run"), self.results["loop_status"].astype(np.int32))
         for k, unit in ERROR_KEYS.items():
             data["error_" + k] = ("run", self.errors[k], {
@@ -299,7 +298,7 @@ class MonteCarloResult:
         for mode in self.modes:
             lines.append(f"\n{mode} loop: mean, std, 1st, 50th, 99th percentile (SI units)")
             for k in RUN_KEYS:
-                unit = FLIGHT_SUMMARY_UNITS[k]
+                unit = RUN_SUMMARY_UNITS[k]
                 st = stats[mode][k]
                 lines.append(f"  {k:<26} {st['mean']:>12.5g} {st['std']:>11.4g} "
                              f"{st['p1']:>11.5g} {st['p50']:>11.5g} {st['p99']:>11.5g}  {unit}")
@@ -334,7 +333,7 @@ def comparison_table(result: MonteCarloResult, columns: Sequence[tuple[str, Mont
         stat = {"abs99": "99th pct of abs", "abs99_wF": "99th pct of abs",
                 "p99": "99th pct", "p1": "1st pct"}[kind]
         values = [f"{r.tail(m, key, kind):.4g}" for _, r, m in columns]
-        rows.append([label, stat, *values, FLIGHT_SUMMARY_UNITS[key]])
+        rows.append([label, stat, *values, RUN_SUMMARY_UNITS[key]])
     counts = [("runs that went slack", "slack"), ("runs that failed to fly",
                                                   "integration_failed")]
     for label, k in counts:
@@ -393,7 +392,7 @@ def monte_carlo(
     progress : bool
         Show a progress bar on stderr.
     t_end, samples, replan_stop, rtol, atol
-        Passed to :func:`tetherdeploy.flight.prepare`.
+        Passed to :func:`tetherdeploy.simulation.prepare_flight`.
 
     Returns
     -------
@@ -402,19 +401,27 @@ def monte_carlo(
     Raises
     ------
     ScenarioError
-        For a bad ``runs`` or ``seed`` or a bad option of :func:`prepare`.
+        For a bad ``runs`` or ``seed`` or a bad option of
+        :func:`~tetherdeploy.simulation.prepare_flight`.
     """
     start = time.perf_counter()
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
-        raise ScenarioError(f"--runs {runs!r} is not allowed: expected an integer >= 1")
+        raise ScenarioError(f"runs = {runs!r} is not allowed: expected an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ScenarioError(f"--seed {seed!r} is not allowed: expected an integer >= 0")
+        raise ScenarioError(f"seed = {seed!r} is not allowed: expected an integer >= 0")
     runs, seed = int(runs), int(seed)
     modes = _modes(scenario, closed_loop, compare)
-    setup = prepare(scenario, t_end=t_end, samples=samples, rtol=rtol, atol=atol,
-                    replan_stop=replan_stop)
+    # The scenario's own loop is checked like simulate() checks it; a comparison or an
+    # explicit loop flies the closed-loop keys of [control] in the closed loop only.
+    given = compare or closed_loop is not None
+    first = prepare_flight(scenario, mode=modes[0] if given else None, t_end=t_end,
+                           samples=samples, rtol=rtol, atol=atol, replan_stop=replan_stop)
+    plans = (first, *(prepare_flight(scenario, mode=m, t_end=t_end, samples=samples,
+                                     rtol=rtol, atol=atol, replan_stop=replan_stop,
+                                     design=first.design) for m in modes[1:]))
+    setup = first
     errors = sample(scenario.uncertainty, runs, seed)
-    fn = functools.partial(run_batch, setup, errors, modes, seed)
+    fn = functools.partial(run_batch, plans, errors, seed)
     store = None
     if output is not None:
         store = ResultStore(output, fingerprint(

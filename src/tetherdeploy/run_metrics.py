@@ -1,8 +1,9 @@
 """The summary numbers of one run, shared by :func:`simulate` and the Monte Carlo runs.
 
-:meth:`tetherdeploy.simulation.Trajectory.summary` and the per-run summary of
-:mod:`tetherdeploy.flight` compute these keys by the same rules on the same samples, so
-a Monte Carlo run without errors reproduces :func:`simulate` bit for bit.
+:meth:`tetherdeploy.simulation.Trajectory.summary` and
+:meth:`~tetherdeploy.simulation.Trajectory.numbers` (what a Monte Carlo run keeps)
+compute these keys by the same rules on the same samples, so a Monte Carlo run without
+errors reproduces :func:`simulate` bit for bit.
 """
 
 from __future__ import annotations

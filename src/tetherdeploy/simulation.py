@@ -1,32 +1,61 @@
-"""simulate(scenario, model=...) -> Trajectory: fly the designed reel program.
+"""simulate(scenario, ...) -> Trajectory: fly what the scenario says, from one place.
 
-The public tier of the dynamics: it validates the inputs, designs the law (or takes
-a given design), tabulates the reel command for the compiled model, integrates the
-deployment and the free phase after it with the compiled DOP853 loop of
-:mod:`tetherdeploy.core.integrate`, and returns a frozen :class:`Trajectory` whose
-:meth:`~Trajectory.summary` says whether the simulated deployment reached the design.
+The one entry of the dynamics. :func:`simulate` validates the inputs, designs the law
+(or takes a given design), tabulates the reel command, builds the plant of the run
+(:mod:`tetherdeploy.hardware`: the push-off with ``[initial_errors]`` and any dispersed
+``errors``), flies the deployment and the free phase after it with the compiled DOP853
+loop of :mod:`tetherdeploy.core.integrate`, and returns a frozen :class:`Trajectory`
+whose :meth:`~Trajectory.summary` says whether the run reached the design.
+
+What is flown follows the scenario:
+
+* ``[reel]`` (lag, speed and acceleration limits, dead band) and
+  ``control.tension_feedback``: the reel model
+  (:mod:`tetherdeploy.core.models.elastic_reel`) stands between the command and the
+  cable. It is part of the flight, chosen here for the ``elastic`` model; an ideal reel
+  (the defaults) flies the plain ``elastic`` model.
+* ``control.mode = "closed"``: closed-loop re-planning at ``control.replan_rate`` from
+  the measured state (:mod:`tetherdeploy.core.closed_loop`), with ``control.hold`` and
+  the measurement noise of ``[control]``.
+
+A setting the chosen model cannot honour (a reel or a closed loop on ``rigid`` or
+``cartesian``, a closed-loop setting in an open-loop run, ...) is refused with a
+:class:`~tetherdeploy.errors.ScenarioError` naming the key, never ignored.
+
+A Monte Carlo study flies every run through the same two steps (:func:`prepare_flight`
+once, :func:`fly` per run), so a run of a study and :func:`simulate` with the same
+errors give the same bits.
 
 Slack, snap or wrap are physics: they are reported in the summary, never raised.
-Bad inputs raise :class:`~tetherdeploy.errors.ScenarioError` with a one-line message.
+
+References
+----------
+.. [1] docs/method.md, "System and equations of motion", "Feedforward law, as
+       implemented" and "Closed-loop re-planning".
 """
 
 from __future__ import annotations
 
 import math
 import time as _time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import scipy.fft
 
+from tetherdeploy.core.clearance import clearance_series
+from tetherdeploy.core.closed_loop import ClosedLoopReport, ReplanSettings, fly_closed_loop
+from tetherdeploy.core.closed_loop import replan_times as _replan_times
 from tetherdeploy.core.integrate import STATUS_MESSAGES, integrate
-from tetherdeploy.core.models import cartesian, elastic, rigid
-from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position, segment_distance
+from tetherdeploy.core.models import cartesian, elastic, elastic_reel, rigid
+from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position
 from tetherdeploy.core.models.protocol import (
+    P_H,
+    P_NODES,
+    P_T_FIRST,
     SPHERICAL_UNITS,
-    InitialConditions,
     Model,
     model_parameters,
     reduced_mass,
@@ -35,29 +64,52 @@ from tetherdeploy.core.models.reel_table import build_table, programs_at
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import Design
 from tetherdeploy.feedforward import design as _design
-from tetherdeploy.run_metrics import LENGTH_TOLERANCE, run_numbers, slack_sentence
-from tetherdeploy.scenario import Scenario
+from tetherdeploy.hardware import Plant, build_plant, separation_unit_vector
+from tetherdeploy.run_metrics import (
+    LENGTH_TOLERANCE,
+    RUN_NUMBER_UNITS,
+    argmax_time,
+    run_numbers,
+    slack_sentence,
+)
+from tetherdeploy.scenario import Control, Scenario
 
 __all__ = [
     "LENGTH_TOLERANCE",
     "MODELS",
+    "REEL_SUMMARY_UNITS",
+    "REPLAN_STOP",
+    "RUN_SUMMARY_UNITS",
     "SIMULATION_SUMMARY_UNITS",
     "SPIN_RATE_TOLERANCE",
+    "FlightPlan",
     "Trajectory",
     "check_t_end",
+    "fly",
     "integrate_legs",
+    "prepare_flight",
     "sample_times",
     "simulate",
 ]
 
-#: The dynamics models by name (one file each under ``core/models``).
-MODELS: dict[str, Model] = {m.name: m for m in (rigid.MODEL, elastic.MODEL, cartesian.MODEL)}
+#: The dynamics models by name (one file each under ``core/models``). ``elastic_reel``
+#: is the elastic model with the reel servo as states: :func:`simulate` flies it
+#: whenever the scenario's reel is not ideal, so a user never has to name it.
+MODELS: dict[str, Model] = {m.name: m for m in (rigid.MODEL, elastic.MODEL, cartesian.MODEL,
+                                                 elastic_reel.MODEL)}
 
 #: How far the mean spin rate after deployment may be from ``wF``, rad/s.
 SPIN_RATE_TOLERANCE = 1e-3
 
 #: Roll beyond which a spherical model is reported as near its singularity, rad.
 ROLL_WARNING = math.radians(80.0)
+
+#: Default time before ``T_F`` after which no new plan is made, s. Measured on 40
+#: reference-set runs with tension feedback 1e-3 (m/s)/N (99th percentiles): stopping
+#: 0.3 s before the end aligns the tether to 3e-4 rad but leaves 1.4 mm of final length
+#: error and 0.8 mm of axial oscillation (the last plans' corrections shake the cable);
+#: 1 s gives 4e-3 rad, 0.04 mm and 0.014 mm; 2 s about the same as 1 s.
+REPLAN_STOP = 1.0
 
 #: Numeric keys of :meth:`Trajectory.summary` (and ``simulate --json``), with units.
 SIMULATION_SUMMARY_UNITS = {
@@ -83,11 +135,51 @@ SIMULATION_SUMMARY_UNITS = {
     "min_clearance_time": "s",
 }
 
-#: Variables of a trajectory beyond the spherical view, with units.
+#: Keys the summary gains when a reel model or the closed loop is flown, with units:
+#: the largest tracking error (command minus paid out) and its time, the largest reel
+#: speed, whether the reel saturated (speed or acceleration limit), the plans flown and
+#: refused, the first refusal, and the final spin the last plan aimed at.
+REEL_SUMMARY_UNITS = {
+    "reel_tracking_error": "m",
+    "reel_tracking_error_time": "s",
+    "max_reel_speed": "m/s",
+    "reel_saturated": "1",
+    "reel_speed_saturated": "1",
+    "reel_accel_saturated": "1",
+    "replans": "1",
+    "replans_rejected": "1",
+    "first_rejected_time": "s",
+    "final_spin_target": "rad/s",
+}
+
+#: The numbers of one run that a Monte Carlo study keeps (:meth:`Trajectory.numbers`):
+#: the ``simulate --json`` numbers and what the reel and the re-planning did.
+RUN_SUMMARY_UNITS = {
+    **RUN_NUMBER_UNITS,
+    "reel_tracking_error": "m",
+    "reel_tracking_error_time": "s",
+    "max_reel_speed": "m/s",
+    "reel_speed_saturated": "1",
+    "reel_accel_saturated": "1",
+    "replans": "1",
+    "replans_rejected": "1",
+    "first_rejected_time": "s",
+    "final_spin_target": "rad/s",
+    "nsteps": "1",
+    "status": "1",
+}
+
+#: Variables of a trajectory, with units.
 _VARIABLE_UNITS = {
     **SPHERICAL_UNITS,
     "tension": "N",
     "reel_length": "m",
+    "reel_command": "m",
+    "tracking_error": "m",
+    "reel_speed": "m/s",
+    "speed_saturated": "1",
+    "accel_saturated": "1",
+    "clearance": "m",
     "x": "m",
     "y": "m",
     "z": "m",
@@ -100,13 +192,21 @@ _VARIABLE_UNITS = {
     "lower_x": "m",
     "lower_y": "m",
     "lower_z": "m",
-    "clearance": "m",
 }
+
+#: Variables computed on first access (positions in the orbital frame): the summary
+#: needs none of them.
+_POSITION_VARIABLES = tuple(k for k in _VARIABLE_UNITS if k[0] in "xyz"
+                            or k.startswith(("centre_", "upper_", "lower_")))
 
 #: Design programs kept for comparison (NaN after the deployment).
 _DESIGN_COMPARED = ("length", "length_rate", "pitch", "spin_rate", "tension", "reel_length")
 
 _MAX_DEFAULT_SAMPLES = 400_001
+
+#: The closed-loop settings of ``[control]``: an open-loop run cannot honour them.
+_CLOSED_LOOP_KEYS = ("hold", "replan_rate", "noise_pitch", "noise_spin_rate",
+                     "noise_length", "noise_length_rate")
 
 
 def dominant_frequency(t: np.ndarray, signal: np.ndarray) -> float:
@@ -134,274 +234,9 @@ def dominant_frequency(t: np.ndarray, signal: np.ndarray) -> float:
     return float(2.0 * np.pi * (k + shift) / (pad * dt))
 
 
-@dataclass(frozen=True)
-class Trajectory:
-    """A simulated deployment and free phase, with the design it flew.
-
-    Variables are also attributes: ``traj.length``, ``traj.tension``, ...
-
-    Attributes
-    ----------
-    scenario : Scenario
-        What was simulated (including ``[initial_errors]``).
-    design : Design
-        The law whose reel program was flown.
-    model : str
-        Name of the dynamics model (a key of :data:`MODELS`).
-    compensated : bool or None
-        Whether the reel paid out the compensated unstretched length
-        ``l = L / (1 + T / EF)`` (True) or ``l = L`` (False); None for the rigid model.
-    damping : float
-        Viscous damping coefficient of the cable stretch rate, N s/m.
-    time : ndarray, shape (m,)
-        Sample times, s; the deployment ends at a sample (``T_F``).
-    states : dict of str to ndarray
-        The model's own integrated state by name (units in ``state_units``).
-    state_units : dict of str to str
-        Unit of each state.
-    variables : dict of str to ndarray
-        The common view: ``length`` m, ``length_rate`` m/s, ``pitch`` rad,
-        ``spin_rate`` rad/s, ``roll`` rad, ``roll_rate`` rad/s, ``tension`` N,
-        ``reel_length`` (the model's command) m, the relative vector ``x, y, z`` m in
-        the orbital frame, the centre of mass ``centre_*``, the upper (``upper_*``, up
-        at push-off) and lower body (``lower_*``) relative to the spacecraft, m, and the
-        ``clearance`` from the spacecraft to the tether, m.
-    design_programs : dict of str to ndarray
-        The design's ``length``, ``length_rate``, ``pitch``, ``spin_rate``, ``tension``
-        and ``reel_length`` at ``time`` (NaN after the deployment).
-    nsteps, nfev : int
-        Accepted steps and right-hand-side evaluations of the integrator.
-    status : int
-        0 success; else see ``message``.
-    slack_events : int
-        Times the model's monitor went from > 0 to <= 0 (the cable went slack).
-    first_slack_time : float
-        Time of the first, s (NaN when none).
-    rtol, atol : float
-        Tolerances of the integration.
-    separation_direction : tuple of float
-        Unit vector of the separation velocity of the centre of mass (orbital frame).
-    elapsed : float
-        Wall-clock time of the integration, s.
-    notes : list of str
-        What the run could not honour (ignored inputs, the uncompensated reel).
-    """
-
-    scenario: Scenario
-    design: Design
-    model: str
-    compensated: bool | None
-    damping: float
-    time: np.ndarray
-    states: dict
-    state_units: dict
-    variables: dict
-    design_programs: dict
-    nsteps: int
-    nfev: int
-    status: int
-    slack_events: int
-    first_slack_time: float
-    rtol: float
-    atol: float
-    separation_direction: tuple = (0.0, 0.0, 1.0)
-    elapsed: float = 0.0
-    notes: list = field(default_factory=list)
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        variables = self.__dict__.get("variables", {})
-        if name in variables:
-            return variables[name]
-        raise AttributeError(name)
-
-    @property
-    def message(self) -> str:
-        """The integrator's sentence for ``status``."""
-        return STATUS_MESSAGES.get(self.status, f"unknown status {self.status}")
-
-    @property
-    def deployment(self) -> np.ndarray:
-        """Mask of the samples of the deployment, ``t <= T_F``."""
-        return self.time <= self.scenario.deployment.duration
-
-    @property
-    def free_phase(self) -> np.ndarray:
-        """Mask of the samples after the deployment, ``t > T_F`` (reel stopped)."""
-        return self.time > self.scenario.deployment.duration
-
-    def angular_momentum(self) -> np.ndarray:
-        """Return ``K = m* L^2 cos^2(phi) (omega + theta')`` at the samples, kg m^2/s.
-
-        The relative angular momentum about the orbit normal (SPEC.md item 6, in 3-D);
-        conserved without gravity (``mu = 0``).
-        """
-        v = self.variables
-        m_star = self._reduced_mass
-        cp = np.cos(v["roll"])
-        return m_star * v["length"] ** 2 * cp**2 * (self.scenario.orbit.rate + v["spin_rate"])
-
-    def jacobi_integral(self) -> np.ndarray:
-        """Return the Jacobi-like energy of the relative motion at the samples, J.
-
-        ``m* [|v|^2 / 2 - 3 omega^2 x^2 / 2 + omega^2 z^2 / 2] + EF (L - l)^2 / (2 l)`` with
-        ``v`` the velocity in the orbital frame and the spring term only while taut; it
-        is conserved while the unstretched length is constant and the cable undamped
-        (the free phase).
-        """
-        v = self.variables
-        om = self.scenario.orbit.rate
-        L, Ld, phi_d = v["length"], v["length_rate"], v["roll_rate"]
-        cp = np.cos(v["roll"])
-        speed2 = Ld**2 + L**2 * (phi_d**2 + cp**2 * v["spin_rate"] ** 2)
-        potential = -1.5 * om**2 * v["x"] ** 2 + 0.5 * om**2 * v["z"] ** 2
-        energy = self._reduced_mass * (0.5 * speed2 + potential)
-        if self.model != "rigid":
-            l = v["reel_length"]
-            stretch = np.maximum(L - l, 0.0)
-            energy = energy + self.scenario.tether.axial_stiffness * stretch**2 / (2.0 * l)
-        return energy
-
-    @property
-    def _reduced_mass(self) -> float:
-        m = self.scenario.tether.end_mass
-        return reduced_mass(m, m)
-
-    def summary(self) -> dict[str, Any]:
-        """Return the ``simulate --json`` dictionary (SI units, see the keys' units in
-        :data:`SIMULATION_SUMMARY_UNITS`).
-
-        Amplitudes and ripples are half the peak-to-peak range over the free phase;
-        ``max_length_deviation`` is the largest ``|L - L_design|`` during deployment;
-        ``misses`` lists, one sentence each, how the run misses the design (empty when
-        it follows it: ``follows_design``), ``notes`` what else is worth knowing.
-        """
-        s = self.scenario
-        t = self.time
-        v = self.variables
-        L, spin, T = v["length"], v["spin_rate"], v["tension"]
-        design_LF = float(self.design.scalars["final_length"])
-        ok = np.isfinite(L)
-        numbers, recedes = run_numbers(
-            t, v, self.design_programs["length"], duration=s.deployment.duration,
-            turns=s.deployment.turns, final_length=design_LF,
-            slack_events=self.slack_events, first_slack_time=self.first_slack_time)
-        sel = self.free_phase & ok
-        numbers["spin_ripple_frequency"] = (dominant_frequency(t[sel], spin[sel])
-                                            if np.count_nonzero(sel) else math.nan)
-        numbers["design_final_length"] = design_LF
-        numbers["design_final_spin_rate"] = s.deployment.final_spin_rate
-
-        out: dict[str, Any] = {
-            "model": self.model,
-            "compensated": self.compensated,
-            "damping": self.damping,
-            "t_end": float(t[-1]),
-            **{k: numbers[k] for k in SIMULATION_SUMMARY_UNITS},  # in the documented order
-            "status": int(self.status),
-            "message": self.message,
-            "nsteps": int(self.nsteps),
-            "nfev": int(self.nfev),
-        }
-        misses = self._misses(out)
-        notes = list(self.notes)
-        if recedes and np.isfinite(out["min_clearance"]):
-            notes.append(
-                "the clearance grows throughout the run: the tether never turns back "
-                "towards the spacecraft (min_clearance is the clearance at the end)"
-            )
-        roll_max = out["max_roll"]
-        if self.model != "cartesian" and roll_max > ROLL_WARNING:
-            notes.append(
-                f"the roll reaches {math.degrees(roll_max):.1f} deg: the spherical "
-                "coordinates are singular at 90 deg; the cartesian model has no such point"
-            )
-        if out["max_tension"] > s.limits.max_tension:
-            k = int(np.nanargmax(T))
-            notes.append(
-                f"the tension reaches {out['max_tension']:.6g} N at t = {t[k]:.3f} s, above "
-                f"limits.max_tension = {s.limits.max_tension:g} N: the cable would snap"
-            )
-        if ok.any() and np.nanmin(L) < 0.5 * s.deployment.initial_length:
-            k = int(np.nanargmin(L))
-            notes.append(
-                f"the bodies come within {L[k]:.4g} m of each other at t = {t[k]:.3f} s "
-                "(the tether collapses or wraps)"
-            )
-        out["follows_design"] = not misses
-        out["misses"] = misses
-        out["notes"] = notes
-        return out
-
-    def _misses(self, out: dict) -> list[str]:
-        """Return one sentence per way the run misses the design."""
-        tol = LENGTH_TOLERANCE
-        misses = []
-        if out["status"] != 0:
-            done = self.time[np.isfinite(self.variables["length"])]
-            reached = float(done[-1]) if done.size else 0.0
-            misses.append(f"the integration stopped after t = {reached:.4g} s: {out['message']}")
-        if out["slack_events"]:
-            misses.append(slack_sentence(out))
-        if abs(out["final_length_error"]) > tol:
-            misses.append(
-                f"the final length {out['final_length_mean']:.6f} m misses the designed "
-                f"{out['design_final_length']:.6f} m by {out['final_length_error'] * 1e3:+.3f} mm"
-                f" (tolerance {tol * 1e3:g} mm)"
-            )
-        if out["final_length_amplitude"] > tol:
-            misses.append(
-                f"after deployment the length oscillates by +-"
-                f"{out['final_length_amplitude'] * 1e3:.3f} mm (tolerance {tol * 1e3:g} mm)"
-            )
-        if out["max_length_deviation"] > tol:
-            misses.append(
-                f"during deployment the length leaves the design by up to "
-                f"{out['max_length_deviation'] * 1e3:.3f} mm at t = "
-                f"{out['max_length_deviation_time']:.3f} s (tolerance {tol * 1e3:g} mm)"
-            )
-        spin_error = out["spin_rate_mean"] - out["design_final_spin_rate"]
-        if abs(spin_error) > SPIN_RATE_TOLERANCE:
-            misses.append(
-                f"the spin rate after deployment is {out['spin_rate_mean']:.6g} rad/s, "
-                f"{spin_error:+.3g} rad/s from the designed {out['design_final_spin_rate']:g}"
-                f" rad/s (tolerance {SPIN_RATE_TOLERANCE:g} rad/s)"
-            )
-        if out["status"] == 0 and not all(
-            np.isfinite(out[k]) for k in ("final_length_mean", "spin_rate_mean")
-        ):
-            misses.append("the run produced non-finite results")
-        return misses
-
-    def to_xarray(self):
-        """Return the trajectory as an xarray Dataset (time in s, units in attributes).
-
-        Write it with ``.to_netcdf(path, engine="h5netcdf")``.
-        """
-        import xarray as xr
-
-        data = {}
-        for name, values in self.states.items():
-            data["state_" + name] = ("time", values, {"units": self.state_units[name]})
-        for name, values in self.variables.items():
-            data[name] = ("time", values, {"units": _VARIABLE_UNITS[name]})
-        for name, values in self.design_programs.items():
-            data["design_" + name] = ("time", values, {"units": _VARIABLE_UNITS[name]})
-        ds = xr.Dataset(data, coords={"time": ("time", self.time, {"units": "s"})})
-        for key, value in self.summary().items():
-            if isinstance(value, bool) or value is None:
-                value = "none" if value is None else int(value)
-            elif isinstance(value, list):
-                value = "\n".join(value)
-            ds.attrs[key] = value
-            if key in SIMULATION_SUMMARY_UNITS:
-                ds.attrs[key + "_units"] = SIMULATION_SUMMARY_UNITS[key]
-        ds.attrs["rtol"] = self.rtol
-        ds.attrs["atol"] = self.atol
-        ds.attrs["separation_direction"] = np.asarray(self.separation_direction)
-        ds.attrs["scenario"] = self.scenario.to_toml()
-        return ds
-
-
+# ---------------------------------------------------------------------------------
+# Inputs
+# ---------------------------------------------------------------------------------
 def check_t_end(value: Any, scenario: Scenario, name: str = "t_end") -> float:
     """Return the end time of a run, s, checked against the deployment.
 
@@ -446,25 +281,75 @@ def _positive_finite(name: str, value: Any, unit: str, *, zero: bool = False) ->
 def _model(model: Any) -> Model:
     if isinstance(model, Model):
         return model
-    if model not in MODELS:
+    if not isinstance(model, str) or model not in MODELS:
         raise ScenarioError(
             f"model = {model!r} is not allowed: expected one of {', '.join(MODELS)}"
         )
     return MODELS[model]
 
 
-def _direction(value: Sequence[float]) -> np.ndarray:
-    try:
-        d = np.asarray(value, dtype=float).reshape(3)
-    except (TypeError, ValueError):
-        d = np.full(3, np.nan)
-    norm = float(np.linalg.norm(d)) if np.all(np.isfinite(d)) else math.nan
-    if not norm > 0:
-        raise ScenarioError(
-            f"separation_direction = {value!r} is not allowed: expected three finite "
-            "numbers, not all zero (x local vertical, y along the velocity, z orbit normal)"
-        )
-    return d / norm
+def _refuse(key: str, value: Any, why: str) -> ScenarioError:
+    return ScenarioError(f"{key} = {value!r} is not allowed: {why}")
+
+
+def _check_honoured(scenario: Scenario, spec: Model, mode: str, mode_given: bool,
+                    compensate: bool, damping: float) -> None:
+    """Refuse every setting of ``scenario`` that ``spec`` flown in ``mode`` ignores."""
+    name = spec.name
+    elastic_family = name in ("elastic", "elastic_reel")
+    reel, control = scenario.reel, scenario.control
+    if not elastic_family:
+        other = f"model = {name!r} flies an ideal reel in open loop; use model = 'elastic'"
+        if mode == "closed":
+            raise _refuse("control.mode", "closed", f"{other} for closed-loop re-planning")
+        for key, value, default in (("lag", reel.lag, 0.0), ("max_speed", reel.max_speed,
+                                    math.inf), ("max_accel", reel.max_accel, math.inf),
+                                    ("dead_band", reel.dead_band, 0.0)):
+            if value != default:
+                raise _refuse(f"reel.{key}", value, f"{other} for the reel model "
+                              f"(expected {default:g} here)")
+        if control.tension_feedback != 0.0:
+            raise _refuse("control.tension_feedback", control.tension_feedback,
+                          f"{other} for the reel's tension feedback (expected 0 here)")
+    if name == "rigid":
+        why = "the rigid model prescribes the length"
+        if scenario.initial_errors.length_rate != 0.0:
+            raise _refuse("initial_errors.length_rate", scenario.initial_errors.length_rate,
+                          f"{why}, so its rate cannot be perturbed (expected 0 with "
+                          "model = 'rigid')")
+        if not compensate:
+            raise _refuse("compensate", False, f"{why}: it has no cable stretch to compensate"
+                          " (expected True with model = 'rigid')")
+        if damping != 0.0:
+            raise _refuse("damping", damping, f"{why}: it has no cable to damp (expected 0"
+                          " with model = 'rigid')")
+    if mode == "closed" and not compensate:
+        raise _refuse("compensate", False, "closed-loop re-planning always pays out the "
+                      "stretch-compensated length (expected True with control.mode = "
+                      "'closed')")
+    if mode == "open" and not mode_given:
+        defaults = Control()
+        for key in _CLOSED_LOOP_KEYS:
+            value = getattr(control, key)
+            if value != getattr(defaults, key):
+                raise _refuse(f"control.{key}", value, "it applies to closed-loop "
+                              "re-planning only; set control.mode = 'closed' or leave it "
+                              f"at {getattr(defaults, key)!r}")
+
+
+def _check_errors_honoured(spec: Model, plant: Plant) -> None:
+    """Refuse dispersed errors that ``spec`` cannot fly."""
+    e = plant.errors
+    if spec.name == "rigid":
+        for key, why in (("stiffness", "it has no cable stiffness"),
+                         ("length_rate", "it prescribes the length"),
+                         ("reel_lag", "it flies an ideal reel")):
+            if e[key] != 0.0:
+                raise _refuse(f"errors.{key}", e[key], f"the rigid model cannot honour it: "
+                              f"{why} (use model = 'elastic')")
+    if spec.name == "cartesian" and e["reel_lag"] != 0.0:
+        raise _refuse("errors.reel_lag", e["reel_lag"], "the cartesian model flies an ideal "
+                      "reel (use model = 'elastic')")
 
 
 def sample_times(scenario: Scenario, d: Design, t_end: float, samples: int | None, *,
@@ -506,34 +391,6 @@ def sample_times(scenario: Scenario, d: Design, t_end: float, samples: int | Non
     ])
 
 
-def _design_programs_at(d: Design, t: np.ndarray, dep: np.ndarray, m_star: float) -> dict:
-    """Return the design's programs of :data:`_DESIGN_COMPARED` at ``t`` (NaN after T_F).
-
-    Interpolated (quintic Hermite) from the design's samples and their closed-form
-    derivatives rather than re-evaluated in closed form: within 1e-12 m on the length,
-    1e-10 rad/s on the spin rate and 1e-7 N on the tension, at a tenth of the cost.
-    """
-    P = d.programs
-    table, grid = build_table(d.t, [
-        (P["length"], P["length_rate"], P["length_accel"]),
-        (P["pitch"], P["spin_rate"], P["spin_accel"]),
-        (P["reel_length"], P["reel_speed"], P["reel_accel"]),
-    ])
-    inside = t[dep]
-    L, Ld, Ldd = programs_at(table, grid, 0, inside)
-    th, thd, _ = programs_at(table, grid, 6, inside)
-    reel = programs_at(table, grid, 12, inside)[0]
-    omega = d.scenario.orbit.rate
-    # SPEC.md, the feedforward law, item 3 (the paper's (20) in the plane).
-    T = m_star * (-Ldd + L * ((omega + thd) ** 2 + 3 * omega**2 * np.cos(th) ** 2 - omega**2))
-    out = {}
-    for k, values in zip(_DESIGN_COMPARED, (L, Ld, th, thd, T, reel), strict=True):
-        a = np.full(t.size, np.nan)
-        a[dep] = values
-        out[k] = a
-    return out
-
-
 def integrate_legs(spec: Model, y0, t_eval, T_F, params, table, rtol, atol, max_steps):
     """Integrate the deployment and the free phase as two legs, restarting at ``T_F``.
 
@@ -560,12 +417,69 @@ def integrate_legs(spec: Model, y0, t_eval, T_F, params, table, rtol, atol, max_
             t_first)
 
 
-def simulate(
+# ---------------------------------------------------------------------------------
+# What every run of a scenario shares
+# ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class FlightPlan:
+    """What every run of a scenario shares: the design, its reel command, the samples.
+
+    Build it with :func:`prepare_flight`; fly it with :func:`fly`. SI units.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    design : Design
+        The nominal law whose reel program is flown.
+    model : Model
+        The dynamics model asked for (``elastic`` switches to ``elastic_reel`` for a
+        run whose reel is not ideal).
+    mode : str
+        ``"open"`` or ``"closed"``.
+    compensated : bool or None
+        Whether the reel pays out the compensated length ``L / (1 + T / EF)``; None for
+        the rigid model.
+    t_eval : ndarray
+        Output times, s, with ``T_F`` among them.
+    table, grid : ndarray
+        The tabulated command (program 0, m) and, for the elastic models, the planned
+        tension (program 1, N), on the uniform grid ``(t_first, h, nodes)``.
+    design_length : ndarray
+        The designed length at ``t_eval`` (m, NaN after ``T_F``).
+    replan : ReplanSettings or None
+        The closed loop's settings (None in open loop).
+    rtol, atol, damping : float
+        Integrator tolerances; viscous damping of the cable, N s/m.
+    max_steps : int
+        Integrator step budget per run.
+    direction : tuple of 3 floats
+        Unit vector of the nominal separation velocity (orbital frame).
+    """
+
+    scenario: Scenario
+    design: Design
+    model: Model
+    mode: str
+    compensated: bool | None
+    t_eval: np.ndarray
+    table: np.ndarray
+    grid: np.ndarray
+    design_length: np.ndarray
+    replan: ReplanSettings | None
+    rtol: float
+    atol: float
+    damping: float
+    max_steps: int
+    direction: tuple
+
+
+def prepare_flight(
     scenario: Scenario,
-    model: str = "elastic",
+    *,
+    model: str | Model = "elastic",
+    mode: str | None = None,
     t_end: float | None = None,
     compensate: bool = True,
-    *,
     damping: float = 0.0,
     rtol: float = 1e-10,
     atol: float = 1e-10,
@@ -573,71 +487,64 @@ def simulate(
     design: Design | None = None,
     separation_direction: Sequence[float] = (0.0, 0.0, 1.0),
     max_steps: int = 10_000_000,
-) -> Trajectory:
-    """Simulate the deployment of ``scenario`` under its designed reel program.
+    replan_stop: float = REPLAN_STOP,
+    length_rate: str = "plan",
+    length_source: str = "reel",
+) -> FlightPlan:
+    """Validate the settings of a flight, design ``scenario`` and tabulate what runs share.
 
-    The run starts at push-off from the nominal state plus ``scenario.initial_errors``,
-    flies the design for ``T_F`` seconds and continues with the reel stopped until
-    ``t_end``.
-
-    Parameters
-    ----------
-    scenario : Scenario
-    model : {"elastic", "rigid", "cartesian"}
-        ``rigid``: the paper's model, length prescribed by the design, tension the
-        constraint force; ``elastic``: the length is a state and the cable a
-        unilateral spring paid out by the reel; ``cartesian``: the elastic physics in
-        the Hill-frame relative vector, free of the roll singularity.
-    t_end : float, optional
-        End of the run, s, at least ``deployment.duration`` (default twice it).
-    compensate : bool
-        Pay out the compensated unstretched length ``l = L / (1 + T / EF)`` (default)
-        or ``l = L``, to show what skipping the compensation does. The rigid model has
-        no stretch and ignores it.
-    damping : float
-        Viscous material damping ``c`` of the cable, N s/m: the tension gains
-        ``c (L' - l')`` while the cable is taut (the total is clipped at zero).
-    rtol, atol : float
-        Tolerances of the integrator (as in ``scipy.integrate.solve_ivp``).
-    samples : int, optional
-        Output samples over ``[0, t_end]`` (default: 32 per turn of the spin and 16
-        per period of the axial oscillation of the elastic cable, at most 400001).
-    design : Design, optional
-        A design of this scenario to reuse (Monte Carlo over initial errors);
-        designed here by default.
-    separation_direction : sequence of 3 floats
-        Direction of the separation velocity ``v0`` of the centre of mass in the
-        orbital frame (default the orbit normal, the spin axis).
-    max_steps : int
-        Integrator step budget; reaching it is reported, not raised.
-
-    Returns
-    -------
-    Trajectory
+    The parameters are those of :func:`simulate`, plus ``mode`` (``"open"`` or
+    ``"closed"``, default ``control.mode``: a Monte Carlo comparison flies both loops
+    of one scenario, so the closed-loop keys of ``[control]`` are not refused when a
+    mode is given).
 
     Raises
     ------
     ScenarioError
-        For an unknown model, a bad ``t_end``, tolerance, damping, sample count or
-        direction, non-finite initial errors, or a design of another scenario.
+        For a bad setting, or one that the model cannot honour.
     SingularLawError
-        When the law of the scenario is singular (no design exists).
-
-    References
-    ----------
-    .. [1] SPEC.md; the paper's simulation of Fig. 12 and Fig. 13.
+        When the law of the scenario is singular.
     """
     spec = _model(model)
+    mode_given = mode is not None
+    mode = scenario.control.mode if mode is None else mode
+    if mode not in ("open", "closed"):
+        raise ScenarioError(f"mode = {mode!r} is not allowed: expected 'open' or 'closed'")
     T_F = scenario.deployment.duration
     t_end = check_t_end(t_end, scenario)
     damping = _positive_finite("damping", damping, "N s/m", zero=True)
     rtol = _positive_finite("rtol", rtol, "1")
     atol = _positive_finite("atol", atol, "1")
-    direction = _direction(separation_direction)
-    errors = scenario.initial_errors
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) \
+            or max_steps < 1:
+        raise ScenarioError(f"max_steps = {max_steps!r} is not allowed: expected an "
+                            "integer >= 1")
+    if compensate not in (True, False):
+        raise ScenarioError(f"compensate = {compensate!r} is not allowed: expected True "
+                            "or False")
+    direction = separation_unit_vector(separation_direction)
     for key, value in scenario.flat().items():
         if key.startswith("initial_errors.") and not math.isfinite(value):
             raise ScenarioError(f"{key} = {value!r} is not allowed: expected a finite number")
+    _check_honoured(scenario, spec, mode, mode_given, bool(compensate), damping)
+    replan_stop = _positive_finite("replan_stop", replan_stop, "s", zero=True)
+    if mode == "open" and not mode_given:
+        for key, value, default in (("replan_stop", replan_stop, REPLAN_STOP),
+                                    ("length_rate", length_rate, "plan"),
+                                    ("length_source", length_source, "reel")):
+            if value != default:
+                raise _refuse(key, value, "it applies to closed-loop re-planning only; set "
+                              f"control.mode = 'closed' or leave it at {default!r}")
+    if mode == "closed":
+        if replan_stop >= T_F:
+            raise ScenarioError(f"replan_stop = {replan_stop!r} is not allowed: expected a "
+                                f"time below deployment.duration = {T_F:g} s")
+        if length_rate not in ("plan", "measured"):
+            raise ScenarioError(f"length_rate = {length_rate!r} is not allowed: expected "
+                                "'plan' or 'measured'")
+        if length_source not in ("reel", "measured"):
+            raise ScenarioError(f"length_source = {length_source!r} is not allowed: "
+                                "expected 'reel' or 'measured'")
     if design is None:
         d = _design(scenario)
     else:
@@ -652,81 +559,742 @@ def simulate(
     P = d.programs
     rigid_model = spec.command == "length"
     if rigid_model or not compensate:
-        command = ("length", "length_rate", "length_accel")
+        command = (P["length"], P["length_rate"], P["length_accel"])
     else:
-        command = ("reel_length", "reel_speed", "reel_accel")
-    table, grid = build_table(d.t, [tuple(P[k] for k in command)])
-    m = scenario.tether.end_mass
-    m_star = reduced_mass(m, m)
-    omega = scenario.orbit.rate
-    params = model_parameters(omega, m_star, scenario.tether.axial_stiffness, damping, grid)
-    ic = InitialConditions(
-        length=float(P["length"][0]),
-        length_rate=float(P["length_rate"][0]) + errors.length_rate,
-        pitch=float(P["pitch"][0]) + errors.pitch,
-        spin_rate=float(P["spin_rate"][0]) + errors.spin_rate,
-        roll=errors.roll,
-        roll_rate=errors.roll_rate,
-    )
-    notes = []
-    if rigid_model and errors.length_rate != 0.0:
-        notes.append("the rigid model prescribes the length: initial_errors.length_rate "
-                     "is ignored")
-    reel = getattr(scenario, "reel", None)
-    if reel is not None and not reel.ideal:
-        notes.append("simulate flies an ideal reel: the [reel] lag, limits and dead band "
-                     "are not modelled here")
-    if not rigid_model and not compensate:
-        notes.append("the reel paid out l = L (uncompensated): the cable stretch of the "
-                     "design's tension was not paid out in advance")
-    y0 = spec.initial_state(ic)
+        command = (P["reel_length"], P["reel_speed"], P["reel_accel"])
+    if rigid_model:
+        table, grid = build_table(d.t, [command])
+    else:
+        tension_accel = np.gradient(P["tension_rate"], d.t)
+        table, grid = build_table(d.t, [command,
+                                        (P["tension"], P["tension_rate"], tension_accel)])
     t_eval = sample_times(scenario, d, t_end, samples,
                           elastic=spec.command == "unstretched_length")
-
-    start = _time.perf_counter()
-    Y, nsteps, nfev, status, n_events, t_first = integrate_legs(
-        spec, y0, t_eval, T_F, params, table, rtol, atol, max_steps)
-    elapsed = _time.perf_counter() - start
-
-    with np.errstate(all="ignore"):
-        variables = spec.spherical(t_eval, Y, params, table, pitch0=ic.pitch)
-        variables["tension"] = spec.tension(t_eval, Y, params, table)
-        variables["reel_length"] = programs_at(table, grid, 0, t_eval)[0]
-        L, th, ph = variables["length"], variables["pitch"], variables["roll"]
-        rel = np.stack([L * np.cos(ph) * np.cos(th), L * np.cos(ph) * np.sin(th),
-                        L * np.sin(ph)])
-        centre = cw_position(t_eval, np.zeros(3), scenario.deployment.separation_speed
-                             * direction, omega)
-        lower, upper = body_positions(centre, rel, m, m)
-        for i, axis in enumerate("xyz"):
-            variables[axis] = rel[i]
-            variables["centre_" + axis] = centre[i]
-            variables["upper_" + axis] = upper[i]
-            variables["lower_" + axis] = lower[i]
-        variables["clearance"] = segment_distance(np.zeros(3), lower, upper)
-
     dep = t_eval <= T_F
-    design_programs = _design_programs_at(d, t_eval, dep, m_star)
+    design_length = np.full(t_eval.size, np.nan)
+    # Interpolated from the design's samples (within 1e-12 m of the closed form).
+    length_table, length_grid = build_table(
+        d.t, [(P["length"], P["length_rate"], P["length_accel"])])
+    design_length[dep] = programs_at(length_table, length_grid, 0, t_eval[dep])[0]
+    replan = _replan_settings(scenario, d, replan_stop, length_rate, length_source) \
+        if mode == "closed" else None
+    return FlightPlan(scenario, d, spec, mode, None if rigid_model else bool(compensate),
+                      t_eval, table, grid, design_length, replan, rtol, atol, damping,
+                      int(max_steps), tuple(float(x) for x in direction))
 
+
+def _replan_settings(scenario: Scenario, d: Design, replan_stop: float, length_rate: str,
+                     length_source: str) -> ReplanSettings:
+    T_F = scenario.deployment.duration
+    P = d.programs
+    c = scenario.control
+    m = scenario.tether.end_mass
+    times = _replan_times(c.replan_rate, T_F, replan_stop)
+    return ReplanSettings(
+        turns=scenario.deployment.turns, duration=T_F, omega=scenario.orbit.rate,
+        final_spin_rate=scenario.deployment.final_spin_rate,
+        final_length=float(d.scalars["final_length"]), hold=c.hold,
+        reduced_mass=reduced_mass(m, m), axial_stiffness=scenario.tether.axial_stiffness,
+        rate=c.replan_rate, stop=replan_stop, node_spacing=float(d.t[1] - d.t[0]),
+        speed_limit=min(scenario.reel.max_speed, scenario.limits.max_reel_speed),
+        noise=(c.noise_pitch, c.noise_spin_rate, c.noise_length, c.noise_length_rate),
+        design_coefficients=np.asarray(d.coefficients, dtype=float),
+        gravity_total=float(P["gravity_integral"][-1]),
+        gravity_at_replans=np.asarray(d.gravity_integral_at(times), dtype=float),
+        initial_reel_length=float(P["reel_length"][0]), reel_lag=scenario.reel.lag,
+        length_rate=length_rate, length_source=length_source,
+        initial_tension=float(P["tension"][0]),
+    )
+
+
+# ---------------------------------------------------------------------------------
+# One run
+# ---------------------------------------------------------------------------------
+def _uses_reel(plan: FlightPlan, plant: Plant) -> bool:
+    """True when the run needs the reel model (not ideal, or tension feedback on)."""
+    if plan.model.name == "elastic_reel":
+        return True
+    s = plan.scenario
+    return plan.model.name == "elastic" and not (
+        s.reel.ideal and plant.reel_lag == 0.0 and s.control.tension_feedback == 0.0)
+
+
+def _elastic_outputs(t, Y, params, table) -> dict:
+    T, l = elastic.tension_of_length(t, Y[:, 0], Y[:, 1], params, table)
+    grid = params[[P_T_FIRST, P_H, P_NODES]]
+    rate = programs_at(table, grid, 0, t)[1] if t.size else np.zeros(0)
+    return {"tension": T, "reel_length": l, "reel_command": l, "tracking_error": 0.0 * l,
+            "reel_speed": rate, "speed_saturated": np.zeros(t.size, bool),
+            "accel_saturated": np.zeros(t.size, bool)}
+
+
+def _reel_outputs(t, Y, params, table) -> dict:
+    r = elastic_reel.reel_diagnostics(t, Y, params, table)
+    return {"tension": r["tension"], "reel_length": Y[:, 6].copy(),
+            "reel_command": Y[:, 6] + r["tracking_error"],
+            "tracking_error": r["tracking_error"], "reel_speed": r["reel_speed"],
+            "speed_saturated": r["speed_saturated"], "accel_saturated": r["accel_saturated"]}
+
+
+def _command_outputs(spec: Model):
+    """Return the outputs of a model without a reel of its own (rigid, cartesian)."""
+    def outputs(t, Y, params, table) -> dict:
+        grid = params[[P_T_FIRST, P_H, P_NODES]]
+        command = programs_at(table, grid, 0, t)
+        return {"tension": spec.tension(t, Y, params, table), "reel_length": command[0],
+                "reel_command": command[0], "tracking_error": np.zeros(t.size),
+                "reel_speed": command[1], "speed_saturated": np.zeros(t.size, bool),
+                "accel_saturated": np.zeros(t.size, bool)}
+    return outputs
+
+
+def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
+        noise_rng: np.random.Generator | None = None) -> Trajectory:
+    """Fly one run of ``plan`` on the plant with the dispersed ``errors``.
+
+    Parameters
+    ----------
+    plan : FlightPlan
+        From :func:`prepare_flight`.
+    errors : mapping, optional
+        Dispersed errors, keys and units of :data:`tetherdeploy.hardware.ERROR_KEYS`.
+    noise_rng : numpy.random.Generator, optional
+        Source of the closed loop's measurement noise (default seed 0).
+
+    Returns
+    -------
+    Trajectory
+    """
+    s = plan.scenario
+    plant = build_plant(s, plan.design, errors, plan.direction)
+    _check_errors_honoured(plan.model, plant)
+    reel = _uses_reel(plan, plant)
+    spec = elastic_reel.MODEL if reel else plan.model
+    base = model_parameters(s.orbit.rate, plant.reduced_mass, plant.axial_stiffness,
+                            plan.damping, plan.grid)
+    ic = plant.initial
+    P = plan.design.programs
+    if reel:
+        r = s.reel
+        params = elastic_reel.reel_parameters(
+            base, lag=plant.reel_lag, max_speed=r.max_speed, max_accel=r.max_accel,
+            dead_band=r.dead_band, tension_gain=s.control.tension_feedback)
+        start = "reel_length" if plan.compensated else "length"
+        rate = "reel_speed" if plan.compensated else "length_rate"
+        y0 = elastic_reel.initial_state(ic, reel_length=float(P[start][0]),
+                                        reel_speed=float(P[rate][0]))
+        outputs = _reel_outputs
+    else:
+        params = spec.parameters(base)
+        y0 = spec.initial_state(ic, params, plan.table)
+        outputs = _elastic_outputs if spec.name == "elastic" else _command_outputs(spec)
+    T_F = s.deployment.duration
+    t = plan.t_eval
+    report = None
+    begin = _time.perf_counter()
+    with np.errstate(all="ignore"):
+        if plan.mode == "open":
+            Y, nsteps, nfev, status, n_events, t_first = integrate_legs(
+                spec, y0, t, T_F, params, plan.table, plan.rtol, plan.atol, plan.max_steps)
+            elapsed = _time.perf_counter() - begin
+            out = outputs(t, Y, params, plan.table)
+        else:
+            cfg = plan.replan
+            n = cfg.replan_times.size
+            if any(cfg.noise):
+                rng = np.random.default_rng(0) if noise_rng is None else noise_rng
+                noise = rng.standard_normal((n, 4))
+            else:
+                noise = np.zeros((n, 4))
+            Y, out, nsteps, nfev, status, n_events, t_first, report = fly_closed_loop(
+                spec.rhs, spec.monitor, y0, t, params, cfg, noise, outputs, reel=reel,
+                rtol=plan.rtol, atol=plan.atol, max_steps=plan.max_steps)
+            elapsed = _time.perf_counter() - begin
+        variables = spec.spherical(t, Y, params, plan.table, pitch0=ic.pitch)
+        variables.update(out)
+        variables["clearance"] = clearance_series(
+            t, variables["length"], variables["pitch"], variables["roll"],
+            plant.separation_velocity, s.orbit.rate, plant.mass_lower, plant.mass_upper)
+    notes = []
+    if plan.compensated is False:
+        notes.append("the reel paid out l = L (uncompensated): the cable stretch of the "
+                     "design's tension was not paid out in advance")
     return Trajectory(
-        scenario=scenario,
-        design=d,
-        model=spec.name,
-        compensated=None if rigid_model else bool(compensate),
-        damping=damping,
-        time=t_eval,
+        scenario=s, design=plan.design, model=plan.model.name, compensated=plan.compensated,
+        damping=plan.damping, time=t,
         states={n: Y[:, i].copy() for i, n in enumerate(spec.state_names)},
         state_units=dict(zip(spec.state_names, spec.state_units, strict=True)),
-        variables=variables,
-        design_programs=design_programs,
-        nsteps=int(nsteps),
-        nfev=int(nfev),
-        status=int(status),
-        slack_events=int(n_events),
-        first_slack_time=float(t_first),
-        rtol=rtol,
-        atol=atol,
-        separation_direction=tuple(float(x) for x in direction),
-        elapsed=elapsed,
-        notes=notes,
+        variables=variables, nsteps=int(nsteps), nfev=int(nfev), status=int(status),
+        slack_events=int(n_events), first_slack_time=float(t_first), rtol=plan.rtol,
+        atol=plan.atol, separation_direction=plan.direction, elapsed=elapsed, notes=notes,
+        mode=plan.mode, flown_model=spec.name, reel_model=reel, plant=plant, report=report,
+        design_length=plan.design_length,
     )
+
+
+# ---------------------------------------------------------------------------------
+# The result
+# ---------------------------------------------------------------------------------
+class _Variables(dict):
+    """The variables of a run; the positions in the orbital frame come on first access."""
+
+    def __init__(self, values: dict, t: np.ndarray, plant: Plant, omega: float) -> None:
+        super().__init__(values)
+        self._t, self._plant, self._omega = t, plant, omega
+
+    def __missing__(self, key: str) -> np.ndarray:
+        if key not in _POSITION_VARIABLES:
+            raise KeyError(key)
+        self.fill()
+        return dict.__getitem__(self, key)
+
+    def fill(self) -> None:
+        """Compute the relative vector, the centre of mass and both bodies, m."""
+        if "x" in self.keys():
+            return
+        L, th, ph = self["length"], self["pitch"], self["roll"]
+        p = self._plant
+        with np.errstate(all="ignore"):
+            rel = np.stack([L * np.cos(ph) * np.cos(th), L * np.cos(ph) * np.sin(th),
+                            L * np.sin(ph)])
+            centre = cw_position(self._t, np.zeros(3), np.asarray(p.separation_velocity),
+                                 self._omega)
+            lower, upper = body_positions(centre, rel, p.mass_lower, p.mass_upper)
+        for i, axis in enumerate("xyz"):
+            self[axis] = rel[i]
+            self["centre_" + axis] = centre[i]
+            self["upper_" + axis] = upper[i]
+            self["lower_" + axis] = lower[i]
+
+    def __contains__(self, key: object) -> bool:
+        return dict.__contains__(self, key) or key in _POSITION_VARIABLES
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A simulated deployment and free phase, with the design it flew.
+
+    Variables are also attributes: ``traj.length``, ``traj.tension``, ...
+
+    Attributes
+    ----------
+    scenario : Scenario
+        What was simulated (including ``[initial_errors]``, ``[reel]``, ``[control]``).
+    design : Design
+        The law whose reel program was flown.
+    model : str
+        Name of the dynamics model asked for (a key of :data:`MODELS`).
+    compensated : bool or None
+        Whether the reel paid out the compensated unstretched length
+        ``l = L / (1 + T / EF)`` (True) or ``l = L`` (False); None for the rigid model.
+    damping : float
+        Viscous damping coefficient of the cable stretch rate, N s/m.
+    time : ndarray, shape (m,)
+        Sample times, s; the deployment ends at a sample (``T_F``).
+    states : dict of str to ndarray
+        The flown model's own integrated state by name (units in ``state_units``).
+    state_units : dict of str to str
+        Unit of each state.
+    variables : dict of str to ndarray
+        The common view: ``length`` m, ``length_rate`` m/s, ``pitch`` rad,
+        ``spin_rate`` rad/s, ``roll`` rad, ``roll_rate`` rad/s, ``tension`` N,
+        ``reel_length`` (paid out; the rigid model's prescribed length) m,
+        ``reel_command`` m, ``tracking_error`` (command minus paid out) m,
+        ``reel_speed`` m/s, ``speed_saturated`` and ``accel_saturated`` (bool),
+        ``clearance`` from the spacecraft to the tether m; on first access also the
+        relative vector ``x, y, z`` m in the orbital frame, the centre of mass
+        ``centre_*``, the upper (``upper_*``, up at push-off) and lower body
+        (``lower_*``) relative to the spacecraft, m.
+    nsteps, nfev : int
+        Accepted steps and right-hand-side evaluations of the integrator.
+    status : int
+        0 success; else see ``message``.
+    slack_events : int
+        Times the model's monitor went from > 0 to <= 0 (the cable went slack).
+    first_slack_time : float
+        Time of the first, s (NaN when none).
+    rtol, atol : float
+        Tolerances of the integration.
+    separation_direction : tuple of float
+        Unit vector of the nominal separation velocity (orbital frame).
+    elapsed : float
+        Wall-clock time of the integration (with the re-planning in closed loop), s.
+    notes : list of str
+        What is worth knowing about how the run was flown.
+    mode : str
+        ``"open"`` or ``"closed"`` (re-planning).
+    flown_model : str
+        The model integrated: ``model``, or ``elastic_reel`` when the reel is modelled.
+    reel_model : bool
+        Whether the reel servo was modelled.
+    plant : Plant or None
+        The hardware and push-off flown (:mod:`tetherdeploy.hardware`).
+    report : ClosedLoopReport or None
+        What re-planning did (closed loop only).
+    design_length : ndarray or None
+        The designed length at ``time``, m (NaN after the deployment).
+    """
+
+    scenario: Scenario
+    design: Design
+    model: str
+    compensated: bool | None
+    damping: float
+    time: np.ndarray
+    states: dict
+    state_units: dict
+    variables: dict
+    nsteps: int
+    nfev: int
+    status: int
+    slack_events: int
+    first_slack_time: float
+    rtol: float
+    atol: float
+    separation_direction: tuple = (0.0, 0.0, 1.0)
+    elapsed: float = 0.0
+    notes: list = field(default_factory=list)
+    mode: str = "open"
+    flown_model: str = ""
+    reel_model: bool = False
+    plant: Plant | None = None
+    report: ClosedLoopReport | None = None
+    design_length: np.ndarray | None = None
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.plant is not None and not isinstance(self.variables, _Variables):
+            object.__setattr__(self, "variables", _Variables(
+                self.variables, self.time, self.plant, self.scenario.orbit.rate))
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        variables = self.__dict__.get("variables", {})
+        if name.startswith("_"):
+            raise AttributeError(name)
+        try:
+            return variables[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    @property
+    def message(self) -> str:
+        """The integrator's sentence for ``status``."""
+        return STATUS_MESSAGES.get(self.status, f"unknown status {self.status}")
+
+    @property
+    def deployment(self) -> np.ndarray:
+        """Mask of the samples of the deployment, ``t <= T_F``."""
+        return self.time <= self.scenario.deployment.duration
+
+    @property
+    def free_phase(self) -> np.ndarray:
+        """Mask of the samples after the deployment, ``t > T_F`` (reel stopped)."""
+        return self.time > self.scenario.deployment.duration
+
+    @property
+    def design_programs(self) -> dict[str, np.ndarray]:
+        """The design's ``length``, ``length_rate``, ``pitch``, ``spin_rate``,
+        ``tension`` and ``reel_length`` at ``time`` (NaN after the deployment).
+
+        Interpolated (quintic Hermite) from the design's samples and their closed-form
+        derivatives: within 1e-12 m on the length, 1e-10 rad/s on the spin rate and
+        1e-7 N on the tension of the closed form.
+        """
+        if "design_programs" not in self._cache:
+            self._cache["design_programs"] = _design_programs_at(
+                self.design, self.time, self.deployment)
+        return self._cache["design_programs"]
+
+    def angular_momentum(self) -> np.ndarray:
+        """Return ``K = m* L^2 cos^2(phi) (omega + theta')`` at the samples, kg m^2/s.
+
+        The relative angular momentum about the orbit normal (docs/method.md, in 3-D);
+        conserved without gravity (``mu = 0``).
+        """
+        v = self.variables
+        cp = np.cos(v["roll"])
+        return (self._reduced_mass * v["length"] ** 2 * cp**2
+                * (self.scenario.orbit.rate + v["spin_rate"]))
+
+    def jacobi_integral(self) -> np.ndarray:
+        """Return the Jacobi-like energy of the relative motion at the samples, J.
+
+        ``m* [|v|^2 / 2 - 3 omega^2 x^2 / 2 + omega^2 z^2 / 2] + EF (L - l)^2 / (2 l)`` with
+        ``v`` the velocity in the orbital frame and the spring term only while taut; it
+        is conserved while the unstretched length is constant and the cable undamped
+        (the free phase).
+        """
+        v = self.variables
+        om = self.scenario.orbit.rate
+        L, Ld, phi_d = v["length"], v["length_rate"], v["roll_rate"]
+        cp = np.cos(v["roll"])
+        speed2 = Ld**2 + L**2 * (phi_d**2 + cp**2 * v["spin_rate"] ** 2)
+        potential = -1.5 * om**2 * v["x"] ** 2 + 0.5 * om**2 * v["z"] ** 2
+        energy = self._reduced_mass * (0.5 * speed2 + potential)
+        if self.model != "rigid":
+            l = v["reel_length"]
+            stretch = np.maximum(L - l, 0.0)
+            EF = self.plant.axial_stiffness if self.plant else \
+                self.scenario.tether.axial_stiffness
+            energy = energy + EF * stretch**2 / (2.0 * l)
+        return energy
+
+    @property
+    def _reduced_mass(self) -> float:
+        if self.plant is not None:
+            return self.plant.reduced_mass
+        m = self.scenario.tether.end_mass
+        return reduced_mass(m, m)
+
+    def _design_length(self) -> np.ndarray:
+        if self.design_length is not None:
+            return self.design_length
+        return self.design_programs["length"]
+
+    def numbers(self) -> dict[str, float]:
+        """Return the numbers of the run that a Monte Carlo study keeps.
+
+        The keys and units of :data:`RUN_SUMMARY_UNITS`: those of ``simulate --json``
+        (same definitions, same samples) and what the reel and the re-planning did.
+        """
+        if "numbers" in self._cache:
+            return dict(self._cache["numbers"])
+        s = self.scenario
+        t = self.time
+        v = self.variables
+        out, recedes = run_numbers(
+            t, v, self._design_length(), duration=s.deployment.duration,
+            turns=s.deployment.turns, final_length=float(self.design.scalars["final_length"]),
+            slack_events=self.slack_events, first_slack_time=self.first_slack_time)
+        ok = np.isfinite(v["length"])
+        err = np.abs(v["tracking_error"])
+        out["reel_tracking_error"], out["reel_tracking_error_time"] = argmax_time(t, err)
+        out["max_reel_speed"] = (float(np.nanmax(np.abs(v["reel_speed"]))) if ok.any()
+                                 else math.nan)
+        out["reel_speed_saturated"] = int(np.any(v["speed_saturated"]))
+        out["reel_accel_saturated"] = int(np.any(v["accel_saturated"]))
+        rep = self.report
+        out["replans"] = rep.replans if rep else 0
+        out["replans_rejected"] = rep.rejected if rep else 0
+        out["first_rejected_time"] = rep.first_rejected_time if rep else math.nan
+        out["final_spin_target"] = (rep.final_spin_target if rep
+                                    else float(s.deployment.final_spin_rate))
+        out["nsteps"] = self.nsteps
+        out["status"] = self.status
+        self._cache["numbers"] = out
+        self._cache["recedes"] = recedes
+        return dict(out)
+
+    def summary(self) -> dict[str, Any]:
+        """Return the ``simulate --json`` dictionary (SI units, see the keys' units in
+        :data:`SIMULATION_SUMMARY_UNITS` and :data:`REEL_SUMMARY_UNITS`).
+
+        Amplitudes and ripples are half the peak-to-peak range over the free phase;
+        ``max_length_deviation`` is the largest ``|L - L_design|`` during deployment;
+        ``misses`` lists, one sentence each, how the run misses the design (empty when
+        it follows it: ``follows_design``), ``notes`` what else is worth knowing. The
+        reel keys (``reel_tracking_error``, ``reel_saturated``, ``replans``) are there
+        when the reel model or the closed loop is flown.
+        """
+        s = self.scenario
+        t = self.time
+        v = self.variables
+        numbers = self.numbers()
+        recedes = self._cache["recedes"]
+        ok = np.isfinite(v["length"])
+        sel = self.free_phase & ok
+        numbers["spin_ripple_frequency"] = (dominant_frequency(t[sel], v["spin_rate"][sel])
+                                            if np.count_nonzero(sel) else math.nan)
+        numbers["design_final_length"] = float(self.design.scalars["final_length"])
+        numbers["design_final_spin_rate"] = s.deployment.final_spin_rate
+        numbers["reel_saturated"] = bool(numbers["reel_speed_saturated"]
+                                         or numbers["reel_accel_saturated"])
+        out: dict[str, Any] = {
+            "model": self.model,
+            "mode": self.mode,
+            "flown_model": self.flown_model or self.model,
+            "compensated": self.compensated,
+            "damping": self.damping,
+            "t_end": float(t[-1]),
+            **{k: numbers[k] for k in SIMULATION_SUMMARY_UNITS},  # in the documented order
+        }
+        if self.reel_model or self.mode == "closed":
+            out.update({k: numbers[k] for k in REEL_SUMMARY_UNITS})
+        out.update({"status": int(self.status), "message": self.message,
+                    "nsteps": int(self.nsteps), "nfev": int(self.nfev)})
+        misses, notes = self._sentences(out, numbers, recedes)
+        out["follows_design"] = not misses
+        out["misses"] = misses
+        out["notes"] = notes
+        return out
+
+    def _sentences(self, out: dict, numbers: dict, recedes: bool) -> tuple[list, list]:
+        """Return one sentence per way the run misses the design, and the notes."""
+        s = self.scenario
+        t, v = self.time, self.variables
+        tol = LENGTH_TOLERANCE
+        misses = []
+        if out["status"] != 0:
+            done = t[np.isfinite(v["length"])]
+            reached = float(done[-1]) if done.size else 0.0
+            misses.append(f"the integration stopped after t = {reached:.4g} s: {out['message']}")
+        if out["slack_events"]:
+            misses.append(slack_sentence(out))
+        if abs(out["final_length_error"]) > tol:
+            misses.append(
+                f"the final length {out['final_length_mean']:.6f} m misses the designed "
+                f"{out['design_final_length']:.6f} m by {out['final_length_error'] * 1e3:+.3f} mm"
+                f" (tolerance {tol * 1e3:g} mm)"
+            )
+        if out["final_length_amplitude"] > tol:
+            misses.append(
+                f"after deployment the length oscillates by +-"
+                f"{out['final_length_amplitude'] * 1e3:.3f} mm (tolerance {tol * 1e3:g} mm)"
+            )
+        if out["max_length_deviation"] > tol:
+            misses.append(
+                f"during deployment the length leaves the design by up to "
+                f"{out['max_length_deviation'] * 1e3:.3f} mm at t = "
+                f"{out['max_length_deviation_time']:.3f} s (tolerance {tol * 1e3:g} mm)"
+            )
+        spin_error = out["spin_rate_mean"] - out["design_final_spin_rate"]
+        if abs(spin_error) > SPIN_RATE_TOLERANCE:
+            misses.append(
+                f"the spin rate after deployment is {out['spin_rate_mean']:.6g} rad/s, "
+                f"{spin_error:+.3g} rad/s from the designed {out['design_final_spin_rate']:g}"
+                f" rad/s (tolerance {SPIN_RATE_TOLERANCE:g} rad/s)"
+            )
+        if out["status"] == 0 and not all(
+            np.isfinite(out[k]) for k in ("final_length_mean", "spin_rate_mean")
+        ):
+            misses.append("the run produced non-finite results")
+        if numbers["reel_speed_saturated"]:
+            misses.append(
+                f"the reel cannot follow: its speed limit reel.max_speed = "
+                f"{s.reel.max_speed:g} m/s saturates from t = "
+                f"{_first_time(t, v['speed_saturated']):.3f} s")
+        if numbers["reel_accel_saturated"]:
+            misses.append(
+                f"the reel cannot follow: its acceleration limit reel.max_accel = "
+                f"{s.reel.max_accel:g} m/s^2 saturates from t = "
+                f"{_first_time(t, v['accel_saturated']):.3f} s")
+        rep = self.report
+        if numbers["replans_rejected"]:
+            misses.append(
+                f"re-planning could not respect the reel speed limit "
+                f"{min(s.reel.max_speed, s.limits.max_reel_speed):g} m/s: "
+                f"{numbers['replans_rejected']} plan(s) refused, first at t = "
+                f"{numbers['first_rejected_time']:.3f} s (largest demand "
+                f"{rep.max_rejected_speed:.4g} m/s); the plan in force was flown instead")
+
+        notes = list(self.notes)
+        if self.reel_model and numbers["reel_tracking_error"] > tol:
+            lag = self.plant.reel_lag if self.plant else s.reel.lag
+            notes.append(
+                f"the reel lags the command by up to "
+                f"{numbers['reel_tracking_error'] * 1e3:.3f} mm at t = "
+                f"{numbers['reel_tracking_error_time']:.3f} s (lag {lag:g} s, dead band "
+                f"{s.reel.dead_band:g} m)")
+        if rep is not None:
+            cfg_stop = s.deployment.duration - (rep.last_replan_time if rep.replans else 0.0)
+            notes.append(
+                f"re-planned {numbers['replans']} times at {s.control.replan_rate:g} Hz, the "
+                f"last at t = {rep.last_replan_time:.2f} s ({cfg_stop:.2f} s before the end"
+                f" of the deployment); final spin target {numbers['final_spin_target']:.6g} "
+                f"rad/s (hold = {s.control.hold})")
+        if recedes and np.isfinite(out["min_clearance"]):
+            notes.append(
+                "the clearance grows throughout the run: the tether never turns back "
+                "towards the spacecraft (min_clearance is the clearance at the end)"
+            )
+        roll_max = out["max_roll"]
+        if self.model != "cartesian" and roll_max > ROLL_WARNING:
+            notes.append(
+                f"the roll reaches {math.degrees(roll_max):.1f} deg: the spherical "
+                "coordinates are singular at 90 deg; the cartesian model has no such point"
+            )
+        if out["max_tension"] > s.limits.max_tension:
+            k = int(np.nanargmax(v["tension"]))
+            notes.append(
+                f"the tension reaches {out['max_tension']:.6g} N at t = {t[k]:.3f} s, above "
+                f"limits.max_tension = {s.limits.max_tension:g} N: the cable would snap"
+            )
+        L = v["length"]
+        if np.isfinite(L).any() and np.nanmin(L) < 0.5 * s.deployment.initial_length:
+            k = int(np.nanargmin(L))
+            notes.append(
+                f"the bodies come within {L[k]:.4g} m of each other at t = {t[k]:.3f} s "
+                "(the tether collapses or wraps)"
+            )
+        return misses, notes
+
+    def to_xarray(self):
+        """Return the trajectory as an xarray Dataset (time in s, units in attributes).
+
+        Write it with ``.to_netcdf(path, engine="h5netcdf")``.
+        """
+        import xarray as xr
+
+        data = {}
+        for name, values in self.states.items():
+            data["state_" + name] = ("time", values, {"units": self.state_units[name]})
+        if isinstance(self.variables, _Variables):
+            self.variables.fill()
+        for name, values in self.variables.items():
+            if np.asarray(values).dtype == bool:
+                values = np.asarray(values, dtype=np.int8)
+            data[name] = ("time", values, {"units": _VARIABLE_UNITS.get(name, "1")})
+        for name, values in self.design_programs.items():
+            data["design_" + name] = ("time", values, {"units": _VARIABLE_UNITS[name]})
+        ds = xr.Dataset(data, coords={"time": ("time", self.time, {"units": "s"})})
+        for key, value in self.summary().items():
+            if isinstance(value, bool) or value is None:
+                value = "none" if value is None else int(value)
+            elif isinstance(value, list):
+                value = "\n".join(value)
+            ds.attrs[key] = value
+            units = {**SIMULATION_SUMMARY_UNITS, **REEL_SUMMARY_UNITS}
+            if key in units:
+                ds.attrs[key + "_units"] = units[key]
+        ds.attrs["rtol"] = self.rtol
+        ds.attrs["atol"] = self.atol
+        ds.attrs["separation_direction"] = np.asarray(self.separation_direction)
+        ds.attrs["scenario"] = self.scenario.to_toml()
+        return ds
+
+
+def _first_time(t: np.ndarray, flags: np.ndarray) -> float:
+    k = np.flatnonzero(flags)
+    return float(t[k[0]]) if k.size else math.nan
+
+
+def _design_programs_at(d: Design, t: np.ndarray, dep: np.ndarray) -> dict:
+    """Return the design's programs of :data:`_DESIGN_COMPARED` at ``t`` (NaN after T_F).
+
+    Interpolated (quintic Hermite) from the design's samples and their closed-form
+    derivatives rather than re-evaluated in closed form: within 1e-12 m on the length,
+    1e-10 rad/s on the spin rate and 1e-7 N on the tension, at a tenth of the cost.
+    """
+    P = d.programs
+    table, grid = build_table(d.t, [
+        (P["length"], P["length_rate"], P["length_accel"]),
+        (P["pitch"], P["spin_rate"], P["spin_accel"]),
+        (P["reel_length"], P["reel_speed"], P["reel_accel"]),
+    ])
+    inside = t[dep]
+    L, Ld, Ldd = programs_at(table, grid, 0, inside)
+    th, thd, _ = programs_at(table, grid, 6, inside)
+    reel = programs_at(table, grid, 12, inside)[0]
+    omega = d.scenario.orbit.rate
+    m = d.scenario.tether.end_mass
+    # docs/method.md, "Feedforward law, as implemented": the paper's (20) in the plane.
+    T = reduced_mass(m, m) * (
+        -Ldd + L * ((omega + thd) ** 2 + 3 * omega**2 * np.cos(th) ** 2 - omega**2))
+    out = {}
+    for k, values in zip(_DESIGN_COMPARED, (L, Ld, th, thd, T, reel), strict=True):
+        a = np.full(t.size, np.nan)
+        a[dep] = values
+        out[k] = a
+    return out
+
+
+def simulate(
+    scenario: Scenario,
+    *,
+    model: str = "elastic",
+    t_end: float | None = None,
+    errors: Mapping[str, float] | None = None,
+    compensate: bool = True,
+    damping: float = 0.0,
+    rtol: float = 1e-10,
+    atol: float = 1e-10,
+    samples: int | None = None,
+    design: Design | None = None,
+    separation_direction: Sequence[float] = (0.0, 0.0, 1.0),
+    max_steps: int = 10_000_000,
+    seed: int | np.random.Generator = 0,
+    replan_stop: float = REPLAN_STOP,
+    length_rate: str = "plan",
+    length_source: str = "reel",
+) -> Trajectory:
+    """Simulate the deployment of ``scenario`` under its designed reel program.
+
+    The run starts at push-off from the nominal state plus ``scenario.initial_errors``
+    (and ``errors``), flies the deployment for ``T_F`` seconds as the scenario says
+    (``[reel]``, ``[control]``) and continues with the reel stopped until ``t_end``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    model : {"elastic", "rigid", "cartesian", "elastic_reel"}
+        ``rigid``: the paper's model, length prescribed by the design, tension the
+        constraint force; ``elastic``: the length is a state and the cable a
+        unilateral spring paid out by the reel (through the reel model of ``[reel]``
+        when that is not ideal); ``cartesian``: the elastic physics in the Hill-frame
+        relative vector, free of the roll singularity; ``elastic_reel``: ``elastic``
+        with the reel model always on.
+    t_end : float, optional
+        End of the run, s, at least ``deployment.duration`` (default twice it).
+    errors : mapping, optional
+        Dispersed hardware errors, as a Monte Carlo run samples them: keys and units of
+        :data:`tetherdeploy.hardware.ERROR_KEYS` (``spin_rate`` relative, ``stiffness``
+        relative, ``mass_mismatch``, ``reel_lag`` s, ...).
+    compensate : bool
+        Pay out the compensated unstretched length ``l = L / (1 + T / EF)`` (default)
+        or ``l = L``, to show what skipping the compensation does (refused for the rigid
+        model, which has no stretch, and in closed loop).
+    damping : float
+        Viscous material damping ``c`` of the cable, N s/m: the tension gains
+        ``c (L' - l')`` while the cable is taut (the total is clipped at zero).
+    rtol, atol : float
+        Tolerances of the integrator (as in ``scipy.integrate.solve_ivp``).
+    samples : int, optional
+        Output samples over ``[0, t_end]`` (default: 32 per turn of the spin and 16
+        per period of the axial oscillation of the elastic cable, at most 400001).
+    design : Design, optional
+        A design of this scenario to reuse; designed here by default.
+    separation_direction : sequence of 3 floats
+        Direction of the separation velocity ``v0`` of the centre of mass in the
+        orbital frame (default the orbit normal, the spin axis).
+    max_steps : int
+        Integrator step budget; reaching it is reported, not raised.
+    seed : int or numpy.random.Generator
+        Source of the closed loop's measurement noise (``[control] noise_*``).
+    replan_stop : float
+        Closed loop: no re-planning in the last ``replan_stop`` seconds of the
+        deployment, s (:data:`REPLAN_STOP`).
+    length_rate : {"plan", "measured"}
+        Closed loop: initial length rate of a re-plan (see
+        :mod:`tetherdeploy.core.closed_loop`).
+    length_source : {"reel", "measured"}
+        Closed loop: initial length of a re-plan.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    ScenarioError
+        For an unknown model, a bad ``t_end``, tolerance, damping, sample count,
+        direction or error, non-finite initial errors, a design of another scenario,
+        or a setting the model cannot honour (a reel or a closed loop on ``rigid`` or
+        ``cartesian``, closed-loop keys in an open-loop run).
+    SingularLawError
+        When the law of the scenario is singular (no design exists).
+
+    References
+    ----------
+    .. [1] docs/method.md; the paper's simulation of Fig. 12 and Fig. 13.
+    """
+    plan = prepare_flight(
+        scenario, model=model, t_end=t_end, compensate=compensate, damping=damping,
+        rtol=rtol, atol=atol, samples=samples, design=design,
+        separation_direction=separation_direction, max_steps=max_steps,
+        replan_stop=replan_stop, length_rate=length_rate, length_source=length_source)
+    rng = seed if isinstance(seed, np.random.Generator) else None
+    if rng is None:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ScenarioError(f"seed = {seed!r} is not allowed: expected an integer >= 0")
+        rng = np.random.default_rng(int(seed))
+    return fly(plan, errors, noise_rng=rng)

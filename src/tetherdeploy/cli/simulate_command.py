@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 
-from tetherdeploy import LENGTH_TOLERANCE, MODELS, check_t_end, simulate
+from tetherdeploy import MODELS, simulate
 from tetherdeploy.cli.common import (
     EXIT_INFEASIBLE,
     EXIT_OK,
@@ -19,6 +20,12 @@ from tetherdeploy.cli.common import (
     print_json,
     table,
 )
+from tetherdeploy.errors import ScenarioError
+from tetherdeploy.run_metrics import LENGTH_TOLERANCE
+
+#: Parameters of simulate() and the flags that set them, for the messages.
+FLAGS = {"t_end": "--t-end", "model": "--model", "compensate": "--no-compensate",
+         "seed": "--seed"}
 
 #: Rows of the readable summary: (key, label, unit, scale, format).
 _ROWS = [
@@ -40,6 +47,23 @@ _ROWS = [
     ("min_clearance_time", "  at", "s", 1.0, ".4g"),
 ]
 
+#: Rows added when the reel model or the closed loop is flown.
+_REEL_ROWS = [
+    ("reel_tracking_error", "largest reel tracking error", "mm", 1e3, ".4g"),
+    ("reel_saturated", "reel saturated", "", 1.0, ""),
+    ("replans", "re-plans", "", 1.0, "d"),
+]
+
+
+def flag_message(exc: ScenarioError) -> ScenarioError:
+    """Return ``exc`` with a leading parameter name replaced by its command-line flag."""
+    text = str(exc)
+    for name, flag in FLAGS.items():
+        text, n = re.subn(rf"^{name} = ", f"{flag} = ", text)
+        if n:
+            break
+    return ScenarioError(text)
+
 
 def _format(value, scale: float, fmt: str) -> str:
     if isinstance(value, float) and not math.isfinite(value):
@@ -51,12 +75,16 @@ def summary_text(traj, summary: dict) -> str:
     """Return the readable summary of a simulation: a table, then the verdict."""
     s = traj.scenario
     comp = {True: "compensated reel", False: "UNCOMPENSATED reel (l = L)", None: "rigid cable"}
+    loop = "closed loop (re-planning)" if summary.get("mode") == "closed" else "open loop"
+    reel = ", reel model" if traj.reel_model else ""
     head = (
-        f"Simulation, {summary['model']} model, {comp[summary['compensated']]}: "
+        f"Simulation, {summary['model']} model, {comp[summary['compensated']]}, {loop}{reel}: "
         f"{s.deployment.duration:g} s deployment + {summary['t_end'] - s.deployment.duration:g}"
         f" s free, {summary['nsteps']} steps in {traj.elapsed * 1e3:.1f} ms"
     )
     rows = [(label, _format(summary[k], sc, f), u) for k, label, u, sc, f in _ROWS]
+    rows += [(label, _format(summary[k], sc, f), u) for k, label, u, sc, f in _REEL_ROWS
+             if k in summary]
     if summary["follows_design"]:
         verdict = (f"FOLLOWS THE DESIGN: no slack, length within {LENGTH_TOLERANCE * 1e3:g} mm "
                    "of the design throughout and after deployment.")
@@ -69,8 +97,11 @@ def summary_text(traj, summary: dict) -> str:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args)
-    t_end = check_t_end(args.t_end, scenario, name="--t-end")
-    traj = simulate(scenario, args.model, t_end, compensate=not args.no_compensate)
+    try:
+        traj = simulate(scenario, model=args.model, t_end=args.t_end,
+                        compensate=not args.no_compensate, seed=args.seed)
+    except ScenarioError as exc:
+        raise flag_message(exc) from None
     summary = traj.summary()
     if args.out:
         traj.to_xarray().to_netcdf(args.out, engine="h5netcdf")
@@ -98,6 +129,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="pay out l = L instead of the compensated unstretched length")
     p.add_argument("--t-end", metavar="S", default=None,
                    help="end of the run, s, >= deployment.duration (default twice it)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the closed loop's measurement noise (default 0)")
     add_scenario_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", metavar="FILE.nc", help="write the trajectory as netCDF")

@@ -76,7 +76,7 @@ def monitor(t, y, params, table):
     return math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2]) - l
 
 
-def initial_state(ic: InitialConditions) -> np.ndarray:
+def initial_state(ic: InitialConditions, params=None, table=None) -> np.ndarray:
     """Return ``(x, y, z, x', y', z')`` of the spherical initial conditions."""
     L, Ld = ic.length, ic.length_rate
     ct, st = math.cos(ic.pitch), math.sin(ic.pitch)

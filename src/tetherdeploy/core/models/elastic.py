@@ -130,7 +130,7 @@ def tension_of_length(t, length, length_rate, params, table):
     return out, reel
 
 
-def initial_state(ic: InitialConditions) -> np.ndarray:
+def initial_state(ic: InitialConditions, params=None, table=None) -> np.ndarray:
     """Return ``(L, L', theta, theta', phi, phi')`` at push-off."""
     return np.array(
         [ic.length, ic.length_rate, ic.pitch, ic.spin_rate, ic.roll, ic.roll_rate], dtype=float

@@ -273,22 +273,36 @@ def reel_diagnostics(t, Y, params, table) -> dict:
     }
 
 
-def initial_state(ic: InitialConditions, reel_length: float | None = None,
-                  reel_speed: float = 0.0) -> np.ndarray:
+def initial_state(ic: InitialConditions, params=None, table=None, *,
+                  reel_length: float | None = None,
+                  reel_speed: float | None = None) -> np.ndarray:
     """Return ``(L, L', theta, theta', phi, phi', l, v)`` at push-off.
 
     Parameters
     ----------
     ic : InitialConditions
-    reel_length : float
-        Unstretched length paid out at push-off, m (the command's first value).
-    reel_speed : float
-        Reel speed at push-off, m/s.
+    params, table : ndarray, optional
+        Those of the run: the reel starts on the command (program 0) at its first node.
+    reel_length : float, optional
+        Unstretched length paid out at push-off, m (default the command's first value).
+    reel_speed : float, optional
+        Reel speed at push-off, m/s (default the command's first rate).
     """
-    if reel_length is None:
-        raise TypeError("the reel model needs reel_length, the paid-out length at push-off")
+    if reel_length is None or reel_speed is None:
+        if params is None or table is None:
+            raise TypeError("the reel model needs the run's params and table (or "
+                            "reel_length and reel_speed) to start the reel")
+        l0, v0, _ = program_at(np.ascontiguousarray(table), 0, params[P_T_FIRST],
+                               params[P_H], params[P_NODES], params[P_T_FIRST])
+        reel_length = l0 if reel_length is None else reel_length
+        reel_speed = v0 if reel_speed is None else reel_speed
     return np.array([ic.length, ic.length_rate, ic.pitch, ic.spin_rate, ic.roll,
                      ic.roll_rate, reel_length, reel_speed], dtype=float)
+
+
+def _default_parameters(base: np.ndarray) -> np.ndarray:
+    """Return the reel model's ``params`` for an ideal reel."""
+    return reel_parameters(base)
 
 
 def tension(t, Y, params, table) -> np.ndarray:
@@ -309,4 +323,5 @@ MODEL = Model(
     initial_state=initial_state,
     tension=tension,
     spherical=spherical,
+    parameters=_default_parameters,
 )

@@ -36,6 +36,7 @@ __all__ = [
     "SPHERICAL_NAMES",
     "SPHERICAL_UNITS",
     "InitialConditions",
+    "common_parameters",
     "Model",
     "model_parameters",
     "reduced_mass",
@@ -68,6 +69,11 @@ def reduced_mass(m1: float, m2: float) -> float:
     For the paper's equal masses ``m`` it is ``m / 2``.
     """
     return m1 * m2 / (m1 + m2)
+
+
+def common_parameters(base: np.ndarray) -> np.ndarray:
+    """Return ``base``: the parameters of a model that reads only the common vector."""
+    return base
 
 
 def model_parameters(
@@ -148,7 +154,10 @@ class Model:
     monitor : numba dispatcher
         ``monitor(t, y, params, table) -> float``.
     initial_state : callable
-        ``initial_state(InitialConditions) -> ndarray`` of shape ``(n,)``.
+        ``initial_state(InitialConditions, params=None, table=None) -> ndarray`` of
+        shape ``(n,)``. ``params`` and ``table`` are those the run integrates with: a
+        model with states beyond the spherical view (the reel's) starts them on the
+        command at the first node.
     tension : callable
         ``tension(t, Y, params, table) -> ndarray``: the cable tension at the sample
         times ``t`` (s) of the states ``Y`` (shape ``(m, n)``), N.
@@ -156,6 +165,10 @@ class Model:
         ``spherical(t, Y, params, table, pitch0) -> dict`` of the arrays named in
         :data:`SPHERICAL_UNITS`; ``pitch0`` (rad) fixes the whole turns of a pitch
         recovered from an angle.
+    parameters : callable
+        ``parameters(base) -> ndarray``: the model's full ``params`` from the common
+        vector of :func:`model_parameters`, with the model's own entries at their
+        defaults (the reel model's: an ideal reel).
     """
 
     name: str
@@ -169,6 +182,7 @@ class Model:
     initial_state: Callable[[InitialConditions], np.ndarray]
     tension: Callable[..., np.ndarray]
     spherical: Callable[..., dict]
+    parameters: Callable[[np.ndarray], np.ndarray] = common_parameters
 
     @property
     def size(self) -> int:

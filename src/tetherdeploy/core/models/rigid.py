@@ -92,7 +92,7 @@ def _length_series(times, params, table, out):
         out[1, k] = Ld
 
 
-def initial_state(ic: InitialConditions) -> np.ndarray:
+def initial_state(ic: InitialConditions, params=None, table=None) -> np.ndarray:
     """Return ``(theta, theta', phi, phi')`` at push-off; the length is prescribed."""
     return np.array([ic.pitch, ic.spin_rate, ic.roll, ic.roll_rate], dtype=float)
 
