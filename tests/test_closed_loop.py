@@ -11,13 +11,14 @@ import math
 
 import numpy as np
 import pytest
+from closed_loop_reference import plan_programs
 
 from tetherdeploy import Scenario, deploy, design, plant, prepare
 from tetherdeploy.core.closed_loop import identify_lag, replan_times
 from tetherdeploy.core.jets import derivatives
 from tetherdeploy.core.pitch_program import pitch_jet
 from tetherdeploy.core.plan_segment import segment_programs
-from tetherdeploy.core.replan import final_spin_for_length, plan_programs, replan
+from tetherdeploy.core.replan import final_spin_for_length, replan
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.flight import fly
 

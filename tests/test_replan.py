@@ -4,11 +4,12 @@ import math
 
 import numpy as np
 import pytest
+from closed_loop_reference import plan_programs
 
 from tetherdeploy import Scenario, design
 from tetherdeploy.core.jets import derivatives
 from tetherdeploy.core.pitch_program import pitch_jet
-from tetherdeploy.core.replan import plan_programs, replan
+from tetherdeploy.core.replan import replan
 
 BASE = Scenario.default()
 D = design(BASE)

@@ -55,7 +55,7 @@ Re-planning stops ``stop`` seconds before the end of the deployment: a 7th-degre
 polynomial that must meet four end conditions in a vanishing time left demands
 corrections that grow like ``(time left)^-k`` in its k-th derivative (reel speed and
 acceleration explode and the 8x8 boundary-value system becomes ill-conditioned), so the
-last plan is flown to ``T_F`` unchanged (see :data:`tetherdeploy.flight.REPLAN_STOP`
+last plan is flown to ``T_F`` unchanged (see :data:`tetherdeploy.simulation.REPLAN_STOP`
 for the measured choice).
 
 A plan whose reel speed over its interval would exceed ``speed_limit`` is not flown (the
@@ -65,23 +65,31 @@ re-planning instant is not seen). Failures of the integration are returned as a 
 never raised.
 """
 
+
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
-from tetherdeploy.core.integrate import integrate
+from tetherdeploy.core.deployment_law import DEFAULT_NODES
+from tetherdeploy.core.integrate import _dop853_inline, specialise
 from tetherdeploy.core.models.protocol import P_EF, P_H, P_NODES, P_T_FIRST
-from tetherdeploy.core.models.reel_table import build_table
-from tetherdeploy.core.plan_segment import segment_programs
-from tetherdeploy.core.replan import Plan, replan
+from tetherdeploy.core.models.reel_table import fill_program, program_at
+
+# The segment law: ONE line, so that another compiled law with the same signature and
+# output rows (c, s, omega, L0, w0, m_star, EF, xq, wq, out) can replace it.
+from tetherdeploy.core.plan_segment import _segment as segment_law
+from tetherdeploy.core.replan import replan_coefficients
 
 __all__ = ["ClosedLoopReport", "ReplanSettings", "fly_closed_loop", "identify_lag",
            "replan_times"]
 
-
+#: Gauss-Legendre nodes and weights of the gravity integral of the segment law.
+_XQ, _WQ = np.polynomial.legendre.leggauss(DEFAULT_NODES)
 @dataclass(frozen=True)
 class ReplanSettings:
     """What re-planning aims at and how (SI units).
@@ -210,6 +218,34 @@ FIT_TOLERANCE = 0.2
 LAG_MAX = 1.0
 
 
+
+@numba.njit(cache=True, nogil=True)
+def _identify_lag(lead, speed, previous):
+    """Compiled :func:`identify_lag` (the only implementation)."""
+    n = 0
+    for i in range(speed.size):
+        if abs(speed[i]) > FIT_MIN_SPEED:
+            n += 1
+    if n < 3:
+        return previous
+    a = np.empty(n)
+    v = np.empty(n)
+    j = 0
+    for i in range(speed.size):
+        if abs(speed[i]) > FIT_MIN_SPEED:
+            a[j] = lead[i]
+            v[j] = speed[i]
+            j += 1
+    tau = np.dot(a, v) / np.dot(v, v)
+    norm = np.dot(a, a)
+    if norm > 0.0:
+        r = a - tau * v
+        resid = math.sqrt(np.dot(r, r) / norm)
+        if resid > FIT_TOLERANCE:
+            return previous
+    return tau if 0.0 <= tau <= LAG_MAX else previous
+
+
 def identify_lag(lead: np.ndarray, speed: np.ndarray, previous: float) -> float:
     """Return the lag of a reel from its lead ``l_c - l`` (m) and speed ``l'`` (m/s).
 
@@ -219,46 +255,356 @@ def identify_lag(lead: np.ndarray, speed: np.ndarray, previous: float) -> float:
     after a step, saturated, an ideal servo absorbing an offset) or whose slope lies
     outside ``[0, LAG_MAX]`` is refused and ``previous`` (s) kept.
     """
-    sel = np.abs(speed) > FIT_MIN_SPEED
-    if np.count_nonzero(sel) < 3:
-        return previous
-    a, v = lead[sel], speed[sel]
-    tau = float(np.dot(a, v) / np.dot(v, v))
-    norm = float(np.dot(a, a))
-    if norm > 0.0:
-        resid = math.sqrt(float(np.dot(a - tau * v, a - tau * v)) / norm)
-        if resid > FIT_TOLERANCE:
-            return previous
-    return tau if 0.0 <= tau <= LAG_MAX else previous
+    return float(_identify_lag(np.ascontiguousarray(lead, dtype=float),
+                               np.ascontiguousarray(speed, dtype=float), float(previous)))
 
 
-def _plan_jerk(plan: Plan, t: float) -> float:
-    """Return the third derivative of the pitch of ``plan`` at time ``t``, rad/s^3."""
-    x = t - plan.t_start
-    c = plan.coefficients
-    return float(sum(i * (i - 1) * (i - 2) * c[i] * x ** (i - 3) for i in range(3, 8)))
+@numba.njit(cache=True, nogil=True)
+def _plan_jerk(c, x):
+    """Return the third derivative of the pitch polynomial ``c`` at local time ``x``, rad/s^3."""
+    acc = 0.0
+    xp = 1.0  # x^(i - 3), by repeated products
+    for i in range(3, 8):
+        acc += i * (i - 1) * (i - 2) * c[i] * xp
+        xp *= x
+    return acc
 
 
-def _plan_length_rate(plan: Plan, t: float, length: float, omega: float) -> float:
-    """Return ``L' = L g`` with ``g`` of the length law of ``plan`` at time ``t``, m/s."""
-    x = t - plan.t_start
-    c = plan.coefficients
-    th = sum(c[i] * x**i for i in range(8))
-    w = sum(i * c[i] * x ** (i - 1) for i in range(1, 8))
-    a = sum(i * (i - 1) * c[i] * x ** (i - 2) for i in range(2, 8))
-    return -length * (3.0 * omega**2 * math.sin(2.0 * th) + 2.0 * a) / (4.0 * (omega + w))
+@numba.njit(cache=True, nogil=True)
+def _plan_length_rate(c, x, length, omega):
+    """Return ``L' = L g`` with ``g`` of the length law of ``c`` at local time ``x``, m/s."""
+    th = 0.0
+    w = 0.0
+    a = 0.0
+    xp = 1.0  # x^i, by repeated products
+    for i in range(8):
+        th += c[i] * xp
+        if i + 1 < 8:
+            w += (i + 1) * c[i + 1] * xp
+        if i + 2 < 8:
+            a += (i + 2) * (i + 1) * c[i + 2] * xp
+        xp *= x
+    return -length * (3.0 * (omega * omega) * math.sin(2.0 * th) + 2.0 * a) / (
+        4.0 * (omega + w))
 
 
-def _programs(plan: Plan, t0: float, span: float, h: float, cfg: ReplanSettings,
-              stiffness: float):
-    """Return the node times (absolute) and the programs of ``plan`` over ``[t0, t0+span]``."""
-    n = max(2, int(math.ceil(span / h - 1e-9))) + 1
-    local = np.linspace(0.0, span, n) + (t0 - plan.t_start)
-    prog = segment_programs(plan.coefficients, local, omega=cfg.omega,
-                            initial_length=plan.initial_length,
-                            initial_spin_rate=plan.initial_spin_rate,
-                            reduced_mass=cfg.reduced_mass, axial_stiffness=stiffness)
-    return t0 + (local - local[0]), prog
+@numba.njit(cache=True, nogil=True)
+def _nodes(span, n, shift, t0, local, node_t):
+    """Write the local times ``linspace(0, span, n) + shift`` and the node times ``t0 + ...``.
+
+    ``numpy.linspace``'s arithmetic (``j * (span / (n - 1))``, the last one ``span``).
+    """
+    step = span / (n - 1)
+    for j in range(n - 1):
+        local[j] = j * step + 0.0 + shift
+    local[n - 1] = span + shift
+    for j in range(n):
+        node_t[j] = t0 + (local[j] - local[0])
+
+
+@numba.njit(cache=True, nogil=True)
+def _max_abs(x):
+    """Return ``max(|x|)``, NaN when any entry is NaN (``numpy.max`` of ``abs``)."""
+    out = 0.0
+    for i in range(x.size):
+        v = abs(x[i])
+        if np.isnan(v):
+            return np.nan
+        if v > out:
+            out = v
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _all_finite(x):
+    for i in range(x.size):
+        if not np.isfinite(x[i]):
+            return False
+    return True
+
+
+# Entries of the settings vector of the compiled loop.
+_S_TURNS, _S_DURATION, _S_OMEGA, _S_WF, _S_LF, _S_MSTAR, _S_EF, _S_H = range(8)
+_S_SPEED_LIMIT, _S_GRAVITY, _S_REEL0, _S_LAG, _S_TENSION0 = range(8, 13)
+_N_SETTINGS = 13
+
+# Entries of the report vector (floats) returned by the compiled loop.
+_R_FIRST_REJECTED, _R_MAX_REJECTED, _R_MAX_PLAN, _R_LAST, _R_TARGET = range(5)
+_R_JUMP, _R_LAG, _R_STIFFNESS, _R_REPLANS, _R_REJECTED = range(5, 10)
+
+
+def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravity_at, reel,
+                          hold_length, plan_rate, reel_source, rtol, atol, max_steps, xq,
+                          wq):
+    """The whole closed loop, on the ``rhs`` and ``monitor`` globals of its copy.
+
+    Compiled per model by :func:`_kernel` (see :func:`tetherdeploy.core.integrate.specialise`).
+    ``noise`` holds the scaled draws (one row per re-planning instant, in the order
+    pitch, spin rate, length, length rate). Returns the states at ``t_eval``, the
+    integrator's counters, the report vector, the segments' sample ranges, table rows
+    and grids, the tables, the number of segments and the first sample of the free
+    phase (``t_eval.size`` when it was not flown).
+    """
+    T_F = settings[_S_DURATION]
+    h = settings[_S_H]
+    omega = settings[_S_OMEGA]
+    n_times = times.size
+    m = t_eval.size
+    n_state = y0.size
+    params = params.copy()
+    # The segments' ends and node counts, known in advance: one array for all tables.
+    t_ends = np.empty(n_times)
+    n_nodes = np.empty(n_times, np.int64)
+    total = 0
+    for k in range(n_times):
+        if k == n_times - 1:
+            t_next = T_F
+        else:
+            t_next = min(times[k + 1], T_F)
+            if T_F - t_next <= 0.0:
+                t_next = T_F
+        t_ends[k] = t_next
+        nn = max(2, int(math.ceil((t_next - times[k]) / h - 1e-9))) + 1
+        n_nodes[k] = nn
+        total += nn
+    n_max = 2
+    for k in range(n_times):
+        n_max = max(n_max, n_nodes[k])
+    tables = np.zeros((total, 12))
+    seg_samples = np.zeros((n_times, 2), np.int64)
+    seg_rows = np.zeros((n_times, 2), np.int64)
+    seg_grid = np.zeros((n_times, 3))
+    report = np.zeros(10)
+    report[_R_FIRST_REJECTED] = np.nan
+    report[_R_MAX_REJECTED] = np.nan
+    report[_R_LAST] = np.nan
+    Y = np.full((m, n_state), np.nan)
+
+    prog = np.empty((8, n_max))
+    local = np.empty(n_max)
+    node_t = np.empty(n_max)
+    value = np.empty(n_max)
+    rate = np.empty(n_max)
+    accel = np.empty(n_max)
+    new_c = np.empty(8)
+    plan_c = c0.copy()
+    lead = np.empty(m)
+    speed_s = np.empty(m)
+    dydt = np.empty(n_state)
+    plan_t0 = 0.0
+    plan_L0 = y0[0]
+    plan_w0 = y0[3]
+    plan_wF = settings[_S_WF]
+    lag = settings[_S_LAG]
+    y = y0.copy()
+    have_cmd = False
+    cmd = 0.0
+    sum_te = 0.0
+    sum_ee = 0.0
+    T_plan = settings[_S_TENSION0]
+    stiffness = np.nan
+    nsteps = 0
+    nfev = 0
+    n_events = 0
+    status = 0
+    t_first = np.nan
+    i_out = 0
+    n_seg = 0
+    row = 0
+    replans = 0
+    rejected = 0
+    table = np.zeros((2, 12))
+    i_free = m
+    k = 0
+    free = False
+    while True:
+        if free:
+            t0 = T_F
+            te = t_eval[i_out:].copy()
+            i_free = i_out
+            j = m
+            cnt = m - i_out
+        else:
+            t_k = times[k]
+            t0 = t_k
+            t_next = t_ends[k]
+            nn = n_nodes[k]
+            span = t_next - t_k
+            # The measurement.
+            th_m = y[2] + noise[k, 0]
+            sp_m = y[3] + noise[k, 1]
+            L_m = y[0] + noise[k, 2]
+            Ld_m = y[1] + noise[k, 3]
+            # The reel knows what it paid out; the load cell gives the tension.
+            if reel:
+                l_now = y[6]
+            elif have_cmd:
+                l_now = cmd
+            else:
+                l_now = settings[_S_REEL0]
+            x = params[P_EF] * (y[0] - l_now) / l_now
+            T_meas = 0.0 if 0.0 > x else x
+            strain = (L_m - l_now) / l_now
+            if strain > 0.0 and T_meas > 0.0:
+                sum_te += T_meas * strain
+                sum_ee += strain * strain
+            stiffness = sum_te / sum_ee if sum_ee > 0.0 else settings[_S_EF]
+            if reel_source:
+                # The slow length: what the reel paid out, stretched by the planned
+                # tension; the slow spin: the measured angular momentum at that length.
+                K = (omega + sp_m) * (L_m * L_m)
+                L_m = l_now * (1.0 + T_plan / stiffness)
+                sp_m = K / (L_m * L_m) - omega
+            if plan_rate:
+                Ld_m = _plan_length_rate(plan_c, t_k - plan_t0, L_m, omega)
+            jerk = _plan_jerk(plan_c, t_k - plan_t0)
+            wF_new = replan_coefficients(
+                t_k, th_m, sp_m, L_m, Ld_m, jerk, settings[_S_TURNS], T_F, omega,
+                settings[_S_WF], settings[_S_LF], hold_length,
+                settings[_S_GRAVITY] - gravity_at[k], new_c)
+            flown = False
+            if _all_finite(new_c):
+                _nodes(span, nn, 0.0, t_k, local, node_t)
+                segment_law(new_c, local[:nn], omega, L_m, sp_m, settings[_S_MSTAR], stiffness,
+                            xq, wq, prog[:, :nn])
+                speed = _max_abs(prog[1, :nn])
+                if not _all_finite(prog[0, :nn]):
+                    pass
+                elif speed > settings[_S_SPEED_LIMIT]:
+                    rejected += 1
+                    if rejected == 1:
+                        report[_R_FIRST_REJECTED] = t_k
+                    if not speed <= report[_R_MAX_REJECTED]:  # nanmax
+                        report[_R_MAX_REJECTED] = speed
+                else:
+                    flown = True
+                    plan_c[:] = new_c
+                    plan_t0 = t_k
+                    plan_L0 = L_m
+                    plan_w0 = sp_m
+                    plan_wF = wF_new
+                    replans += 1
+                    report[_R_LAST] = t_k
+                    if speed > report[_R_MAX_PLAN]:
+                        report[_R_MAX_PLAN] = speed
+            if not flown:  # keep flying the plan in force
+                _nodes(span, nn, t_k - plan_t0, t_k, local, node_t)
+                segment_law(plan_c, local[:nn], omega, plan_L0, plan_w0, settings[_S_MSTAR],
+                            stiffness, xq, wq, prog[:, :nn])
+            # Lead the plan by the reel's lag, so that a lagging reel pays out the plan.
+            for i in range(nn):
+                value[i] = prog[0, i] + lag * prog[1, i]
+                rate[i] = prog[1, i] + lag * prog[2, i]
+                accel[i] = prog[2, i] + lag * prog[3, i]
+            if have_cmd:
+                jump = abs(value[0] - cmd)
+                if jump > report[_R_JUMP]:
+                    report[_R_JUMP] = jump
+            h_tab = (node_t[nn - 1] - node_t[0]) / (nn - 1)
+            table = np.zeros((nn, 12))
+            fill_program(table, 0, value[:nn], rate[:nn], accel[:nn], h_tab)
+            fill_program(table, 6, prog[4, :nn], prog[5, :nn], prog[6, :nn], h_tab)
+            params[P_T_FIRST] = node_t[0]
+            params[P_H] = h_tab
+            params[P_NODES] = float(nn)
+            cmd = value[nn - 1]
+            have_cmd = True
+            T_plan = prog[4, nn - 1]
+            tables[row:row + nn] = table
+            seg_rows[n_seg, 0] = row
+            seg_rows[n_seg, 1] = row + nn
+            row += nn
+            seg_grid[n_seg, 0] = node_t[0]
+            seg_grid[n_seg, 1] = h_tab
+            seg_grid[n_seg, 2] = float(nn)
+            # The samples of this segment, and its end.
+            j = i_out
+            while j < m and t_eval[j] <= t_next:
+                j += 1
+            cnt = j - i_out
+            if cnt > 0 and t_eval[j - 1] == t_next:
+                te = t_eval[i_out:j].copy()
+            else:
+                te = np.empty(cnt + 1)
+                te[:cnt] = t_eval[i_out:j]
+                te[cnt] = t_next
+        Ys, ns, nf, status, ne, tf = _dop853_inline(
+            rhs,  # noqa: F821 (a global of each specialised copy, see _kernel)
+            monitor,  # noqa: F821
+            t0, y, te, params, table, rtol, atol, np.inf, 0.0, max(0, max_steps - nsteps))
+        nsteps += ns
+        nfev += nf
+        if ne != 0 and n_events == 0:
+            t_first = tf
+        n_events += ne
+        Y[i_out:j] = Ys[:cnt]
+        if free:
+            break
+        seg_samples[n_seg, 0] = i_out
+        seg_samples[n_seg, 1] = j
+        n_seg += 1
+        if reel:
+            for q in range(cnt):
+                yq = Ys[q]
+                lc, _, _ = program_at(table, 0, params[P_T_FIRST], params[P_H],
+                                      params[P_NODES], te[q])
+                lead[q] = lc - yq[6]
+                rhs(te[q], yq, params, table, dydt)  # noqa: F821
+                speed_s[q] = dydt[6]
+            lag = _identify_lag(lead[:cnt], speed_s[:cnt], lag)
+        i_out = j
+        y = Ys[Ys.shape[0] - 1].copy()
+        if status != 0 or t_next >= T_F or k == n_times - 1:
+            if status == 0 and i_out < m:
+                free = True
+                continue
+            break
+        k += 1
+    report[_R_TARGET] = plan_wF
+    report[_R_LAG] = lag
+    report[_R_STIFFNESS] = stiffness
+    report[_R_REPLANS] = replans
+    report[_R_REJECTED] = rejected
+    return (Y, nsteps, nfev, status, n_events, t_first, report, n_seg, seg_samples,
+            seg_rows, seg_grid, tables, i_free)
+
+
+@functools.cache
+def _kernel(rhs, monitor):
+    """Return the closed loop compiled for this ``rhs`` and ``monitor``.
+
+    Specialised and disk-cached as the integrator's kernels are (a copy of
+    :func:`_closed_loop_template` with the model functions bound as globals, cached under
+    a key naming the model and hashing the sources); a model without a source file gets
+    the same copy compiled without the disk cache.
+    """
+    kernel = specialise(_closed_loop_template, rhs, monitor)
+    if kernel is None:
+        import types as pytypes
+
+        namespace = dict(_closed_loop_template.__globals__, rhs=rhs, monitor=monitor)
+        py_func = pytypes.FunctionType(_closed_loop_template.__code__, namespace,
+                                       _closed_loop_template.__name__)
+        kernel = numba.njit(nogil=True)(py_func)
+    return kernel
+
+
+def _settings_vector(cfg: ReplanSettings) -> np.ndarray:
+    s = np.empty(_N_SETTINGS)
+    s[_S_TURNS] = cfg.turns
+    s[_S_DURATION] = cfg.duration
+    s[_S_OMEGA] = cfg.omega
+    s[_S_WF] = cfg.final_spin_rate
+    s[_S_LF] = cfg.final_length
+    s[_S_MSTAR] = cfg.reduced_mass
+    s[_S_EF] = cfg.axial_stiffness
+    s[_S_H] = cfg.node_spacing
+    s[_S_SPEED_LIMIT] = cfg.speed_limit
+    s[_S_GRAVITY] = cfg.gravity_total
+    s[_S_REEL0] = cfg.initial_reel_length
+    s[_S_LAG] = cfg.reel_lag
+    s[_S_TENSION0] = cfg.initial_tension
+    return s
 
 
 def fly_closed_loop(
@@ -277,6 +623,11 @@ def fly_closed_loop(
     max_steps: int = 10_000_000,
 ):
     """Fly a deployment under closed-loop re-planning, then the free phase.
+
+    The whole loop (measurement, identification, re-plan, segment programs, table,
+    integration, lag identification, refusals) runs in one compiled function per model;
+    only ``outputs`` is evaluated afterwards, on each segment's samples with the
+    segment's table.
 
     Parameters
     ----------
@@ -297,7 +648,7 @@ def fly_closed_loop(
         evaluated on each segment's samples with the segment's table.
     reel : bool
         True for a modelled reel (the states 6 and 7 are its paid-out length and speed,
-        and ``outputs`` gives its ``tracking_error`` and ``reel_speed``); False for an
+        and the reel speed is the rate of state 6 that ``rhs`` gives); False for an
         ideal reel, which pays out the command itself.
 
     Returns
@@ -309,140 +660,62 @@ def fly_closed_loop(
     t_first_event : float
     report : ClosedLoopReport
     """
-    T_F = cfg.duration
-    h = cfg.node_spacing
-    times = cfg.replan_times
-    sigma = np.asarray(cfg.noise, dtype=float)
-    n_state = y0.size
-    Y = np.full((t_eval.size, n_state), np.nan)
-    pieces: list[tuple[slice, dict]] = []
-    report = ClosedLoopReport()
-    nsteps = nfev = n_events = 0
-    status = 0
-    t_first = math.nan
-    params = params.copy()
-
-    lag = cfg.reel_lag
-    table = None
-    y = y0.copy()
-    plan = Plan(0.0, T_F, np.asarray(cfg.design_coefficients, dtype=float), float(y0[0]),
-                float(y0[3]), cfg.final_spin_rate)
-    cmd = None  # the command in force at the end of the last segment, m
-    sum_te = sum_ee = 0.0
-    T_plan = cfg.initial_tension  # planned tension at the next re-plan, N
-    i_out = 0
-    segments = []
-    for k, t_k in enumerate(times):
-        last = k == len(times) - 1
-        t_next = T_F if last else min(float(times[k + 1]), T_F)
-        if not last and T_F - t_next <= 0.0:
-            t_next = T_F
-        meas = y[[2, 3, 0, 1]] + sigma * noise[k]
-        # The reel knows what it paid out; the load cell gives the tension.
-        l_now = float(y[6]) if reel else (cfg.initial_reel_length if cmd is None else cmd)
-        T_meas = max(params[P_EF] * (y[0] - l_now) / l_now, 0.0)
-        strain = (float(meas[2]) - l_now) / l_now
-        if strain > 0.0 and T_meas > 0.0:
-            sum_te += T_meas * strain
-            sum_ee += strain * strain
-        stiffness = sum_te / sum_ee if sum_ee > 0.0 else cfg.axial_stiffness
-        if cfg.length_source == "reel":
-            # The slow length: what the reel paid out, stretched by the planned tension;
-            # the slow spin: the measured angular momentum at that length.
-            K = (cfg.omega + float(meas[1])) * float(meas[2]) ** 2
-            meas[2] = l_now * (1.0 + T_plan / stiffness)
-            meas[1] = K / float(meas[2]) ** 2 - cfg.omega
-        if cfg.length_rate == "plan":
-
-            meas[3] = _plan_length_rate(plan, float(t_k), float(meas[2]), cfg.omega)
-        jerk = _plan_jerk(plan, t_k)
-        try:
-            new = replan(
-                float(t_k), float(meas[0]), float(meas[1]), float(meas[2]), float(meas[3]),
-                jerk, turns=cfg.turns, duration=T_F, omega=cfg.omega,
-                final_spin_rate=cfg.final_spin_rate, final_length=cfg.final_length,
-                hold=cfg.hold, gravity_left=cfg.gravity_total - float(cfg.gravity_at_replans[k]),
-            )
-        except (ValueError, np.linalg.LinAlgError):
-            new = None
-        span = t_next - t_k
-        node_t = prog = None
-        if new is not None and np.all(np.isfinite(new.coefficients)):
-            node_t, prog = _programs(new, t_k, span, h, cfg, stiffness)
-            speed = float(np.max(np.abs(prog["reel_speed"])))
-            if not np.all(np.isfinite(prog["reel_length"])):
-                prog = None
-            elif speed > cfg.speed_limit:
-                report.rejected += 1
-                if report.rejected == 1:
-                    report.first_rejected_time = float(t_k)
-                report.max_rejected_speed = np.nanmax([report.max_rejected_speed, speed])
-                prog = None
-            else:
-                plan = new
-                report.replans += 1
-                report.last_replan_time = float(t_k)
-                report.max_plan_speed = max(report.max_plan_speed, speed)
-        if prog is None:  # keep flying the plan in force
-            node_t, prog = _programs(plan, t_k, span, h, cfg, stiffness)
-        value, rate, accel = prog["reel_length"], prog["reel_speed"], prog["reel_accel"]
-        # Lead the plan by the reel's lag, so that a lagging reel pays out the plan.
-        value = value + lag * rate
-        rate = rate + lag * accel
-        accel = accel + lag * prog["reel_jerk"]
-        if cmd is not None:
-            report.max_command_jump = max(report.max_command_jump, abs(float(value[0]) - cmd))
-        table, grid = build_table(node_t, [(value, rate, accel),
-                                           (prog["tension"], prog["tension_rate"],
-                                            prog["tension_accel"])])
-        params[P_T_FIRST], params[P_H], params[P_NODES] = grid
-        cmd = float(value[-1])
-        T_plan = float(prog["tension"][-1])
-        segments.append((float(t_k), t_next, table, params.copy()))
-        # Integrate this segment.
-        j = i_out
-        while j < t_eval.size and t_eval[j] <= t_next:
-            j += 1
-        seg_t = t_eval[i_out:j]
-        ends_on_sample = seg_t.size and seg_t[-1] == t_next
-        te = seg_t if ends_on_sample else np.append(seg_t, t_next)
-        Ys, ns, nf, status, ne, tf = integrate(rhs, monitor, float(t_k), y, te, params, table,
-                                               rtol, atol, max_steps=max(0, max_steps - nsteps))
-        nsteps += ns
-        nfev += nf
-        if ne and n_events == 0:
-            t_first = tf
-        n_events += ne
-        Y[i_out:j] = Ys[:seg_t.size]
-        seg_out = outputs(seg_t, Ys[:seg_t.size], params, table)
-        pieces.append((slice(i_out, j), seg_out))
-        if reel:
-            lag = identify_lag(seg_out["tracking_error"], seg_out["reel_speed"], lag)
-        i_out = j
-        y = Ys[-1].copy()
-        if status != 0 or t_next >= T_F:
-            break
-    report.final_spin_target = plan.final_spin_rate
-    report.lag_estimate = lag
-    report.stiffness_estimate = stiffness
-    if status == 0 and i_out < t_eval.size:
-        # The free phase: the last table holds its final value, the reel is stopped.
-        _, _, table, seg_params = segments[-1]
-        te = t_eval[i_out:]
-        Ys, ns, nf, status, ne, tf = integrate(rhs, monitor, T_F, y, te, seg_params, table,
-                                               rtol, atol, max_steps=max(0, max_steps - nsteps))
-        nsteps += ns
-        nfev += nf
-        if ne and n_events == 0:
-            t_first = tf
-        n_events += ne
-        Y[i_out:] = Ys
-        pieces.append((slice(i_out, t_eval.size), outputs(te, Ys, seg_params, table)))
+    if cfg.hold not in ("length", "spin"):
+        raise ValueError(f"hold = {cfg.hold!r}: expected 'length' or 'spin'")
+    times = np.ascontiguousarray(cfg.replan_times, dtype=float)
+    noise = np.asarray(noise, dtype=float)
+    if noise.ndim != 2 or noise.shape[0] < times.size or noise.shape[1] != 4:
+        raise ValueError(f"noise must have shape ({times.size}, 4), got {noise.shape}")
+    scaled = np.ascontiguousarray(np.asarray(cfg.noise, dtype=float) * noise[:times.size])
+    t_eval = np.ascontiguousarray(t_eval, dtype=float)
+    params = np.ascontiguousarray(params, dtype=float)
+    gravity_at = np.ascontiguousarray(cfg.gravity_at_replans, dtype=float)
+    if gravity_at.size < times.size:
+        raise ValueError(f"gravity_at_replans must hold {times.size} values, got "
+                         f"{gravity_at.size}")
+    (Y, nsteps, nfev, status, n_events, t_first, rep, n_seg, seg_samples, seg_rows,
+     seg_grid, tables, i_free) = _kernel(rhs, monitor)(
+        np.ascontiguousarray(y0, dtype=float), t_eval, params, times, scaled,
+        _settings_vector(cfg), np.ascontiguousarray(cfg.design_coefficients, dtype=float),
+        gravity_at, bool(reel), cfg.hold == "length", cfg.length_rate == "plan",
+        cfg.length_source == "reel", float(rtol), float(atol), int(max_steps), _XQ, _WQ)
+    report = ClosedLoopReport(
+        replans=int(rep[_R_REPLANS]), rejected=int(rep[_R_REJECTED]),
+        first_rejected_time=_number(rep[_R_FIRST_REJECTED]),
+        max_rejected_speed=_number(rep[_R_MAX_REJECTED]),
+        max_plan_speed=_number(rep[_R_MAX_PLAN]), last_replan_time=_number(rep[_R_LAST]),
+        final_spin_target=_number(rep[_R_TARGET]), max_command_jump=_number(rep[_R_JUMP]),
+        lag_estimate=_number(rep[_R_LAG]), stiffness_estimate=_number(rep[_R_STIFFNESS]))
+    # The outputs, segment by segment with each segment's table, then the free phase on
+    # the last table (it holds its final value: the reel is stopped).
+    pieces = []
+    p = params.copy()
+    for s in range(n_seg):
+        i0, i1 = seg_samples[s]
+        if i1 > i0:
+            p = params.copy()
+            p[P_T_FIRST], p[P_H], p[P_NODES] = seg_grid[s]
+            table = tables[seg_rows[s, 0]:seg_rows[s, 1]]
+            pieces.append((i0, i1, outputs(t_eval[i0:i1], Y[i0:i1], p, table)))
+    if i_free < t_eval.size:
+        p = params.copy()
+        p[P_T_FIRST], p[P_H], p[P_NODES] = seg_grid[n_seg - 1]
+        table = tables[seg_rows[n_seg - 1, 0]:seg_rows[n_seg - 1, 1]]
+        pieces.append((i_free, t_eval.size, outputs(t_eval[i_free:], Y[i_free:], p, table)))
     out = {}
-    for sl, arrays in pieces:
-        for name, a in arrays.items():
-            if name not in out:
-                out[name] = np.full(t_eval.size, np.nan if a.dtype.kind == "f" else 0,
-                                    dtype=a.dtype)
-            out[name][sl] = a
-    return Y, out, nsteps, nfev, status, n_events, t_first, report
+    m = t_eval.size
+    end = pieces[-1][1] if pieces else 0
+    for name, a in (pieces[0][2].items() if pieces else ()):
+        parts = [piece[2][name] for piece in pieces]
+        if end < m:
+            parts.append(np.full(m - end, np.nan if a.dtype.kind == "f" else 0, dtype=a.dtype))
+        out[name] = np.concatenate(parts)
+    return (Y, out, int(nsteps), int(nfev), int(status), int(n_events), _number(t_first),
+            report)
+
+
+def _number(x) -> float:
+    """Return ``x`` as a float; NaN as the object ``math.nan``, so that summaries of two
+    identical runs compare equal (``==`` of dicts takes ``nan is nan`` as equal)."""
+    x = float(x)
+    return math.nan if math.isnan(x) else x

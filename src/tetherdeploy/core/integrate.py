@@ -774,18 +774,47 @@ def _specialise(rhs, monitor):
     None (use the shared kernel) when either function has no source file to key its
     cache on, such as one defined interactively.
     """
+    return specialise(_specialised_template, rhs, monitor)
+
+
+def specialise(template, rhs, monitor):
+    """Return a copy of ``template`` with ``rhs`` and ``monitor`` bound, compiled and cached.
+
+    ``template`` is a plain Python function whose globals ``rhs`` and ``monitor`` name
+    the model functions (it passes them to inlined helpers such as
+    :func:`_dop853_inline`). The copy is compiled with ``nogil`` and Numba's disk cache
+    under a key extended by the model's identity and the digests of the files of
+    ``rhs``, ``monitor``, ``template`` and every jitted function the template's module
+    reaches (see :class:`_SpecialisedCache`), so that a second process loads it and an
+    edit of any of them recompiles it. Returns None when a function has no source file
+    to key the cache on (the caller then uses a route with function pointers).
+    """
     rhs_key = _function_key(rhs)
     monitor_key = _function_key(monitor)
-    own_digest = _file_digest(__file__)
-    if rhs_key is None or monitor_key is None or own_digest is None:
+    template_key = _template_digest(template)
+    if rhs_key is None or monitor_key is None or template_key is None:
         return None
-    namespace = dict(_specialised_template.__globals__, rhs=rhs, monitor=monitor)
-    py_func = pytypes.FunctionType(
-        _specialised_template.__code__, namespace, _specialised_template.__name__
-    )
+    namespace = dict(template.__globals__, rhs=rhs, monitor=monitor)
+    py_func = pytypes.FunctionType(template.__code__, namespace, template.__name__)
     kernel = numba.njit(nogil=True)(py_func)
-    kernel._cache = _SpecialisedCache(py_func, (rhs_key, monitor_key, own_digest))
+    kernel._cache = _SpecialisedCache(py_func, (rhs_key, monitor_key, template_key))
     return kernel
+
+
+def _template_digest(template):
+    """Return the digest of a template's file and of the jitted functions it reaches."""
+    own = _file_digest(inspect.getsourcefile(template))
+    if own is None:
+        return None
+    parts = [own, _file_digest(__file__) or ""]
+    seen = {inspect.getsourcefile(template)}
+    for value in template.__globals__.values():
+        if isinstance(value, numba.core.registry.CPUDispatcher):
+            sub = _source_digest(value, seen)
+            if sub is None:
+                return None
+            parts.append(sub)
+    return hashlib.sha256("".join(parts).encode()).hexdigest()
 
 
 def _check_jitted(name, function):

@@ -17,18 +17,42 @@ omega`` from the measured momentum; ``hold = "spin"`` keeps ``wF* = wF`` and let
 final length follow. The gravity torque over the time left changes ``K`` by a part in
 10^7 for the paper's tether (a few micrometres of final length), which is neglected in
 ``wF*``.
+
+The computation is compiled (:func:`replan_coefficients`, called from the compiled
+closed loop of :mod:`tetherdeploy.core.closed_loop` at every re-planning instant);
+:func:`replan` is its Python entry. The 8x8 boundary-value system is that of
+:func:`tetherdeploy.core.pitch_program.solve_coefficients` (solved in the scaled time
+``tau = t / T``, the same matrix, copied here so that compiled code can use it).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from math import factorial
 
+import numba
 import numpy as np
 
-from tetherdeploy.core.deployment_law import LawParameters, law_arrays
-from tetherdeploy.core.length_program import gravity_integral_table
-from tetherdeploy.core.pitch_program import solve_coefficients
+__all__ = ["Plan", "final_spin_for_length", "pitch_acceleration", "replan",
+           "replan_coefficients"]
+
+
+def _condition_matrix() -> np.ndarray:
+    """Return the 8x8 matrix of d^k/dtau^k tau^i at tau = 0 and tau = 1.
+
+    The matrix of :mod:`tetherdeploy.core.pitch_program` (same formula, same floats).
+    """
+    A = np.zeros((8, 8))
+    for k in range(4):
+        A[k, k] = factorial(k)
+        for i in range(k, 8):
+            A[4 + k, i] = factorial(i) / factorial(i - k)
+    return A
+
+
+#: Boundary conditions in the scaled time; frozen into the compiled code as a constant.
+_A = _condition_matrix()
 
 
 @dataclass(frozen=True)
@@ -59,22 +83,59 @@ class Plan:
     final_spin_rate: float
 
 
-def pitch_acceleration(theta: float, spin: float, L: float, L_rate: float, omega: float) -> float:
+@numba.njit(cache=True)
+def pitch_acceleration(theta, spin, L, L_rate, omega):
     """Return ``theta''`` of the in-plane pitch equation, rad/s^2.
 
     ``theta'' = -2 (omega + theta') L'/L - 3 omega^2 sin theta cos theta`` (paper (1)).
     """
-    return -2.0 * (omega + spin) * L_rate / L - 1.5 * omega**2 * math.sin(2.0 * theta)
+    return -2.0 * (omega + spin) * L_rate / L - 1.5 * (omega * omega) * math.sin(2.0 * theta)
 
 
-def final_spin_for_length(
-    spin: float, L: float, final_length: float, omega: float, gravity_left: float = 0.0
-) -> float:
+@numba.njit(cache=True)
+def final_spin_for_length(spin, L, final_length, omega, gravity_left=0.0):
     """Return the final relative spin that angular momentum gives at ``final_length``, rad/s.
 
     From ``L_F = L sqrt((omega + theta')/(omega + wF)) exp(-G_left)`` (the length law).
     """
-    return (omega + spin) * (L * math.exp(-gravity_left) / final_length) ** 2 - omega
+    r = L * math.exp(-gravity_left) / final_length
+    return (omega + spin) * (r * r) - omega
+
+
+@numba.njit(cache=True)
+def replan_coefficients(t_now, theta, spin, L, L_rate, jerk, turns, duration, omega,
+                        final_spin_rate, final_length, hold_length, gravity_left, out):
+    """Write the new plan's ``c0..c7`` into ``out`` and return its ``wF*``, rad/s.
+
+    Arguments as :func:`replan` (``hold_length`` True for ``hold = "length"``).
+    """
+    tau = duration - t_now
+    if hold_length:
+        wF = final_spin_for_length(spin, L, final_length, omega, gravity_left)
+    else:
+        wF = final_spin_rate
+    accel = pitch_acceleration(theta, spin, L, L_rate, omega)
+    b = np.empty((8, 1))
+    b[0, 0] = theta
+    b[1, 0] = spin
+    b[2, 0] = accel
+    b[3, 0] = jerk
+    b[4, 0] = 2.0 * math.pi * turns
+    b[5, 0] = wF
+    b[6, 0] = 0.0
+    b[7, 0] = -3.0 * (omega * omega) * wF
+    # Powers of tau by repeated products (no libm pow, whose last bit varies).
+    powers = np.empty(8)
+    powers[0] = 1.0
+    for i in range(1, 8):
+        powers[i] = powers[i - 1] * tau
+    for k in range(4):  # d/dtau = T d/dt
+        b[k, 0] *= powers[k]
+        b[4 + k, 0] *= powers[k]
+    a = np.linalg.solve(_A, b)
+    for i in range(8):
+        out[i] = a[i, 0] / powers[i]
+    return wF
 
 
 def replan(
@@ -112,39 +173,12 @@ def replan(
     gravity_left : float
         Gravity part of the length-law integral over the time left (nominal design).
     """
-    tau = duration - t_now
-    if hold == "length":
-        wF = final_spin_for_length(spin, L, final_length, omega, gravity_left)
-    elif hold == "spin":
-        wF = final_spin_rate
-    else:
+    if hold not in ("length", "spin"):
         raise ValueError(f"hold = {hold!r}: expected 'length' or 'spin'")
-    accel = pitch_acceleration(theta, spin, L, L_rate, omega)
-    start = (theta, spin, accel, jerk)
-    end = (2.0 * math.pi * turns, wF, 0.0, -3.0 * omega**2 * wF)
-    c = solve_coefficients(start, end, tau)
-    return Plan(t_now, tau, np.asarray(c, dtype=float), L, spin, wF)
-
-
-def plan_programs(
-    plan: Plan, s: np.ndarray, *, omega: float, reduced_mass: float, axial_stiffness: float
-) -> dict:
-    """Return the programs of a plan at local times ``s`` (from 0, increasing), SI units.
-
-    The keys are those of :data:`tetherdeploy.core.deployment_law.PROGRAM_UNITS`.
-    """
-    s = np.asarray(s, dtype=float)
-    if s[0] != 0.0:
-        raise ValueError("local times must start at 0 (the plan's start)")
-    p = LawParameters(
-        omega=np.float64(omega),
-        initial_length=np.float64(plan.initial_length),
-        initial_spin_rate=np.float64(plan.initial_spin_rate),
-        final_spin_rate=np.float64(plan.final_spin_rate),
-        turns=np.float64(np.nan),
-        duration=np.float64(plan.duration),
-        reduced_mass=np.float64(reduced_mass),
-        axial_stiffness=np.float64(axial_stiffness),
-    )
-    G = gravity_integral_table(plan.coefficients, omega, s)
-    return law_arrays(p, plan.coefficients, s, G)
+    c = np.empty(8)
+    wF = replan_coefficients(
+        float(t_now), float(theta), float(spin), float(L), float(L_rate), float(jerk),
+        float(turns), float(duration), float(omega), float(final_spin_rate),
+        float(final_length), hold == "length", float(gravity_left), c)
+    return Plan(float(t_now), float(duration) - float(t_now), c, float(L), float(spin),
+                float(wF))

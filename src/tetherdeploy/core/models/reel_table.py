@@ -30,7 +30,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["build_table", "program_at", "programs_at"]
+__all__ = ["build_table", "fill_program", "program_at", "programs_at"]
 
 
 def build_table(t: np.ndarray, programs: list[tuple[np.ndarray, np.ndarray, np.ndarray]]):
@@ -155,3 +155,35 @@ def programs_at(table: np.ndarray, grid: np.ndarray, column: int, times) -> np.n
     _programs_at(np.ascontiguousarray(table), int(column), float(grid[0]), float(grid[1]),
                  float(grid[2]), times, out)
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def fill_program(table, column, p, v, a, h):
+    """Write the Hermite coefficients of one program into ``table`` (compiled).
+
+    The block of :func:`build_table` for one program, in compiled code, so that a
+    compiled caller (the closed loop, which tabulates a new segment every re-plan) can
+    build its table without leaving compiled code: ``p``, ``v``, ``a`` are the value and
+    its two time derivatives at ``N`` uniform nodes of spacing ``h`` (s); columns
+    ``column .. column + 5`` of ``table`` (shape ``(N, 6 k)``) receive the same numbers
+    as ``build_table`` writes, the last row the last value with zero slope and
+    curvature.
+    """
+    n = p.size
+    hh = h
+    for i in range(n - 1):
+        v0 = v[i] * hh
+        v1 = v[i + 1] * hh
+        a0 = a[i] * hh * hh
+        a1 = a[i + 1] * hh * hh
+        p0 = p[i]
+        dp = p[i + 1] - p0
+        table[i, column] = p0
+        table[i, column + 1] = v0
+        table[i, column + 2] = 0.5 * a0
+        table[i, column + 3] = 10.0 * dp - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1
+        table[i, column + 4] = -15.0 * dp + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1
+        table[i, column + 5] = 6.0 * dp - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1
+    table[n - 1, column] = p[n - 1]
+    for j in range(1, 6):
+        table[n - 1, column + j] = 0.0
