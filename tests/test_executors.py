@@ -155,6 +155,7 @@ def test_an_exception_fails_only_its_batch(kind, processes, dask):
             assert isinstance(out[index], BatchFailure)
             assert out[index].reason == "ZeroDivisionError: item 13 divides by zero"
             assert "fails_on_13" in out[index].details
+            assert not out[index].infrastructure
         else:
             assert np.array_equal(out[index]["item"], np.asarray(items))
 
@@ -185,6 +186,7 @@ def test_a_batch_that_always_kills_its_worker_is_given_up_alone(tmp_path):
             assert isinstance(out[index], BatchFailure)
             assert out[index].kind == "BrokenProcessPool"
             assert "12..14" in out[index].message
+            assert out[index].infrastructure  # never stored as failed points
         else:
             assert np.array_equal(out[index]["item"], np.asarray(items))
 
@@ -245,3 +247,50 @@ def test_dask_executor_joins_an_existing_cluster_by_address(dask):
     assert np.array_equal(result["item"], np.arange(9))
     # Closing a client of an existing cluster leaves the cluster running.
     assert len(dask.client.nthreads()) == 2
+
+
+def large(items: range) -> dict[str, np.ndarray]:
+    """Return about 8 MB per item: more than the pool's pipe carries inline."""
+    return {"x": np.full((len(items), 1_000_000), float(items.start))}
+
+
+def test_large_results_come_back_through_the_spool_and_it_is_removed():
+    from tetherdeploy.executors import INLINE_RESULT_BYTES
+
+    with ProcessExecutor(workers=2) as executor:
+        out = collect(executor, large, batches(4, 1))
+        spool = Path(executor._spool)
+        assert spool.is_dir() and not list(spool.iterdir())  # read back and removed
+        small = collect(executor, draws, batches(3, 1))
+    assert not spool.exists()
+    assert out[3]["x"].nbytes > INLINE_RESULT_BYTES and np.all(out[3]["x"] == 3.0)
+    assert np.array_equal(small[2]["item"], [2])
+
+
+def test_a_bad_scheduler_address_fails_at_once_with_one_line():
+    import time
+
+    from tetherdeploy.errors import EXIT_INFRASTRUCTURE, ExecutorError, ScenarioError
+
+    for address in ["foo", "udp://127.0.0.1:8786", "tcp://"]:
+        with pytest.raises(ScenarioError, match="expected the address of a Dask scheduler"):
+            make_executor(scheduler=address)
+    start = time.monotonic()
+    with pytest.raises(ExecutorError, match="no Dask scheduler answered within 1 s") as info:
+        make_executor(scheduler="tcp://127.0.0.1:9", timeout=1.0)
+    assert time.monotonic() - start < 5
+    assert "\n" not in str(info.value) and info.value.exit_code == EXIT_INFRASTRUCTURE
+
+
+def test_a_scheduler_without_workers_fails_within_seconds():
+    import time
+
+    from distributed import LocalCluster
+
+    from tetherdeploy.errors import ExecutorError
+
+    with LocalCluster(n_workers=0, processes=False, dashboard_address="127.0.0.1:0") as cluster:
+        start = time.monotonic()
+        with pytest.raises(ExecutorError, match="has no workers.*dask worker"):
+            DaskExecutor(scheduler=cluster.scheduler_address, timeout=1.0)
+        assert time.monotonic() - start < 5

@@ -41,10 +41,14 @@ STUDY = textwrap.dedent(
     N_ITEMS, SEED = 60, 11
 
 
-    def simulate(calls_dir, pause, items):
+    def simulate(calls_dir, pause, gate, items):
         # One marker per call, so the test can count what each run computed.
         Path(calls_dir, f"{items.start}-{items.stop}-{os.getpid()}-{uuid.uuid4().hex}").touch()
         time.sleep(pause)
+        # Items from 12 on wait for the gate to open: a run given a gate that never opens
+        # cannot finish before the test stops it, however slow the machine.
+        while gate and items.start >= 12 and not os.path.exists(gate):
+            time.sleep(0.05)
         x = np.array([rng.normal(size=2) for rng in item_rngs(SEED, items)])
         status = np.array([3 if i % 17 == 5 else 0 for i in items])
         return {
@@ -61,7 +65,8 @@ STUDY = textwrap.dedent(
 
     if __name__ == "__main__":
         out, calls, pause = sys.argv[1], sys.argv[2], float(sys.argv[3])
-        fn = functools.partial(simulate, calls, pause)
+        gate = sys.argv[4] if len(sys.argv) > 4 else ""
+        fn = functools.partial(simulate, calls, pause, gate)
         store = ResultStore(out, fingerprint("demo study", N_ITEMS, SEED))
         with ProcessExecutor(workers=2) as executor:
             arrays = run_batched(fn, N_ITEMS, executor=executor, store=store, batch_size=3)
@@ -86,7 +91,7 @@ def straight_run(module, calls_dir: Path) -> dict[str, np.ndarray]:
     import functools
 
     calls_dir.mkdir(exist_ok=True)
-    fn = functools.partial(module.simulate, str(calls_dir), 0.0)
+    fn = functools.partial(module.simulate, str(calls_dir), 0.0, "")
     return run_batched(fn, module.N_ITEMS, batch_size=7, progress=False)
 
 
@@ -133,10 +138,12 @@ def saved_batches(partial: Path) -> set[range]:
     return out
 
 
-def start_study(script: Path, out: Path, calls_dir: Path, pause: float) -> subprocess.Popen:
+def start_study(script: Path, out: Path, calls_dir: Path, pause: float,
+                gate: Path | None = None) -> subprocess.Popen:
     calls_dir.mkdir()
     return subprocess.Popen(
-        [sys.executable, str(script), str(out), str(calls_dir), str(pause)],
+        [sys.executable, str(script), str(out), str(calls_dir), str(pause),
+         str(gate) if gate else ""],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -150,7 +157,10 @@ def interrupt_and_resume(study, tmp_path: Path, sig: signal.Signals) -> None:
     script, module = study
     out = tmp_path / "study.nc"
     partial = tmp_path / "study.nc.partial"
-    first = start_study(script, out, tmp_path / "calls1", pause=0.15)
+    # The gate never opens: batches from item 12 on wait, so the first run is still
+    # running when the signal comes (items 0..11 are 4 batches of 3).
+    first = start_study(script, out, tmp_path / "calls1", pause=0.05,
+                        gate=tmp_path / "never")
     try:
         wait_for(lambda: len(saved_batches(partial)) >= 4, 60, "4 batches on disk")
         first.send_signal(sig)
@@ -164,7 +174,7 @@ def interrupt_and_resume(study, tmp_path: Path, sig: signal.Signals) -> None:
     pids = worker_pids(tmp_path / "calls1")
     wait_for(lambda: not any(alive(pid) for pid in pids), 10, f"workers {pids} to exit")
     done_before = saved_batches(partial)
-    assert 4 <= len(done_before) < 20 and not out.exists()
+    assert len(done_before) == 4 and not out.exists()
 
     second = start_study(script, out, tmp_path / "calls2", pause=0.0)
     _, stderr = second.communicate(timeout=120)
@@ -191,6 +201,52 @@ def test_a_killed_study_resumes_to_the_uninterrupted_result(study, tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_keeps_finished_batches_and_stops_the_workers(study, tmp_path):
     interrupt_and_resume(study, tmp_path, signal.SIGINT)
+
+
+LARGE_STUDY = textwrap.dedent(
+    """
+    import sys
+
+    import numpy as np
+
+    from tetherdeploy.executors import ProcessExecutor
+    from tetherdeploy.result_store import ResultStore, run_batched
+
+
+    def programs(items):
+        # About 24 MB a batch, as a sweep that keeps its programs returns.
+        return {"x": np.full((len(items), 3_000_000), float(items.start))}
+
+
+    if __name__ == "__main__":
+        store = ResultStore(sys.argv[1], "large results")
+        with ProcessExecutor(workers=2) as executor:
+            run_batched(programs, 40, executor=executor, store=store, batch_size=1,
+                        progress=False)
+    """
+)
+
+
+@pytest.mark.slow
+def test_ctrl_c_with_large_results_ends_within_seconds(tmp_path):
+    """Ctrl-C while workers send large results: the process ends, every time."""
+    script = tmp_path / "large.py"
+    script.write_text(LARGE_STUDY)
+    for attempt, delay in enumerate([0.05, 0.25]):
+        out = tmp_path / f"large{attempt}.nc"
+        run = subprocess.Popen([sys.executable, str(script), str(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            partial = out.with_name(out.name + ".partial")
+            wait_for(lambda partial=partial: saved_batches(partial), 60, "a batch on disk")
+            time.sleep(delay)
+            run.send_signal(signal.SIGINT)
+            start = time.monotonic()
+            _, stderr = run.communicate(timeout=15)
+            assert time.monotonic() - start < 10
+        finally:
+            run.kill()
+        assert run.returncode != 0 and "KeyboardInterrupt" in stderr
 
 
 class Counted:
@@ -355,9 +411,133 @@ def test_an_unreadable_batch_file_is_recomputed(tmp_path):
     store.close()
     (store.directory / "items-000000004-000000008.npz").write_bytes(b"PK\x03\x04 torn")
     again = Counted()
-    with pytest.warns(UserWarning, match="unreadable batch file"):
-        run_batched(again, 8, store=store, batch_size=4, progress=False)
+    with pytest.warns(UserWarning, match="checksum does not match"):
+        result = run_batched(again, 8, store=store, batch_size=4, progress=False)
     assert again.calls == [range(4, 8)]
+    assert np.array_equal(result["x"], run_batched(Counted(), 8, progress=False)["x"])
+    # And the next run trusts the recomputed batch.
+    store.close()
+    third = Counted()
+    run_batched(third, 8, store=store, batch_size=4, progress=False)
+    assert third.calls == []
+
+
+def test_a_well_formed_batch_with_wrong_content_is_recomputed(tmp_path):
+    store = ResultStore(tmp_path / "out.nc", fingerprint("tampered"))
+    expected = run_batched(Counted(), 8, store=store, batch_size=4, progress=False)
+    store.close()
+    batch = store.directory / "items-000000000-000000004.npz"
+    with np.load(batch) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["a0"] = arrays["a0"] + 1.0  # "x", well formed and wrong
+    with open(batch, "wb") as f:
+        np.savez(f, **arrays)
+    # A batch file that no manifest entry vouches for (a run killed before recording it).
+    stray = store.directory / "items-000000008-000000009.npz"
+    stray.write_bytes(batch.read_bytes())
+    again = Counted()
+    with pytest.warns(UserWarning, match="discarding batch file") as warned:
+        result = run_batched(again, 8, store=store, batch_size=4, progress=False)
+    assert again.calls == [range(0, 4)] and not stray.exists()
+    assert any("not in the manifest" in str(w.message) for w in warned)
+    assert np.array_equal(result["x"], expected["x"])
+
+
+def test_a_killed_worker_never_makes_failed_points(tmp_path):
+    """An infrastructure failure stops the run with the store kept; a re-run completes it."""
+    import functools
+
+    from tetherdeploy.errors import EXIT_INFRASTRUCTURE, exit_code_of
+
+    store = ResultStore(tmp_path / "out.nc", fingerprint("killed"))
+    with ProcessExecutor(workers=2) as executor, pytest.raises(BatchFailedError) as info:
+        run_batched(functools.partial(kills_worker, str(tmp_path), True), 24,
+                    executor=executor, store=store, batch_size=4, progress=False,
+                    on_batch_error="fill", failed_status=5)
+    assert exit_code_of(info.value) == EXIT_INFRASTRUCTURE
+    assert "worker process died" in str(info.value) and "\n" not in str(info.value)
+    assert len(saved_batches(store.directory)) == 5  # everything else is kept
+    with ProcessExecutor(workers=2) as executor:
+        result = run_batched(functools.partial(kills_worker, str(tmp_path), False),  # killed-12
+                             24, executor=executor, store=store, batch_size=4,
+                             progress=False, on_batch_error="fill")
+    assert result["item"].tolist() == list(range(24))
+    assert result["status"].tolist() == [0] * 24
+
+
+def test_a_full_disk_on_the_final_write_is_one_line_and_keeps_the_store(tmp_path):
+    import errno
+
+    from tetherdeploy.errors import StoreError
+
+    store = ResultStore(tmp_path / "out.nc", fingerprint("full"))
+    run_batched(Counted(), 8, store=store, batch_size=4, progress=False)
+
+    def full(path):
+        Path(path).write_bytes(b"half a netCDF file")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    with pytest.raises(StoreError, match="the disk is full; the results are kept") as info:
+        store.finalize(full)
+    assert "\n" not in str(info.value) and info.value.exit_code == 3
+    assert not (tmp_path / "out.nc").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.nc.partial"]
+    assert not list(store.directory.glob("*.writing"))
+    with pytest.raises(StoreError, match="needs about 1.0 TB"):
+        store.finalize(lambda path: Path(path).write_text("x"), expected_bytes=10**12)
+    # Space freed: run again, nothing is computed, and the file is written.
+    again = Counted()
+    run_batched(again, 8, store=store, batch_size=4, progress=False)
+    store.finalize(lambda path: Path(path).write_text("final"), expected_bytes=10)
+    assert again.calls == [] and (tmp_path / "out.nc").read_text() == "final"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.nc"]
+
+
+def test_a_full_disk_while_saving_a_batch_is_a_store_error(tmp_path, monkeypatch):
+    import errno
+
+    from tetherdeploy.errors import StoreError
+
+    store = ResultStore(tmp_path / "out.nc", fingerprint("full batch"))
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(np, "savez", full)
+    with pytest.raises(StoreError, match=r"cannot save items 0..3 .*the disk is full"):
+        run_batched(Counted(), 8, store=store, batch_size=4, progress=False)
+    assert not [p for p in store.directory.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_no_stray_writing_files_after_a_kill(tmp_path):
+    store = ResultStore(tmp_path / "out.nc", fingerprint("kill while writing"))
+    run_batched(Counted(), 4, store=store, progress=False)
+    store.close()
+    # What runs killed while writing the final file leave: this format, and the former.
+    (store.directory / "final.writing").write_text("half")
+    legacy = tmp_path / ".out.nc.999999999.writing"
+    legacy.write_text("half")
+    run_batched(Counted(), 4, store=store, progress=False)
+    assert not (store.directory / "final.writing").exists() and not legacy.exists()
+    store.finalize(lambda path: Path(path).write_text("final"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.nc"]
+
+
+def test_unwritable_outputs_are_refused_before_any_work(tmp_path):
+    from tetherdeploy.errors import StoreError
+
+    (tmp_path / "dir.nc").mkdir()
+    fn = Counted()
+    with pytest.raises(StoreError, match="is a directory"):
+        run_batched(fn, 4, store=ResultStore(tmp_path / "dir.nc", "f"), progress=False)
+    with pytest.raises(StoreError, match="does not exist"):
+        run_batched(fn, 4, store=ResultStore(tmp_path / "no" / "x.nc", "f"), progress=False)
+    if os.geteuid() != 0:  # root writes anywhere
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0o500)
+        with pytest.raises(StoreError, match="permission denied"):
+            run_batched(fn, 4, store=ResultStore(locked / "x.nc", "f"), progress=False)
+    assert fn.calls == []
 
 
 def test_progress_bar_only_for_runs_over_a_second(capsys):

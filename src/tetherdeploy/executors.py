@@ -25,13 +25,18 @@ and an interrupted run loses little work.
 from __future__ import annotations
 
 import collections
+import contextlib
 import math
 import multiprocessing
 import multiprocessing.connection
 import os
+import pickle
+import shutil
 import signal
+import tempfile
 import threading
 import traceback
+import uuid
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -58,6 +63,18 @@ __all__ = [
 BatchFn = Callable[[range], Mapping[str, Any]]
 """A batch function: item indices in, a mapping of per-item arrays (axis 0) out."""
 
+#: Exception names that mean a batch's worker died or was lost, not that the batch
+#: failed: process pools, Dask workers and the Dask comms.
+INFRASTRUCTURE_FAILURES = frozenset({
+    "BrokenProcessPool", "KilledWorker", "CommClosedError", "CancelledError",
+    "FutureCancelledError", "TimeoutError", "OSError", "ConnectionError",
+    "ConnectionResetError", "ConnectionRefusedError", "BrokenPipeError",
+})
+
+#: Results whose pickle is at most this many bytes come back through the pool's pipe;
+#: larger ones through a file (see :class:`ProcessExecutor`).
+INLINE_RESULT_BYTES = 2048
+
 
 @dataclass(frozen=True)
 class BatchFailure:
@@ -74,17 +91,25 @@ class BatchFailure:
         The exception's message.
     details : str
         The formatted traceback, remote part included where the executor gives it.
+    infrastructure : bool
+        The batch failed for no reason of its own: its worker died or was lost (killed,
+        out of memory, a lost Dask worker or scheduler). Such a batch is never stored
+        as failed points: :func:`tetherdeploy.result_store.run_batched` stops with an
+        error once the other batches are saved, and running the study again completes
+        it.
     """
 
     kind: str
     message: str
     details: str = ""
+    infrastructure: bool = False
 
     @classmethod
     def from_exception(cls, exc: BaseException) -> BatchFailure:
         """Describe `exc`, keeping its traceback as text (tracebacks do not pickle)."""
         details = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
-        return cls(type(exc).__name__, str(exc), details)
+        kind = type(exc).__name__
+        return cls(kind, str(exc), details, infrastructure=kind in INFRASTRUCTURE_FAILURES)
 
     @property
     def reason(self) -> str:
@@ -275,6 +300,78 @@ def _init_worker() -> None:
     threading.Thread(target=_exit_with_parent, daemon=True).start()
 
 
+@dataclass(frozen=True)
+class _Spooled:
+    """A batch result left in a file by the worker: only this small record is piped."""
+
+    path: str
+
+
+def _run_spooled(fn: BatchFn, spool: str, items: range) -> Any:
+    """Run ``fn`` in a worker; return a small result as is, a large one through a file.
+
+    The pool's result pipe then never carries a large message: a worker stopped (Ctrl-C,
+    a kill) halfway through writing to it would leave a half message that the pool's
+    reader thread waits on forever, and the process could not exit. Writes of a few
+    kB to a pipe are atomic, and a half-written spool file is only a stray file.
+    Exceptions come back as :class:`BatchFailure`, for the same reason (their
+    tracebacks can be long).
+    """
+    try:
+        result = fn(items)
+        data = pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception as exc:
+        result = BatchFailure.from_exception(exc)
+        data = pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)
+    if len(data) <= INLINE_RESULT_BYTES:
+        return result
+    path = os.path.join(spool, f"{items.start}-{items.stop}-{os.getpid()}-{uuid.uuid4().hex}")
+    with open(path + ".tmp", "wb") as f:
+        f.write(data)
+    os.replace(path + ".tmp", path)
+    return _Spooled(path)
+
+
+def _unspool(result: Any) -> Any:
+    """Return the batch result that :func:`_run_spooled` returned, read back if spooled."""
+    if not isinstance(result, _Spooled):
+        return result
+    try:
+        with open(result.path, "rb") as f:
+            return pickle.load(f)
+    except OSError as exc:
+        return BatchFailure("SpoolError", f"the result file of the batch is lost ({exc})",
+                            infrastructure=True)
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(result.path)
+
+
+_SPOOL_PREFIX = "tetherdeploy-spool-"
+
+
+def _new_spool() -> str:
+    """Create this process's spool directory; remove those of processes that are gone."""
+    root = tempfile.gettempdir()
+    with contextlib.suppress(OSError):
+        for name in os.listdir(root):
+            if name.startswith(_SPOOL_PREFIX):
+                pid = name[len(_SPOOL_PREFIX):].split("-")[0]
+                if pid.isdigit() and not _pid_alive(int(pid)):
+                    shutil.rmtree(os.path.join(root, name), ignore_errors=True)
+    return tempfile.mkdtemp(prefix=f"{_SPOOL_PREFIX}{os.getpid()}-", dir=root)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # alive, another user's
+        return True
+    return True
+
+
 def _exit_with_parent() -> None:
     # A pool's workers outlive a parent killed with SIGKILL and would idle forever. The
     # parent's sentinel (a pipe end only the parent holds) becomes ready when it dies,
@@ -292,7 +389,12 @@ class ProcessExecutor(_Closing):
     :meth:`close`. A worker that dies (killed, segfault, out of memory) breaks the pool:
     it is restarted, and the batches that were running are retried one at a time so the
     culprit is found; a batch that kills its worker when running alone is given up as a
-    :class:`BatchFailure`.
+    :class:`BatchFailure` with ``infrastructure=True`` (never stored as failed points).
+
+    Results larger than :data:`INLINE_RESULT_BYTES` come back through files in a spool
+    directory under :func:`tempfile.gettempdir` (removed on :meth:`close`), not through
+    the pool's pipe: stopping the pool (Ctrl-C) while a worker sends a large result
+    would otherwise hang the process for ever.
 
     Parameters
     ----------
@@ -317,8 +419,11 @@ class ProcessExecutor(_Closing):
         self.context = context or _default_context()
         self.max_crashes = max_crashes
         self._pool: ProcessPoolExecutor | None = None
+        self._spool: str | None = None
 
     def _start(self, fn: BatchFn) -> ProcessPoolExecutor:
+        if self._spool is None:
+            self._spool = _new_spool()
         if self._pool is None:
             context = multiprocessing.get_context(self.context)
             if self.context == "forkserver":
@@ -354,6 +459,9 @@ class ProcessExecutor(_Closing):
         pool, self._pool = self._pool, None
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
+        spool, self._spool = self._spool, None
+        if spool is not None:
+            shutil.rmtree(spool, ignore_errors=True)
 
     def map(self, fn: BatchFn, batches: Sequence[range]) -> Iterator[tuple[int, Any]]:
         """Run ``fn`` on every batch in the pool; see :meth:`Executor.map`."""
@@ -369,7 +477,18 @@ class ProcessExecutor(_Closing):
                 limit = 1 if suspects else depth
                 while queue and len(running) < limit:
                     index = queue.popleft()
-                    running[self._start(fn).submit(fn, batches[index])] = index
+                    pool = self._start(fn)
+                    try:
+                        future = pool.submit(_run_spooled, fn, self._spool, batches[index])
+                    except BrokenProcessPool:
+                        # It broke since the last wait: the running batches are about
+                        # to fail with it, and are handled below like any break.
+                        queue.appendleft(index)
+                        if not running:
+                            self._kill()
+                            continue
+                        break
+                    running[future] = index
                 done, _ = wait(running, return_when=FIRST_COMPLETED)
                 broken = False
                 for future in done:
@@ -381,7 +500,7 @@ class ProcessExecutor(_Closing):
                         continue
                     suspects.discard(index)
                     if exc is None:
-                        yield index, future.result()
+                        yield index, _unspool(future.result())
                     else:
                         yield index, BatchFailure.from_exception(exc)
                 if not broken:
@@ -392,7 +511,7 @@ class ProcessExecutor(_Closing):
                 for future, index in running.items():
                     if future.done() and not future.cancelled() and future.exception() is None:
                         suspects.discard(index)
-                        yield index, future.result()
+                        yield index, _unspool(future.result())
                     else:
                         lost.append(index)
                 running.clear()
@@ -409,6 +528,7 @@ class ProcessExecutor(_Closing):
                                 f"the worker process died running items "
                                 f"{batches[index].start}..{batches[index].stop - 1} "
                                 f"({crashes[index]} times)",
+                                infrastructure=True,
                             ),
                         )
                     else:
@@ -433,14 +553,28 @@ class DaskExecutor(_Closing):
         ``distributed.LocalCluster`` started now (about 1 s) and stopped on
         :meth:`close`; default :func:`default_workers`.
 
+    timeout : float, optional
+        Seconds to wait for the scheduler to answer and, on an existing cluster, for
+        its first worker; default 5.
+
+    Raises
+    ------
+    ScenarioError
+        `scheduler` is not an address ``tcp://HOST:PORT`` (or ``tls://``, ``ucx://``,
+        ``inproc://``).
+    ExecutorError
+        No scheduler answers at `scheduler` within `timeout`, or it has no workers.
+
     Notes
     -----
     Dask retries a batch whose worker died on another worker
     (``distributed.scheduler.allowed-failures``, 3 by default) before reporting
-    ``KilledWorker``, which is yielded as a :class:`BatchFailure`.
+    ``KilledWorker``, which is yielded as a :class:`BatchFailure` with
+    ``infrastructure=True``.
     """
 
-    def __init__(self, scheduler: str | None = None, workers: int | None = None) -> None:
+    def __init__(self, scheduler: str | None = None, workers: int | None = None, *,
+                 timeout: float = 5.0) -> None:
         from distributed import Client, LocalCluster
 
         if scheduler is not None and workers is not None:
@@ -450,19 +584,21 @@ class DaskExecutor(_Closing):
             )
         if workers is not None and workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
+        self.client = None
         self._cluster = None
-        if scheduler is None:
-            self._cluster = LocalCluster(
-                n_workers=workers or default_workers(),
-                threads_per_worker=1,  # Numba/NumPy code holds the GIL: scale by processes
-                processes=True,
-                # The scheduler serves HTTP anyway; a free local port avoids clashing
-                # with another cluster on 8787.
-                dashboard_address="127.0.0.1:0",
-            )
-            self.client = Client(self._cluster)
-        else:
-            self.client = Client(scheduler)
+        if scheduler is not None:
+            self.client = _connect(scheduler, timeout)
+            self.workers = max(1, sum(self.client.nthreads().values()))
+            return
+        self._cluster = LocalCluster(
+            n_workers=workers or default_workers(),
+            threads_per_worker=1,  # Numba/NumPy code holds the GIL: scale by processes
+            processes=True,
+            # The scheduler serves HTTP anyway; a free local port avoids clashing
+            # with another cluster on 8787.
+            dashboard_address="127.0.0.1:0",
+        )
+        self.client = Client(self._cluster)
         self.workers = max(1, sum(self.client.nthreads().values()))
 
     def close(self) -> None:
@@ -491,7 +627,8 @@ class DaskExecutor(_Closing):
                     _, exc, tb = result
                     result = BatchFailure.from_exception(exc.with_traceback(tb))
                 elif future.status == "cancelled":
-                    result = BatchFailure("CancelledError", "the batch was cancelled")
+                    result = BatchFailure("CancelledError", "the batch was cancelled",
+                                          infrastructure=True)
                 future.release()
                 yield index, result
         finally:
@@ -499,11 +636,45 @@ class DaskExecutor(_Closing):
                 self.client.cancel(list(futures))
 
 
+_SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://")
+
+
+def _connect(address: str, timeout: float):
+    """Return a client of the scheduler at `address` that has a worker, within `timeout`."""
+    from distributed import Client
+
+    from tetherdeploy.errors import ExecutorError, ScenarioError
+
+    if not isinstance(address, str) or not address.startswith(_SCHEMES) or \
+            not address.split("://", 1)[1].strip():
+        raise ScenarioError(
+            f"scheduler {address!r} is not allowed: expected the address of a Dask "
+            "scheduler, tcp://HOST:PORT"
+        )
+    try:
+        client = Client(address, timeout=timeout)
+    except Exception as exc:  # OSError, TimeoutError, ValueError of a bad host or port
+        what = " ".join(str(exc).split()) or type(exc).__name__
+        raise ExecutorError(
+            f"scheduler {address}: no Dask scheduler answered within {timeout:g} s ({what})"
+        ) from None
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except Exception:  # noqa: BLE001 - TimeoutError, or the scheduler went away
+        client.close()
+        raise ExecutorError(
+            f"scheduler {address}: the cluster has no workers (none joined within "
+            f"{timeout:g} s); start some with `dask worker {address}`"
+        ) from None
+    return client
+
+
 def make_executor(
     kind: str = "processes",
     workers: int | None = None,
     scheduler: str | None = None,
     dask_workers: int | None = None,
+    timeout: float = 5.0,
 ) -> Executor:
     """Build an executor from command-line style options.
 
@@ -517,6 +688,8 @@ def make_executor(
         Address ``tcp://HOST:PORT`` of an existing Dask scheduler.
     dask_workers : int, optional
         Worker processes of a local Dask cluster.
+    timeout : float, optional
+        Seconds to wait for an existing Dask scheduler and its first worker.
 
     Returns
     -------
@@ -534,5 +707,5 @@ def make_executor(
     if kind == "dask":
         if scheduler is None and dask_workers is None:
             dask_workers = workers
-        return DaskExecutor(scheduler=scheduler, workers=dask_workers)
+        return DaskExecutor(scheduler=scheduler, workers=dask_workers, timeout=timeout)
     raise ValueError(f"kind must be 'processes', 'serial' or 'dask', got {kind!r}")

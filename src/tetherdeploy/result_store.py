@@ -28,13 +28,14 @@ A sweep that writes netCDF (``evaluate_points`` is a module-level function)::
 from __future__ import annotations
 
 import contextlib
+import errno
+import hashlib
 import json
 import os
 import re
 import shutil
 import sys
 import warnings
-import zipfile
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -71,10 +72,11 @@ STATUS_OK = 0
 """Status code of an item computed without trouble."""
 
 _FORMAT = "tetherdeploy-partial"
-_VERSION = 1
+_VERSION = 2  # 2: a SHA-256 of every batch file in the manifest
 _MANIFEST = "manifest.json"
 _LOCK = "lock"
 _BATCH = re.compile(r"^items-(\d+)-(\d+)\.npz$")
+_FINAL_TMP = "final.writing"
 
 
 class FingerprintMismatchError(StoreError):
@@ -159,13 +161,18 @@ def _hashable(part: Any) -> bool:
     return True
 
 
-def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
-    # Write beside the target then rename: a kill leaves the old file or the new one.
+def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> str:
+    """Write beside the target then rename: a kill leaves the old file or the new one.
+
+    Returns the SHA-256 of what was written, read back from the disk.
+    """
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         with open(tmp, mode) as f:
             write(f)
+        digest = _sha256(tmp)
         os.replace(tmp, path)
+        return digest
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
@@ -205,6 +212,8 @@ class ResultStore:
         self.restart = restart
         self.n_items: int | None = None
         self._lock_file = None
+        self._checksums: dict[str, str] = {}
+        self._wanted: dict = {}
 
     def __repr__(self) -> str:
         return f"ResultStore({str(self.output)!r}, fingerprint={self.fingerprint[:12]!r}...)"
@@ -218,6 +227,10 @@ class ResultStore:
     def open(self, n_items: int) -> None:
         """Create the partial directory, or check that the one on disk is this study's.
 
+        Batch files whose checksum is not the one in the manifest (corrupted, torn,
+        replaced, or written by a run killed before it recorded them) are discarded
+        with a warning, and computed again.
+
         Parameters
         ----------
         n_items : int
@@ -229,25 +242,61 @@ class ResultStore:
             The directory holds another study's results and `restart` is false.
         StoreLockedError
             Another process has the directory open.
+        StoreError
+            The directory cannot be created or written (permissions, disk full), or
+            the output is a directory.
         """
         if self._lock_file is not None:
             if n_items != self.n_items:
                 raise ValueError(f"store open for {self.n_items} items, not {n_items}")
             return
-        self.directory.mkdir(parents=True, exist_ok=True)
+        if self.output.is_dir():
+            raise StoreError(f"{self.output} is a directory: give the name of a file to write")
+        try:
+            self.directory.mkdir(parents=False, exist_ok=True)
+        except FileNotFoundError:
+            raise StoreError(
+                f"cannot create {self.directory}: the folder {self.output.parent} does not "
+                "exist"
+            ) from None
+        except OSError as exc:
+            raise _store_error(f"cannot create {self.directory}", exc) from None
         self._lock()
         try:
             self._check_manifest(n_items)
             for path in self.directory.iterdir():
-                if path.name.endswith(".tmp") or path.name.startswith("failed-"):
+                name = path.name
+                if name.endswith((".tmp", ".writing")) or name.startswith("failed-"):
                     path.unlink()  # left by a killed run; failed batches are retried now
-                elif _BATCH.match(path.name) and not _readable(path):
-                    warnings.warn(f"discarding unreadable batch file {path}", stacklevel=3)
+                elif _BATCH.match(name) and _sha256(path) != self._checksums.get(name):
+                    why = "not in the manifest" if name not in self._checksums else \
+                        "its checksum does not match the manifest's"
+                    warnings.warn(f"discarding batch file {path}: {why}; it is computed "
+                                  "again", stacklevel=3)
                     path.unlink()
+            on_disk = {p.name for p in self.directory.iterdir()}
+            stale = [name for name in self._checksums if name not in on_disk]
+            for name in stale:
+                del self._checksums[name]
+            if stale:
+                self._write_manifest()
+            self._remove_stray_final_files()
+        except OSError as exc:
+            self.close()
+            raise _store_error(f"cannot use {self.directory}", exc) from None
         except BaseException:
             self.close()
             raise
         self.n_items = n_items
+
+    def _remove_stray_final_files(self) -> None:
+        # Final files of runs killed while writing them, beside the output (format 1).
+        pattern = re.compile(rf"^\.{re.escape(self.output.name)}\.(\d+)\.writing$")
+        for path in self.output.parent.iterdir():
+            match = pattern.match(path.name)
+            if match and not _pid_alive(int(match[1])):
+                with contextlib.suppress(OSError):
+                    path.unlink()
 
     def _lock(self) -> None:
         lock_file = open(self.directory / _LOCK, "a+")  # held until close()
@@ -268,25 +317,37 @@ class ResultStore:
         lock_file.flush()
         self._lock_file = lock_file
 
-    def _check_manifest(self, n_items: int) -> None:
-        path = self.directory / _MANIFEST
-        wanted = {
+    def _identity(self, n_items: int) -> dict:
+        return {
             "format": _FORMAT,
             "version": _VERSION,
             "fingerprint": self.fingerprint,
             "n_items": n_items,
         }
+
+    def _check_manifest(self, n_items: int) -> None:
+        path = self.directory / _MANIFEST
+        wanted = self._identity(n_items)
+        self._checksums = {}
+        self._wanted = wanted
         if self.restart:
             self._clear()
         elif path.exists() or any(_BATCH.match(p.name) for p in self.directory.iterdir()):
             try:
                 found = json.loads(path.read_text())
-            except (OSError, ValueError):
-                found = {}
-            if found == wanted:
+                checksums = found.pop("batches", {})
+            except (OSError, ValueError, AttributeError):
+                found, checksums = {}, {}
+            if found == wanted and isinstance(checksums, dict):
+                self._checksums = {str(k): str(v) for k, v in checksums.items()}
                 return
             raise FingerprintMismatchError(_mismatch_message(self.directory, found, wanted))
-        _atomic_write(path, lambda f: json.dump(wanted, f, indent=1), mode="w")
+        self._write_manifest()
+
+    def _write_manifest(self) -> None:
+        manifest = {**self._wanted, "batches": dict(sorted(self._checksums.items()))}
+        _atomic_write(self.directory / _MANIFEST,
+                      lambda f: json.dump(manifest, f, indent=1), mode="w")
 
     def _clear(self) -> None:
         for path in self.directory.iterdir():
@@ -347,14 +408,24 @@ class ResultStore:
         # Names go in an array of their own: any string is then a valid variable name.
         payload = {f"a{i}": np.asarray(arrays[name]) for i, name in enumerate(names)}
         payload["names"] = np.array(names, dtype=str)
-        _atomic_write(self._batch_path(items), lambda f: np.savez(f, **payload))
+        path = self._batch_path(items)
+        try:
+            digest = _atomic_write(path, lambda f: np.savez(f, **payload))
+            # The batch counts once its checksum is in the manifest; a kill in between
+            # leaves a file that the next run discards.
+            self._checksums[path.name] = digest
+            self._write_manifest()
+        except OSError as exc:
+            raise _store_error(f"cannot save items {items.start}..{items.stop - 1} in "
+                               f"{self.directory}", exc) from None
 
     def record_failure(self, items: range, failure: BatchFailure) -> None:
         """Note a failed batch in ``failed-START-STOP.txt``; the next run retries it."""
         self._require_open()
         path = self.directory / f"failed-{items.start:09d}-{items.stop:09d}.txt"
         text = f"{failure.reason}\n\n{failure.details}"
-        _atomic_write(path, lambda f: f.write(text), mode="w")
+        with contextlib.suppress(OSError):  # only a note: the batch is retried anyway
+            _atomic_write(path, lambda f: f.write(text), mode="w")
 
     def parts(self) -> Iterator[tuple[range, dict[str, np.ndarray]]]:
         """Yield ``(items, arrays)`` of every batch on disk, in item order."""
@@ -363,23 +434,46 @@ class ResultStore:
                 names = [str(name) for name in data["names"]]
                 yield items, {name: data[f"a{i}"] for i, name in enumerate(names)}
 
-    def finalize(self, write: Callable[[Path], None] | None = None) -> None:
+    def finalize(self, write: Callable[[Path], None] | None = None, *,
+                 expected_bytes: int | None = None) -> None:
         """Write the final output, then remove the partial directory.
 
         Parameters
         ----------
         write : callable, optional
-            ``write(path)`` writes the final file to `path`, a temporary name beside
-            `output` that is then renamed to `output`, so a kill never leaves a partial
-            final file. Without it, `output` must already exist.
+            ``write(path)`` writes the final file to `path`, a temporary file inside the
+            partial directory that is then renamed to `output`, so a kill never leaves a
+            partial final file (nor a stray temporary one: the next run removes it with
+            the directory). Without it, `output` must already exist.
+        expected_bytes : int, optional
+            About how large the final file will be: when the disk has less free space,
+            nothing is written and :class:`StoreError` says so.
+
+        Raises
+        ------
+        StoreError
+            The file cannot be written (disk full, permissions, no such folder); the
+            partial results stay, and running the study again writes it.
         """
         if write is not None:
-            tmp = self.output.with_name(f".{self.output.name}.{os.getpid()}.writing")
+            tmp = self.directory / _FINAL_TMP
             try:
+                if expected_bytes is not None:
+                    free = shutil.disk_usage(self.directory).free
+                    if free < 1.05 * expected_bytes + 2**20:
+                        raise StoreError(
+                            f"cannot write {self.output}: it needs about "
+                            f"{_size(expected_bytes)} and the disk has {_size(free)} free; "
+                            f"the results are kept in {self.directory}: free some space "
+                            "and run again to write it"
+                        )
                 write(tmp)
                 os.replace(tmp, self.output)
+            except OSError as exc:
+                raise _store_error(f"cannot write {self.output}", exc,
+                                   kept=self.directory) from None
             finally:
-                with contextlib.suppress(FileNotFoundError):
+                with contextlib.suppress(OSError):
                     tmp.unlink()
         if not self.output.exists():
             raise FileNotFoundError(
@@ -390,9 +484,52 @@ class ResultStore:
         shutil.rmtree(self.directory, ignore_errors=True)
 
 
+def _size(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if n < 1000 or unit == "TB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _store_error(what: str, exc: OSError, kept: Path | None = None) -> StoreError:
+    """Return a one-line :class:`StoreError` for an OSError (disk full, permissions)."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    if exc.errno == errno.ENOSPC:
+        reason = "the disk is full"
+    elif exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        reason = f"permission denied ({exc.strerror})"
+    advice = (f"; the results are kept in {kept}: fix this and run again to write them"
+              if kept is not None else "; fix this and run again to resume")
+    error = StoreError(f"{what}: {reason}{advice}")
+    error.errno = exc.errno
+    return error
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
 def _mismatch_message(directory: Path, found: Mapping, wanted: Mapping) -> str:
     if found.get("format") != _FORMAT:
         what = "an unreadable or foreign manifest"
+    elif found.get("version") != wanted["version"]:
+        what = (f"a store of format version {found.get('version')} (this version writes "
+                f"{wanted['version']})")
     elif found.get("fingerprint") != wanted["fingerprint"]:
         what = (
             f"a study with other inputs (fingerprint {str(found.get('fingerprint'))[:12]}, "
@@ -404,14 +541,6 @@ def _mismatch_message(directory: Path, found: Mapping, wanted: Mapping) -> str:
         f"{directory} holds the partial results of {what}. Run again with the same inputs "
         "to resume it, or restart=True to discard it."
     )
-
-
-def _readable(path: Path) -> bool:
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            return "names" in data.files
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
-        return False
 
 
 def _normalise(result: Any, items: range) -> dict[str, np.ndarray]:
@@ -546,10 +675,12 @@ def run_batched(
     desc : str, optional
         Label of the progress bar.
     on_batch_error : {"raise", "fill"}, optional
-        What to do, once every other batch is finished, about batches that raised or
-        whose worker died: raise :class:`BatchFailedError` (finished batches stay in
-        the store and a re-run retries only the failed ones), or return them filled
-        with NaN / 0 / False / ``""``, status `failed_status` and the error as reason.
+        What to do, once every other batch is finished, about batches that raised:
+        raise :class:`BatchFailedError` (finished batches stay in the store and a
+        re-run retries only the failed ones), or return them filled with NaN / 0 /
+        False / ``""``, status `failed_status` and the error as reason. A batch whose
+        worker died or was lost (``BatchFailure.infrastructure``) always raises: it is
+        an infrastructure failure, not the items' own.
     failed_status : int, optional
         Status code of the items of a failed batch under ``"fill"``; default 5,
         ``Status.ERROR`` of :mod:`tetherdeploy.errors`.
@@ -563,7 +694,10 @@ def run_batched(
     Raises
     ------
     BatchFailedError
-        Some batches failed and `on_batch_error` is ``"raise"``.
+        Some batches failed and `on_batch_error` is ``"raise"``, or their workers died
+        (an :class:`~tetherdeploy.errors.ExecutorError`, exit code 3).
+    StoreError
+        The store cannot be written (disk full, permissions).
     KeyboardInterrupt
         After stopping the executor's running batches; finished ones are on disk.
     """
@@ -617,7 +751,10 @@ def run_batched(
         bar.close()
     if failures:
         failures.sort(key=lambda f: f[0].start)
-        if on_batch_error == "raise" or not parts:
+        lost = any(failure.infrastructure for _, failure in failures)
+        if on_batch_error == "raise" or not parts or lost:
+            # A batch whose worker died is never stored as failed points: stop, keep
+            # the store, and let a re-run complete it.
             if store is not None:
                 store.close()
             raise BatchFailedError(failures, _failure_message(failures, len(todo), store))
@@ -633,11 +770,14 @@ def _failure_message(failures, n_batches: int, store: ResultStore | None) -> str
         for items, failure in failures[:5]
     )
     more = f"; and {len(failures) - 5} more" if len(failures) > 5 else ""
+    lost = any(failure.infrastructure for _, failure in failures)
     if store is not None:
         advice = (
             f"The other batches are saved in {store.directory}; run again with the same "
             "inputs to retry only the failed ones (details in its failed-*.txt files)."
         )
+    elif lost:
+        advice = "Their workers died or were lost: run again."
     else:
         advice = "Pass on_batch_error='fill' to keep their items as failed points."
     return f"{len(failures)} of {n_batches} batches failed ({shown}{more}). {advice}"

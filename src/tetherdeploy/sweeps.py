@@ -512,6 +512,14 @@ def sweep(
     ------
     ScenarioError
         A malformed grid, an unknown key, or a value not allowed for its key.
+    FingerprintMismatchError
+        ``out`` has the partial results of another study and ``restart`` is false.
+    StoreError
+        ``out`` cannot be written (a directory, no such folder, disk full,
+        permissions); the finished points stay in ``OUT.partial/``.
+    BatchFailedError
+        Workers died or were lost running some points (an ExecutorError): the finished
+        points are saved, and the same call again completes the sweep.
     """
     from tetherdeploy.result_store import ResultStore, run_batched
 
@@ -542,7 +550,7 @@ def sweep(
                          failed_status=int(Status.ERROR))
     ds = to_dataset(scenario, g, arrays, samples=samples, programs=programs, model=simulate)
     if store is not None:
-        store.finalize(lambda path: write_netcdf(ds, path))
+        store.finalize(lambda path: write_netcdf(ds, path), expected_bytes=ds.nbytes)
     return ds
 
 
