@@ -1,5 +1,11 @@
 """Benchmark simulate() against scipy's DOP853 on the 100-s elastic baseline run.
 
+Also, side by side in the same process: the closed loop against the open loop on the
+same 100-s elastic run with a reel of 0.02 s lag and a tension feedback of 1e-3
+(m/s)/N (``[reel] lag``, ``[control] tension_feedback``, ``mode``): the closed loop
+re-plans 490 times at 10 Hz, all inside one compiled function (goal: at most 2x the
+open loop).
+
 The run: the paper's baseline scenario, elastic model, compensated reel, 50 s of
 deployment and 50 s of free phase at rtol = atol = 1e-10. Both routes run in this
 process and integrate the same equations in the same two legs (the reel stops at T_F):
@@ -120,12 +126,12 @@ def measure() -> dict:
     scenario = Scenario.default()
     d = design(scenario)
     start = time.perf_counter()
-    simulate(scenario, "elastic", T_END, rtol=TOL, atol=TOL, design=d)
+    simulate(scenario, model="elastic", t_end=T_END, rtol=TOL, atol=TOL, design=d)
     first = time.perf_counter() - start  # loads (or compiles) the kernel
     best_total = best_kernel = math.inf
     for _ in range(5):
         start = time.perf_counter()
-        traj = simulate(scenario, "elastic", T_END, rtol=TOL, atol=TOL, design=d)
+        traj = simulate(scenario, model="elastic", t_end=T_END, rtol=TOL, atol=TOL, design=d)
         best_total = min(best_total, time.perf_counter() - start)
         best_kernel = min(best_kernel, traj.elapsed)
     y_ref, steps_ref, nfev_ref, t_ref, t_bare = baseline(scenario, d, traj.time)
@@ -143,6 +149,30 @@ def measure() -> dict:
         "scipy_nfev": nfev_ref,
         "gap": gap,
     }
+
+
+#: The closed-loop comparison: a lagging reel with tension feedback, both loops.
+LOOP_SETTINGS = {"reel.lag": 0.02, "control.tension_feedback": 1e-3}
+
+
+def loops(repeats: int = 7) -> dict:
+    """Time the open and the closed loop on the same 100-s elastic run, s (best of)."""
+    scenario = Scenario.default().with_overrides(LOOP_SETTINGS)
+    d = design(scenario)
+    runs = {"open": scenario,
+            "closed": scenario.with_overrides({"control.mode": "closed"})}
+    best = {}
+    traj = {}
+    for s in runs.values():
+        simulate(s, t_end=T_END, rtol=TOL, atol=TOL, design=d)  # load the kernels
+    for _ in range(repeats):  # interleaved, so that both see the same machine load
+        for name, s in runs.items():
+            start = time.perf_counter()
+            traj[name] = simulate(s, t_end=T_END, rtol=TOL, atol=TOL, design=d)
+            best[name] = min(best.get(name, math.inf), time.perf_counter() - start)
+    return {"open": best["open"], "closed": best["closed"],
+            "open_steps": traj["open"].nsteps, "closed_steps": traj["closed"].nsteps,
+            "replans": traj["closed"].summary()["replans"]}
 
 
 def cache_costs() -> tuple[float, float]:
@@ -183,6 +213,14 @@ def main() -> int:
     print(f"  final length agreement: {r['gap']:.2e} m (required < {AGREEMENT:g} m)")
     print(f"  first call in this process: {r['first_call']:.3f} s (kernel from the cache)")
     ok = r["gap"] < AGREEMENT
+    lp = loops()
+    print("100-s elastic run, reel lag 0.02 s, tension feedback 1e-3 (m/s)/N, same process")
+    print(f"  open loop             : {lp['open'] * 1e3:9.1f} ms end to end; "
+          f"{lp['open_steps']} steps")
+    print(f"  closed loop           : {lp['closed'] * 1e3:9.1f} ms end to end; "
+          f"{lp['closed_steps']} steps, {lp['replans']} re-plans")
+    print(f"  ratio closed / open   : {lp['closed'] / lp['open']:9.2f}x (goal <= 2x); "
+          f"{lp['closed'] / r['total']:.2f}x the ideal-reel baseline run above")
     if args.cache:
         cold, cached = cache_costs()
         print(f"  fresh process, empty cache (compiles): {cold:.1f} s import + first run")

@@ -645,7 +645,8 @@ def fly_closed_loop(
         Standard normal draws scaled by ``cfg.noise`` (one row per re-planning instant).
     outputs : callable
         ``outputs(t, Y, params, table) -> dict of (m_seg,) arrays`` (tension, command, ...)
-        evaluated on each segment's samples with the segment's table.
+        evaluated on each segment's samples with the segment's table (``params`` is one
+        vector whose grid entries change between the calls: not to be kept).
     reel : bool
         True for a modelled reel (the states 6 and 7 are its paid-out length and speed,
         and the reel speed is the rate of state 6 that ``rhs`` gives); False for an
@@ -689,16 +690,14 @@ def fly_closed_loop(
     # The outputs, segment by segment with each segment's table, then the free phase on
     # the last table (it holds its final value: the reel is stopped).
     pieces = []
-    p = params.copy()
+    p = params.copy()  # one vector, its grid entries set per segment
     for s in range(n_seg):
         i0, i1 = seg_samples[s]
         if i1 > i0:
-            p = params.copy()
             p[P_T_FIRST], p[P_H], p[P_NODES] = seg_grid[s]
             table = tables[seg_rows[s, 0]:seg_rows[s, 1]]
             pieces.append((i0, i1, outputs(t_eval[i0:i1], Y[i0:i1], p, table)))
     if i_free < t_eval.size:
-        p = params.copy()
         p[P_T_FIRST], p[P_H], p[P_NODES] = seg_grid[n_seg - 1]
         table = tables[seg_rows[n_seg - 1, 0]:seg_rows[n_seg - 1, 1]]
         pieces.append((i_free, t_eval.size, outputs(t_eval[i_free:], Y[i_free:], p, table)))
