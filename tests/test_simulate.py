@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 import math
 
 import numpy as np
@@ -176,13 +177,26 @@ def test_spin_ripple_at_twice_the_spin_frequency(runs):
         assert s["spin_rate_ripple"] == pytest.approx(0.75 * OMEGA**2 / wF, rel=0.01), name
 
 
-def test_tension_ripple_is_about_two_tenths_of_a_millinewton(runs):
-    """The paper: about 0.0002 N. Closed form for L >> and wF >> omega: 3 m* L omega^2."""
+def test_tension_ripple_is_about_two_tenths_of_a_millinewton(runs, baseline_design):
+    """The paper: about 0.0002 N. Closed form for L >> and wF >> omega: 3 m* L omega^2.
+
+    In the elastic models the free phase also carries the integrator's own axial
+    oscillation: at rtol = 1e-10 it is 1e-8 m, which is EF/L x 1e-8 = 1.7e-4 N of
+    tension, as large as the physics, and it moves with the last bit of the design
+    (measured: 2.9e-4 N, then 4.0e-4 N after a 1e-16 change of the programs). At
+    rtol = 1e-11 the ripple is the physics' (2.70e-4 N).
+    """
     s = runs["rigid"].summary()
     L = s["final_length_mean"]
-    assert s["tension_ripple"] == pytest.approx(3 * 5.0 * L * OMEGA**2, rel=0.01)
-    for r in runs.values():
-        assert 1.5e-4 < r.summary()["tension_ripple"] < 3.5e-4  # N, "about 0.0002 N"
+    closed_form = 3 * 5.0 * L * OMEGA**2
+    assert s["tension_ripple"] == pytest.approx(closed_form, rel=0.01)
+    for name in ("elastic", "cartesian"):
+        r = simulate(BASE, model=name, design=baseline_design, rtol=1e-11, atol=1e-11)
+        ripple = r.summary()["tension_ripple"]
+        assert 1.5e-4 < ripple < 3.5e-4  # N, "about 0.0002 N"
+        assert ripple == pytest.approx(closed_form, rel=0.02), name
+    for r in runs.values():  # at the default tolerance: within a factor of two
+        assert 1.5e-4 < r.summary()["tension_ripple"] < 2 * closed_form
 
 
 def test_sixteen_metre_deployment_from_inverse_design():
@@ -354,3 +368,129 @@ def test_figures_render_headless(runs):
     import matplotlib.pyplot as plt
 
     plt.close("all")
+
+
+# ---------------------------------------------------------------------------------
+# Flying what the scenario says: reel, closed loop, errors; refusals
+# ---------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("model", "overrides", "kwargs", "match"),
+    [
+        ("rigid", {"reel.lag": 0.5}, {}, r"reel.lag = 0.5 is not allowed: model = 'rigid' "
+         r"flies an ideal reel in open loop; use model = 'elastic' for the reel model"),
+        ("rigid", {"reel.max_speed": 0.3}, {}, r"reel.max_speed = 0.3 is not allowed"),
+        ("cartesian", {"reel.max_accel": 0.1}, {}, r"reel.max_accel = 0.1 is not allowed"),
+        ("cartesian", {"reel.dead_band": 1e-3}, {}, r"reel.dead_band = 0.001 is not allowed"),
+        ("rigid", {"control.mode": "closed"}, {}, r"control.mode = 'closed' is not allowed: "
+         r"model = 'rigid' .* for closed-loop re-planning"),
+        ("cartesian", {"control.mode": "closed"}, {}, r"control.mode = 'closed' is not "
+         r"allowed: model = 'cartesian'"),
+        ("cartesian", {"control.tension_feedback": 1e-3}, {},
+         r"control.tension_feedback = 0.001 is not allowed"),
+        ("rigid", {"initial_errors.length_rate": 0.01}, {},
+         r"initial_errors.length_rate = 0.01 is not allowed: the rigid model prescribes"),
+        ("rigid", {}, {"compensate": False}, r"compensate = False is not allowed: the rigid"),
+        ("rigid", {}, {"damping": 2.0}, r"damping = 2.0 is not allowed: the rigid model"),
+        ("elastic", {"control.mode": "closed"}, {"compensate": False},
+         r"compensate = False is not allowed: closed-loop re-planning always pays out"),
+        ("elastic", {"control.noise_pitch": 1e-4}, {}, r"control.noise_pitch = 0.0001 is not "
+         r"allowed: it applies to closed-loop re-planning only"),
+        ("elastic", {"control.replan_rate": 20}, {}, r"control.replan_rate = 20.0 is not "
+         r"allowed: it applies to closed-loop re-planning only"),
+        ("elastic", {"control.hold": "spin"}, {}, r"control.hold = 'spin' is not allowed"),
+        ("elastic", {}, {"replan_stop": 2.0}, r"replan_stop = 2.0 is not allowed: it applies "
+         r"to closed-loop re-planning only"),
+        ("elastic", {}, {"length_source": "measured"}, r"length_source = 'measured'"),
+        ("rigid", {}, {"errors": {"stiffness": 0.1}}, r"errors.stiffness = 0.1 is not "
+         r"allowed: the rigid model cannot honour it"),
+        ("rigid", {}, {"errors": {"reel_lag": 0.02}}, r"errors.reel_lag = 0.02 is not allowed"),
+        ("cartesian", {}, {"errors": {"reel_lag": 0.02}}, r"errors.reel_lag = 0.02 is not "
+         r"allowed: the cartesian model flies an ideal reel"),
+        ("elastic", {}, {"errors": {"spin": 0.1}}, r"errors key 'spin' is not allowed"),
+        ("elastic", {}, {"errors": {"roll": math.nan}}, r"errors.roll = nan is not allowed"),
+        ("elastic", {}, {"seed": -1}, r"seed = -1 is not allowed"),
+    ],
+)
+def test_settings_a_model_cannot_honour_are_refused(model, overrides, kwargs, match,
+                                                    baseline_design):
+    s = BASE.with_overrides(overrides)
+    with pytest.raises(ScenarioError, match=match) as info:
+        simulate(s, model=model, t_end=T_F, design=baseline_design, **kwargs)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--model", "rigid", "--set", "reel.lag=0.5"], "reel.lag = 0.5 is not allowed"),
+        (["--model", "cartesian", "--set", "control.mode=closed"],
+         "control.mode = 'closed' is not allowed"),
+        (["--set", "control.tension_feedback=1e-3", "--model", "rigid"],
+         "control.tension_feedback = 0.001 is not allowed"),
+        (["--set", "control.noise_length=1e-4"], "control.noise_length = 0.0001"),
+        (["--model", "rigid", "--no-compensate"], r"--no-compensate is not allowed: the rigid"),
+        (["--t-end", "10"], r"--t-end = '10' is not allowed"),
+    ],
+)
+def test_cli_refusals_are_one_line_with_exit_2(argv, match, capsys):
+    code = main(["simulate", *argv])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert re.search(match, err), err
+
+
+def test_reel_and_closed_loop_settings_change_the_run(baseline_design):
+    """What the user sets is flown: the reel's lag, its speed limit, the closed loop."""
+    plain = simulate(BASE, design=baseline_design).summary()
+    assert "reel_tracking_error" not in plain and plain["mode"] == "open"
+    lag = simulate(BASE.with_overrides({"reel.lag": 0.05}), design=baseline_design)
+    s = lag.summary()
+    assert lag.flown_model == "elastic_reel" and lag.reel_model
+    assert s["reel_tracking_error"] == pytest.approx(0.05 * 0.8115, rel=0.02)  # tau l'
+    assert s["replans"] == 0 and s["reel_saturated"] is False
+    slow = simulate(BASE.with_overrides({"reel.max_speed": 0.3}),
+                    design=baseline_design).summary()
+    assert slow["reel_saturated"] is True and not slow["follows_design"]
+    closed = simulate(BASE.with_overrides({"control.mode": "closed"}),
+                      design=baseline_design).summary()
+    assert closed["mode"] == "closed" and closed["replans"] == 490
+    assert closed["reel_tracking_error"] == 0.0  # an ideal reel
+
+
+def test_closed_loop_simulate_equals_the_monte_carlo_run_bit_for_bit():
+    from tetherdeploy import monte_carlo
+    from tetherdeploy.montecarlo import RUN_KEYS
+
+    s = BASE.with_overrides({
+        "control.mode": "closed", "control.tension_feedback": 1e-3,
+        "control.noise_pitch": 1e-4, "reel.lag": 0.02,
+        "uncertainty.spin_rate": "normal(0, 0.01)", "uncertainty.stiffness": "normal(0, 0.05)",
+        "uncertainty.reel_lag": "uniform(0, 0.01)"})
+    study = monte_carlo(s, 2, seed=3)
+    run = study.loop("closed")
+    from tetherdeploy.executors import item_rngs
+    from tetherdeploy.montecarlo import NOISE_STREAM
+
+    for i in range(2):
+        errors = {k: float(v[i]) for k, v in study.errors.items()}
+        assert any(errors.values())
+        rng = item_rngs((3, NOISE_STREAM), [i])[0]
+        numbers = simulate(s, errors=errors, seed=rng).numbers()
+        for k in RUN_KEYS:
+            got, want = float(run[k][i]), float(numbers[k])
+            assert got == want or (math.isnan(got) and math.isnan(want)), k
+
+
+def test_cli_closed_loop_with_a_spin_error_ends_aligned(capsys):
+    """0.15 rad/s of spin error: the open loop ends radians off, the closed loop aligned."""
+    code = main(["simulate", "--set", "control.mode=closed",
+                 "--set", "initial_errors.spin_rate=0.15", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["mode"] == "closed" and out["replans"] > 400
+    assert abs(out["pitch_error_at_end"]) < 0.01  # rad
+    assert abs(out["final_length_error"]) < 1e-3  # m
+    assert code == 0, out["misses"]
+    main(["simulate", "--set", "initial_errors.spin_rate=0.15", "--json"])
+    open_loop = json.loads(capsys.readouterr().out)
+    assert abs(open_loop["pitch_error_at_end"]) > 0.1

@@ -101,6 +101,9 @@ MODELS: dict[str, Model] = {m.name: m for m in (rigid.MODEL, elastic.MODEL, cart
 #: How far the mean spin rate after deployment may be from ``wF``, rad/s.
 SPIN_RATE_TOLERANCE = 1e-3
 
+#: How far the closed loop may leave ``2 pi n`` at ``T_F`` and still count as aligned, rad.
+PITCH_TOLERANCE = 0.01
+
 #: Roll beyond which a spherical model is reported as near its singularity, rad.
 ROLL_WARNING = math.radians(80.0)
 
@@ -1051,19 +1054,37 @@ class Trajectory:
                 f"after deployment the length oscillates by +-"
                 f"{out['final_length_amplitude'] * 1e3:.3f} mm (tolerance {tol * 1e3:g} mm)"
             )
+        closed = self.mode == "closed"
+        notes = list(self.notes)
+        deviation = (f"the length leaves the design by up to "
+                     f"{out['max_length_deviation'] * 1e3:.3f} mm at t = "
+                     f"{out['max_length_deviation_time']:.3f} s")
         if out["max_length_deviation"] > tol:
-            misses.append(
-                f"during deployment the length leaves the design by up to "
-                f"{out['max_length_deviation'] * 1e3:.3f} mm at t = "
-                f"{out['max_length_deviation_time']:.3f} s (tolerance {tol * 1e3:g} mm)"
-            )
-        spin_error = out["spin_rate_mean"] - out["design_final_spin_rate"]
+            if closed:  # re-planning leaves the nominal program on purpose
+                notes.append(f"re-planning from the measured state: {deviation}")
+            else:
+                misses.append(f"during deployment {deviation} (tolerance {tol * 1e3:g} mm)")
+        # The closed loop aims at the spin its plans allow (hold = "length": the spin
+        # that the measured angular momentum gives at L_F); the open loop at wF.
+        target = numbers["final_spin_target"] if closed else out["design_final_spin_rate"]
+        spin_error = out["spin_rate_mean"] - target
+        what = "re-planned target" if closed else "designed"
         if abs(spin_error) > SPIN_RATE_TOLERANCE:
             misses.append(
                 f"the spin rate after deployment is {out['spin_rate_mean']:.6g} rad/s, "
-                f"{spin_error:+.3g} rad/s from the designed {out['design_final_spin_rate']:g}"
+                f"{spin_error:+.3g} rad/s from the {what} {target:.6g}"
                 f" rad/s (tolerance {SPIN_RATE_TOLERANCE:g} rad/s)"
             )
+        if closed and abs(target - out["design_final_spin_rate"]) > SPIN_RATE_TOLERANCE:
+            notes.append(
+                f"the final spin is {target:.6g} rad/s, not the designed "
+                f"{out['design_final_spin_rate']:g} rad/s: with control.hold = "
+                f"{s.control.hold!r} angular momentum sets it (the reel cannot change it), "
+                "so the push-off errors moved it")
+        if closed and abs(out["pitch_error_at_end"]) > PITCH_TOLERANCE:
+            misses.append(
+                f"the pitch at T_F is {out['pitch_error_at_end']:+.3g} rad from 2 pi n "
+                f"(tolerance {PITCH_TOLERANCE:g} rad with re-planning)")
         if out["status"] == 0 and not all(
             np.isfinite(out[k]) for k in ("final_length_mean", "spin_rate_mean")
         ):
@@ -1087,7 +1108,6 @@ class Trajectory:
                 f"{numbers['first_rejected_time']:.3f} s (largest demand "
                 f"{rep.max_rejected_speed:.4g} m/s); the plan in force was flown instead")
 
-        notes = list(self.notes)
         if self.reel_model and numbers["reel_tracking_error"] > tol:
             lag = self.plant.reel_lag if self.plant else s.reel.lag
             notes.append(

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 
 from tetherdeploy import MODELS, simulate
 from tetherdeploy.cli.common import (
@@ -23,9 +22,9 @@ from tetherdeploy.cli.common import (
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.run_metrics import LENGTH_TOLERANCE
 
-#: Parameters of simulate() and the flags that set them, for the messages.
-FLAGS = {"t_end": "--t-end", "model": "--model", "compensate": "--no-compensate",
-         "seed": "--seed"}
+#: How the messages of simulate() name its parameters, and the flags that set them.
+FLAGS = {"t_end = ": "--t-end = ", "model = ": "--model = ",
+         "compensate = False": "--no-compensate", "seed = ": "--seed = "}
 
 #: Rows of the readable summary: (key, label, unit, scale, format).
 _ROWS = [
@@ -59,10 +58,9 @@ def flag_message(exc: ScenarioError) -> ScenarioError:
     """Return ``exc`` with a leading parameter name replaced by its command-line flag."""
     text = str(exc)
     for name, flag in FLAGS.items():
-        text, n = re.subn(rf"^{name} = ", f"{flag} = ", text)
-        if n:
-            break
-    return ScenarioError(text)
+        if text.startswith(name):
+            return ScenarioError(flag + text[len(name):])
+    return exc
 
 
 def _format(value, scale: float, fmt: str) -> str:
@@ -85,7 +83,11 @@ def summary_text(traj, summary: dict) -> str:
     rows = [(label, _format(summary[k], sc, f), u) for k, label, u, sc, f in _ROWS]
     rows += [(label, _format(summary[k], sc, f), u) for k, label, u, sc, f in _REEL_ROWS
              if k in summary]
-    if summary["follows_design"]:
+    if summary["follows_design"] and summary.get("mode") == "closed":
+        verdict = (f"FOLLOWS THE DESIGN (re-planned): no slack, aligned with 2 pi n at T_F, "
+                   f"final length within {LENGTH_TOLERANCE * 1e3:g} mm of the design, spin "
+                   "at the re-planned target.")
+    elif summary["follows_design"]:
         verdict = (f"FOLLOWS THE DESIGN: no slack, length within {LENGTH_TOLERANCE * 1e3:g} mm "
                    "of the design throughout and after deployment.")
     else:
