@@ -29,17 +29,17 @@ import numpy as np
 from tetherdeploy import REFERENCE_SET, Scenario, monte_carlo
 from tetherdeploy.core.integrate import integrate
 from tetherdeploy.core.models import elastic
+from tetherdeploy.core.models.protocol import model_parameters
 from tetherdeploy.executors import make_executor
-from tetherdeploy.flight import fly, plant, prepare
+from tetherdeploy.hardware import build_plant
+from tetherdeploy.simulation import fly, prepare_flight
 from tetherdeploy.uncertainty import sample
 
 
 def baseline_seconds(setup, repeats: int = 20) -> float:
     """Return the median time of the compiled integration of the nominal run, s."""
     s = setup.scenario
-    p = plant(Scenario.default(), None, setup.design)
-    from tetherdeploy.core.models.protocol import model_parameters
-
+    p = build_plant(Scenario.default(), setup.design, None)
     params = model_parameters(s.orbit.rate, p.reduced_mass, p.axial_stiffness, 0.0,
                               setup.grid)
     y0 = elastic.initial_state(p.initial)
@@ -56,15 +56,14 @@ def baseline_seconds(setup, repeats: int = 20) -> float:
     return float(np.median(times[1:]))
 
 
-def one_run_seconds(setup, mode: str, repeats: int) -> float:
+def one_run_seconds(setup, repeats: int) -> float:
     """Return the median time of one dispersed run end to end (fly + summary), s."""
     s = setup.scenario
     errors = sample(s.uncertainty, repeats + 1, seed=1)
     times = []
     for i in range(repeats + 1):
-        p = plant(s, {k: float(v[i]) for k, v in errors.items()}, setup.design)
         start = time.perf_counter()
-        fly(setup, p, mode=mode).numbers()
+        fly(setup, {k: float(v[i]) for k, v in errors.items()}).numbers()
         times.append(time.perf_counter() - start)
     return float(np.median(times[1:]))
 
@@ -95,13 +94,14 @@ def main() -> None:
         overrides["uncertainty.reel_lag"] = "0"
     overrides["control.tension_feedback"] = args.tension_feedback
     scenario = Scenario.default().with_overrides(overrides)
-    setup = prepare(scenario, rtol=args.tol, atol=args.tol)
-    base = baseline_seconds(setup)
+    setups = {mode: prepare_flight(scenario, mode=mode, rtol=args.tol, atol=args.tol)
+              for mode in ("open", "closed")}
+    base = baseline_seconds(setups["open"])
     print(f"baseline (compiled integration of the nominal 100-s run): {base * 1e3:.1f} ms")
-    for mode, n in (("open", 20), ("closed", 3)):
+    for mode, n in (("open", 20), ("closed", 10)):
         if mode == "closed" and not args.closed:
             continue
-        one = one_run_seconds(setup, mode, n)
+        one = one_run_seconds(setups[mode], n)
         print(f"one dispersed {mode}-loop run in this process: {one * 1e3:.1f} ms "
               f"({one / base:.2f} x baseline)")
     for closed, n in ((False, args.runs), (True, args.closed)):
