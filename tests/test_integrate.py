@@ -419,3 +419,71 @@ def test_function_without_source_file_uses_shared_kernel():
         namespace["rhs"], no_monitor, 0.0, [1.0], [1.0], [0.0], NO_TABLE, 1e-10, 1e-10
     )
     assert status == 0 and math.isclose(Y[0, 0], math.exp(-1.0), rel_tol=1e-9)
+
+
+# ---- the step sequence against scipy's, step by step ----
+
+
+@numba.njit(cache=True)
+def step_recorder(t, y, params, table):
+    """Monitor recording every accepted step's end into ``table[1:, 0]`` (count in [0, 0]).
+
+    The integrator calls the monitor once at ``t0`` and once per accepted step, so this
+    gets the step times out of the compiled loop at no cost to the integrator itself.
+    """
+    k = int(table[0, 0]) + 1
+    table[k, 0] = t
+    table[0, 0] = k
+    return 1.0
+
+
+def _step_times(rhs, y0, t_end, params, tol):
+    record = np.zeros((200_000, 1))
+    _, nsteps, *_ = run(rhs, step_recorder, 0.0, y0, [t_end], params, record, tol, tol)
+    count = int(record[0, 0])
+    assert count == nsteps + 1  # t0, then one entry per accepted step
+    return record[2:count + 1, 0]
+
+
+STEP_PROBLEMS = {
+    "oscillator": (oscillator, [1.0, 0.0], 100.0, [OMEGA_AXIAL]),
+    "kepler": (kepler, list(kepler_exact(0.0)), 20.0, [0.0]),
+}
+
+
+def _scipy_step_times(rhs, y0, t_end, params, tol):
+    from scipy.integrate import solve_ivp
+
+    sol = solve_ivp(python_rhs(rhs, params), (0.0, t_end), np.array(y0, dtype=float),
+                    method="DOP853", rtol=tol, atol=tol)
+    return sol.t[1:]
+
+
+@pytest.mark.parametrize("tol", [1e-6, 1e-8, 1e-10])
+@pytest.mark.parametrize("problem", list(STEP_PROBLEMS))
+def test_steps_are_scipys(problem, tol):
+    """The same accepted steps as scipy's DOP853: equal counts, equal times to rounding.
+
+    The times agree to 1e-6 s, not to 1e-12 (see the xfail below): numpy's ``dot`` (the
+    stages, the solution and the two error estimates of scipy's step) sums in the order
+    of OpenBLAS's gemv kernel for the CPU, the compiled loop in index order, and the
+    error estimate cancels some 10 digits, so that its last digits, and through the
+    step-size factor ``err^(-1/8)`` the next step (by up to 1e-5 relative on the first
+    steps), differ (measured: counts equal in all six runs, times within 3.4e-7 s).
+    """
+    rhs, y0, t_end, params = STEP_PROBLEMS[problem]
+    ours = _step_times(rhs, np.array(y0, dtype=float), t_end, np.array(params), tol)
+    theirs = _scipy_step_times(rhs, y0, t_end, params, tol)
+    assert ours.size == theirs.size
+    np.testing.assert_allclose(ours, theirs, rtol=0.0, atol=1e-6)
+    assert ours[-1] == theirs[-1] == t_end
+    assert ours[0] == theirs[0]  # the initial step selection is scipy's to the bit
+
+
+@pytest.mark.xfail(strict=True, reason="numpy.dot's OpenBLAS summation order in scipy's "
+                   "error estimate; see test_steps_are_scipys")
+def test_step_times_are_scipys_to_rounding():
+    rhs, y0, t_end, params = STEP_PROBLEMS["oscillator"]
+    ours = _step_times(rhs, np.array(y0, dtype=float), t_end, np.array(params), 1e-10)
+    theirs = _scipy_step_times(rhs, y0, t_end, params, 1e-10)
+    np.testing.assert_allclose(ours, theirs, rtol=0.0, atol=1e-12)
