@@ -355,13 +355,22 @@ def _check_errors_honoured(spec: Model, plant: Plant) -> None:
                       "reel (use model = 'elastic')")
 
 
-def sample_times(scenario: Scenario, d: Design, t_end: float, samples: int | None, *,
-                 elastic: bool = True) -> np.ndarray:
+#: Samples per period of the cable's axial oscillation (at the shortest reel length) of
+#: the default output, and of ``samples="fine"``. Eight keep the sampled extrema that the
+#: summary reports within 1e-5 relative of the fine ones on the baseline (measured,
+#: compensated and uncompensated), at half the samples; the slack events come from the
+#: integrator's monitor, not from the samples.
+AXIAL_SAMPLES = {"summary": 8.0, "fine": 16.0}
+
+
+def sample_times(scenario: Scenario, d: Design, t_end: float,
+                 samples: int | str | None, *, elastic: bool = True) -> np.ndarray:
     """Return output times over ``[0, t_end]`` with ``T_F`` among them, s.
 
-    ``samples`` None gives 32 per turn of the fastest spin and, for an ``elastic`` cable,
-    16 per period of its axial oscillation at the shortest reel length (at most
-    400001); a given count must be an integer of at least 8 per turn.
+    ``samples`` None (or ``"summary"``) gives 32 per turn of the fastest spin and, for
+    an ``elastic`` cable, 8 per period of its axial oscillation at the shortest reel
+    length; ``"fine"`` 16 per axial period (at most 400001 either way); a given count
+    must be an integer of at least 8 per turn.
     """
     T_F = scenario.deployment.duration
     omega = scenario.orbit.rate
@@ -369,19 +378,24 @@ def sample_times(scenario: Scenario, d: Design, t_end: float, samples: int | Non
         scenario.initial_errors.spin_rate) + omega
     # The pitch of the cartesian model is unwrapped from the samples: keep 8 per turn.
     least = int(math.ceil(t_end * 8.0 * spin / (2.0 * np.pi))) + 2
-    if samples is None:
+    if samples is None or isinstance(samples, str):
+        resolution = "summary" if samples is None else samples
+        if resolution not in AXIAL_SAMPLES:
+            raise ScenarioError(
+                f"samples = {samples!r} is not allowed: expected 'summary', 'fine' or an "
+                f"integer >= {least} (8 samples per turn of the fastest spin)")
         dt = 2.0 * np.pi / (32.0 * spin)
         if elastic:
             m = scenario.tether.end_mass
             shortest = float(np.min(d.programs["reel_length"]))
             axial = math.sqrt(scenario.tether.axial_stiffness / (reduced_mass(m, m) * shortest))
-            dt = min(dt, 2.0 * np.pi / (16.0 * axial))
+            dt = min(dt, 2.0 * np.pi / (AXIAL_SAMPLES[resolution] * axial))
         samples = min(max(int(math.ceil(t_end / dt)) + 1, least), _MAX_DEFAULT_SAMPLES)
     else:
         if isinstance(samples, bool) or int(samples) != samples or samples < least:
             raise ScenarioError(
                 f"samples = {samples!r} is not allowed: expected an integer >= {least}"
-                " (8 samples per turn of the fastest spin)"
+                " (8 samples per turn of the fastest spin), 'summary' or 'fine'"
             )
         samples = int(samples)
     if t_end == T_F:
@@ -1268,9 +1282,11 @@ def simulate(
         ``c (L' - l')`` while the cable is taut (the total is clipped at zero).
     rtol, atol : float
         Tolerances of the integrator (as in ``scipy.integrate.solve_ivp``).
-    samples : int, optional
-        Output samples over ``[0, t_end]`` (default: 32 per turn of the spin and 16
-        per period of the axial oscillation of the elastic cable, at most 400001).
+    samples : int or {"summary", "fine"}, optional
+        Output samples over ``[0, t_end]``. The default (``"summary"``) is what the
+        summary needs: 32 per turn of the spin and 8 per period of the axial
+        oscillation of the elastic cable; ``"fine"`` doubles the axial resolution for
+        plots and files (at most 400001 either way).
     design : Design, optional
         A design of this scenario to reuse; designed here by default.
     separation_direction : sequence of 3 floats

@@ -101,7 +101,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     plt.close("all")
     print(f"\nSimulating the design (elastic cable, {2 * scenario.deployment.duration:g} s;"
           " the first run after installing compiles the model, about 10 s) ...", flush=True)
-    traj = simulate(scenario, model="elastic", design=d)
+    traj = simulate(scenario, model="elastic", design=d, samples="fine")
     s = traj.summary()
     print(simulation_text(traj, s))
     more = [out / n for n in ("simulation.nc", "fig12_spin_ripple.png",

@@ -100,8 +100,10 @@ def summary_text(traj, summary: dict) -> str:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args)
     try:
+        # A file is for plots: it gets the fine samples (the summary needs fewer).
         traj = simulate(scenario, model=args.model, t_end=args.t_end,
-                        compensate=not args.no_compensate, seed=args.seed)
+                        compensate=not args.no_compensate, seed=args.seed,
+                        samples="fine" if args.out else None)
     except ScenarioError as exc:
         raise flag_message(exc) from None
     summary = traj.summary()
