@@ -38,6 +38,11 @@ def tiny(items: range) -> dict[str, np.ndarray]:
     return {"x": idx * 0.5, "y": np.stack([idx, idx], axis=1), "status": np.zeros(len(idx), int)}
 
 
+def large(mb: float, items: range) -> dict[str, np.ndarray]:
+    """Return `mb` MB per batch, like a sweep that keeps its programs."""
+    return {"x": np.full((len(items), int(mb * 1e6 / 8)), float(items.start))}
+
+
 def busy(seconds: float, items: range) -> dict[str, np.ndarray]:
     """Keep one core busy for `seconds`, then return like :func:`tiny`."""
     end = time.perf_counter() + seconds
@@ -108,6 +113,24 @@ def main() -> None:
             t0 = time.perf_counter()
             executor.close()
             print(f"  close: {time.perf_counter() - t0:.2f} s")
+
+    # Large results come back through spool files (Ctrl-C cannot hang on a half-sent
+    # pipe message); baseline: the same results through the pool's pipe, same run.
+    import tetherdeploy.executors as executors_module
+
+    fn = functools.partial(large, 8.0)
+    with ProcessExecutor(workers=w) as executor:
+        drain(executor, fn, batches(2 * w, 1))  # warm
+        spooled = min(drain(executor, fn, batches(40, 1)) for _ in range(3)) / 40
+        inline_limit = executors_module.INLINE_RESULT_BYTES
+        executors_module.INLINE_RESULT_BYTES = 1 << 40  # everything through the pipe
+        try:
+            piped = min(drain(executor, fn, batches(40, 1)) for _ in range(3)) / 40
+        finally:
+            executors_module.INLINE_RESULT_BYTES = inline_limit
+    print(f"\nProcessExecutor({w}), 8 MB results: {spooled * 1e3:.1f} ms per batch through "
+          f"the spool, {piped * 1e3:.1f} ms through the pipe (baseline; ratio "
+          f"{spooled / piped:.2f})")
 
     with tempfile.TemporaryDirectory() as tmp:
         n = 400

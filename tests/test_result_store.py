@@ -435,6 +435,8 @@ def test_a_well_formed_batch_with_wrong_content_is_recomputed(tmp_path):
     # A batch file that no manifest entry vouches for (a run killed before recording it).
     stray = store.directory / "items-000000008-000000009.npz"
     stray.write_bytes(batch.read_bytes())
+    with open(store.directory / "manifest.journal", "a") as f:
+        f.write("items-000000008-000000009.npz 3f")  # a line torn by a kill
     again = Counted()
     with pytest.warns(UserWarning, match="discarding batch file") as warned:
         result = run_batched(again, 8, store=store, batch_size=4, progress=False)

@@ -45,6 +45,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from tetherdeploy.errors import ExecutorError, ScenarioError
+
 __all__ = [
     "BatchFailure",
     "BatchFn",
@@ -471,6 +473,7 @@ class ProcessExecutor(_Closing):
         running: dict[Future, int] = {}
         # A short queue per worker keeps the workers busy and bounds what a break hits.
         depth = 2 * self.workers
+        idle_restarts = 0  # restarts of a pool that broke with nothing running
         finished = False
         try:
             while queue or running:
@@ -486,8 +489,17 @@ class ProcessExecutor(_Closing):
                         queue.appendleft(index)
                         if not running:
                             self._kill()
+                            idle_restarts += 1
+                            if idle_restarts > self.max_crashes:
+                                raise ExecutorError(
+                                    "the worker processes die as they start (the pool "
+                                    f"broke {idle_restarts} times with no batch running); "
+                                    "check that the batch function's module imports "
+                                    "in a fresh process"
+                                ) from None
                             continue
                         break
+                    idle_restarts = 0
                     running[future] = index
                 done, _ = wait(running, return_when=FIRST_COMPLETED)
                 broken = False
@@ -642,8 +654,6 @@ _SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://")
 def _connect(address: str, timeout: float):
     """Return a client of the scheduler at `address` that has a worker, within `timeout`."""
     from distributed import Client
-
-    from tetherdeploy.errors import ExecutorError, ScenarioError
 
     if not isinstance(address, str) or not address.startswith(_SCHEMES) or \
             not address.split("://", 1)[1].strip():

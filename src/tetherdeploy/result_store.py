@@ -4,11 +4,17 @@
 batch function on an executor (:mod:`tetherdeploy.executors`), and returns the results
 assembled in item order. Given a :class:`ResultStore`, every finished batch is written
 at once to ``OUTPUT.partial/`` (one ``.npz`` per batch, written to a temporary file and
-renamed, so a kill never leaves a half-written batch); started again with the same
+renamed, so a kill never leaves a half-written batch, and its SHA-256 recorded in the
+manifest: a batch file that does not match is discarded and computed again); started
+again with the same
 inputs after Ctrl-C, a killed worker or a killed process, it loads what is done,
 computes only the rest, and returns exactly what an uninterrupted run returns. The
-caller writes the final file through :meth:`ResultStore.finalize`, which removes the
-partial directory only once that file is in place.
+caller writes the final file through :meth:`ResultStore.finalize` (to a temporary file
+in the partial directory, then renamed), which removes the partial directory only once
+that file is in place. Disk-full and permission failures raise a one-line
+:class:`~tetherdeploy.errors.StoreError` (exit code 3) and keep the partial results;
+batches whose workers died are never stored as failed items (``BatchFailedError``, an
+:class:`~tetherdeploy.errors.ExecutorError`): the run stops and a re-run completes it.
 
 Per-item outcomes travel with the results: a batch function may return a ``status``
 array of integer codes (0 = OK; see ``tetherdeploy.errors.Status``) and a ``reason``
@@ -74,6 +80,8 @@ STATUS_OK = 0
 _FORMAT = "tetherdeploy-partial"
 _VERSION = 2  # 2: a SHA-256 of every batch file in the manifest
 _MANIFEST = "manifest.json"
+_JOURNAL = "manifest.journal"  # "NAME SHA256" lines appended as batches are saved
+_JOURNAL_LINE = re.compile(r"^(items-\d+-\d+\.npz) ([0-9a-f]{64})$")
 _LOCK = "lock"
 _BATCH = re.compile(r"^items-(\d+)-(\d+)\.npz$")
 _FINAL_TMP = "final.writing"
@@ -229,7 +237,8 @@ class ResultStore:
 
         Batch files whose checksum is not the one in the manifest (corrupted, torn,
         replaced, or written by a run killed before it recorded them) are discarded
-        with a warning, and computed again.
+        with a warning, and computed again. Each saved batch appends its SHA-256 to
+        ``manifest.journal``; opening folds the journal into ``manifest.json``.
 
         Parameters
         ----------
@@ -275,11 +284,12 @@ class ResultStore:
                                   "again", stacklevel=3)
                     path.unlink()
             on_disk = {p.name for p in self.directory.iterdir()}
-            stale = [name for name in self._checksums if name not in on_disk]
-            for name in stale:
+            for name in [name for name in self._checksums if name not in on_disk]:
                 del self._checksums[name]
-            if stale:
-                self._write_manifest()
+            # Fold the journal into the manifest: one rewrite per run, not per batch.
+            self._write_manifest()
+            with contextlib.suppress(FileNotFoundError):
+                (self.directory / _JOURNAL).unlink()
             self._remove_stray_final_files()
         except OSError as exc:
             self.close()
@@ -340,9 +350,20 @@ class ResultStore:
                 found, checksums = {}, {}
             if found == wanted and isinstance(checksums, dict):
                 self._checksums = {str(k): str(v) for k, v in checksums.items()}
+                self._read_journal()
                 return
             raise FingerprintMismatchError(_mismatch_message(self.directory, found, wanted))
         self._write_manifest()
+
+    def _read_journal(self) -> None:
+        try:
+            text = (self.directory / _JOURNAL).read_text(errors="replace")
+        except FileNotFoundError:
+            return
+        for line in text.splitlines():  # a line torn by a kill matches nothing
+            match = _JOURNAL_LINE.match(line)
+            if match:
+                self._checksums[match[1]] = match[2]
 
     def _write_manifest(self) -> None:
         manifest = {**self._wanted, "batches": dict(sorted(self._checksums.items()))}
@@ -414,7 +435,8 @@ class ResultStore:
             # The batch counts once its checksum is in the manifest; a kill in between
             # leaves a file that the next run discards.
             self._checksums[path.name] = digest
-            self._write_manifest()
+            with open(self.directory / _JOURNAL, "a") as f:
+                f.write(f"{path.name} {digest}\n")
         except OSError as exc:
             raise _store_error(f"cannot save items {items.start}..{items.stop - 1} in "
                                f"{self.directory}", exc) from None
