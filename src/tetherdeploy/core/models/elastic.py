@@ -7,7 +7,7 @@ is a unilateral spring with optional viscous material damping::
     T = 0                                when L <= l (slack: a cable cannot push)
 
 with ``EF`` the axial stiffness (N) and ``c`` the damping coefficient (N s/m) acting on
-the stretch rate ``L' - l'`` while the cable is taut. The 3-D equations of SPEC.md are
+the stretch rate ``L' - l'`` while the cable is taut. The 3-D equations of docs/method.md are
 integrated in ``(L, L', theta, theta', phi, phi')``::
 
     L''     = L [phi'^2 + (theta' + omega)^2 cos^2 phi
@@ -20,7 +20,8 @@ The monitor is the stretch ``L - l`` (m): it reaching zero is a slack event. Sin
 
 References
 ----------
-.. [1] SPEC.md, "Equations of motion" and "The feedforward law", item 4.
+.. [1] docs/method.md, "System and equations of motion" and "Feedforward law, as
+       implemented".
 """
 
 from __future__ import annotations

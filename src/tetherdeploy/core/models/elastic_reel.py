@@ -51,7 +51,8 @@ reel command ``l_c``, program 1 (from :data:`TENSION_COLUMN`) the planned tensio
 
 References
 ----------
-.. [1] SPEC.md, "Equations of motion" and "The feedforward law", item 4.
+.. [1] docs/method.md, "System and equations of motion" and "Feedforward law, as
+       implemented".
 """
 
 from __future__ import annotations

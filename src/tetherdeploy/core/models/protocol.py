@@ -51,7 +51,7 @@ P_H = 5  #: node spacing of the command table, s
 P_NODES = 6  #: number of nodes of the command table (as a float)
 N_PARAMS = 7
 
-#: The common spherical view of a state, with units (SPEC.md's L, theta, phi).
+#: The common spherical view of a state, with units (docs/method.md's L, theta, phi).
 SPHERICAL_UNITS = {
     "length": "m",
     "length_rate": "m/s",

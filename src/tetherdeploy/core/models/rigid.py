@@ -2,7 +2,7 @@
 
 The distance between the bodies follows the tabulated program ``L(t)`` exactly (with
 ``L'`` and ``L''``), as if the reel held an inextensible cable; the 3-D equations of
-SPEC.md for pitch ``theta`` and roll ``phi`` are integrated, and the tension is the
+docs/method.md for pitch ``theta`` and roll ``phi`` are integrated, and the tension is the
 constraint force the length equation then needs::
 
     theta'' = -2 (theta' + omega) (L'/L - phi' tan phi) - 3 omega^2 sin theta cos theta
@@ -16,7 +16,8 @@ to push (``T <= 0``) is a slack event. The spherical coordinates are singular at
 
 References
 ----------
-.. [1] SPEC.md, "Equations of motion"; the paper's (1) in the orbit plane and (20).
+.. [1] docs/method.md, "System and equations of motion"; the paper's (1) in the orbit
+       plane and (20).
 """
 
 from __future__ import annotations
