@@ -1,10 +1,17 @@
-"""Closed-loop re-planning flown segment by segment with the compiled integrator.
+"""Closed-loop re-planning, the whole loop in one compiled function per model.
 
 At every re-planning instant ``t_k = k / rate`` the measured pitch and spin rate (with
 optional Gaussian noise) start a new pitch polynomial over the time left
-(:func:`tetherdeploy.core.replan.replan`, end conditions of SPEC.md); its reel program
-(the unstretched length to pay out, with its rate and acceleration) and its tension are
-tabulated over the next interval and that segment is integrated with the compiled loop.
+(:func:`tetherdeploy.core.replan.replan_coefficients`, end conditions of SPEC.md); its
+reel program (the unstretched length to pay out, with its rate and acceleration) and its
+tension are tabulated over the next interval and that segment is integrated. The
+measurement, the identification of stiffness and lag, the re-plan (the compiled 8x8
+solve), the segment law, the Hermite table, the DOP853 integration of every segment and
+of the free phase, and the refusals run in one compiled kernel, specialised per model
+and disk-cached as the integrator's kernels are
+(:func:`tetherdeploy.core.integrate.specialise`); only the model's ``outputs`` are
+evaluated afterwards, per segment. ``tests/closed_loop_reference.py`` keeps the former
+segment-by-segment Python loop as the test oracle (reproduced bit for bit).
 Everything below was chosen by flying the alternatives (``tests/test_closed_loop.py``
 and the README's comparison hold the numbers):
 
