@@ -19,11 +19,11 @@ from tetherdeploy.core.closed_loop import (
     ClosedLoopReport,
     ReplanSettings,
 )
+from tetherdeploy.core.deployment_law import segment_programs
 from tetherdeploy.core.integrate import integrate
 from tetherdeploy.core.models.protocol import P_EF, P_H, P_NODES, P_T_FIRST
 from tetherdeploy.core.models.reel_table import build_table
 from tetherdeploy.core.pitch_program import _condition_matrix
-from tetherdeploy.core.plan_segment import segment_programs
 from tetherdeploy.core.replan import Plan
 
 _A = _condition_matrix()

@@ -13,25 +13,25 @@ import numpy as np
 import pytest
 from closed_loop_reference import plan_programs
 
-from tetherdeploy import Scenario, deploy, design, plant, prepare
+from tetherdeploy import Scenario, design, simulate
 from tetherdeploy.core.closed_loop import identify_lag, replan_times
+from tetherdeploy.core.deployment_law import segment_programs
 from tetherdeploy.core.jets import derivatives
 from tetherdeploy.core.pitch_program import pitch_jet
-from tetherdeploy.core.plan_segment import segment_programs
 from tetherdeploy.core.replan import final_spin_for_length, replan
 from tetherdeploy.errors import ScenarioError
-from tetherdeploy.flight import fly
+from tetherdeploy.simulation import fly, prepare_flight
 
 BASE = Scenario.default()
 D = design(BASE)
-SETUP = prepare(BASE, design=D)
+CLOSED = BASE.with_overrides({"control.mode": "closed"})
 OM = BASE.orbit.rate
 G_TOTAL = float(D.programs["gravity_integral"][-1])
 
 
-def _pair(errors=None, scenario=BASE, setup=SETUP):
-    p = plant(scenario, errors, D)
-    return fly(setup, p, mode="open"), fly(setup, p, mode="closed")
+def _pair(errors=None, scenario=BASE):
+    return (fly(prepare_flight(scenario, mode="open", design=D), errors),
+            fly(prepare_flight(scenario, mode="closed", design=D), errors))
 
 
 def test_closed_loop_without_errors_equals_open_loop():
@@ -54,7 +54,7 @@ def test_closed_loop_without_errors_equals_open_loop():
 def test_hold_length_with_a_spin_error():
     """+1 % spin: the final length is held and the spin is what momentum allows."""
     w0 = 15.0 * 1.01
-    f = deploy(BASE, {"spin_rate": 0.01}, mode="closed", design=D)
+    f = simulate(CLOSED, errors={"spin_rate": 0.01}, design=D)
     s = f.summary()
     assert abs(s["final_length_error"]) < 1e-3  # m (measured: 1e-7)
     expect = final_spin_for_length(w0, 4.0, D.scalars["final_length"], OM, G_TOTAL)
@@ -63,13 +63,13 @@ def test_hold_length_with_a_spin_error():
     assert abs(s["pitch_error_at_end"]) < 1e-6  # rad: aligned with 2 pi n
     assert s["slack_events"] == 0
     # The open loop misses the alignment by radians.
-    assert abs(deploy(BASE, {"spin_rate": 0.01}, design=D).summary()
+    assert abs(simulate(BASE, errors={"spin_rate": 0.01}, design=D).summary()
                ["pitch_error_at_end"]) > 1.0
 
 
 def test_hold_spin_with_a_spin_error_lets_the_length_follow():
-    s = BASE.with_overrides({"control.hold": "spin"})
-    f = deploy(s, {"spin_rate": 0.01}, mode="closed", design=D).summary()
+    s = CLOSED.with_overrides({"control.hold": "spin"})
+    f = simulate(s, errors={"spin_rate": 0.01}, design=D).summary()
     assert abs(f["spin_rate_mean"] - 1.0) < 1e-4  # rad/s
     want = 4.0 * math.sqrt((OM + 15.15) / (OM + 1.0)) * math.exp(-G_TOTAL)
     assert abs(f["final_length_mean"] - want) < 1e-3  # m
@@ -93,7 +93,7 @@ def test_stiffness_error_is_identified():
     # damps it: late in the deployment it slackens the cable in both loops.
     assert op.summary()["slack_events"] > 0 and cl.summary()["slack_events"] > 0
     s = BASE.with_overrides({"control.tension_feedback": 1e-3})
-    damped = fly(prepare(s, design=D), plant(s, {"stiffness": -0.12}, D), mode="closed")
+    damped = fly(prepare_flight(s, mode="closed", design=D), {"stiffness": -0.12})
     assert damped.report.stiffness_estimate == pytest.approx(2.6e5 * 0.88, rel=1e-6)
     assert damped.summary()["slack_events"] == 0
     assert abs(damped.summary()["pitch_error_at_end"]) < 1e-6  # rad
@@ -103,7 +103,7 @@ def test_combined_errors_with_tension_feedback():
     s = BASE.with_overrides({"control.tension_feedback": 1e-3})
     errors = {"spin_rate": -0.012, "pitch": 0.0367, "roll": 0.0045, "roll_rate": -0.0342,
               "stiffness": -0.1212, "mass_mismatch": 0.0359, "reel_lag": 0.0197}
-    f = fly(prepare(s, design=D), plant(s, errors, D), mode="closed").summary()
+    f = fly(prepare_flight(s, mode="closed", design=D), errors).summary()
     assert f["status"] == 0 and f["slack_events"] == 0
     assert abs(f["pitch_error_at_end"]) < 1e-3  # rad
     assert abs(f["final_length_error"]) < 1e-3  # m
@@ -113,7 +113,7 @@ def test_combined_errors_with_tension_feedback():
 def test_replanning_reports_plans_beyond_the_reel_speed_limit():
     """A reel limited to the design's own top speed refuses the plans that need more."""
     s = BASE.with_overrides({"reel.max_speed": 0.8})
-    f = deploy(s, mode="closed", design=design(s)).summary()
+    f = fly(prepare_flight(s, mode="closed", design=design(s))).summary()
     assert f["replans_rejected"] > 0 and math.isfinite(f["first_rejected_time"])
     assert any("re-planning could not respect the reel speed limit" in m
                for m in f["misses"])
@@ -122,14 +122,17 @@ def test_replanning_reports_plans_beyond_the_reel_speed_limit():
 def test_measurement_noise_is_drawn_from_the_seed():
     s = BASE.with_overrides({"control.noise_pitch": 1e-4, "control.noise_spin_rate": 1e-4,
                              "control.noise_length": 1e-4})
-    a = deploy(s, mode="closed", seed=1, design=D).numbers()
-    b = deploy(s, mode="closed", seed=1, design=D).numbers()
-    c = deploy(s, mode="closed", seed=2, design=D).numbers()
+    s = s.with_overrides({"control.mode": "closed"})
+    a = simulate(s, seed=1, design=D).numbers()
+    b = simulate(s, seed=1, design=D).numbers()
+    c = simulate(s, seed=2, design=D).numbers()
     assert a == b
     assert a["pitch_error_at_end"] != c["pitch_error_at_end"]
     assert abs(a["pitch_error_at_end"]) < 1e-3  # rad: noise of 1e-4 rad is re-planned out
-    with pytest.raises(ScenarioError, match="noise_rng is required"):
-        fly(prepare(s, design=D), plant(s, None, D), mode="closed")
+    # The same noise on an open-loop run measures nothing: refused, not ignored.
+    with pytest.raises(ScenarioError, match="control.noise_pitch = 0.0001 is not allowed: "
+                       "it applies to closed-loop re-planning only"):
+        simulate(s.with_overrides({"control.mode": "open"}), design=D)
 
 
 def test_identify_lag():
@@ -167,11 +170,11 @@ def test_compiled_segment_programs_equal_the_law(t_k):
 
 def test_bad_closed_loop_options_are_one_line_errors():
     with pytest.raises(ScenarioError, match="replan_stop = 60"):
-        prepare(BASE, design=D, replan_stop=60.0)
+        prepare_flight(BASE, mode="closed", design=D, replan_stop=60.0)
     with pytest.raises(ScenarioError, match="length_rate = 'x'"):
-        prepare(BASE, design=D, length_rate="x")
+        prepare_flight(BASE, mode="closed", design=D, length_rate="x")
     with pytest.raises(ScenarioError, match="mode = 'half'"):
-        fly(SETUP, plant(BASE, None, D), mode="half")
+        prepare_flight(BASE, mode="half", design=D)
     with pytest.raises(ScenarioError, match="control.hold"):
         BASE.with_overrides({"control.hold": "both"})
     with pytest.raises(ScenarioError, match="control.replan_rate"):

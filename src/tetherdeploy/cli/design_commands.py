@@ -85,8 +85,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     from tetherdeploy import simulate, write_report
     from tetherdeploy.cli.simulate_command import summary_text as simulation_text
-    from tetherdeploy.plotting import plot_law
-    from tetherdeploy.plotting import plot_spin_ripple, plot_trajectory_3d
+    from tetherdeploy.plotting import plot_law, plot_spin_ripple, plot_trajectory_3d
 
     scenario = load_scenario(args)
     d = design(scenario)

@@ -2,7 +2,7 @@
 
 At every re-planning instant ``t_k = k / rate`` the measured pitch and spin rate (with
 optional Gaussian noise) start a new pitch polynomial over the time left
-(:func:`tetherdeploy.core.replan.replan_coefficients`, end conditions of SPEC.md); its
+(:func:`tetherdeploy.core.replan.replan_coefficients`, end conditions of docs/method.md); its
 reel program (the unstretched length to pay out, with its rate and acceleration) and its
 tension are tabulated over the next interval and that segment is integrated. The
 measurement, the identification of stiffness and lag, the re-plan (the compiled 8x8
@@ -82,14 +82,12 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from tetherdeploy.core.deployment_law import DEFAULT_NODES
+# The segment law: ONE line, so that another compiled law with the same signature and
+# output rows (c, s, omega, L0, w0, m_star, EF, xq, wq, out) can replace it.
+from tetherdeploy.core.deployment_law import DEFAULT_NODES, segment_law
 from tetherdeploy.core.integrate import _dop853_inline, specialise
 from tetherdeploy.core.models.protocol import P_EF, P_H, P_NODES, P_T_FIRST
 from tetherdeploy.core.models.reel_table import fill_program, program_at
-
-# The segment law: ONE line, so that another compiled law with the same signature and
-# output rows (c, s, omega, L0, w0, m_star, EF, xq, wq, out) can replace it.
-from tetherdeploy.core.plan_segment import _segment as segment_law
 from tetherdeploy.core.replan import replan_coefficients
 
 __all__ = ["ClosedLoopReport", "ReplanSettings", "fly_closed_loop", "identify_lag",
