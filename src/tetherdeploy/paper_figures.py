@@ -123,7 +123,7 @@ def simulation_for_figures(scenario: Scenario, *, model: str = "elastic",
     from tetherdeploy.simulation import simulate
 
     try:
-        return simulate(scenario, model=model, t_end=t_end), ""
+        return simulate(scenario, model=model, t_end=t_end, samples="fine"), ""
     except Exception as exc:  # noqa: BLE001 - a figure that cannot be drawn is reported
         return None, f"the {model} simulation failed: {type(exc).__name__}: {exc}"
 
