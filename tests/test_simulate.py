@@ -40,7 +40,7 @@ PERTURBED = BASE.with_overrides({"initial_errors.roll": 0.01, "initial_errors.sp
 REQUIRED_KEYS = {
     "final_length_mean", "final_length_amplitude", "spin_rate_mean", "spin_rate_ripple",
     "tension_ripple", "pitch_error_at_end", "max_length_deviation", "slack_events",
-    "min_clearance", "min_clearance_time",
+    "min_clearance", "min_clearance_time", "keep_out_exit_time", "recontact",
 }
 
 
@@ -241,9 +241,34 @@ def test_in_plane_push_sweeps_the_spacecraft():
     along = simulate(BASE, model="elastic", t_end=60.0,
                      separation_direction=(0, 1, 0)).summary()
     normal = simulate(BASE, model="elastic", t_end=60.0).summary()
-    assert along["min_clearance"] < 0.05 and along["min_clearance_time"] < 5.0
-    assert normal["min_clearance"] == pytest.approx(0.2 * 60.0, rel=1e-3)
+    assert along["min_clearance"] < 0.05 and along["recontact"] is True
+    assert along["min_clearance_time"] > along["keep_out_exit_time"]
+    assert any(m.startswith("recontact") for m in along["misses"])
+    # Along the spin axis: out of the 1-m keep-out sphere at 1 m / 0.2 m/s = 5 s.
+    assert normal["recontact"] is False and normal["follows_design"]
+    assert normal["keep_out_exit_time"] == pytest.approx(5.0, abs=0.05)
+    assert normal["min_clearance"] == pytest.approx(1.0, abs=0.01)
     assert any("never turns back" in n for n in normal["notes"])
+
+
+def test_min_clearance_is_continuous_in_the_inputs(baseline_design):
+    """v0.1 jumped from 19.96 m (roll 0.08 rad) to 2.90 m (roll 0.10 rad): the closest
+    approach was sought from the first local maximum on. From the keep-out exit on, it
+    moves by micrometres."""
+    values = [simulate(BASE.with_overrides({"initial_errors.roll": roll}),
+                       design=baseline_design).summary()["min_clearance"]
+              for roll in (0.08, 0.09, 0.10)]
+    assert max(values) - min(values) < 1e-3  # m
+    wide = BASE.with_overrides({"spacecraft.keep_out_radius": 3.0})
+    s = simulate(wide, design=baseline_design).summary()
+    assert s["keep_out_exit_time"] == pytest.approx(15.0, abs=0.2)  # 3 m / 0.2 m/s
+
+
+def test_a_tether_that_never_leaves_the_keep_out_radius_misses(baseline_design):
+    s = BASE.with_overrides({"spacecraft.keep_out_radius": 50.0})  # 0.2 m/s x 100 s = 20 m
+    out = simulate(s, design=baseline_design).summary()
+    assert math.isnan(out["min_clearance"]) and not out["recontact"]
+    assert any("never leaves spacecraft.keep_out_radius = 50 m" in m for m in out["misses"])
 
 
 # ---------------------------------------------------------------------------------

@@ -84,7 +84,7 @@ COMPARED = (
     ("max_tension", "p99", "maximum tension"),
     ("tension_ripple", "p99", "tension ripple after deployment"),
     ("slack_events", "p99", "slack events"),
-    ("min_clearance", "p1", "closest approach to the spacecraft"),
+    ("min_clearance", "p1", "closest approach after leaving the keep-out radius"),
     ("reel_tracking_error", "p99", "reel tracking error"),
     ("max_reel_speed", "p99", "reel speed"),
 )
@@ -205,7 +205,8 @@ class MonteCarloResult:
         """Return ``{loop: {metric: {mean, std, p1, p50, p99, n}}}`` over the good runs.
 
         Also ``{loop: {"failures": {...}}}``: counts of runs that failed to fly
-        (``integration_failed``, ``invalid``), went slack, saturated the reel, had a plan
+        (``integration_failed``, ``invalid``), went slack, came back within the keep-out
+        radius (``recontact``), saturated the reel, had a plan
         refused, snapped the cable (above ``limits.max_tension``), or missed the final
         length or left an oscillation beyond 1 mm.
         """
@@ -233,6 +234,7 @@ class MonteCarloResult:
                     "integration_failed": int(np.count_nonzero(ls == Status.INTEGRATION_FAILED)),
                     "invalid": int(np.count_nonzero(ls == Status.INVALID)),
                     "slack": int(np.count_nonzero(r["slack_events"] > 0)),
+                    "recontact": int(np.count_nonzero(r["recontact"] > 0)),
                     "reel_speed_saturated": int(np.count_nonzero(r["reel_speed_saturated"] > 0)),
                     "reel_accel_saturated": int(np.count_nonzero(r["reel_accel_saturated"] > 0)),
                     "replans_rejected": int(np.count_nonzero(r["replans_rejected"] > 0)),
@@ -334,8 +336,9 @@ def comparison_table(result: MonteCarloResult, columns: Sequence[tuple[str, Mont
                 "p99": "99th pct", "p1": "1st pct"}[kind]
         values = [f"{r.tail(m, key, kind):.4g}" for _, r, m in columns]
         rows.append([label, stat, *values, RUN_SUMMARY_UNITS[key]])
-    counts = [("runs that went slack", "slack"), ("runs that failed to fly",
-                                                  "integration_failed")]
+    counts = [("runs that went slack", "slack"),
+              ("runs whose tether came back within the keep-out radius", "recontact"),
+              ("runs that failed to fly", "integration_failed")]
     for label, k in counts:
         rows.append([label, "count", *[str(r.statistics()[m]["failures"][k])
                                        for _, r, m in columns], ""])

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from tetherdeploy.core.models.centre_of_mass import clearance
+from tetherdeploy.core.models.centre_of_mass import clearance, keep_out_clearance
 
 __all__ = [
     "LENGTH_TOLERANCE",
@@ -47,6 +47,8 @@ RUN_NUMBER_UNITS = {
     "first_slack_time": "s",
     "min_clearance": "m",
     "min_clearance_time": "s",
+    "keep_out_exit_time": "s",
+    "recontact": "1",
 }
 
 
@@ -65,7 +67,8 @@ def argmax_time(t: np.ndarray, a: np.ndarray) -> tuple[float, float]:
 
 def run_numbers(t: np.ndarray, variables: dict, design_length: np.ndarray, *,
                 duration: float, turns: float, final_length: float, slack_events: int,
-                first_slack_time: float) -> tuple[dict[str, Any], bool]:
+                first_slack_time: float, keep_out_radius: float = 1.0
+                ) -> tuple[dict[str, Any], bool]:
     """Return the summary numbers of a run and whether its clearance recedes throughout.
 
     Parameters
@@ -87,6 +90,9 @@ def run_numbers(t: np.ndarray, variables: dict, design_length: np.ndarray, *,
         Slack events of the run.
     first_slack_time : float
         Time of the first, s (NaN when none).
+    keep_out_radius : float
+        Radius of the sphere around the spacecraft that the tether must leave and not
+        re-enter, m (``spacecraft.keep_out_radius``).
 
     Returns
     -------
@@ -96,7 +102,8 @@ def run_numbers(t: np.ndarray, variables: dict, design_length: np.ndarray, *,
         sample and NaN without one); the deviation is the largest ``|L - L_design|``
         during deployment.
     recedes : bool
-        Whether the clearance grows throughout (``min_clearance`` is then the last).
+        Whether the clearance never decreases over the run (the tether never turns
+        back towards the spacecraft).
     """
     free = t > duration
     dep = ~free
@@ -124,8 +131,12 @@ def run_numbers(t: np.ndarray, variables: dict, design_length: np.ndarray, *,
     out["max_tension"] = float(np.nanmax(T)) if ok.any() else math.nan
     out["slack_events"] = int(slack_events)
     out["first_slack_time"] = float(first_slack_time)
-    c_min, c_time, recedes = clearance(t[ok], variables["clearance"][ok])
+    c = variables["clearance"][ok]
+    recedes = clearance(t[ok], c)[2]
+    c_min, c_time, exit_time, recontact = keep_out_clearance(t[ok], c, keep_out_radius)
     out["min_clearance"], out["min_clearance_time"] = c_min, c_time
+    out["keep_out_exit_time"] = exit_time
+    out["recontact"] = int(recontact)
     return out, recedes
 
 

@@ -210,6 +210,25 @@ class InitialErrors:
 
 
 @dataclass(frozen=True)
+class Spacecraft:
+    """The spacecraft that pushes the two bodies off.
+
+    Attributes
+    ----------
+    keep_out_radius : float
+        Radius of the sphere around the spacecraft that the tether must leave after
+        push-off and never re-enter, m. ``min_clearance`` is the closest approach from
+        the moment the tether first leaves it; coming back inside is a recontact.
+    """
+
+    keep_out_radius: float = _param(1.0, "m", "sphere the tether must leave and not re-enter",
+                                    "positive")
+
+    def __post_init__(self) -> None:
+        _validate_section("spacecraft", self)
+
+
+@dataclass(frozen=True)
 class Reel:
     """The reel between the command and the cable (default: ideal).
 
@@ -328,6 +347,7 @@ SECTIONS: dict[str, type] = {
     "deployment": Deployment,
     "limits": Limits,
     "initial_errors": InitialErrors,
+    "spacecraft": Spacecraft,
     "reel": Reel,
     "control": Control,
     "uncertainty": Uncertainty,
@@ -402,6 +422,7 @@ class Scenario:
     deployment: Deployment = field(default_factory=Deployment)
     limits: Limits = field(default_factory=Limits)
     initial_errors: InitialErrors = field(default_factory=InitialErrors)
+    spacecraft: Spacecraft = field(default_factory=Spacecraft)
     reel: Reel = field(default_factory=Reel)
     control: Control = field(default_factory=Control)
     uncertainty: Uncertainty = field(default_factory=Uncertainty)

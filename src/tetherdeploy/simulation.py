@@ -136,6 +136,8 @@ SIMULATION_SUMMARY_UNITS = {
     "first_slack_time": "s",
     "min_clearance": "m",
     "min_clearance_time": "s",
+    "keep_out_exit_time": "s",
+    "recontact": "1",
 }
 
 #: Keys the summary gains when a reel model or the closed loop is flown, with units:
@@ -982,7 +984,8 @@ class Trajectory:
         out, recedes = run_numbers(
             t, v, self._design_length(), duration=s.deployment.duration,
             turns=s.deployment.turns, final_length=float(self.design.scalars["final_length"]),
-            slack_events=self.slack_events, first_slack_time=self.first_slack_time)
+            slack_events=self.slack_events, first_slack_time=self.first_slack_time,
+            keep_out_radius=s.spacecraft.keep_out_radius)
         ok = np.isfinite(v["length"])
         err = np.abs(v["tracking_error"])
         out["reel_tracking_error"], out["reel_tracking_error_time"] = argmax_time(t, err)
@@ -1026,6 +1029,7 @@ class Trajectory:
         numbers["design_final_spin_rate"] = s.deployment.final_spin_rate
         numbers["reel_saturated"] = bool(numbers["reel_speed_saturated"]
                                          or numbers["reel_accel_saturated"])
+        numbers["recontact"] = bool(numbers["recontact"])
         out: dict[str, Any] = {
             "model": self.model,
             "mode": self.mode,
@@ -1057,6 +1061,18 @@ class Trajectory:
             misses.append(f"the integration stopped after t = {reached:.4g} s: {out['message']}")
         if out["slack_events"]:
             misses.append(slack_sentence(out))
+        radius = s.spacecraft.keep_out_radius
+        if out["recontact"]:
+            misses.append(
+                f"recontact: the tether comes back within {out['min_clearance']:.4g} m of "
+                f"the spacecraft at t = {out['min_clearance_time']:.3f} s, inside "
+                f"spacecraft.keep_out_radius = {radius:g} m (it left it at t = "
+                f"{out['keep_out_exit_time']:.3f} s)")
+        elif out["status"] == 0 and not np.isfinite(out["keep_out_exit_time"]):
+            misses.append(
+                f"the tether never leaves spacecraft.keep_out_radius = {radius:g} m "
+                f"(the clearance reaches {np.nanmax(v['clearance']):.4g} m by "
+                f"t = {t[-1]:.4g} s)")
         if abs(out["final_length_error"]) > tol:
             misses.append(
                 f"the final length {out['final_length_mean']:.6f} m misses the designed "
@@ -1139,7 +1155,9 @@ class Trajectory:
         if recedes and np.isfinite(out["min_clearance"]):
             notes.append(
                 "the clearance grows throughout the run: the tether never turns back "
-                "towards the spacecraft (min_clearance is the clearance at the end)"
+                f"towards the spacecraft (min_clearance is where it left "
+                f"spacecraft.keep_out_radius = {radius:g} m, at t = "
+                f"{out['keep_out_exit_time']:.3f} s)"
             )
         roll_max = out["max_roll"]
         if self.model != "cartesian" and roll_max > ROLL_WARNING:

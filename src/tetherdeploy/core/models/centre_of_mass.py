@@ -120,3 +120,43 @@ def clearance(t, distance) -> tuple[float, float, bool]:
     start = int(falling[0])
     k = start + int(np.argmin(d[start:]))
     return float(d[k]), float(t[k]), False
+
+
+def keep_out_clearance(t, distance, radius: float) -> tuple[float, float, float, bool]:
+    """Return the closest approach after the tether leaves the keep-out sphere.
+
+    The tether starts in contact with the spacecraft, so the run's minimum would always
+    be that contact. The closest approach is taken from the first sample at which the
+    clearance reaches ``radius`` (the tether has left the keep-out sphere) to the end:
+    a minimum over an interval whose start moves continuously with the inputs, so the
+    result does too (about ``radius`` when the tether only recedes). Coming back inside
+    the sphere after leaving it is a recontact.
+
+    Parameters
+    ----------
+    t : ndarray, shape (m,)
+        Sample times, s.
+    distance : ndarray, shape (m,)
+        Clearance at the samples, m.
+    radius : float
+        Keep-out radius around the spacecraft, m.
+
+    Returns
+    -------
+    min_clearance : float
+        m (NaN when the tether never leaves the sphere).
+    time : float
+        Its time, s (NaN likewise).
+    exit_time : float
+        First time the clearance reaches ``radius``, s (NaN when never).
+    recontact : bool
+        True when the clearance falls below ``radius`` after ``exit_time``.
+    """
+    d = np.asarray(distance, dtype=float)
+    outside = np.flatnonzero(d >= radius)
+    if outside.size == 0:
+        return float("nan"), float("nan"), float("nan"), False
+    start = int(outside[0])
+    k = start + int(np.argmin(d[start:]))
+    return float(d[k]), float(t[k]), float(t[start]), bool(d[k] < radius)
+
