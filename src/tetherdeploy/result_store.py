@@ -70,6 +70,7 @@ __all__ = [
     "FingerprintMismatchError",
     "ResultStore",
     "StoreLockedError",
+    "StoredResults",
     "fingerprint",
     "run_batched",
 ]
@@ -427,7 +428,15 @@ class ResultStore:
         self._require_open()
         names = list(arrays)
         # Names go in an array of their own: any string is then a valid variable name.
-        payload = {f"a{i}": np.asarray(arrays[name]) for i, name in enumerate(names)}
+        payload: dict[str, np.ndarray] = {}
+        for i, name in enumerate(names):
+            arr = np.asarray(arrays[name])
+            if arr.dtype.kind == "U" and arr.ndim == 1:
+                # Ragged UTF-8 (bytes a<i> and offsets o<i>), not fixed width: a batch
+                # whose longest reason has 196 characters would take 784 B a point.
+                payload[f"a{i}"], payload[f"o{i}"] = _ragged(arr)
+            else:
+                payload[f"a{i}"] = arr
         payload["names"] = np.array(names, dtype=str)
         path = self._batch_path(items)
         try:
@@ -450,11 +459,24 @@ class ResultStore:
             _atomic_write(path, lambda f: f.write(text), mode="w")
 
     def parts(self) -> Iterator[tuple[range, dict[str, np.ndarray]]]:
-        """Yield ``(items, arrays)`` of every batch on disk, in item order."""
+        """Yield ``(items, arrays)`` of every batch on disk, in item order.
+
+        One batch is read at a time: iterating holds one batch in memory, not the study.
+        """
         for items in self.done():
-            with np.load(self._batch_path(items), allow_pickle=False) as data:
-                names = [str(name) for name in data["names"]]
-                yield items, {name: data[f"a{i}"] for i, name in enumerate(names)}
+            yield items, self.load(items)
+
+    def load(self, items: range) -> dict[str, np.ndarray]:
+        """Return the arrays of the batch of `items` on disk."""
+        with np.load(self._batch_path(items), allow_pickle=False) as data:
+            names = [str(name) for name in data["names"]]
+            files = set(data.files)
+            return {name: _unragged(data[f"a{i}"], data[f"o{i}"]) if f"o{i}" in files
+                    else data[f"a{i}"] for i, name in enumerate(names)}
+
+    def nbytes(self) -> int:
+        """Return the bytes of the batch files on disk."""
+        return sum(self._batch_path(items).stat().st_size for items in self.done())
 
     def finalize(self, write: Callable[[Path], None] | None = None, *,
                  expected_bytes: int | None = None) -> None:
@@ -504,6 +526,26 @@ class ResultStore:
             )
         self.close()
         shutil.rmtree(self.directory, ignore_errors=True)
+
+
+def _ragged(strings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the UTF-8 bytes of `strings` end to end, and the offsets (n + 1) into them."""
+    encoded = [s.encode("utf-8", "surrogatepass") for s in strings.tolist()]
+    offsets = np.zeros(len(encoded) + 1, dtype=np.int64)
+    np.cumsum(np.fromiter(map(len, encoded), dtype=np.int64, count=len(encoded)),
+              out=offsets[1:])
+    return np.frombuffer(b"".join(encoded), dtype=np.uint8), offsets
+
+
+def _unragged(data: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Return the str array that :func:`_ragged` encoded."""
+    n = len(offsets) - 1
+    if n <= 0 or offsets[-1] == 0:
+        return np.full(max(n, 0), "", dtype="<U1")
+    raw = data.tobytes()
+    bounds = offsets.tolist()
+    return np.array([raw[a:b].decode("utf-8", "surrogatepass")
+                     for a, b in zip(bounds[:-1], bounds[1:], strict=True)], dtype=str)
 
 
 def _size(n: float) -> str:
@@ -620,11 +662,10 @@ def _filled(template: Mapping[str, np.ndarray], items: range, status: int, reaso
     return out
 
 
-def _assemble(parts: list[tuple[range, Mapping[str, np.ndarray]]], n_items: int):
-    """Concatenate batch results in item order, checking they cover every item once."""
-    parts = sorted(parts, key=lambda p: p[0].start)
+def _check_tiling(ranges: list[range], n_items: int) -> None:
+    """Check that `ranges` (in item order) cover every item once."""
     cursor = 0
-    for items, _ in parts:
+    for items in ranges:
         if items.start != cursor:
             raise RuntimeError(
                 f"batches do not tile the items: expected item {cursor} "
@@ -633,26 +674,100 @@ def _assemble(parts: list[tuple[range, Mapping[str, np.ndarray]]], n_items: int)
         cursor = items.stop
     if cursor != n_items:
         raise RuntimeError(f"batches end at item {cursor}, not {n_items}")
+
+
+def _check_like(first_items: range, first: Mapping[str, np.ndarray], items: range,
+                arrays: Mapping[str, np.ndarray]) -> None:
+    """Check that a batch has the variables, dtypes and shapes of the first one."""
+    if list(arrays) != list(first):
+        raise ValueError(
+            f"items {items.start}..{items.stop - 1} have variables {sorted(arrays)}, "
+            f"items {first_items.start}..{first_items.stop - 1} have {sorted(first)}: "
+            "the batch function must return the same variables for every batch"
+        )
+    for name, arr in arrays.items():
+        ref = first[name]
+        same_kind = arr.dtype == ref.dtype or arr.dtype.kind == ref.dtype.kind == "U"
+        if not same_kind or arr.shape[1:] != ref.shape[1:]:
+            raise ValueError(
+                f"{name!r} of items {items.start}..{items.stop - 1} is {arr.dtype} "
+                f"{arr.shape[1:]}, of items {first_items.start}..: {ref.dtype} "
+                f"{ref.shape[1:]}; did the code change between runs? (restart=True)"
+            )
+
+
+def _assemble(parts: list[tuple[range, Mapping[str, np.ndarray]]], n_items: int):
+    """Concatenate batch results in item order, checking they cover every item once."""
+    parts = sorted(parts, key=lambda p: p[0].start)
+    _check_tiling([items for items, _ in parts], n_items)
     if not parts:
         return {"status": np.zeros(0, np.int32), "reason": np.zeros(0, dtype=str)}
     first_items, first = parts[0]
     for items, arrays in parts[1:]:
-        if list(arrays) != list(first):
-            raise ValueError(
-                f"items {items.start}..{items.stop - 1} have variables {sorted(arrays)}, "
-                f"items {first_items.start}..{first_items.stop - 1} have {sorted(first)}: "
-                "the batch function must return the same variables for every batch"
-            )
-        for name, arr in arrays.items():
-            ref = first[name]
-            same_kind = arr.dtype == ref.dtype or arr.dtype.kind == ref.dtype.kind == "U"
-            if not same_kind or arr.shape[1:] != ref.shape[1:]:
-                raise ValueError(
-                    f"{name!r} of items {items.start}..{items.stop - 1} is {arr.dtype} "
-                    f"{arr.shape[1:]}, of items {first_items.start}..: {ref.dtype} "
-                    f"{ref.shape[1:]}; did the code change between runs? (restart=True)"
-                )
+        _check_like(first_items, first, items, arrays)
     return {name: np.concatenate([arrays[name] for _, arrays in parts]) for name in first}
+
+
+class StoredResults:
+    """The results of a study left on disk, read one batch at a time (not gathered).
+
+    Returned by :func:`run_batched` with ``gather=False``. Iterating yields
+    ``(items, arrays)`` for every batch in item order, covering every item once: the
+    stored batches, read from the store as they are reached, and the placeholders of
+    failed batches (``on_batch_error="fill"``). Only one batch is in memory at a time,
+    so a study of any size can be written out (e.g. to netCDF) in bounded memory. Valid
+    until the store is finalized.
+
+    Attributes
+    ----------
+    store : ResultStore
+    n_items : int
+    """
+
+    def __init__(self, store: ResultStore, n_items: int,
+                 filled: list[tuple[range, int, str]]) -> None:
+        self.store = store
+        self.n_items = n_items
+        self._filled = filled  # (items, status, reason) of failed batches
+        ranges = sorted([*store.done(), *(f[0] for f in filled)], key=lambda r: r.start)
+        _check_tiling(ranges, n_items)
+        self._first: tuple[range, dict[str, np.ndarray]] | None = None
+
+    def __len__(self) -> int:
+        """Return the number of batches."""
+        return len(self.store.done()) + len(self._filled)
+
+    def first(self) -> tuple[range, dict[str, np.ndarray]]:
+        """Return the first stored batch ``(items, arrays)``: the variables' template."""
+        if self._first is None:
+            done = self.store.done()
+            if not done:
+                raise RuntimeError("no batch of this study is stored")
+            self._first = (done[0], self.store.load(done[0]))
+        return self._first
+
+    def nbytes(self) -> int:
+        """Return about how many bytes the results take on disk."""
+        stored = self.store.nbytes()
+        n_stored = sum(len(r) for r in self.store.done())
+        return stored + (stored * (self.n_items - n_stored)) // max(n_stored, 1)
+
+    def __iter__(self) -> Iterator[tuple[range, dict[str, np.ndarray]]]:
+        if self.n_items == 0:
+            return
+        first_items, template = self.first()
+        filled = {items.start: (items, status, reason) for items, status, reason in
+                  self._filled}
+        stored = {items.start: items for items in self.store.done()}
+        for start in sorted([*stored, *filled]):
+            if start in filled:
+                items, status, reason = filled[start]
+                arrays = _filled(template, items, status, reason)
+            else:
+                items = stored[start]
+                arrays = template if items == first_items else self.store.load(items)
+                _check_like(first_items, template, items, arrays)
+            yield items, arrays
 
 
 def run_batched(
@@ -666,7 +781,8 @@ def run_batched(
     desc: str = "",
     on_batch_error: str = "raise",
     failed_status: int = 5,
-) -> dict[str, np.ndarray]:
+    gather: bool = True,
+) -> dict[str, np.ndarray] | StoredResults:
     """Compute ``n_items`` independent items in batches; resume from `store` if given.
 
     Parameters
@@ -706,12 +822,17 @@ def run_batched(
     failed_status : int, optional
         Status code of the items of a failed batch under ``"fill"``; default 5,
         ``Status.ERROR`` of :mod:`tetherdeploy.errors`.
+    gather : bool, optional
+        False (with a `store`): leave the results on disk and return a
+        :class:`StoredResults` that reads them one batch at a time, so that this
+        process's memory does not grow with `n_items` (each finished batch is written
+        to the store as it arrives and dropped).
 
     Returns
     -------
-    dict of str to numpy.ndarray
+    dict of str to numpy.ndarray, or StoredResults
         Every variable ``fn`` returned, concatenated in item order, plus ``status``
-        (int32) and ``reason`` (str).
+        (int32) and ``reason`` (str); with ``gather=False`` the same, batch by batch.
 
     Raises
     ------
@@ -727,6 +848,8 @@ def run_batched(
         raise ValueError(f"n_items must be >= 0, got {n_items}")
     if on_batch_error not in ("raise", "fill"):
         raise ValueError(f"on_batch_error must be 'raise' or 'fill', got {on_batch_error!r}")
+    if not gather and store is None:
+        raise ValueError("gather=False needs a store: the results stay in it")
     executor = SerialExecutor() if executor is None else executor
     size = batch_size or auto_batch_size(n_items, executor.workers)
     parts: list[tuple[range, dict[str, np.ndarray]]] = []
@@ -762,7 +885,7 @@ def run_batched(
                     else:
                         parts.append((items, arrays))
                 bar.update(len(items))
-        if store is not None:
+        if store is not None and gather:
             # Read back what was written, so a resumed run and a straight one share a path.
             parts = list(store.parts())
     except BaseException:
@@ -774,15 +897,21 @@ def run_batched(
     if failures:
         failures.sort(key=lambda f: f[0].start)
         lost = any(failure.infrastructure for _, failure in failures)
-        if on_batch_error == "raise" or not parts or lost:
+        nothing = not parts if gather else not store.done()
+        if on_batch_error == "raise" or nothing or lost:
             # A batch whose worker died is never stored as failed points: stop, keep
             # the store, and let a re-run complete it.
             if store is not None:
                 store.close()
             raise BatchFailedError(failures, _failure_message(failures, len(todo), store))
+        if not gather:
+            return StoredResults(store, n_items, [(items, failed_status, failure.reason)
+                                                  for items, failure in failures])
         template = parts[0][1]
         for items, failure in failures:
             parts.append((items, _filled(template, items, failed_status, failure.reason)))
+    if not gather:
+        return StoredResults(store, n_items, [])
     return _assemble(parts, n_items)
 
 

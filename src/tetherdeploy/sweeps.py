@@ -521,6 +521,7 @@ def sweep(
         Workers died or were lost running some points (an ExecutorError): the finished
         points are saved, and the same call again completes the sweep.
     """
+    from tetherdeploy.executors import auto_batch_size
     from tetherdeploy.result_store import ResultStore, run_batched
 
     g = Grid.build(scenario, grid)
@@ -545,13 +546,46 @@ def sweep(
         out = Path(out)
         store = ResultStore(out, study_fingerprint(scenario, g, samples, stride, programs,
                                                    simulate), restart=restart)
-    arrays = run_batched(fn, g.size, executor=executor, store=store, batch_size=batch_size,
-                         progress=progress, desc=desc, on_batch_error="fill",
-                         failed_status=int(Status.ERROR))
-    ds = to_dataset(scenario, g, arrays, samples=samples, programs=programs, model=simulate)
-    if store is not None:
-        store.finalize(lambda path: write_netcdf(ds, path), expected_bytes=ds.nbytes)
-    return ds
+    if batch_size is None:
+        workers = getattr(executor, "workers", 1) or 1
+        batch_size = auto_batch_size(g.size, workers, max_size=max_batch_points(
+            samples, (samples - 1) // stride + 1 if programs else None))
+    common = dict(executor=executor, batch_size=batch_size, progress=progress, desc=desc,
+                  on_batch_error="fill", failed_status=int(Status.ERROR))
+    if store is None:
+        arrays = run_batched(fn, g.size, **common)
+        return to_dataset(scenario, g, arrays, samples=samples, programs=programs,
+                          model=simulate)
+    # Streamed: each batch goes to the store as it finishes, and the final file is
+    # written from the store one batch at a time; nothing of the whole grid is gathered.
+    results = run_batched(fn, g.size, store=store, gather=False, **common)
+    store.finalize(lambda path: write_streamed(scenario, g, results, path, samples=samples,
+                                               programs=programs, model=simulate),
+                   expected_bytes=results.nbytes())
+    return _open_lazily(out)
+
+
+#: Largest result of one batch, in bytes (the main process holds about one at a time).
+MAX_BATCH_BYTES = 64 * 2**20
+
+
+def max_batch_points(samples: int, kept_samples: int | None) -> int:
+    """Return the most points of a batch, so that its memory stays bounded.
+
+    A point costs about 4 kB of diagnostics and reasons while it is designed and
+    stored (the ``<U`` reasons take 4 B a character); with programs (`kept_samples`
+    kept of each), 17 arrays of ``kept_samples`` and, in the worker while it is
+    designed, of the full ``samples``. Batches hold at most :data:`MAX_BATCH_BYTES`.
+    """
+    per_point = 4096 + (17 * 8 * (kept_samples + samples) if kept_samples else 0)
+    return max(1, MAX_BATCH_BYTES // per_point)
+
+
+def _open_lazily(path: Path):
+    """Open a sweep's file without loading it: variables are read when first used."""
+    import xarray as xr
+
+    return xr.open_dataset(path, engine="h5netcdf")
 
 
 def _status_attrs() -> dict:
@@ -562,13 +596,15 @@ def _status_attrs() -> dict:
     }
 
 
-def to_dataset(scenario: Scenario, grid: Grid, arrays: Mapping[str, np.ndarray], *,
-               samples: int, programs: bool = True, model: str | None = None):
-    """Return the xarray Dataset of a sweep from its flat per-point arrays."""
-    import xarray as xr
+def _layout(scenario: Scenario, grid: Grid, extra: Mapping[str, tuple], *,
+            samples: int, programs: bool, model: str | None):
+    """Return the dataset's layout from each variable's per-point shape ``extra``.
 
+    Returns ``(variables, coords, attrs)``: ``variables`` maps each stored variable to
+    ``(dims, attrs)`` (``time`` is left out where it is the time coordinate), ``coords``
+    and ``attrs`` are those of :func:`to_dataset`'s Dataset.
+    """
     dims = list(grid.keys)
-    shape = grid.shape
     coords: dict[str, Any] = {
         k: (k, a, {"units": key_unit(k)}) for k, a in zip(grid.keys, grid.axes, strict=True)
     }
@@ -578,15 +614,13 @@ def to_dataset(scenario: Scenario, grid: Grid, arrays: Mapping[str, np.ndarray],
                  if model else {})
     units = {**SUMMARY_UNITS, **EXTRA_UNITS, **PROGRAM_UNITS, "time": "s",
              "pitch_coefficients": "rad/s^power"}
-    data = {}
-    for name, arr in arrays.items():
-        arr = np.asarray(arr)
-        extra = arr.shape[1:]
+    variables: dict[str, tuple[list, dict]] = {}
+    for name, shape in extra.items():
         if name == "pitch_coefficients":
             vdims = dims + ["power"]
         elif name == "time" and same_duration:
             continue  # the same at every point: it is the time coordinate
-        elif extra:
+        elif shape:
             vdims = dims + [tdim]
         else:
             vdims = dims
@@ -597,9 +631,9 @@ def to_dataset(scenario: Scenario, grid: Grid, arrays: Mapping[str, np.ndarray],
             attrs["units"] = units[name]
         if name == "status":
             attrs.update(_status_attrs())
-        data[name] = (vdims, arr.reshape(shape + extra), attrs)
-    if programs and "time" in arrays:
-        n_t = np.asarray(arrays["time"]).shape[1]
+        variables[name] = (vdims, attrs)
+    if programs and "time" in extra:
+        n_t = extra["time"][0]
         tau = np.linspace(0.0, 1.0, n_t)
         if same_duration:
             T = scenario.deployment.duration
@@ -607,21 +641,145 @@ def to_dataset(scenario: Scenario, grid: Grid, arrays: Mapping[str, np.ndarray],
         else:
             coords["tau"] = ("tau", tau, {"units": "1", "long_name": "normalised time t/T_F"})
     coords["power"] = ("power", np.arange(8), {"long_name": "power of t in the pitch law"})
-    ds = xr.Dataset(data, coords=coords)
-    ds.attrs.update({
+    attrs = {
         "title": "tetherdeploy sweep",
         "swept": " ".join(grid.keys),
         "samples": int(samples),
         "simulation_model": model or "",
         "scenario": scenario.to_toml(),
         "constraints": " ".join(CONSTRAINTS),
-    })
+    }
+    return variables, coords, attrs
+
+
+def to_dataset(scenario: Scenario, grid: Grid, arrays: Mapping[str, np.ndarray], *,
+               samples: int, programs: bool = True, model: str | None = None):
+    """Return the xarray Dataset of a sweep from its flat per-point arrays."""
+    import xarray as xr
+
+    arrays = {name: np.asarray(arr) for name, arr in arrays.items()}
+    variables, coords, attrs = _layout(
+        scenario, grid, {name: arr.shape[1:] for name, arr in arrays.items()},
+        samples=samples, programs=programs, model=model)
+    data = {name: (vdims, arrays[name].reshape(grid.shape + arrays[name].shape[1:]), vattrs)
+            for name, (vdims, vattrs) in variables.items()}
+    ds = xr.Dataset(data, coords=coords)
+    ds.attrs.update(attrs)
     return ds
 
 
+def _slabs(lo: int, hi: int, shape: tuple) -> list[tuple[int, int, tuple]]:
+    """Split the flat (C-order) points ``lo .. hi - 1`` of an array of `shape` into boxes.
+
+    Returns ``(start, stop, index)`` for each box: its flat points and the tuple of
+    slices that selects it (at most ``2 * len(shape) - 1`` boxes).
+    """
+    if lo >= hi:
+        return []
+    if len(shape) == 1:
+        return [(lo, hi, (slice(lo, hi),))]
+    inner = int(np.prod(shape[1:], dtype=np.int64))
+    full = tuple(slice(0, n) for n in shape[1:])
+    a, ra = divmod(lo, inner)
+    b, rb = divmod(hi, inner)
+
+    def within(row: int, start: int, stop: int) -> list:
+        return [(row * inner + s, row * inner + e, (slice(row, row + 1), *idx))
+                for s, e, idx in _slabs(start, stop, shape[1:])]
+
+    if a == b:
+        return within(a, ra, rb)
+    out = []
+    if ra:
+        out += within(a, ra, inner)
+        a += 1
+    if b > a:
+        out.append((a * inner, b * inner, (slice(a, b), *full)))
+    if rb:
+        out += within(b, 0, rb)
+    return out
+
+
+def write_streamed(scenario: Scenario, grid: Grid, results, path: str | Path, *,
+                   samples: int, programs: bool = True, model: str | None = None) -> None:
+    """Write a sweep's netCDF file batch by batch from its stored results.
+
+    The file holds exactly what :func:`write_netcdf` writes of the gathered dataset
+    (:func:`to_dataset`): the variables are created with their full shape up front and
+    filled one batch at a time, so memory holds one batch, whatever the grid's size.
+
+    Parameters
+    ----------
+    results : tetherdeploy.result_store.StoredResults
+        The batches, in item order (``run_batched(..., gather=False)``).
+    path : str or path
+        The file to write (the caller renames it into place).
+    """
+    import h5netcdf
+    import h5py
+    import xarray as xr
+
+    _, first = results.first()
+    variables, coords, attrs = _layout(
+        scenario, grid, {name: arr.shape[1:] for name, arr in first.items()},
+        samples=samples, programs=programs, model=model)
+    # Coordinates and attributes as xarray writes them; the variables are added below
+    # with xarray's encoding (floats: _FillValue NaN; bools: int8 with dtype "bool";
+    # strings: variable-length UTF-8).
+    # The dimensions in the order a gathered Dataset meets them (in its variables).
+    order = list(dict.fromkeys(d for vdims, _ in variables.values() for d in vdims))
+    order += [name for name in coords if name not in order]
+    skeleton = xr.Dataset(coords={name: coords[name] for name in order})
+    skeleton.attrs.update(attrs)
+    skeleton.to_netcdf(path, engine="h5netcdf")
+    with h5netcdf.File(path, "a") as f:
+        targets = {}
+        for name, (vdims, vattrs) in variables.items():
+            kind = first[name].dtype.kind
+            if kind == "f":
+                var = f.create_variable(name, tuple(vdims), first[name].dtype,
+                                        fillvalue=np.nan)
+            elif kind == "b":
+                var = f.create_variable(name, tuple(vdims), np.int8)
+                vattrs = {**vattrs, "dtype": "bool"}
+            elif kind == "U":
+                var = f.create_variable(name, tuple(vdims), h5py.string_dtype("utf-8"))
+            else:
+                var = f.create_variable(name, tuple(vdims), first[name].dtype)
+            for key, value in vattrs.items():
+                var.attrs[key] = value
+            targets[name] = (var, kind)
+        for items, arrays in results:
+            boxes = _slabs(items.start, items.stop, grid.shape)
+            for name, (var, kind) in targets.items():
+                arr = arrays[name]
+                if kind == "b":
+                    arr = arr.astype(np.int8)
+                elif kind == "U":
+                    arr = arr.astype(object)
+                for lo, hi, index in boxes:
+                    box = tuple(sl.stop - sl.start for sl in index)
+                    piece = arr[lo - items.start:hi - items.start]
+                    var[index] = piece.reshape(box + arr.shape[1:])
+
+
 def write_netcdf(ds, path: str | Path) -> None:
-    """Write a sweep dataset to netCDF (h5netcdf engine)."""
-    ds.to_netcdf(path, engine="h5netcdf")
+    """Write a sweep dataset to netCDF (h5netcdf engine), atomically.
+
+    The file is written beside `path` and renamed over it, so a kill leaves the old file
+    or the new one, and `ds` may be read from `path` itself (a dataset that
+    :func:`sweep` returned from its file, its attributes changed).
+    """
+    import os
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.writing")
+    try:
+        ds.to_netcdf(tmp, engine="h5netcdf")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
 def open_sweep(path: str | Path):
