@@ -390,7 +390,9 @@ def write_figures(
     res = FigureSet(comparison=data.comparison,
                     missing={r.number: r.missing for r in data.runs if r.missing})
     res.paths += draw_figures(data, out, formats, progress=progress)
-    (out / "comparison.json").write_text(json.dumps(data.comparison, indent=2, default=float))
+    (out / "comparison.json").write_text(json.dumps(  # strict JSON: inf, nan as "inf", "nan"
+        json.loads(json.dumps(data.comparison, default=float),
+                   parse_constant=lambda c: str(float(c))), indent=2, allow_nan=False))
     (out / "comparison.md").write_text(comparison_markdown(data.comparison))
     res.paths += [out / "comparison.json", out / "comparison.md"]
     return res

@@ -3,19 +3,30 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from tetherdeploy import SUMMARY_UNITS, design, permissible_ranges, solve_for
 from tetherdeploy.cli.common import (
     EXIT_INFEASIBLE,
     EXIT_OK,
     add_scenario_options,
+    check_output_dir,
     load_scenario,
     print_json,
     table,
 )
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import SUMMARY_LABELS
+from tetherdeploy.scenario import is_numeric, valid_keys
+
+
+def check_numeric_key(flag: str, key: str) -> None:
+    """Refuse a scenario key that is unknown or holds a word, not a number."""
+    if key not in valid_keys():
+        is_numeric(key)  # raises the ScenarioError that lists the valid keys
+    if not is_numeric(key):
+        numeric = ", ".join(k for k in valid_keys() if is_numeric(k))
+        raise ScenarioError(f"{flag} {key!r} is not allowed: this key holds a word or a "
+                            f"distribution, not a number; numeric keys are {numeric}")
 
 
 def summary_text(d) -> str:
@@ -49,6 +60,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
 
 
 def _cmd_range(args: argparse.Namespace) -> int:
+    check_numeric_key("PARAM", args.parameter)
     r = permissible_ranges(
         load_scenario(args), args.parameter, args.lower, args.upper, grid=args.grid
     )
@@ -68,6 +80,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     name, sep, value = args.target.partition("=")
     if not sep:
         raise ScenarioError(f"--target {args.target!r} is not allowed: expected NAME=VALUE")
+    check_numeric_key("--for", args.parameter)
     r = solve_for(load_scenario(args), args.parameter, name.strip(), value.strip())
     d = design(r.scenario)
     if args.json:
@@ -81,16 +94,16 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    out = check_output_dir("--out", args.out)
+    scenario = load_scenario(args)
     import matplotlib.pyplot as plt
 
     from tetherdeploy import simulate, write_report
     from tetherdeploy.cli.simulate_command import summary_text as simulation_text
     from tetherdeploy.plotting import plot_law, plot_spin_ripple, plot_trajectory_3d
 
-    scenario = load_scenario(args)
     d = design(scenario)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(exist_ok=True)
     print(summary_text(d))
     written = [out / n for n in ("scenario.toml", "law.csv", "law.nc", "law.png")]
     written[0].write_text(scenario.to_toml())

@@ -7,17 +7,28 @@ failure or impossible hardware: the table counts them), 2 bad input.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from tetherdeploy import REFERENCE_SET, monte_carlo
 from tetherdeploy.cli.common import (
     EXIT_INFEASIBLE,
+    EXIT_INTERRUPTED,
     EXIT_OK,
+    MAX_SEED,
+    NETCDF_SUFFIXES,
     add_scenario_options,
+    check_output_dir,
+    check_output_file,
+    command_line,
     load_scenario,
     print_json,
 )
-from tetherdeploy.cli.study_commands import add_executor_options, make_executor_from
+from tetherdeploy.cli.study_commands import (
+    add_executor_options,
+    check_executor_options,
+    make_executor_from,
+)
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.scenario import parse_number
 
@@ -37,8 +48,13 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     if runs < 1:
         raise ScenarioError(f"--runs {args.runs!r} is not allowed: expected an integer >= 1")
     seed = _positive_int("--seed", args.seed)
-    if not args.out.endswith(".nc"):
-        raise ScenarioError(f"--out {args.out!r} is not allowed: expected a FILE.nc path")
+    if seed > MAX_SEED:
+        raise ScenarioError(f"--seed {args.seed!r} is not allowed: expected an integer from 0 "
+                            f"to {MAX_SEED}")
+    check_executor_options(args)
+    out = check_output_file("--out", args.out, NETCDF_SUFFIXES)
+    if args.figures:
+        check_output_dir("--figures", args.figures)
     scenario = load_scenario(args)
     if args.reference:
         scenario = scenario.with_overrides(REFERENCE_SET)
@@ -49,11 +65,20 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
         options["replan_stop"] = parse_number("--replan-stop", args.replan_stop)
     figures = Path(args.figures) if args.figures else None
     executor = make_executor_from(args)
-    with executor:
-        result = monte_carlo(
-            scenario, runs, seed, closed_loop=True if args.closed_loop else None,
-            compare=args.compare, executor=executor, output=args.out, restart=args.restart,
-            batch_size=args.batch_size, progress=not args.quiet, **options)
+    try:
+        with executor:
+            result = monte_carlo(
+                scenario, runs, seed, closed_loop=True if args.closed_loop else None,
+                compare=args.compare, executor=executor, output=args.out,
+                restart=args.restart, batch_size=args.batch_size, progress=not args.quiet,
+                **options)
+    except KeyboardInterrupt:
+        partial = out.with_name(out.name + ".partial")
+        kept = (f"the finished runs are kept in {partial}/" if partial.is_dir()
+                else "no run had finished")
+        sys.stderr.write(f"tetherdeploy montecarlo: interrupted; {kept}. Run the same "
+                         f"command again to resume: {command_line()}\n")
+        return EXIT_INTERRUPTED
     written = [args.out]
     if figures is not None:
         from tetherdeploy.plotting.montecarlo import save_figures

@@ -10,11 +10,16 @@ from __future__ import annotations
 import argparse
 import math
 
-from tetherdeploy import MODELS, simulate
+from tetherdeploy import simulate
+from tetherdeploy.cli import common
 from tetherdeploy.cli.common import (
     EXIT_INFEASIBLE,
     EXIT_OK,
+    MAX_SEED,
+    NETCDF_SUFFIXES,
+    add_model_option,
     add_scenario_options,
+    check_output_file,
     load_scenario,
     print_json,
     table,
@@ -22,9 +27,9 @@ from tetherdeploy.cli.common import (
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.run_metrics import LENGTH_TOLERANCE
 
-#: How the messages of simulate() name its parameters, and the flags that set them.
-FLAGS = {"t_end = ": "--t-end = ", "model = ": "--model = ",
-         "compensate = False": "--no-compensate", "seed = ": "--seed = "}
+#: How the messages of simulate() name its parameters, and the flags that set them
+#: (this command's entry of :data:`tetherdeploy.cli.common.FLAGS`).
+FLAGS = common.FLAGS["simulate"]
 
 #: Rows of the readable summary: (key, label, unit, scale, format).
 _ROWS = [
@@ -55,12 +60,8 @@ _REEL_ROWS = [
 
 
 def flag_message(exc: ScenarioError) -> ScenarioError:
-    """Return ``exc`` with a leading parameter name replaced by its command-line flag."""
-    text = str(exc)
-    for name, flag in FLAGS.items():
-        if text.startswith(name):
-            return ScenarioError(flag + text[len(name):])
-    return exc
+    """Return ``exc`` with its parameter names replaced by the command-line flags."""
+    return type(exc)(common.flag_message(exc, "simulate"))
 
 
 def _format(value, scale: float, fmt: str) -> str:
@@ -98,14 +99,17 @@ def summary_text(traj, summary: dict) -> str:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    if not 0 <= args.seed <= MAX_SEED:
+        raise ScenarioError(f"--seed {args.seed} is not allowed: expected an integer from 0 "
+                            f"to {MAX_SEED}")
+    if args.out is not None:
+        check_output_file("--out", args.out, NETCDF_SUFFIXES)
     scenario = load_scenario(args)
-    try:
-        # A file is for plots: it gets the fine samples (the summary needs fewer).
-        traj = simulate(scenario, model=args.model, t_end=args.t_end,
-                        compensate=not args.no_compensate, seed=args.seed,
-                        samples="fine" if args.out else None)
-    except ScenarioError as exc:
-        raise flag_message(exc) from None
+    # A file is for plots: it gets the fine samples (the summary needs fewer). The
+    # library's parameter names become flags in main() (common.flag_message).
+    traj = simulate(scenario, model=args.model, t_end=args.t_end,
+                    compensate=not args.no_compensate, seed=args.seed,
+                    samples="fine" if args.out else None)
     summary = traj.summary()
     if args.out:
         traj.to_xarray().to_netcdf(args.out, engine="h5netcdf")
@@ -127,8 +131,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "simulated deployment misses the design (slack, or length off by more than "
         f"{LENGTH_TOLERANCE * 1e3:g} mm).",
     )
-    p.add_argument("--model", choices=list(MODELS), default="elastic",
-                   help="dynamics model (default elastic)")
+    add_model_option(p, default="elastic", help="dynamics model (default elastic)")
     p.add_argument("--no-compensate", action="store_true",
                    help="pay out l = L instead of the compensated unstretched length")
     p.add_argument("--t-end", metavar="S", default=None,

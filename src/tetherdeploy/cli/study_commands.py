@@ -3,22 +3,27 @@
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 import time
 from pathlib import Path
 
 from tetherdeploy.cli.common import (
-    EXIT_BAD_INPUT,
     EXIT_INFEASIBLE,
+    EXIT_INTERRUPTED,
     EXIT_OK,
+    NETCDF_SUFFIXES,
+    add_model_option,
     add_scenario_options,
+    check_output_dir,
+    check_output_file,
+    check_scheduler,
+    command_line,
     load_scenario,
 )
 from tetherdeploy.errors import ScenarioError
 
-#: Exit code after Ctrl-C (128 + SIGINT), as the shell reports it.
-EXIT_INTERRUPTED = 130
+__all__ = ["EXIT_INTERRUPTED", "add_executor_options", "check_executor_options",
+           "make_executor_from", "register"]
 
 
 def add_executor_options(p: argparse.ArgumentParser,
@@ -36,10 +41,8 @@ def add_executor_options(p: argparse.ArgumentParser,
                    help="points per batch (default: several batches per worker)")
 
 
-def make_executor_from(args: argparse.Namespace):
-    """Return the executor chosen by the options of :func:`add_executor_options`."""
-    from tetherdeploy.executors import make_executor
-
+def check_executor_options(args: argparse.Namespace) -> None:
+    """Refuse bad options of :func:`add_executor_options`, before any work."""
     for name in ("workers", "dask_workers", "batch_size"):
         value = getattr(args, name, None)
         if value is not None and value < 1:
@@ -47,6 +50,14 @@ def make_executor_from(args: argparse.Namespace):
             raise ScenarioError(f"{flag} {value} is not allowed: expected an integer >= 1")
     if args.scheduler is not None and not args.scheduler.strip():
         raise ScenarioError("--scheduler '' is not allowed: expected tcp://HOST:PORT")
+    check_scheduler(args.scheduler)
+
+
+def make_executor_from(args: argparse.Namespace):
+    """Return the executor chosen by the options of :func:`add_executor_options`."""
+    from tetherdeploy.executors import make_executor
+
+    check_executor_options(args)
     if args.serial:
         return make_executor("serial")
     if args.scheduler or args.dask_workers:
@@ -59,18 +70,16 @@ def make_executor_from(args: argparse.Namespace):
     return make_executor("processes", workers=args.workers)
 
 
-def _command_line() -> str:
-    return "tetherdeploy " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-
-
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from tetherdeploy.result_store import (
-        BatchFailedError,
-        FingerprintMismatchError,
-        StoreLockedError,
-    )
+    # The store's errors (another study in the way: 2; locked, failed batches: 3) reach
+    # main(), which prints them as one line with their exit codes and flag names.
     from tetherdeploy.sweeps import Grid, parse_param, sweep
 
+    check_executor_options(args)
+    out = check_output_file("--out", args.out, NETCDF_SUFFIXES)
+    if args.time_samples < 0 or args.time_samples == 1:
+        raise ScenarioError(f"--time-samples {args.time_samples} is not allowed: expected "
+                            "an integer >= 2, or 0 for every computed sample")
     scenario = load_scenario(args)
     grid: dict = {}
     for text in args.param:
@@ -79,17 +88,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             raise ScenarioError(f"--param {key} is given twice: give each key once")
         grid[key] = values
     g = Grid.build(scenario, grid)  # bad grids fail before any worker starts
-    out = Path(args.out)
-    if out.suffix.lower() not in (".nc", ".nc4", ".h5", ".netcdf"):
-        raise ScenarioError(f"--out {args.out!r} is not allowed: expected a netCDF file "
-                            "name ending in .nc")
-    if out.parent and not out.parent.exists():
-        raise ScenarioError(f"--out {args.out!r}: folder {str(out.parent)!r} does not exist")
     time_samples = None if args.time_samples == 0 else args.time_samples
     start = time.perf_counter()
     executor = make_executor_from(args)
     try:
-        ds = sweep(scenario, grid, simulate=args.simulate, executor=executor, out=out,
+        ds = sweep(scenario, grid, simulate=args.model, executor=executor, out=out,
                    restart=args.restart, batch_size=args.batch_size,
                    time_samples=time_samples, programs=not args.no_programs,
                    progress=not args.quiet)
@@ -97,11 +100,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         partial = out.with_name(out.name + ".partial")
         sys.stderr.write(
             f"tetherdeploy sweep: interrupted; the finished points are kept in {partial}/."
-            f" Run the same command again to resume: {_command_line()}\n")
+            f" Run the same command again to resume: {command_line()}\n")
         return EXIT_INTERRUPTED
-    except (FingerprintMismatchError, StoreLockedError, BatchFailedError) as exc:
-        sys.stderr.write(f"tetherdeploy sweep: error: {' '.join(str(exc).split())}\n")
-        return EXIT_BAD_INPUT
     finally:
         executor.close()
     elapsed = time.perf_counter() - start
@@ -122,9 +122,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_figures(args: argparse.Namespace) -> int:
+    check_executor_options(args)
+    check_output_dir("--out", args.out)
+    scenario = load_scenario(args)
     from tetherdeploy.paper_figures import write_figures
 
-    scenario = load_scenario(args)
     start = time.perf_counter()
     chosen = args.serial or args.workers or args.scheduler or args.dask_workers
     # The figures' sweeps are small (56 points): serial unless an executor is asked for.
@@ -148,13 +150,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from tetherdeploy.feedforward import design
     from tetherdeploy.report import write_report
 
+    check_output_dir("--out", args.out)
     scenario = load_scenario(args)
     d = design(scenario)
     traj = None
-    if args.simulate:
+    if args.model:
         from tetherdeploy.simulation import simulate
 
-        traj = simulate(scenario, model=args.simulate)
+        traj = simulate(scenario, model=args.model)
     page = write_report(scenario, args.out, design=d, trajectory=traj,
                         progress=not args.quiet)
     print(f"wrote {page} and {page.with_suffix('.md')}")
@@ -171,7 +174,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--param", action="append", required=True, metavar="SECTION.KEY=SPEC",
                    help="a swept key with A:B:N (linear), log:A:B:N or a,b,c; repeatable, "
                    "e.g. --param deployment.turns=45:90:46")
-    p.add_argument("--simulate", metavar="MODEL", help="also simulate every point with MODEL")
+    add_model_option(p, default=None, alias="--simulate",
+                     help="also simulate every point with MODEL")
     p.add_argument("--out", required=True, metavar="FILE.nc", help="netCDF file to write")
     p.add_argument("--restart", action="store_true",
                    help="discard partial results of another study at --out")
@@ -187,7 +191,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("figures", help="write Figs. 2-13 of the paper (PNG and PDF)")
     p.add_argument("--out", default="tetherdeploy-figures", metavar="DIR",
                    help="output folder (default ./tetherdeploy-figures)")
-    p.add_argument("--model", default="elastic", help="dynamics model of Figs. 12-13")
+    add_model_option(p, default="elastic", help="dynamics model of Figs. 12-13 (default "
+                     "elastic)")
     p.add_argument("--format", action="append", default=None, metavar="EXT",
                    help="file type, repeatable (default png and pdf)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -198,8 +203,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("report", help="write an HTML (and Markdown) report of a design")
     p.add_argument("--out", default="tetherdeploy-report", metavar="DIR",
                    help="output folder (default ./tetherdeploy-report)")
-    p.add_argument("--simulate", metavar="MODEL",
-                   help="add a simulation with MODEL (spin ripple, trajectory)")
+    add_model_option(p, default=None, alias="--simulate",
+                     help="add a simulation with MODEL (spin ripple, trajectory)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_scenario_options(p)
     p.set_defaults(func=_cmd_report)
