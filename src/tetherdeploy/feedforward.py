@@ -19,14 +19,20 @@ import numpy as np
 from tetherdeploy.core import feasibility
 from tetherdeploy.core.deployment_law import (
     PROGRAM_UNITS,
+    SCALARS,
     LawParameters,
     default_samples,
     gravity_integral_at,
     law_arrays,
     law_batch,
 )
-from tetherdeploy.core.pitch_program import closed_form_coefficients, spin_zero_crossing
-from tetherdeploy.errors import SingularLawError, Status
+from tetherdeploy.core.pitch_program import (
+    PITCH_RTOL,
+    closed_form_coefficients,
+    rounding_error,
+    spin_zero_crossing,
+)
+from tetherdeploy.errors import ScenarioError, SingularLawError, Status
 from tetherdeploy.scenario import Scenario
 
 #: Keys of :meth:`Design.summary` (and of ``tetherdeploy design --json``), with units.
@@ -95,6 +101,104 @@ def singular_message(scenario: Scenario, t_sing: float) -> str:
         f"omega + theta' reaches zero at t = {t_sing:.3f} s; allowed are values for which "
         f"it keeps its sign over the whole deployment (for example more turns)"
     )
+
+
+#: Scenario keys the law depends on, in the order a non-finite result is blamed on them.
+LAW_KEYS = (
+    "deployment.turns", "deployment.initial_spin_rate", "deployment.final_spin_rate",
+    "deployment.duration", "deployment.initial_length", "tether.end_mass",
+    "tether.axial_stiffness", "orbit.radius", "orbit.mu",
+)
+
+
+def _culprit(scenario: Scenario) -> str:
+    """Return the law key farthest from its default (in decades): the likely culprit."""
+    default = Scenario.default()
+
+    def decades(key: str) -> float:
+        v, d = abs(float(scenario.get(key))), abs(float(default.get(key)))
+        if v == 0.0 or d == 0.0:  # zero spins, mu = 0: legitimate, never the culprit
+            return 0.0
+        return abs(np.log10(v) - np.log10(d))
+
+    return max(LAW_KEYS, key=decades)
+
+
+def _value_of(scenario: Scenario, key: str) -> str:
+    return f"{key} = {float(scenario.get(key)):g}"
+
+
+def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = None,
+                       coeffs: np.ndarray | None = None) -> list:
+    """Return, per scenario, why its pitch program cannot be computed accurately, or None.
+
+    The rounding error of ``theta'``
+    (:func:`~tetherdeploy.core.pitch_program.rounding_error`) must stay within
+    :data:`~tetherdeploy.core.pitch_program.PITCH_RTOL` of ``Omega``, the smaller
+    absolute end spin ``|omega + w|``: the length goes as ``(omega + theta')^(-1/2)``.
+    (The higher derivatives enter the tension, whose accuracy is not claimed to that
+    level.) Coefficients that overflow are refused too. The messages name the key, its
+    value and the limit.
+    """
+    p = law_parameters(scenarios) if p is None else p
+    if coeffs is None:
+        with np.errstate(all="ignore"):
+            coeffs = closed_form_coefficients(
+                p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega)
+    with np.errstate(all="ignore"):
+        E0, E1 = rounding_error(p.initial_spin_rate, p.final_spin_rate, p.turns,
+                                p.duration, p.omega)
+        n = np.abs(p.turns)
+        est = E0[1] + E1[1] * n  # theta', rad/s
+        om0 = np.abs(p.omega + p.initial_spin_rate)
+        omF = np.abs(p.omega + p.final_spin_rate)
+        Om = np.minimum(om0, omF)
+        rel = est / Om
+        finite = (np.all(np.isfinite(coeffs), axis=0) & np.all(np.isfinite(E0), axis=0)
+                  & np.all(np.isfinite(E0 + E1 * n), axis=0))
+        limit = np.where(E1[1] > 0, (PITCH_RTOL * Om - E0[1]) / E1[1], np.inf)
+    out: list = [None] * len(scenarios)
+    for i, s in enumerate(scenarios):
+        if not finite[i]:
+            key = _culprit(s)
+            out[i] = (f"{_value_of(s, key)} is not allowed: the pitch program's "
+                      f"coefficients overflow; expected values for which they stay finite")
+            continue
+        if not rel[i] > PITCH_RTOL:
+            continue
+        what = (f"the pitch program's rounding error ({float(est[i]):.2g} rad/s) exceeds "
+                f"{PITCH_RTOL:g} of the smaller end spin |omega + w| = {float(Om[i]):.3g} "
+                f"rad/s, the accuracy of the final length")
+        if E1[1, i] * n[i] >= E0[1, i] and limit[i] > 0:
+            out[i] = (f"{_value_of(s, 'deployment.turns')} is not allowed: {what}; expected "
+                      f"|turns| below about {float(limit[i]):.3g} for deployment.duration = "
+                      f"{float(p.duration[i]):g} s")
+        else:
+            key = ("deployment.initial_spin_rate" if om0[i] <= omF[i]
+                   else "deployment.final_spin_rate")
+            out[i] = (f"{_value_of(s, key)} is not allowed with {_value_of(s, 'deployment.turns')}"
+                      f" and {_value_of(s, 'deployment.duration')}: {what}; expected end spins "
+                      f"farther from zero or slower spins")
+    return out
+
+
+def overflow_problem(scenario: Scenario, scalars: dict, programs: dict | None = None):
+    """Return why a computed design has non-finite numbers (naming the key), or None."""
+    for k, unit in SUMMARY_UNITS.items():
+        v = float(scalars[k])
+        if not np.isfinite(v):
+            key = _culprit(scenario)
+            return (f"{_value_of(scenario, key)} is not allowed: the {SUMMARY_LABELS[k]} "
+                    f"overflows ({v} {unit}); expected values for which the law's numbers stay"
+                    f" finite")
+    for k, v in (programs or {}).items():
+        if not np.all(np.isfinite(v)):
+            key = _culprit(scenario)
+            unit = PROGRAM_UNITS.get(k, "1")
+            return (f"{_value_of(scenario, key)} is not allowed: the {k.replace('_', ' ')} "
+                    f"program overflows (non-finite {unit}); expected values for which the "
+                    f"law's numbers stay finite")
+    return None
 
 
 def _violations(s: Scenario, d: dict) -> list[str]:
@@ -251,16 +355,27 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     ------
     SingularLawError
         When the absolute spin ``omega + theta'`` reaches zero during deployment.
+    ScenarioError
+        When the pitch program cannot be computed to the accuracy the law needs
+        (:func:`precision_problems`: too many turns for the duration), or a number of
+        the law overflows (the message names the key that makes it so).
     """
+    problem = precision_problems([scenario])[0]
+    if problem is not None:
+        raise ScenarioError(problem)
     t_sing = singular_time(scenario)
     if t_sing is not None:
         raise SingularLawError(singular_message(scenario, t_sing))
-    out = law_batch(law_parameters([scenario]), samples)
+    with np.errstate(all="ignore"):
+        out = law_batch(law_parameters([scenario]), samples)
     programs = {k: out[k][0] for k in PROGRAM_UNITS}
     programs["gravity_integral"] = out["gravity_integral"][0]
     scalars = {
         k: float(v[0]) for k, v in out.items() if isinstance(v, np.ndarray) and v.ndim == 1
     }
+    problem = overflow_problem(scenario, scalars, programs)
+    if problem is not None:
+        raise ScenarioError(problem)
     return Design(
         scenario=scenario,
         t=out["t"][0],
@@ -329,35 +444,63 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
     -------
     dict
         The arrays of :func:`tetherdeploy.core.deployment_law.law_batch` (singular points
-        set to NaN), the margins of every constraint (``margin_<name>``), ``margin`` and
-        ``binding`` (index into :data:`tetherdeploy.core.feasibility.CONSTRAINTS`),
+        set to NaN), the normalised margins of every constraint (``margin_<name>``,
+        dimensionless), their slacks in the constraint's unit (``slack_<name>``,
+        :data:`tetherdeploy.core.feasibility.SLACK_UNITS`), ``margin`` (NaN where
+        singular) and ``binding`` (index into
+        :data:`tetherdeploy.core.feasibility.CONSTRAINTS`),
         ``feasible`` (bool), ``status`` (:class:`~tetherdeploy.errors.Status`) and
         ``reason`` (str, empty when feasible).
     """
     p = law_parameters(scenarios)
     # One sample count for the whole batch, as if it were computed in one block.
     samples = samples or default_samples(p)
-    coeffs = closed_form_coefficients(
-        p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega
-    )
-    t_sing = _singular_times(coeffs, p.omega, p.duration)
+    with np.errstate(all="ignore"):
+        coeffs = closed_form_coefficients(
+            p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega
+        )
+    problems = precision_problems(scenarios, p, coeffs)
+    invalid = np.array([m is not None for m in problems], dtype=bool)
+    valid = np.flatnonzero(~invalid)
+    t_sing: list = [None] * len(scenarios)
+    for i, ts in zip(valid, _singular_times(coeffs[:, valid], p.omega[valid],
+                                            p.duration[valid]), strict=True):
+        t_sing[i] = ts
     singular = np.array([ts is not None for ts in t_sing], dtype=bool)
-    out = law_batch(p, samples, skip=singular, programs=programs)
+    with np.errstate(all="ignore"):
+        out = law_batch(p, samples, skip=singular | invalid, programs=programs)
+    for i in np.flatnonzero(~singular & ~invalid):
+        problem = overflow_problem(scenarios[i], {k: out[k][i] for k in SUMMARY_UNITS})
+        if problem is not None:
+            problems[i] = problem
+            invalid[i] = True
+    if invalid.any():  # no numbers for a point that is not a valid design
+        for k in SCALARS:
+            out[k][invalid] = np.nan
+        if programs:
+            for k in (*PROGRAM_UNITS, "gravity_integral"):
+                out[k][invalid] = np.nan
     m = feasibility.margins(out, limit_arrays(scenarios), singular)
     margin, binding = feasibility.overall_margin(m)
+    margin = np.where(invalid, np.nan, margin)
     for k, v in m.items():
-        out["margin_" + k] = v
+        out["margin_" + k] = np.where(invalid, np.nan, v)
+    for k, v in feasibility.slacks(out, limit_arrays(scenarios), singular).items():
+        out["slack_" + k] = np.where(invalid, np.nan, v)
     out["margin"] = margin
     out["binding"] = binding
     out["feasible"] = margin >= 0
     status = np.where(singular, Status.SINGULAR, np.where(margin >= 0, Status.OK,
                                                           Status.INFEASIBLE))
+    status = np.where(invalid, Status.INVALID, status)
     out["status"] = status.astype(int)
     scalar_keys = [k for k, v in out.items() if v.ndim == 1 and v.dtype.kind == "f"]
     columns = {k: out[k].tolist() for k in scalar_keys}
     reasons = []
     for i, s in enumerate(scenarios):
-        if singular[i]:
+        if invalid[i]:
+            reasons.append(problems[i])
+        elif singular[i]:
             reasons.append(singular_message(s, t_sing[i]))
         else:
             reasons.append("; ".join(_violations(s, {k: c[i] for k, c in columns.items()})))

@@ -105,18 +105,39 @@ class Orbit:
         Orbit radius ``R``, m.
     mu : float
         Gravitational parameter of the central body, m^3/s^2 (0 switches gravity off).
+    body_radius : float
+        Radius of the central body, m (default the Earth's equatorial radius, WGS 84);
+        the orbit must lie outside it.
     """
 
     radius: float = _param(7.0e6, "m", "circular orbit", "positive")
     mu: float = _param(3.986004418e14, "m^3/s^2", "gravitational parameter", "nonnegative")
+    body_radius: float = _param(6378137.0, "m", "radius of the central body", "positive")
 
     def __post_init__(self) -> None:
         _validate_section("orbit", self)
+        if not self.radius > self.body_radius:
+            raise ScenarioError(
+                f"orbit.radius = {self.radius!r} is not allowed: the orbit lies inside the "
+                f"central body (orbit.body_radius = {self.body_radius!r} m); expected a radius"
+                f" above orbit.body_radius (m)"
+            )
+        if not math.isfinite(self.rate):
+            raise ScenarioError(
+                f"orbit.radius = {self.radius!r} is not allowed with orbit.mu = {self.mu!r}:"
+                f" the orbital rate sqrt(mu / R^3) overflows; expected a radius for which it"
+                f" is finite (m)"
+            )
 
     @property
     def rate(self) -> float:
-        """Orbital angular rate ``omega = sqrt(mu / R^3)``, rad/s."""
-        return math.sqrt(self.mu / self.radius**3)
+        """Orbital angular rate ``omega = sqrt(mu / R^3)``, rad/s (inf if it overflows)."""
+        try:
+            return math.sqrt(self.mu / self.radius**3)
+        except OverflowError:  # R^3 beyond the floats: the same rate without it
+            return math.sqrt(self.mu / self.radius) / self.radius
+        except ZeroDivisionError:  # R^3 underflows to 0
+            return math.inf
 
 
 @dataclass(frozen=True)
@@ -395,10 +416,17 @@ def parse_number(key: str, value: Any) -> float:
     """Return ``value`` as a float, or raise a ScenarioError naming ``key``."""
     if isinstance(value, bool):
         raise ScenarioError(f"{key} = {value!r} is not a number: expected a real number")
-    if isinstance(value, (int, float)):
-        return float(value)
     try:
+        if isinstance(value, (int, float)):
+            return float(value)
         return float(str(value).strip())
+    except OverflowError:  # an integer beyond the floats (float(str) gives inf instead)
+        text = str(value)
+        shown = text if len(text) <= 24 else f"{text[:10]}...{text[-6:]} ({len(text)} digits)"
+        raise ScenarioError(
+            f"{key} = {shown} is not allowed: it is beyond the range of floating-point "
+            f"numbers; expected a real number of magnitude below 1.8e308"
+        ) from None
     except ValueError:
         try:
             unit = f" ({key_unit(key)})"

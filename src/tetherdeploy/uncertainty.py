@@ -19,6 +19,9 @@ from scipy.stats import qmc
 from tetherdeploy.errors import ScenarioError
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+#: How far in sigmas a normal draw can reach (the uniforms are clipped to [1e-12, 1 - 1e-12]:
+#: ``norm.ppf(1e-12) = -7.03``), with a margin.
+_NORMAL_REACH = 8.0
 _FORM = re.compile(rf"^\s*(normal|uniform)\s*\(\s*({_NUMBER})\s*(?:,\s*({_NUMBER})\s*)?\)\s*$")
 
 
@@ -73,13 +76,23 @@ def parse_distribution(key: str, text) -> Distribution:
     if not m:
         raise ScenarioError(f"{key} = {text!r} is not allowed: {allowed}")
     kind, a, b = m.group(1), float(m.group(2)), m.group(3)
+    if not all(np.isfinite(float(x)) for x in (a, b or 0.0)):  # "1e999" reads as inf
+        raise ScenarioError(f"{key} = {text!r} is not allowed: its parameters must be finite "
+                            f"numbers (of magnitude below 1.8e308)")
     if kind == "normal":
         mean, sigma = (0.0, a) if b is None else (a, float(b))
         if sigma < 0:
             raise ScenarioError(f"{key} = {text!r} is not allowed: sigma must be >= 0")
+        # Draws reach mean +- 7.03 sigma (uniforms clipped to 1e-12): keep them finite.
+        if not np.isfinite(abs(mean) + _NORMAL_REACH * sigma):
+            raise ScenarioError(f"{key} = {text!r} is not allowed: its draws overflow; "
+                                f"expected |mean| + {_NORMAL_REACH:g} sigma below 1.8e308")
         return Distribution("normal", mean, sigma)
     if b is None or float(b) <= a:
         raise ScenarioError(f"{key} = {text!r} is not allowed: uniform(low, high) with high > low")
+    if not np.isfinite(float(b) - a):
+        raise ScenarioError(f"{key} = {text!r} is not allowed: its width high - low overflows;"
+                            f" expected a width below 1.8e308")
     return Distribution("uniform", a, float(b))
 
 

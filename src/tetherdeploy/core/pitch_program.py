@@ -168,3 +168,68 @@ def spin_zero_crossing(coeffs: np.ndarray, omega: float, duration: float) -> flo
     if inside.size:
         return float(np.clip(inside[0], 0.0, 1.0) * T)
     return None
+
+
+#: Relative accuracy the pitch program must reach: the estimated rounding error of
+#: ``theta'`` over ``[0, T]`` divided by ``Omega``, the smaller absolute spin
+#: ``|omega + theta'|`` of the two ends. ``L = L0 sqrt((omega +
+#: w0)/(omega + theta')) exp(-G_g)``, so a relative error ``e`` of the spin gives ``e/2``
+#: of the length (and ``2e`` of the centrifugal tension): 1e-9 keeps ``L_F`` within the
+#: 1e-9 relative that docs/method.md claims. Measured (the closed form evaluated
+#: exactly in rational arithmetic from the same float inputs, tests/
+#: test_hardening_numbers.py): with w0 = 15, wF = 1 rad/s, T = 50 s the error of
+#: ``theta'`` is 1.6e-13 rad/s at 70 turns and grows linearly with the turns (4.7e-10
+#: at 1e5, 4.5e-7 at 1e8, 1.3e-2 at 1e12, where L_F reads 15.58 m instead of 15.484 m);
+#: with this tolerance the limit falls at about 1.6e4 turns for T = 50 s (1.6e3 for
+#: 5 s, 1.6e5 for 500 s), 230 times the paper's largest case.
+PITCH_RTOL = 1e-9
+
+#: Safety factor of :func:`rounding_error` over the measured errors: over durations
+#: 5-500 s, 0.7 to 1e13 turns and four pairs of spin rates, the measured error of
+#: ``theta^(k)``, ``k = 0..3``, stayed below 0.49 of the estimate with it.
+_ROUNDING_FACTOR = 2.0
+
+
+def rounding_error(w0, wF, turns, duration, omega) -> tuple[np.ndarray, np.ndarray]:
+    """Estimate the rounding error of ``theta^(k)`` on ``[0, T]``, ``k = 0..3``.
+
+    The closed-form coefficients are sums of terms that cancel (``140 n pi`` against
+    ``40 w0 T + 30 wF T`` ...); each carries an error of about ``eps`` times the sum of
+    the magnitudes of its terms, ``A_i``, and Horner's rule adds about ``eps`` times
+    ``sum |c_i| t^i``. The estimate is ``2 eps sum_i A_i i!/(i-k)! T^(i-k)``; it is
+    linear in ``|n|``: ``E0 + E1 |n|``.
+
+    Parameters
+    ----------
+    w0, wF, turns, duration, omega : array_like
+        As :func:`closed_form_coefficients`.
+
+    Returns
+    -------
+    (E0, E1) : ndarray, shape (4, ...) each
+        The part of the estimate that does not depend on the turns, and the part per
+        turn, so that the estimate is ``E0 + E1 * |turns|``; units rad/s^k. Non-finite
+        (``inf``) where the coefficients overflow.
+    """
+    w0, wF, n, T, om = np.broadcast_arrays(*map(np.asarray, (w0, wF, turns, duration, omega)))
+    w0, wF, T, om = (np.abs(np.asarray(a, dtype=float)) for a in (w0, wF, T, om))
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        o2T3 = om**2 * T**3
+        # S_i = A_i T^i, split into the turns' part (per turn) and the rest.
+        per_turn = np.pi * np.array([0, 0, 0, 0, 70, 168, 140, 40], dtype=float)
+        rest = [0 * T, w0 * T, 0 * T, o2T3 * w0 / 2,
+                (40 * w0 * T + 30 * wF * T + 4 * o2T3 * w0 + o2T3 * wF) / 2,
+                3 * (30 * w0 * T + 26 * wF * T + 2 * o2T3 * w0 + o2T3 * wF) / 2,
+                (72 * w0 * T + 68 * wF * T + 4 * o2T3 * w0 + 3 * o2T3 * wF) / 2,
+                (20 * w0 * T + 20 * wF * T + o2T3 * w0 + o2T3 * wF) / 2]
+        e0, e1 = [], []
+        for k in range(4):
+            falling = [factorial(i) / factorial(i - k) for i in range(k, 8)]
+            e0.append(sum(f * rest[i] for f, i in zip(falling, range(k, 8), strict=True))
+                      / T**k)
+            e1.append(sum(f * per_turn[i] for f, i in zip(falling, range(k, 8), strict=True))
+                      / T**k)
+        eps = _ROUNDING_FACTOR * np.finfo(float).eps
+        E0 = eps * np.stack(e0)
+        E1 = eps * np.stack([np.broadcast_to(x, E0.shape[1:]) for x in e1])
+    return E0, E1
