@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from tetherdeploy.core.feasibility import CONSTRAINTS
+from tetherdeploy.core.feasibility import CONSTRAINTS, root_margin
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import design_batch
 from tetherdeploy.scenario import Scenario, key_unit, parse_number
@@ -27,7 +27,8 @@ class RangeResult:
     edges : list of (float, str)
         Every interior edge with the constraint that binds there.
     values, margin : ndarray
-        The scan grid and the overall margin on it (>= 0 feasible).
+        The scan grid and the overall normalised margin on it (>= 0 feasible, NaN where
+        the law is singular).
     binding : list of str
         Binding constraint at each grid value.
     """
@@ -47,11 +48,26 @@ class RangeResult:
             "edges": [{"value": float(v), "constraint": c} for v, c in self.edges],
         }
 
+    def nearest_edge(self, value: float) -> tuple[float, str, float] | None:
+        """Return the permissible edge nearest to ``value``: ``(edge, constraint, distance)``.
+
+        For a feasible ``value`` the nearest edge of its interval (where the design
+        stops being feasible); for an infeasible one the nearest edge of any interval
+        (where it becomes feasible). Only edges found inside the scan count (a scan
+        bound is no edge); None when there is none. ``distance = |edge - value|``, in
+        the parameter's unit.
+        """
+        if not self.edges:
+            return None
+        edge, constraint = min(self.edges, key=lambda e: abs(e[0] - value))
+        return float(edge), constraint, float(abs(edge - value))
+
 
 def margin_at(scenario: Scenario, key: str, values) -> tuple[np.ndarray, list]:
-    """Return the overall feasibility margin and the binding constraint at ``values``.
+    """Return the overall normalised margin and the binding constraint at ``values``.
 
-    One :func:`~tetherdeploy.feedforward.design_batch` call without programs over every
+    The margin is NaN where the law is singular (``binding`` is ``"singular"``). One
+    :func:`~tetherdeploy.feedforward.design_batch` call without programs over every
     value, with one sample count for all of them (enough for the fastest-spinning
     one), exactly as a sweep of ``key`` over ``values`` computes them. A combination
     that makes no valid scenario, or that the batch cannot design, has a NaN margin
@@ -142,7 +158,8 @@ def permissible_ranges(
     ok = margin >= 0
 
     def f(x: float) -> float:
-        return float(margin_at(scenario, key, [x])[0][0])
+        m, b = margin_at(scenario, key, [x])
+        return float(root_margin(m, [b[0] == "singular"])[0])
 
     intervals, edges = [], []
     start = lo if ok[0] else None

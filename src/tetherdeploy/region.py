@@ -2,10 +2,13 @@
 
 A region map is a sweep without the sampled programs: at every point of a grid over
 two scenario keys it holds the overall feasibility margin (>= 0 feasible), the
-margin of each constraint (retrieval, minimum and maximum tension, reel speed,
-singular law) and the name of the binding one. :func:`margins` is the same
-computation on any grid; the one-parameter :func:`~tetherdeploy.permissible_ranges`
-scans with it.
+normalised margin of each constraint (retrieval, minimum and maximum tension, reel
+speed, singular law; dimensionless, :data:`~tetherdeploy.core.feasibility.NORMALISATION`),
+its slack in its own unit (``slack_<constraint>``: limit minus value in m, N or m/s,
+:data:`~tetherdeploy.core.feasibility.SLACK_UNITS`) and the name of the binding one.
+A singular point has no margin and no slack (NaN) and ``singular`` binds.
+:func:`margins` is the same computation on any grid; the one-parameter
+:func:`~tetherdeploy.permissible_ranges` scans with it.
 
 This module computes only; :mod:`tetherdeploy.plotting.region` draws its datasets.
 """
@@ -17,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from tetherdeploy.errors import ScenarioError
+from tetherdeploy.core.feasibility import SLACK_UNITS, slacks
+from tetherdeploy.errors import ScenarioError, Status
 from tetherdeploy.scenario import Scenario
 
 #: What each constraint means, for legends and reports.
@@ -28,6 +32,40 @@ CONSTRAINT_WORDS = {
     "reel_speed": "reel speed above its limit",
     "singular": "singular law (absolute spin stops)",
 }
+
+#: The ``[limits]`` keys the slacks are measured against.
+_LIMIT_KEYS = ("retrieval_tolerance", "min_tension", "max_tension", "max_reel_speed")
+
+
+def with_slacks(ds, scenario: Scenario):
+    """Return ``ds`` with ``slack_<constraint>`` (limit minus value, with ``units``).
+
+    The slacks :func:`~tetherdeploy.feedforward.design_batch` gives, computed from the
+    dataset's design scalars and the scenario's ``[limits]`` (a swept limit is taken
+    from its coordinate); NaN where the point is not a design (singular, invalid,
+    failed). A dataset that already holds them is returned as it is.
+    """
+    import xarray as xr
+
+    names = [f"slack_{c}" for c in SLACK_UNITS]
+    if all(n in ds for n in names):
+        return ds
+    ref = ds["margin"]
+    d = {k: xr.broadcast(ds[k], ref)[0].values
+         for k in ("retrieval_length", "min_tension", "max_tension", "max_reel_speed")}
+    limits = {}
+    for k in _LIMIT_KEYS:
+        key = f"limits.{k}"
+        v = ds[key] if key in ds.coords else xr.full_like(ref, getattr(scenario.limits, k),
+                                                          dtype=float)
+        limits[k] = xr.broadcast(v, ref)[0].values
+    status = xr.broadcast(ds["status"], ref)[0].values
+    designed = (status == Status.OK) | (status == Status.INFEASIBLE)
+    for c, v in slacks(d, limits, ~designed).items():
+        ds[f"slack_{c}"] = (ref.dims, v, {
+            "units": SLACK_UNITS[c],
+            "long_name": f"slack of {c}: limit minus value (>= 0 holds)"})
+    return ds
 
 
 def margins(scenario: Scenario, grid: Mapping[str, Any], *, executor=None,
@@ -48,14 +86,16 @@ def margins(scenario: Scenario, grid: Mapping[str, Any], *, executor=None,
     Returns
     -------
     xarray.Dataset
-        ``margin``, ``margin_<constraint>`` (dimensionless, >= 0 where it holds),
-        ``binding`` (constraint name), ``feasible``, ``status``, ``reason`` and the
-        ``design --json`` scalars over the grid's dimensions.
+        ``margin``, ``margin_<constraint>`` (normalised, dimensionless, >= 0 where it
+        holds, NaN where singular), ``slack_<constraint>`` (limit minus value in the
+        constraint's unit, see :func:`with_slacks`), ``binding`` (constraint name),
+        ``feasible``, ``status``, ``reason`` and the ``design --json`` scalars over the
+        grid's dimensions.
     """
     from tetherdeploy.sweeps import sweep
 
-    return sweep(scenario, grid, executor=executor, programs=False, progress=False,
-                 time_samples=None, samples=samples)
+    return with_slacks(sweep(scenario, grid, executor=executor, programs=False,
+                             progress=False, time_samples=None, samples=samples), scenario)
 
 
 def region_map(
@@ -101,6 +141,7 @@ def region_map(
                             f"both {xk}")
     ds = sweep(scenario, {yk: ys, xk: xs}, executor=executor, out=out, restart=restart,
                programs=False, progress=progress, desc="region", time_samples=None)
+    ds = with_slacks(ds, scenario)
     ds.attrs.update({"title": "tetherdeploy permissible region", "x": xk, "y": yk,
                      "feasible_fraction": float(np.mean(ds["feasible"].values))})
     if out is not None:

@@ -1,23 +1,93 @@
 """Feasibility margins of designs against the cable and reel limits.
 
-Each margin is dimensionless, positive when the constraint holds and negative when
-it is violated, and varies continuously with the design parameters, so permissible
-ranges can be found by root finding on it.
+Two numbers per constraint, both positive when it holds and negative when it is
+violated:
+
+- the **slack**, ``slack_<constraint>``: the limit minus the value, in the
+  constraint's own unit (:data:`SLACK_UNITS`: m, N, m/s, 1), which is what a person
+  reads ("77.6 N above the minimum tension");
+- the **normalised margin**, ``margin_<constraint>``: the slack divided by a scale
+  of the constraint (:data:`NORMALISATION`), dimensionless. It varies continuously
+  with the design parameters, so permissible ranges are found by root finding on the
+  smallest of them. Normalised margins of different constraints are not comparable
+  in size: which one is smallest says nothing about which limit is nearest in
+  parameter space (the permissible ranges say that).
+
+A singular law has no margin and no slack (NaN); its ``singular`` constraint is the
+binding one. Only the root finding of permissible ranges gives it a number,
+:data:`SINGULAR_MARGIN` (:func:`root_margin`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-#: Constraint names, in the order they are checked.
+#: Constraint names, in the order they are checked (``singular`` is always last).
 CONSTRAINTS = ("retrieval", "min_tension", "max_tension", "reel_speed", "singular")
 
-#: Margin given to a design whose law is singular (always the binding one).
+#: Unit of each constraint's slack (limit minus value).
+SLACK_UNITS = {
+    "retrieval": "m",
+    "min_tension": "N",
+    "max_tension": "N",
+    "reel_speed": "m/s",
+}
+
+#: How each normalised margin is formed (``r`` cable retrieved, ``T`` tension, ``v``
+#: reel speed; the limits are those of ``[limits]``).
+NORMALISATION = {
+    "retrieval": "(retrieval_tolerance - r) / max(retrieval_tolerance, 1 mm)",
+    "min_tension": "(T_min - min_tension) / max(|T(0)|, 1 N)",
+    "max_tension": "(max_tension - T_max) / max_tension",
+    "reel_speed": "(max_reel_speed - v_max) / max_reel_speed",
+    "singular": "NaN where the law is singular, +inf elsewhere",
+}
+
+#: The value the root finding of permissible ranges gives a singular design (below
+#: every feasible margin, so that the edge next to a singular span is still bracketed).
 SINGULAR_MARGIN = -1.0
 
 
+def slacks(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
+    """Return the slack of every constraint but ``singular``, in its own unit.
+
+    Parameters
+    ----------
+    d : dict of ndarray
+        Scalar diagnostics from :func:`tetherdeploy.core.deployment_law.law_batch`.
+    limits : dict of array_like
+        ``retrieval_tolerance`` m, ``min_tension`` N, ``max_tension`` N,
+        ``max_reel_speed`` m/s.
+    singular : ndarray of bool, optional
+        Designs whose law is singular: NaN.
+
+    Returns
+    -------
+    dict of ndarray
+        One slack per key of :data:`SLACK_UNITS` (limit minus value, unit there;
+        ``+inf`` where the limit is ``inf``): retrieval ``tol - r`` m, min tension
+        ``T_min - limit`` N, max tension ``limit - T_max`` N, reel speed
+        ``limit - v_max`` m/s.
+    """
+    tol = np.asarray(limits["retrieval_tolerance"], dtype=float)
+    tmin = np.asarray(limits["min_tension"], dtype=float)
+    tmax = np.asarray(limits["max_tension"], dtype=float)
+    vmax = np.asarray(limits["max_reel_speed"], dtype=float)
+    with np.errstate(invalid="ignore"):
+        s = {
+            "retrieval": tol - d["retrieval_length"],
+            "min_tension": d["min_tension"] - tmin,
+            "max_tension": np.where(np.isinf(tmax), np.inf, tmax - d["max_tension"]),
+            "reel_speed": np.where(np.isinf(vmax), np.inf, vmax - d["max_reel_speed"]),
+        }
+    if singular is not None:
+        sing = np.asarray(singular, bool)
+        s = {k: np.where(sing, np.nan, v) for k, v in s.items()}
+    return s
+
+
 def margins(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
-    """Return the margin of every constraint.
+    """Return the normalised margin of every constraint.
 
     Parameters
     ----------
@@ -32,10 +102,12 @@ def margins(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
     Returns
     -------
     dict of ndarray
-        One margin per name in :data:`CONSTRAINTS`:
-        retrieval ``(tol - r) / max(tol, 1 mm)``, min tension
-        ``(T_min - limit) / max(|T(0)|, 1 N)``, max tension ``(limit - T_max) / limit``,
-        reel speed ``(limit - v_max) / limit``; singular ``-1`` or ``+inf``.
+        One dimensionless margin per name in :data:`CONSTRAINTS`, formed as
+        :data:`NORMALISATION` says: retrieval ``(tol - r) / max(tol, 1 mm)``, min
+        tension ``(T_min - limit) / max(|T(0)|, 1 N)``, max tension
+        ``(limit - T_max) / limit``, reel speed ``(limit - v_max) / limit`` (``+inf``
+        where a limit is ``inf``); singular ``+inf``. A singular design has NaN in
+        every entry.
     """
     tol = np.asarray(limits["retrieval_tolerance"], dtype=float)
     tmin = np.asarray(limits["min_tension"], dtype=float)
@@ -51,14 +123,30 @@ def margins(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
         }
     shape = np.shape(m["retrieval"])
     sing = np.zeros(shape, bool) if singular is None else np.asarray(singular, bool)
-    m["singular"] = np.where(sing, SINGULAR_MARGIN, np.inf)
+    m["singular"] = np.where(sing, np.nan, np.inf)
     for name in CONSTRAINTS[:-1]:  # a singular design has no meaningful other margins
         m[name] = np.where(sing, np.nan, m[name])
     return m
 
 
 def overall_margin(m: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Return the smallest margin and the index (into CONSTRAINTS) of the binding one."""
-    stack = np.stack([np.nan_to_num(m[c], nan=np.inf) for c in CONSTRAINTS])
+    """Return the smallest margin and the index (into CONSTRAINTS) of the binding one.
+
+    A singular design (NaN ``singular`` margin) has a NaN overall margin, and
+    ``singular`` binds.
+    """
+    stack = np.stack([np.nan_to_num(m[c], nan=np.inf) for c in CONSTRAINTS[:-1]])
     idx = np.argmin(stack, axis=0)
-    return np.take_along_axis(stack, idx[None], 0)[0], idx
+    margin = np.take_along_axis(stack, idx[None], 0)[0]
+    sing = np.isnan(m["singular"])
+    return (np.where(sing, np.nan, margin),
+            np.where(sing, len(CONSTRAINTS) - 1, idx))
+
+
+def root_margin(margin, singular) -> np.ndarray:
+    """Return the overall margin with :data:`SINGULAR_MARGIN` where the law is singular.
+
+    The function whose sign changes the permissible ranges bracket and whose roots
+    Brent's method finds; elsewhere a singular design has no margin (NaN).
+    """
+    return np.where(np.asarray(singular, bool), SINGULAR_MARGIN, np.asarray(margin, float))

@@ -13,7 +13,8 @@ from tetherdeploy.core.feasibility import CONSTRAINTS
 from tetherdeploy.plotting._style import key_label, new_axes, set_symlog_ticks
 from tetherdeploy.region import CONSTRAINT_WORDS
 
-__all__ = ["CONSTRAINT_COLOURS", "plot_margins_1d", "plot_region"]
+__all__ = ["CONSTRAINT_COLOURS", "NO_MARGIN_STYLE", "no_margin_masks", "plot_margins_1d",
+           "plot_region"]
 
 #: Colour of each binding constraint in region figures.
 CONSTRAINT_COLOURS = {
@@ -28,6 +29,16 @@ CONSTRAINT_COLOURS = {
 MARGIN_LINTHRESH = 1e-2
 
 
+#: How a point with no margin is drawn in every map: a singular law, and a point
+#: that is no design at all (refused as invalid, or failed).
+NO_MARGIN_STYLE = {
+    "singular": {"facecolor": "0.72", "hatch": "///", "edgecolor": "0.35",
+                 "label": "singular law: no margin"},
+    "no_design": {"facecolor": "0.92", "hatch": "xx", "edgecolor": "0.55",
+                  "label": "no design (refused or failed): no margin"},
+}
+
+
 def _extent(x: np.ndarray, y: np.ndarray) -> list[float]:
     def edges(v):
         if len(v) == 1:
@@ -38,14 +49,67 @@ def _extent(x: np.ndarray, y: np.ndarray) -> list[float]:
     return [*edges(x), *edges(y)]
 
 
+def _cell_edges(v: np.ndarray) -> np.ndarray:
+    """Return the edges of the cells centred on the grid values ``v``."""
+    v = np.asarray(v, dtype=float)
+    if len(v) == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = (v[1:] + v[:-1]) / 2
+    return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
+
+
+def no_margin_masks(ds) -> dict:
+    """Return the boolean masks of the points with no margin, keyed as NO_MARGIN_STYLE.
+
+    ``singular``: the law is singular (status singular, or ``binding == "singular"``);
+    ``no_design``: any other point without a margin (status invalid or failed).
+    """
+    from tetherdeploy.errors import Status
+
+    binding = ds["binding"].values.astype(str)
+    if "status" in ds:
+        status = ds["status"].values
+        sing = (status == Status.SINGULAR) | (binding == "singular")
+        other = ~sing & (status != Status.OK) & (status != Status.INFEASIBLE)
+    else:
+        sing = binding == "singular"
+        other = ~sing & ~np.isfinite(ds["margin"].values)
+    return {"singular": sing, "no_design": other}
+
+
+def _hatch_cells(ax, xv, yv, mask, style) -> bool:
+    """Hatch the cells of ``mask`` (shape (len(yv), len(xv))); return whether any."""
+    if not np.any(mask):
+        return False
+    z = np.ma.masked_where(~mask, np.ones(mask.shape))
+    kw = {k: v for k, v in style.items() if k != "label"}
+    from matplotlib.colors import ListedColormap
+
+    ax.pcolor(_cell_edges(xv), _cell_edges(yv), z, cmap=ListedColormap([kw["facecolor"]]),
+              hatch=kw["hatch"], edgecolor=kw["edgecolor"], linewidth=0.0)
+    return True
+
+
+def _no_margin_handles(present: list[str]):
+    from matplotlib.patches import Patch
+
+    return [Patch(facecolor=NO_MARGIN_STYLE[k]["facecolor"], hatch=NO_MARGIN_STYLE[k]["hatch"],
+                  edgecolor=NO_MARGIN_STYLE[k]["edgecolor"], label=NO_MARGIN_STYLE[k]["label"])
+            for k in present]
+
+
 def plot_region(ds, fig=None, *, mark: tuple[float, float] | None = None, caption: str = ""):
     """Draw a region map: binding constraint (left) and overall margin (right).
+
+    Points with no margin (a singular law; a refused or failed point) are hatched grey
+    in both panels, with a legend entry, never coloured as a margin.
 
     Parameters
     ----------
     ds : xarray.Dataset
         From :func:`~tetherdeploy.region.region_map`: ``feasible``, ``binding``,
-        ``margin`` over ``(y, x)``, the ``x`` and ``y`` attributes naming the keys.
+        ``margin`` (and ``status``) over ``(y, x)``, the ``x`` and ``y`` attributes
+        naming the keys.
     fig : matplotlib.figure.Figure, optional
     mark : (float, float), optional
         A design to mark, ``(x, y)`` in the keys' units.
@@ -63,34 +127,46 @@ def plot_region(ds, fig=None, *, mark: tuple[float, float] | None = None, captio
 
     xk, yk = ds.attrs["x"], ds.attrs["y"]
     xv, yv = ds[xk].values, ds[yk].values
-    fig = fig or plt.figure(figsize=(11, 4.8), layout="constrained")
+    fig = fig or plt.figure(figsize=(11, 5.2), layout="constrained")
     ax_b, ax_m = fig.subplots(1, 2, sharey=True)
     feasible = ds["feasible"].values.astype(bool)
     binding = ds["binding"].values.astype(str)
+    masks = no_margin_masks(ds)
+    none = masks["singular"] | masks["no_design"]
     # Binding constraint: its colour, lighter where it still holds.
-    rgba = np.zeros(binding.shape + (4,))
+    rgba = np.ones(binding.shape + (4,))
     for name, colour in CONSTRAINT_COLOURS.items():
-        rgba[binding == name] = mcolors.to_rgba(colour)
+        if name != "singular":
+            rgba[(binding == name) & ~none] = mcolors.to_rgba(colour)
     rgba[feasible, 3] = 0.35
-    rgba[binding == "", :] = (1, 1, 1, 1)
+    rgba[none | (binding == "")] = (1, 1, 1, 1)
     ax_b.imshow(rgba, origin="lower", aspect="auto", interpolation="nearest",
                 extent=_extent(xv, yv))
-    present = [c for c in CONSTRAINTS if np.any(binding == c)]
+    present = [c for c in CONSTRAINTS[:-1] if np.any((binding == c) & ~none)]
+    drawn = []
+    for ax in (ax_b, ax_m):
+        drawn = [k for k, mk in masks.items()
+                 if _hatch_cells(ax, xv, yv, mk, NO_MARGIN_STYLE[k])]
     handles = [Patch(color=CONSTRAINT_COLOURS[c], label=CONSTRAINT_WORDS[c]) for c in present]
+    handles += _no_margin_handles(drawn)
     ax_b.legend(handles=handles, fontsize=7, loc="upper center", ncol=2,
                 bbox_to_anchor=(0.5, -0.14), title="binding constraint (pale: it holds)",
                 title_fontsize=7, frameon=False)
     ax_b.set_title("binding constraint", fontsize=10)
     margin = ds["margin"].values
-    finite = np.where(np.isfinite(margin), margin, np.nan)
+    finite = np.where(np.isfinite(margin) & ~none, margin, np.nan)
     lim = float(np.nanmax(np.abs(finite))) if np.any(np.isfinite(finite)) else 1.0
     lim = max(lim, 10 * MARGIN_LINTHRESH)
     # Symmetric, so that white is the limit itself (margin 0).
     norm = mcolors.SymLogNorm(linthresh=MARGIN_LINTHRESH, vmin=-lim, vmax=lim, base=10)
     mesh = ax_m.pcolormesh(xv, yv, finite, cmap="RdBu", norm=norm, shading="nearest")
-    bar = fig.colorbar(mesh, ax=ax_m, label="overall margin (>= 0 feasible)")
+    bar = fig.colorbar(mesh, ax=ax_m,
+                       label="overall normalised margin (dimensionless, >= 0 feasible)")
     set_symlog_ticks(bar.ax.yaxis, lim, MARGIN_LINTHRESH, per_side=3)
-    ax_m.set_title("feasibility margin", fontsize=10)
+    ax_m.set_title("feasibility margin (smallest normalised margin)", fontsize=10)
+    if drawn:
+        ax_m.legend(handles=_no_margin_handles(drawn), fontsize=7, loc="upper center",
+                    bbox_to_anchor=(0.5, -0.14), frameon=False)
     for ax in (ax_b, ax_m):
         if np.any(feasible) and not np.all(feasible) and len(xv) > 1 and len(yv) > 1:
             ax.contour(xv, yv, feasible.astype(float), levels=[0.5], colors="k",
@@ -106,8 +182,25 @@ def plot_region(ds, fig=None, *, mark: tuple[float, float] | None = None, captio
     return fig
 
 
+def _runs(mask) -> list[tuple[int, int]]:
+    """Return the ``(first, last)`` indices of each run of True in ``mask``."""
+    out, start = [], None
+    for i, v in enumerate(np.asarray(mask, bool)):
+        if v and start is None:
+            start = i
+        elif not v and start is not None:
+            out.append((start, i - 1))
+            start = None
+    if start is not None:
+        out.append((start, len(mask) - 1))
+    return out
+
+
 def plot_margins_1d(ds, key: str, ax=None, *, mark: float | None = None, caption: str = ""):
-    """Draw each constraint's margin along one parameter, feasible spans shaded.
+    """Draw each constraint's normalised margin along one parameter, feasible spans shaded.
+
+    Singular points (and points that are no design) have no margin: their spans are
+    hatched grey, with a legend entry.
 
     Parameters
     ----------
@@ -133,20 +226,23 @@ def plot_margins_1d(ds, key: str, ax=None, *, mark: float | None = None, caption
         if np.any(np.isfinite(m)):
             ax.plot(x, m, color=CONSTRAINT_COLOURS[c], label=c, lw=1.4)
             top = max(top, float(np.nanmax(np.abs(m))))
-    sing = ds["binding"].values.astype(str) == "singular"
     feasible = ds["feasible"].values.astype(bool)
     ax.fill_between(x, 0, 1, where=feasible, transform=ax.get_xaxis_transform(),
                     color="tab:green", alpha=0.12, label="feasible")
-    if np.any(sing):
-        ax.fill_between(x, 0, 1, where=sing, transform=ax.get_xaxis_transform(),
-                        color="0.5", alpha=0.25, label="singular")
+    edges = _cell_edges(x)
+    for k, mk in no_margin_masks(ds).items():
+        st = NO_MARGIN_STYLE[k]
+        for i, j in _runs(mk):  # whole cells, so that a lone point shows too
+            ax.axvspan(edges[i], edges[j + 1], facecolor=st["facecolor"], hatch=st["hatch"],
+                       edgecolor=st["edgecolor"], lw=0.0, alpha=0.6,
+                       label=st["label"] if i == _runs(mk)[0][0] else None)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_yscale("symlog", linthresh=MARGIN_LINTHRESH)
     set_symlog_ticks(ax.yaxis, max(top, 10 * MARGIN_LINTHRESH), MARGIN_LINTHRESH)
     if mark is not None:
         ax.axvline(mark, color="k", ls="--", lw=1, label="this design")
     ax.set_xlabel(key_label(key))
-    ax.set_ylabel("margin (>= 0 holds)")
+    ax.set_ylabel("normalised margin (dimensionless, >= 0 holds)")
     ax.legend(fontsize=7, loc="best")
     ax.set_title(f"Constraint margins along {key}" + (f"\n{caption}" if caption else ""),
                  fontsize=9)
