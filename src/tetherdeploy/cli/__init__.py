@@ -56,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
     args = parser.parse_args(argv)
+    args.argv = argv  # for the command that resumes an interrupted study
     try:
         return args.func(args)
     except TetherDeployError as exc:  # bad input (2), or an I/O or infrastructure fault (3)

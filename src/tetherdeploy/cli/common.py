@@ -225,10 +225,11 @@ def add_model_option(p: argparse.ArgumentParser, *, default: str | None, help: s
     from tetherdeploy import MODELS
 
     names = ["--model"] + ([alias] if alias else [])
+    help = f"{help}; MODEL is one of {', '.join(MODELS)}"
     if alias:
-        help = f"{help}; {alias} MODEL is an older spelling of --model"
+        help += f" ({alias} MODEL is the older spelling of --model and still works)"
     p.add_argument(*names, dest="model", choices=list(MODELS), default=default,
-                   metavar="MODEL", help=f"{help} (one of {', '.join(MODELS)})")
+                   metavar="MODEL", help=help)
 
 
 # --- paths ------------------------------------------------------------------------
@@ -350,9 +351,15 @@ def check_scheduler(address: str | None) -> None:
                                 "tcp://HOST:PORT with a port from 1 to 65535")
 
 
-def command_line() -> str:
-    """Return the command as the user typed it, quoted for a shell (to resume it)."""
-    return "tetherdeploy " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+def command_line(args: argparse.Namespace | None = None) -> str:
+    """Return the command as the user typed it, quoted for a shell (to resume it).
+
+    The arguments are those :func:`tetherdeploy.cli.main` parsed (``args.argv``), else
+    ``sys.argv``.
+    """
+    argv = getattr(args, "argv", None)
+    argv = sys.argv[1:] if argv is None else argv
+    return "tetherdeploy " + " ".join(shlex.quote(a) for a in argv)
 
 
 # --- output -----------------------------------------------------------------------

@@ -77,7 +77,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
         kept = (f"the finished runs are kept in {partial}/" if partial.is_dir()
                 else "no run had finished")
         sys.stderr.write(f"tetherdeploy montecarlo: interrupted; {kept}. Run the same "
-                         f"command again to resume: {command_line()}\n")
+                         f"command again to resume: {command_line(args)}\n")
         return EXIT_INTERRUPTED
     written = [args.out]
     if figures is not None:

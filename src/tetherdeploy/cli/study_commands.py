@@ -100,7 +100,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         partial = out.with_name(out.name + ".partial")
         sys.stderr.write(
             f"tetherdeploy sweep: interrupted; the finished points are kept in {partial}/."
-            f" Run the same command again to resume: {command_line()}\n")
+            f" Run the same command again to resume: {command_line(args)}\n")
         return EXIT_INTERRUPTED
     finally:
         executor.close()
