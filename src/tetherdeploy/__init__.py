@@ -6,6 +6,8 @@ The public API: everything a user or the command line needs is re-exported here,
 function of the same name.
 """
 
+# First: tetherdeploy.core sets NUMBA_CACHE_DIR (core/compile_cache.py) before Numba loads.
+import tetherdeploy.core  # noqa: F401
 from tetherdeploy.core.models.protocol import InitialConditions, Model
 from tetherdeploy.errors import (
     ScenarioError,

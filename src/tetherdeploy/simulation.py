@@ -48,7 +48,7 @@ import scipy.fft
 from tetherdeploy.core.clearance import clearance_series
 from tetherdeploy.core.closed_loop import ClosedLoopReport, ReplanSettings, fly_closed_loop
 from tetherdeploy.core.closed_loop import replan_times as _replan_times
-from tetherdeploy.core.integrate import STATUS_MESSAGES, integrate
+from tetherdeploy.core.integrate import STATUS_MESSAGES, compile_kernel, integrate
 from tetherdeploy.core.models import cartesian, elastic, elastic_reel, rigid
 from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position
 from tetherdeploy.core.models.protocol import (
@@ -710,6 +710,8 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     T_F = s.deployment.duration
     t = plan.t_eval
     report = None
+    if plan.mode == "open":  # compile or load the kernel first: elapsed times the run only
+        compile_kernel(spec.rhs, spec.monitor)
     begin = _time.perf_counter()
     with np.errstate(all="ignore"):
         if plan.mode == "open":

@@ -60,6 +60,12 @@ exceptions raised in the model propagate out of :func:`integrate`. As everywhere
 Numba, a change in a module that ``rhs`` calls into, other than its own file, is not
 detected by the caches: clear ``__pycache__/*.nb[ic]`` after such edits.
 
+Where the cache lives: every kernel, the specialised ones included (a specialised
+kernel is a copy of the template's code object, cached under the template's file; no
+source file is generated), goes to Numba's cache directory, which
+:mod:`tetherdeploy.core.compile_cache` points at a per-user, per-version folder.
+:func:`compile_kernel` compiles (or loads) the kernel of a model ahead of a timed run.
+
 Measured with ``benchmarks/bench_integrate.py --cache`` (2-core machine shared with
 other jobs, so +-30 %): the first call of a model in a fresh install compiles for
 about 6 s (specialised kernel; about 4 s for each further model, 5 to 6 s for the
@@ -90,7 +96,9 @@ from numba.core.caching import FunctionCache
 __all__ = [
     "MONITOR_SIGNATURE",
     "RHS_SIGNATURE",
+    "SPECIALISED_SIGNATURE",
     "STATUS_MESSAGES",
+    "compile_kernel",
     "dop853",  # noqa: F822 (built on first access by __getattr__)
     "integrate",
     "integrate_scipy",
@@ -815,6 +823,33 @@ def _template_digest(template):
                 return None
             parts.append(sub)
     return hashlib.sha256("".join(parts).encode()).hexdigest()
+
+
+#: The one signature :func:`integrate` calls a specialised kernel with (it converts its
+#: arguments to these types), so that :func:`compile_kernel` can compile it ahead.
+SPECIALISED_SIGNATURE = (
+    types.float64, types.float64[::1], types.float64[::1], types.float64[::1],
+    types.float64[:, ::1], types.float64, types.float64, types.float64, types.float64,
+    types.int64,
+)
+
+
+def compile_kernel(rhs, monitor, *, specialise=True):
+    """Compile, or load from the disk cache, the kernel :func:`integrate` runs for a model.
+
+    Call it before timing a run, so that the time measured is the integration's only:
+    the first call of a model on a machine compiles it (seconds), later processes load
+    it (about 0.3 s), later calls in the same process return at once. Returns the
+    kernel (the shared one where :func:`integrate` would use it).
+    """
+    _check_jitted("rhs", rhs)
+    _check_jitted("monitor", monitor)
+    kernel = _specialise(rhs, monitor) if specialise else None
+    if kernel is None:
+        return _kernel()
+    if not kernel.overloads:
+        kernel.compile(SPECIALISED_SIGNATURE)
+    return kernel
 
 
 def _check_jitted(name, function):

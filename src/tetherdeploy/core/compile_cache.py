@@ -1,0 +1,283 @@
+"""Where Numba caches the compiled kernels, and whether a command is about to compile.
+
+Location
+--------
+Numba's disk cache (``cache=True``, and the specialised kernels of
+:mod:`tetherdeploy.core.integrate` and :mod:`tetherdeploy.core.closed_loop`, which are
+copies of a template function cached under the template's file: no generated source
+file is written) goes to one per-user directory keyed by the installed version::
+
+    platformdirs.user_cache_dir("tetherdeploy") / <version>    (~/.cache/tetherdeploy/0.1.0)
+
+so that reinstalling the same version keeps it (Numba's source stamps are content
+hashes, and the cache's sub-folders are named after the source folder's path, which a
+reinstall into the same environment keeps). The choice, in order:
+
+1. ``TETHERDEPLOY_CACHE_DIR``, if set: used as given (no version folder);
+2. ``NUMBA_CACHE_DIR``, if the user set it: left alone;
+3. the per-user directory above.
+
+:func:`configure` sets ``NUMBA_CACHE_DIR`` accordingly; ``tetherdeploy.core`` calls it
+on import, before any of its modules imports Numba (if Numba was imported earlier, its
+configuration is reloaded). Child processes (process pools, Dask workers started
+locally) inherit the variable. A directory that cannot be created or written is not
+used: Numba then caches next to the sources or in its own per-user folder, and where
+neither can be written :func:`configure` adds a last locator that caches in a private
+temporary folder for this process only, so that importing never fails for want of a
+writable cache (the compiles are then repeated by every process).
+
+Compile notice
+--------------
+:func:`compile_plan` says, without compiling anything, which kernels a job would compile
+(neither in memory nor in a fresh disk-cache index for this machine) and about how long
+that takes (:data:`COMPILE_SECONDS`, measured). The command line prints it once.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import shutil
+import sys
+import tempfile
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+__all__ = [
+    "COMPILE_SECONDS",
+    "CompilePlan",
+    "cache_dir",
+    "compile_plan",
+    "configure",
+    "default_cache_dir",
+    "is_cached",
+]
+
+#: The variable that overrides the cache directory (used as given).
+OVERRIDE = "TETHERDEPLOY_CACHE_DIR"
+
+#: Cold compile of each kernel, s (2-core machine shared with other jobs; x0.7 to x1.5).
+COMPILE_SECONDS = {
+    "law": 11.0,
+    "elastic": 9.0,
+    "elastic_reel": 10.0,
+    "rigid": 7.0,
+    "cartesian": 7.0,
+    "closed_loop": 14.0,
+}
+
+#: The models whose integrator kernels :func:`compile_plan` knows.
+MODEL_NAMES = ("rigid", "elastic", "cartesian", "elastic_reel")
+
+_state: dict = {"directory": None, "source": None, "writable": None}
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("tetherdeploy")
+    except Exception:  # noqa: BLE001 - an uninstalled checkout still imports
+        return "0+unknown"
+
+
+def default_cache_dir() -> str:
+    """Return the per-user, per-version cache directory (not created)."""
+    try:
+        from platformdirs import user_cache_dir
+
+        base = user_cache_dir("tetherdeploy", appauthor=False)
+    except ImportError:  # platformdirs is a dependency; a broken environment still runs
+        base = os.path.join(os.path.expanduser("~"), ".cache", "tetherdeploy")
+    return os.path.join(base, _version())
+
+
+def _writable(directory: str) -> bool:
+    """Create ``directory`` if needed; return whether a file can be written in it."""
+    try:
+        os.makedirs(directory, exist_ok=True)
+        tempfile.TemporaryFile(dir=directory).close()
+    except OSError:
+        return False
+    return True
+
+
+def configure() -> str | None:
+    """Point Numba's disk cache at the tetherdeploy cache directory; return it.
+
+    Idempotent. Returns the directory Numba caches in (``NUMBA_CACHE_DIR``), or None
+    when the chosen one cannot be written and Numba's own locations apply.
+    """
+    if _state["source"] is not None:
+        return os.environ.get("NUMBA_CACHE_DIR") or None
+    if os.environ.get(OVERRIDE):
+        directory, source = os.path.abspath(os.environ[OVERRIDE]), OVERRIDE
+    elif os.environ.get("NUMBA_CACHE_DIR"):
+        directory, source = os.environ["NUMBA_CACHE_DIR"], "NUMBA_CACHE_DIR"
+    else:
+        directory, source = default_cache_dir(), "default"
+    writable = _writable(directory)
+    _state.update(directory=directory, source=source, writable=writable)
+    if writable:
+        os.environ["NUMBA_CACHE_DIR"] = directory
+    elif source != "NUMBA_CACHE_DIR":
+        os.environ.pop("NUMBA_CACHE_DIR", None)
+    if "numba" in sys.modules:  # imported before us: re-read the variable
+        from numba.core import config
+
+        config.reload_config()
+    _add_last_locator()
+    return os.environ.get("NUMBA_CACHE_DIR") or None
+
+
+def cache_dir() -> dict:
+    """Return the cache directory chosen, where the choice came from and if it is writable.
+
+    ``{"directory": str, "source": "TETHERDEPLOY_CACHE_DIR" | "NUMBA_CACHE_DIR" |
+    "default", "writable": bool}``.
+    """
+    configure()
+    return dict(_state)
+
+
+def _add_last_locator() -> None:
+    """Make Numba cache in a private temporary folder where nothing else is writable.
+
+    Without it a function with ``cache=True`` whose every cache location is read-only
+    makes its module fail to import ("no locator available").
+    """
+    from numba.core import caching
+
+    if any(getattr(c, "_tetherdeploy", False) for c in caching.CacheImpl._locator_classes):
+        return
+
+    class _ProcessTemporaryLocator(caching.UserProvidedCacheLocator):
+        """Cache in a folder of this process, removed at exit (nothing persists)."""
+
+        _tetherdeploy = True
+        _folder: str | None = None
+
+        def __init__(self, py_func, py_file):
+            self._py_file = py_file
+            self._lineno = py_func.__code__.co_firstlineno
+            if type(self)._folder is None:
+                folder = tempfile.mkdtemp(prefix="tetherdeploy-numba-")
+                atexit.register(shutil.rmtree, folder, True)
+                type(self)._folder = folder
+            self._cache_path = os.path.join(type(self)._folder,
+                                            self.get_suitable_cache_subpath(py_file))
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            return caching._SourceFileBackedLocatorMixin.from_function.__func__(
+                cls, py_func, py_file)
+
+    caching.CacheImpl._locator_classes.append(_ProcessTemporaryLocator)
+
+
+# ---------------------------------------------------------------------------------
+# Will this job compile?
+# ---------------------------------------------------------------------------------
+def is_cached(dispatcher) -> bool:
+    """Return whether ``dispatcher`` runs without compiling: compiled in this process, or
+    with a fresh entry for this machine in its disk cache.
+
+    Reads the cache's index only (the source stamp, Numba's version and the entries'
+    target), so it costs about a millisecond. A specialised kernel's entry must also carry
+    its model's key (see :class:`tetherdeploy.core.integrate._SpecialisedCache`).
+    """
+    if dispatcher.overloads:
+        return True
+    cache = getattr(dispatcher, "_cache", None)
+    cache_file = getattr(cache, "_cache_file", None)
+    if cache_file is None:  # NullCache: compiled by every process
+        return False
+    try:
+        index = cache_file._load_index()
+        magic = dispatcher.targetctx.codegen().magic_tuple()
+    except Exception:  # noqa: BLE001 - an unreadable index is a miss
+        return False
+    model_key = getattr(cache, "_model_key", None)
+    return any(
+        len(key) > 1 and key[1] == magic and (model_key is None or key[-1] == model_key)
+        for key in index
+    )
+
+
+def _model(name: str):
+    from tetherdeploy.core.models import cartesian, elastic, elastic_reel, rigid
+
+    modules = {"rigid": rigid, "elastic": elastic, "cartesian": cartesian,
+               "elastic_reel": elastic_reel}
+    return modules[name].MODEL
+
+
+def _kernels(law: bool, models: Iterable[str], closed_loop: bool) -> list:
+    """Return ``(name, dispatcher)`` of the kernels a job needs (none is compiled)."""
+    out = []
+    if law:
+        from tetherdeploy.core import deployment_law
+
+        out.append(("law", deployment_law._kernel))
+    for name in models:
+        if name not in MODEL_NAMES:
+            continue
+        spec = _model(name)
+        if closed_loop:
+            from tetherdeploy.core import closed_loop as loop
+
+            out.append((f"{name} closed loop", loop._kernel(spec.rhs, spec.monitor)))
+        else:
+            from tetherdeploy.core import integrate
+
+            kernel = integrate._specialise(spec.rhs, spec.monitor)
+            if kernel is not None:
+                out.append((name, kernel))
+    return out
+
+
+@dataclass(frozen=True)
+class CompilePlan:
+    """What a job will compile: kernel names and the estimated seconds."""
+
+    kernels: tuple[str, ...]
+    seconds: float
+
+    @property
+    def expected(self) -> bool:
+        """True when at least one kernel will be compiled."""
+        return bool(self.kernels)
+
+    def describe(self) -> str:
+        """Return e.g. ``"the law and the elastic model"``."""
+        names = [k if k == "law" else f"{k} model" for k in self.kernels]
+        names = ["the " + n for n in names]
+        if len(names) == 1:
+            return names[0]
+        return ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def compile_plan(*, law: bool = True, models: Iterable[str] = (),
+                 closed_loop: bool = False) -> CompilePlan:
+    """Return which kernels a job would compile and the estimated time; compiles nothing.
+
+    Parameters
+    ----------
+    law : bool
+        The job designs (every command but ``scenario``): the fused law kernel.
+    models : iterable of str
+        Models it integrates (unknown names are ignored).
+    closed_loop : bool
+        It flies them under closed-loop re-planning (the closed-loop kernel instead of
+        the integrator's).
+    """
+    configure()
+    pending = []
+    seconds = 0.0
+    for name, dispatcher in _kernels(law, models, closed_loop):
+        if not is_cached(dispatcher):
+            pending.append(name)
+            base = name.split(" ")[0]
+            seconds += COMPILE_SECONDS["closed_loop" if closed_loop and base != "law"
+                                       else base]
+    return CompilePlan(tuple(pending), seconds)
