@@ -61,5 +61,5 @@ def test_new_sections_validate_words_and_numbers():
         Scenario.default().with_overrides({"control.hold": "both"})
     with pytest.raises(ScenarioError, match="reel.lag = -1.0"):
         Scenario.default().with_overrides({"reel.lag": -1})
-    with pytest.raises(ScenarioError, match="--runs 0"):
+    with pytest.raises(ScenarioError, match="runs = 0 is not allowed"):
         sample(REF.uncertainty, 0, seed=1)

@@ -9,6 +9,7 @@ batch.
 from __future__ import annotations
 
 import csv
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -453,8 +454,6 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
         ``reason`` (str, empty when feasible).
     """
     p = law_parameters(scenarios)
-    # One sample count for the whole batch, as if it were computed in one block.
-    samples = samples or default_samples(p)
     with np.errstate(all="ignore"):
         coeffs = closed_form_coefficients(
             p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega
@@ -462,6 +461,12 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
     problems = precision_problems(scenarios, p, coeffs)
     invalid = np.array([m is not None for m in problems], dtype=bool)
     valid = np.flatnonzero(~invalid)
+    # One sample count for the whole batch, as if it were computed in one block (from
+    # the points that can be designed: a refused one may hold an infinite rate).
+    if not samples:
+        samples = default_samples(LawParameters(**{
+            f.name: np.asarray(getattr(p, f.name))[valid] for f in dataclasses.fields(p)
+        })) if valid.size else 3
     t_sing: list = [None] * len(scenarios)
     for i, ts in zip(valid, _singular_times(coeffs[:, valid], p.omega[valid],
                                             p.duration[valid]), strict=True):

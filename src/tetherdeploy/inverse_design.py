@@ -82,11 +82,15 @@ def solve_for(
     want = parse_number(f"target {target} value", value)
     x0 = scenario.get(key)
 
+    seen: list[tuple[float, float]] = []  # (x, target) of every valid design tried
+
     def f(x: float) -> float:
         try:
-            return design(scenario.with_overrides({key: x})).scalars[target] - want
+            got = design(scenario.with_overrides({key: x})).scalars[target]
         except TetherDeployError:
             return np.nan
+        seen.append((float(x), float(got)))
+        return got - want
 
     f0 = f(x0)
     if np.isnan(f0):
@@ -94,25 +98,45 @@ def solve_for(
     if bounds is not None:
         a, b = map(float, bounds)
         fa, fb = f(a), f(b)
+        if not fa * fb <= 0:  # no sign change at the ends (or one invalid): look inside
+            xs = np.linspace(a, b, 17)
+            fs = [fa, *(f(x) for x in xs[1:-1]), fb]
+            for i in range(len(xs) - 1):
+                if fs[i] * fs[i + 1] <= 0:  # False when either is NaN
+                    a, b, fa, fb = xs[i], xs[i + 1], fs[i], fs[i + 1]
+                    break
     else:
         a = b = x0
         fa = fb = f0
+        open_a = open_b = True
         step = max(abs(x0), 1.0) * 0.05
         for _ in range(60):
             if fa * fb <= 0:
                 break
             na, nb = a - step, b + step
-            fna, fnb = f(na), f(nb)
+            # A side that met an invalid design (singular, refused, non-finite) stops
+            # growing there: the designs beyond are no better, and trying them only costs.
+            fna = f(na) if open_a else np.nan
+            fnb = f(nb) if open_b else np.nan
             if not np.isnan(fna):
                 a, fa = na, fna
+            else:
+                open_a = False
             if not np.isnan(fnb):
                 b, fb = nb, fnb
+            else:
+                open_b = False
+            if not (open_a or open_b):
+                break
             step *= 1.6
     if np.isnan(fa) or np.isnan(fb) or fa * fb > 0:
+        reached = [y for x, y in seen if a <= x <= b] or [y for _, y in seen]
+        unit = SUMMARY_UNITS[target]
         raise SolveError(
-            f"no value of {key} in [{a:g}, {b:g}] gives {target} = {want:g}"
-            f" {SUMMARY_UNITS[target]} (reached {min(fa, fb) + want:g} to"
-            f" {max(fa, fb) + want:g})"
+            f"no value of {key} in [{a:.6g}, {b:.6g}] gives {target} = {want:g} {unit}:"
+            f" over that interval it reaches only {min(reached):.6g} to {max(reached):.6g}"
+            f" {unit} ({len(reached)} designs tried; beyond it the designs are invalid or"
+            f" the search stopped); expected a target in that interval or other bounds"
         )
     x = brentq(f, a, b, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
     best = design(scenario.with_overrides({key: x}))

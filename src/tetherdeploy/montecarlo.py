@@ -47,7 +47,7 @@ from tetherdeploy.simulation import (
     fly,
     prepare_flight,
 )
-from tetherdeploy.uncertainty import sample
+from tetherdeploy.uncertainty import SAMPLE_BYTES_PER_RUN, check_runs_and_seed, sample
 
 __all__ = [
     "COMPARED",
@@ -413,6 +413,9 @@ def monte_carlo(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ScenarioError(f"seed = {seed!r} is not allowed: expected an integer >= 0")
     runs, seed = int(runs), int(seed)
+    # Up front: the draws, two loops' per-run results and their gathered copy.
+    check_runs_and_seed(runs, seed, SAMPLE_BYTES_PER_RUN
+                        + 2 * (8 * (2 * len(RUN_KEYS) + len(ERROR_KEYS)) + 4 * 3 + 8))
     modes = _modes(scenario, closed_loop, compare)
     # The scenario's own loop is checked like simulate() checks it; a comparison or an
     # explicit loop flies the closed-loop keys of [control] in the closed loop only.

@@ -28,6 +28,13 @@ from tetherdeploy.core.feasibility import CONSTRAINTS
 from tetherdeploy.errors import ScenarioError, Status, TetherDeployError
 from tetherdeploy.feedforward import SUMMARY_UNITS, design_batch
 from tetherdeploy.scenario import Scenario, is_numeric, key_unit, parse_number, valid_keys
+from tetherdeploy.uncertainty import check_memory
+
+#: Bytes of results per point without programs: the per-point arrays of
+#: :func:`~tetherdeploy.feedforward.design_batch` (297 bytes measured: its scalars,
+#: margins, status and binding), rounded up for the reason strings. A grid whose
+#: results exceed half the physical memory is refused before any work.
+RESULT_BYTES_PER_POINT = 400
 
 #: Samples kept per stored program unless asked otherwise (every 10th of 2001).
 DEFAULT_TIME_SAMPLES = 201
@@ -87,6 +94,7 @@ def parse_values(key: str, spec: Any) -> np.ndarray:
             a = parse_number(f"grid of {key} (start)", a_text)
             b = parse_number(f"grid of {key} (stop)", b_text)
             n = int(n_text)
+            check_memory(f"grid of {key}: N", n, RESULT_BYTES_PER_POINT, "sweep's results")
             if not (math.isfinite(a) and math.isfinite(b)):
                 raise _spec_error(key, spec, "the bounds must be finite")
             if n == 1 and a != b:
@@ -165,6 +173,9 @@ class Grid:
         keys, axes = [], []
         for key, spec in grid.items():
             values = parse_values(key, spec)
+            shape = [*(a.size for a in axes), values.size]
+            check_memory("grid points (" + " x ".join(map(str, shape)) + ")",
+                         math.prod(shape), RESULT_BYTES_PER_POINT, "sweep's results")
             for v in values:
                 try:
                     scenario.with_overrides({key: float(v)})

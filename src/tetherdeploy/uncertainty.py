@@ -9,6 +9,7 @@ dispatched. So results never depend on the number of workers or on batching.
 from __future__ import annotations
 
 import dataclasses
+import os
 import re
 from dataclasses import dataclass
 
@@ -105,6 +106,63 @@ def distributions(uncertainty) -> dict[str, Distribution]:
     }
 
 
+#: Seeds must be below this: ``numpy.random.SeedSequence`` takes larger ones, but a
+#: netCDF attribute holds at most an unsigned 64-bit integer (``2**64`` raises
+#: "Object dtype dtype('O') has no native HDF5 equivalent" when the study is written,
+#: after all the work).
+SEED_LIMIT = 2**64
+
+#: Peak memory of :func:`sample` per run, bytes, measured with ``tracemalloc`` over
+#: 65536 runs of the reference set: 681 for random sampling (one ``SeedSequence`` child
+#: per run), 241 for ``lhs`` and 243 for ``sobol``; the largest, rounded up.
+SAMPLE_BYTES_PER_RUN = 700
+
+#: Fraction of the physical memory a study may plan to hold.
+MEMORY_FRACTION = 0.5
+
+
+def physical_memory() -> int:
+    """Return this machine's physical memory in bytes (8 GiB where it cannot be read)."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):  # not POSIX
+        return 8 * 2**30
+
+
+def check_memory(name: str, count: int, bytes_each: float, what: str) -> None:
+    """Refuse ``count`` items of ``bytes_each`` bytes that would not fit in memory.
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``name``, the estimate in bytes and the most items this machine holds
+        (:data:`MEMORY_FRACTION` of :func:`physical_memory`).
+    """
+    budget = MEMORY_FRACTION * physical_memory()
+    need = float(count) * float(bytes_each)
+    if need > budget:
+        raise ScenarioError(
+            f"{name} = {count} is not allowed: the {what} would hold about {need:.2g} bytes "
+            f"in memory ({bytes_each:.0f} bytes each); expected at most "
+            f"{int(budget // bytes_each)} on this machine ({MEMORY_FRACTION:g} of its "
+            f"{physical_memory():.3g} bytes of physical memory)"
+        )
+
+
+def check_runs_and_seed(runs: int, seed: int, bytes_per_run: float) -> None:
+    """Refuse a seed that cannot be stored and more runs than memory holds (up front).
+
+    ``runs`` and ``seed`` must already be integers (>= 1 and >= 0); ``bytes_per_run``
+    is the study's memory per run, the draws included.
+    """
+    if seed >= SEED_LIMIT:
+        raise ScenarioError(
+            f"seed = {seed} is not allowed: expected an integer from 0 to 2**64 - 1 "
+            f"(the study's files store it as an unsigned 64-bit integer)"
+        )
+    check_memory("runs", runs, bytes_per_run, "study")
+
+
 def sample(uncertainty, n: int, seed: int) -> dict[str, np.ndarray]:
     """Draw ``n`` samples of every dispersed quantity.
 
@@ -123,7 +181,8 @@ def sample(uncertainty, n: int, seed: int) -> dict[str, np.ndarray]:
         One array per key of the ``[uncertainty]`` section, in its unit.
     """
     if n < 1:
-        raise ScenarioError(f"--runs {n!r} is not allowed: expected an integer >= 1")
+        raise ScenarioError(f"runs = {n!r} is not allowed: expected an integer >= 1")
+    check_runs_and_seed(int(n), int(seed), SAMPLE_BYTES_PER_RUN)
     dists = distributions(uncertainty)
     names = list(dists)
     method = uncertainty.sampling
