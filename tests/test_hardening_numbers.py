@@ -192,3 +192,14 @@ def test_extreme_values_of_every_key_are_designs_or_refusals(key):
         numbers = [v for v in summary.values() if isinstance(v, float)]
         numbers += summary["pitch_coefficients"]
         assert all(math.isfinite(v) for v in numbers), (key, value, summary)
+
+
+def test_numbers_beyond_the_floats_name_what_was_typed():
+    big = str(10**400)
+    for value in (10**400, big):
+        with pytest.raises(ScenarioError, match=r"tether.end_mass = 1000000000\.\.\.000000 "
+                           r"\(401 digits\) is not allowed: it is beyond the range"):
+            BASE.with_overrides({"tether.end_mass": value})
+    with pytest.raises(ScenarioError, match="limits.max_tension = 1e999 is not allowed"):
+        BASE.with_overrides({"limits.max_tension": "1e999"})
+    assert BASE.with_overrides({"limits.max_tension": "inf"}).limits.max_tension == math.inf

@@ -419,9 +419,12 @@ def parse_number(key: str, value: Any) -> float:
     try:
         if isinstance(value, (int, float)):
             return float(value)
-        return float(str(value).strip())
-    except OverflowError:  # an integer beyond the floats (float(str) gives inf instead)
-        text = str(value)
+        number = float(str(value).strip())
+        if math.isinf(number) and "inf" not in str(value).lower():  # "1e999", 400 digits
+            raise OverflowError
+        return number
+    except OverflowError:  # beyond the floats: an integer, or a text that reads as inf
+        text = str(value).strip()
         shown = text if len(text) <= 24 else f"{text[:10]}...{text[-6:]} ({len(text)} digits)"
         raise ScenarioError(
             f"{key} = {shown} is not allowed: it is beyond the range of floating-point "
