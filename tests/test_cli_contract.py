@@ -376,15 +376,19 @@ class Interrupt:
             raise KeyboardInterrupt
 sys.meta_path.insert(0, Interrupt())
 sys.argv = ["tetherdeploy", "design"]
-runpy.run_module("tetherdeploy", run_name="__main__", alter_sys=True)
 """
+#: ``python -m tetherdeploy``, and the console script's ``tetherdeploy.cli:main``.
+ENTRIES = {"module": 'runpy.run_module("tetherdeploy", run_name="__main__", alter_sys=True)',
+           "console": "from tetherdeploy.cli import main\nsys.exit(main())"}
 
 
-def test_ctrl_c_while_importing_the_command_line_exits_130():
-    p = subprocess.run([sys.executable, "-c", STARTUP_INTERRUPT], capture_output=True,
-                       text=True, timeout=60)
+@pytest.mark.parametrize("entry", sorted(ENTRIES))
+def test_ctrl_c_while_importing_the_command_line_exits_130(entry):
+    p = subprocess.run([sys.executable, "-c", STARTUP_INTERRUPT + ENTRIES[entry]],
+                       capture_output=True, text=True, timeout=60)
     assert p.returncode == 130, p.stderr
     assert "Traceback" not in p.stderr and p.stderr.count("\n") == 1
+    assert "interrupted" in p.stderr
 
 
 # --- 9: messages name the flags the user typed ------------------------------------------
@@ -401,6 +405,9 @@ def test_ctrl_c_while_importing_the_command_line_exits_130():
      "--no-compensate is not allowed: the rigid model has no cable"),
     ("simulate", "deployment.turns = 10 is singular", "deployment.turns = 10 is singular"),
     ("range", "grid = 1 is not allowed", "--grid = 1 is not allowed"),
+    ("sweep", "scheduler tcp://127.0.0.1:1: no Dask scheduler answered within 5 s",
+     "--scheduler tcp://127.0.0.1:1: no Dask scheduler answered within 5 s"),
+    ("montecarlo", "the scheduler went away", "the scheduler went away"),
 ])
 def test_parameter_names_become_flags(command, message, expected):
     assert flag_message(ValueError(message), command) == expected

@@ -76,8 +76,9 @@ def one_line(text: str) -> str:
 
 # --- parameter names -> flags -----------------------------------------------------
 #: Per subcommand: how the library's messages name a parameter -> the flag that sets
-#: it. A plain name (``t_end``) is replaced where it is followed by ``=``, a quote or a
-#: number (``t_end = 10``, ``model 'foo'``), never inside a word or a scenario key
+#: it. A plain name (``t_end``) is replaced where it is followed by ``=``, a quote, a
+#: number or an address (``t_end = 10``, ``model 'foo'``, ``scheduler tcp://...``),
+#: never inside a word or a scenario key
 #: (``control.replan_stop``) and never in prose; an entry with other characters
 #: (``restart=True``) is replaced verbatim.
 _EXECUTOR_FLAGS = {"scheduler": "--scheduler", "workers": "--workers",
@@ -98,7 +99,7 @@ FLAGS: dict[str, dict[str, str]] = {
     "design": {}, "scenario": {}, "run": {},
 }
 
-_FOLLOWS = r"(?=\s*=|\s+['\"]|\s+[-+]?\d)"
+_FOLLOWS = r"(?=\s*=|\s+['\"]|\s+[-+]?\d|\s+\w+://)"
 
 
 def flag_message(exc: BaseException | str, command: str) -> str:

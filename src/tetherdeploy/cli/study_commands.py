@@ -18,9 +18,10 @@ from tetherdeploy.cli.common import (
     check_output_file,
     check_scheduler,
     command_line,
+    describe_os_error,
     load_scenario,
 )
-from tetherdeploy.errors import ScenarioError
+from tetherdeploy.errors import ExecutorError, ScenarioError
 
 __all__ = ["EXIT_INTERRUPTED", "add_executor_options", "check_executor_options",
            "make_executor_from", "register"]
@@ -64,9 +65,9 @@ def make_executor_from(args: argparse.Namespace):
         try:
             return make_executor("dask", scheduler=args.scheduler,
                                  dask_workers=args.dask_workers)
-        except OSError as exc:  # no scheduler at that address, or it timed out
-            raise ScenarioError(f"--scheduler {args.scheduler}: cannot connect ({exc})") \
-                from None
+        except OSError as exc:  # no scheduler at that address: infrastructure (exit 3)
+            raise ExecutorError(f"--scheduler {args.scheduler}: cannot connect "
+                                f"({describe_os_error(exc)})") from None
     return make_executor("processes", workers=args.workers)
 
 
