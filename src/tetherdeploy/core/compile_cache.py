@@ -30,7 +30,10 @@ Compile notice
 --------------
 :func:`compile_plan` says, without compiling anything, which kernels a job would compile
 (neither in memory nor in a fresh disk-cache index for this machine) and about how long
-that takes (:data:`COMPILE_SECONDS`, measured). The command line prints it once.
+that takes (:data:`COMPILE_SECONDS`, measured). :func:`notify_before_compiling` hands that
+plan to a callback once, at the moment Numba starts its first compile in the process
+(so never for a command that stops on bad input first, nor on a warm cache); the command
+line prints it.
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ __all__ = [
     "configure",
     "default_cache_dir",
     "is_cached",
+    "notify_before_compiling",
 ]
 
 #: The variable that overrides the cache directory (used as given).
@@ -249,8 +253,8 @@ class CompilePlan:
         return bool(self.kernels)
 
     def describe(self) -> str:
-        """Return e.g. ``"the law and the elastic model"``."""
-        names = [k if k == "law" else f"{k} model" for k in self.kernels]
+        """Return e.g. ``"the deployment law and the elastic model"``."""
+        names = ["deployment law" if k == "law" else f"{k} model" for k in self.kernels]
         names = ["the " + n for n in names]
         if len(names) == 1:
             return names[0]
@@ -281,3 +285,40 @@ def compile_plan(*, law: bool = True, models: Iterable[str] = (),
             seconds += COMPILE_SECONDS["closed_loop" if closed_loop and base != "law"
                                        else base]
     return CompilePlan(tuple(pending), seconds)
+
+
+# ---------------------------------------------------------------------------------
+# Say so when compiling starts
+# ---------------------------------------------------------------------------------
+_notice: dict = {"callback": None, "job": None, "listener": None}
+
+
+def notify_before_compiling(callback, *, law: bool = True, models: Iterable[str] = (),
+                            closed_loop: bool = False) -> None:
+    """Call ``callback(plan)`` once, when Numba first starts compiling in this process.
+
+    ``plan`` is :func:`compile_plan` of the job described by ``law``, ``models`` and
+    ``closed_loop``, evaluated at that moment; the callback is not called when it expects
+    no compile (a small helper compiling alone), nor ever if nothing compiles. A new call
+    replaces a callback not yet called.
+    """
+    from numba.core import event
+
+    _notice.update(callback=callback, job=(law, tuple(models), closed_loop))
+    if _notice["listener"] is None:
+
+        class _FirstCompile(event.Listener):
+            def on_start(self, ev):
+                callback, job = _notice["callback"], _notice["job"]
+                if callback is None:
+                    return
+                _notice["callback"] = None
+                plan = compile_plan(law=job[0], models=job[1], closed_loop=job[2])
+                if plan.expected:
+                    callback(plan)
+
+            def on_end(self, ev):
+                pass
+
+        _notice["listener"] = _FirstCompile()
+        event.register("numba:compile", _notice["listener"])

@@ -1,0 +1,167 @@
+"""The compiled-kernel cache: where it lives, its fallbacks, and the compile notice."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+import tetherdeploy
+from tetherdeploy.core import compile_cache
+
+_PROBE = (
+    "import json, numba, tetherdeploy.core.compile_cache as c; "
+    "print(json.dumps({'numba': numba.config.CACHE_DIR, **c.cache_dir()}))"
+)
+
+
+def _probe(env_updates, code=_PROBE, cwd=None):
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NUMBA_CACHE_DIR", compile_cache.OVERRIDE)}
+    env.update(env_updates)
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=120, cwd=cwd)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_default_cache_dir_is_per_user_and_per_version(tmp_path):
+    # platformdirs follows XDG_CACHE_HOME on Linux; elsewhere it has its own rule.
+    got = _probe({"XDG_CACHE_HOME": str(tmp_path)})
+    assert got["source"] == "default" and got["writable"]
+    if sys.platform.startswith("linux"):
+        assert got["numba"] == str(tmp_path / "tetherdeploy" / tetherdeploy.__version__)
+    assert os.path.basename(got["numba"]) == tetherdeploy.__version__
+    assert got["numba"] == got["directory"]
+
+
+def test_tetherdeploy_cache_dir_overrides_everything(tmp_path):
+    mine = tmp_path / "mine"
+    got = _probe({compile_cache.OVERRIDE: str(mine), "NUMBA_CACHE_DIR": str(tmp_path / "nb")})
+    assert got["numba"] == str(mine) and got["source"] == compile_cache.OVERRIDE
+    assert mine.is_dir()
+
+
+def test_a_users_numba_cache_dir_is_kept(tmp_path):
+    got = _probe({"NUMBA_CACHE_DIR": str(tmp_path / "nb"), "XDG_CACHE_HOME": str(tmp_path)})
+    assert got["numba"] == str(tmp_path / "nb") and got["source"] == "NUMBA_CACHE_DIR"
+
+
+def test_numba_imported_first_still_gets_the_directory(tmp_path):
+    got = _probe({compile_cache.OVERRIDE: str(tmp_path / "c")}, "import numba; " + _PROBE)
+    assert got["numba"] == str(tmp_path / "c")
+
+
+def test_unwritable_cache_dir_falls_back_and_still_caches(tmp_path):
+    # A path below a regular file cannot be created (even by root, unlike chmod 0o500).
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    model = tmp_path / "toy_model.py"
+    model.write_text(textwrap.dedent("""
+        import numba
+
+        @numba.njit(cache=True)
+        def twice(x):
+            return 2.0 * x
+    """))
+    code = (f"import sys; sys.path.insert(0, {str(tmp_path)!r}); import tetherdeploy.core; "
+            "import toy_model; assert toy_model.twice(2.0) == 4.0; " + _PROBE)
+    got = _probe({compile_cache.OVERRIDE: str(blocker / "cache")}, code)
+    assert not got["writable"]
+    assert got["numba"] == ""  # Numba's own locations (next to the source, here)
+    assert list((tmp_path / "__pycache__").glob("toy_model.twice-*.nbi"))
+
+
+def test_last_locator_caches_in_a_private_temporary_folder(tmp_path):
+    from numba.core import caching
+
+    compile_cache.configure()
+    last = caching.CacheImpl._locator_classes[-1]
+    assert getattr(last, "_tetherdeploy", False)
+    assert sum(getattr(c, "_tetherdeploy", False)
+               for c in caching.CacheImpl._locator_classes) == 1
+
+    def f(x):
+        return x
+
+    locator = last.from_function(f, __file__)
+    assert locator is not None
+    assert os.path.basename(last._folder).startswith("tetherdeploy-numba-")
+    assert locator.get_cache_path().startswith(last._folder)
+
+
+def test_is_cached_reads_the_index(tmp_path):
+    # A toy cached function in a fresh cache dir: a miss, then a hit in a new process.
+    (tmp_path / "toy_kernel.py").write_text(textwrap.dedent("""
+        import numba
+
+        @numba.njit(cache=True)
+        def add(x, y):
+            return x + y
+    """))
+    code = textwrap.dedent(f"""
+        import json, sys
+        sys.path.insert(0, {str(tmp_path)!r})
+        from tetherdeploy.core.compile_cache import is_cached
+        import toy_kernel
+        before = is_cached(toy_kernel.add)
+        toy_kernel.add(1.0, 2.0)
+        print(json.dumps({{"before": before, "after": is_cached(toy_kernel.add)}}))
+    """)
+    env = {compile_cache.OVERRIDE: str(tmp_path / "cache")}
+    assert _probe(env, code) == {"before": False, "after": True}
+    assert _probe(env, code) == {"before": True, "after": True}
+
+
+def test_compile_plan_on_an_empty_cache_names_the_kernels(tmp_path):
+    code = ("import json; from tetherdeploy.core.compile_cache import compile_plan; "
+            "p = compile_plan(models=['elastic', 'nonsense']); "
+            "q = compile_plan(law=False, models=['rigid'], closed_loop=True); "
+            "print(json.dumps([p.kernels, p.seconds, p.describe(), q.kernels]))")
+    kernels, seconds, words, closed = _probe({compile_cache.OVERRIDE: str(tmp_path)}, code)
+    assert kernels == ["law", "elastic"] and seconds > 10
+    assert words == "the deployment law and the elastic model"
+    assert closed == ["rigid closed loop"]
+
+
+def test_specialised_kernel_goes_to_the_cache_dir_without_generated_files(tmp_path):
+    # The specialised kernels are copies of the template, cached under integrate.py.
+    code = ("import json, numba; from tetherdeploy.core import integrate; "
+            "from tetherdeploy.core.models import rigid; "
+            "k = integrate._specialise(rigid.MODEL.rhs, rigid.MODEL.monitor); "
+            "print(json.dumps({'path': k._cache._cache_path, "
+            "'file': k.py_func.__code__.co_filename}))")
+    got = _probe({compile_cache.OVERRIDE: str(tmp_path)}, code)
+    assert got["path"].startswith(str(tmp_path))
+    assert got["file"] == os.path.abspath(os.path.join(
+        os.path.dirname(compile_cache.__file__), "integrate.py"))
+
+
+def _cli(args, cache):
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env[compile_cache.OVERRIDE] = str(cache)
+    return subprocess.run([sys.executable, "-m", "tetherdeploy", *args], env=env,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_no_compile_notice_before_bad_input_or_for_scenario(tmp_path):
+    bad = _cli(["design", "--set", "nonsense.key=1"], tmp_path)
+    assert bad.returncode == 2 and "compiling" not in bad.stderr
+    assert bad.stderr.count("\n") == 1
+    plain = _cli(["scenario"], tmp_path)
+    assert plain.returncode == 0 and "compiling" not in plain.stderr
+
+
+@pytest.mark.slow
+def test_compile_notice_once_on_a_cold_cache_and_not_on_a_warm_one(tmp_path):
+    cold = _cli(["design"], tmp_path)
+    assert cold.returncode in (0, 1), cold.stderr
+    assert cold.stderr.count("compiling") == 1
+    assert "compiling the deployment law for the first run on this machine, about" in cold.stderr
+    assert str(tmp_path) in cold.stderr
+    warm = _cli(["design"], tmp_path)
+    assert warm.returncode == cold.returncode and "compiling" not in warm.stderr
