@@ -593,10 +593,52 @@ def max_batch_points(samples: int, kept_samples: int | None) -> int:
 
 
 def _open_lazily(path: Path):
-    """Open a sweep's file without loading it: variables are read when first used."""
-    import xarray as xr
+    """Open a sweep's file without loading it: variables are read when first used.
 
-    return xr.open_dataset(path, engine="h5netcdf")
+    xarray decodes variable-length strings eagerly, to fixed width (4 B a character of
+    the longest: 0.8 kB a point for a 196-character reason); those variables are read
+    lazily here instead, as object arrays of str.
+    """
+    import h5netcdf
+    import h5py
+    import xarray as xr
+    from xarray.core import indexing
+
+    with h5netcdf.File(path, "r") as f:
+        strings = {name: (v.dimensions, v.shape, dict(v.attrs))
+                   for name, v in f.variables.items()
+                   if h5py.check_string_dtype(v.dtype) is not None or v.dtype is str}
+    ds = xr.open_dataset(path, engine="h5netcdf", drop_variables=list(strings))
+    for name, (dims, shape, attrs) in strings.items():
+        data = indexing.LazilyIndexedArray(_lazy_strings_class()(str(path), name, tuple(shape)))
+        ds[name] = xr.Variable(dims, data, attrs)
+    return ds
+
+
+@functools.lru_cache(maxsize=1)
+def _lazy_strings_class():
+    """Return the class of :func:`_open_lazily`'s string arrays (xarray imported late)."""
+    from xarray.backends import BackendArray
+    from xarray.core import indexing
+
+    class LazyStrings(BackendArray):
+        """A variable-length string variable of a netCDF file, read on indexing."""
+
+        def __init__(self, path: str, name: str, shape: tuple) -> None:
+            self.path, self.name, self.shape = path, name, shape
+            self.dtype = np.dtype(object)
+
+        def __getitem__(self, key):
+            return indexing.explicit_indexing_adapter(
+                key, self.shape, indexing.IndexingSupport.BASIC, self._read)
+
+        def _read(self, key: tuple) -> np.ndarray:
+            import h5py
+
+            with h5py.File(self.path, "r") as f:
+                return np.asarray(f[self.name].asstr()[key], dtype=object)
+
+    return LazyStrings
 
 
 def _status_attrs() -> dict:
