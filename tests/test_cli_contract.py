@@ -103,18 +103,26 @@ BAD_INPUTS = [
     (["montecarlo", "--runs", "2", "--seed", str(2**64), "--out", "x.nc"], "--seed"),
     (["montecarlo", "--runs", "2", "--seed", "1", "--out", "x.nc", "--t-end", "10",
       "--serial"], "--t-end"),
+    # Commands added since (skipped where they are not registered yet).
+    (["optimize", "--vary", "deployment.turns=45:90"], "--minimize"),
+    (["pareto", "--vary", "deployment.turns=45:90", "--objectives", "a,b"], "--out"),
 ]
 
 
+def _registered() -> set:
+    return set(build_parser()._subparsers._group_actions[0].choices)
+
+
 def test_the_bad_inputs_cover_every_command():
-    assert {argv[0] for argv, _ in BAD_INPUTS} == set(COMMANDS)
-    choices = build_parser()._subparsers._group_actions[0].choices
-    assert set(choices) == set(COMMANDS)
+    assert set(COMMANDS) <= _registered()
+    assert _registered() <= {argv[0] for argv, _ in BAD_INPUTS}, "a command without a test"
 
 
 @pytest.mark.parametrize("argv,needle", BAD_INPUTS, ids=[" ".join(a) for a, _ in BAD_INPUTS])
 def test_every_command_refuses_bad_input_in_one_line(argv, needle, capsys, tmp_path,
                                                      monkeypatch):
+    if argv[0] not in _registered():
+        pytest.skip(f"no command {argv[0]} here")
     monkeypatch.chdir(tmp_path)
     code, _, err, seconds = run(capsys, *argv)
     assert_refused(code, err, seconds, needle)
@@ -180,7 +188,9 @@ def test_interrupted_montecarlo_prints_the_command_that_resumes(capsys, tmp_path
             str(out)]
     code, _, err, _ = run(capsys, *argv)
     assert code == 130 and "Traceback" not in err
-    assert len(err.strip().splitlines()) == 1
+    # A first run on this machine may say first that it compiles (before the interrupt).
+    lines = [ln for ln in err.strip().splitlines() if ": compiling " not in ln]
+    assert len(lines) == 1, err
     assert "Run the same command again to resume: tetherdeploy " + " ".join(argv) in err
 
 
