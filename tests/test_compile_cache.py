@@ -165,3 +165,11 @@ def test_compile_notice_once_on_a_cold_cache_and_not_on_a_warm_one(tmp_path):
     assert str(tmp_path) in cold.stderr
     warm = _cli(["design"], tmp_path)
     assert warm.returncode == cold.returncode and "compiling" not in warm.stderr
+
+
+def test_background_compile_can_be_switched_off(monkeypatch):
+    monkeypatch.setenv(compile_cache.BACKGROUND, "0")
+    assert compile_cache.compile_in_background(["elastic"]) == ()
+    from tetherdeploy.core.models import elastic
+
+    compile_cache.wait_for_background(elastic.MODEL.rhs)  # nothing running: returns

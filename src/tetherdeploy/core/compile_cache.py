@@ -41,6 +41,7 @@ from __future__ import annotations
 import atexit
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 from collections.abc import Iterable
@@ -54,7 +55,9 @@ __all__ = [
     "configure",
     "default_cache_dir",
     "is_cached",
+    "compile_in_background",
     "notify_before_compiling",
+    "wait_for_background",
 ]
 
 #: The variable that overrides the cache directory (used as given).
@@ -314,6 +317,15 @@ def notify_before_compiling(callback, *, law: bool = True, models: Iterable[str]
                     return
                 _notice["callback"] = None
                 plan = compile_plan(law=job[0], models=job[1], closed_loop=job[2])
+                if plan.expected and "law" in plan.kernels and not job[2]:
+                    # The law compiles here; the models meanwhile in child processes.
+                    started = compile_in_background(k for k in plan.kernels if k != "law")
+                    if started:
+                        rest = sum(COMPILE_SECONDS[k] for k in plan.kernels
+                                   if k not in ("law", *started))
+                        plan = CompilePlan(plan.kernels, max(
+                            COMPILE_SECONDS["law"] + rest,
+                            max(COMPILE_SECONDS[k] for k in started) + 2.0))
                 if plan.expected:
                     callback(plan)
 
@@ -322,3 +334,75 @@ def notify_before_compiling(callback, *, law: bool = True, models: Iterable[str]
 
         _notice["listener"] = _FirstCompile()
         event.register("numba:compile", _notice["listener"])
+
+
+# ---------------------------------------------------------------------------------
+# Compiling a model's kernel in a child process, while this one compiles the law
+# ---------------------------------------------------------------------------------
+#: Set to 0 to compile everything in the process that needs it.
+BACKGROUND = "TETHERDEPLOY_BACKGROUND_COMPILE"
+
+_background: dict = {}
+
+
+def _cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def compile_in_background(models: Iterable[str]) -> tuple[str, ...]:
+    """Start a child process compiling each cold model kernel into the disk cache.
+
+    Only where the cache can be written, there is a second CPU, and ``BACKGROUND`` is not
+    ``0``. :func:`tetherdeploy.core.integrate.compile_kernel` waits for the child of its
+    model (then loads the kernel from the cache) instead of compiling it a second time.
+    Children still running at exit are stopped (they write nothing half-done: Numba
+    writes its cache files by rename). Returns the models started.
+    """
+    if os.environ.get(BACKGROUND, "1") == "0" or _cpus() < 2 or not cache_dir()["writable"]:
+        return ()
+    started = []
+    for name in models:
+        if name not in MODEL_NAMES or name in _background:
+            continue
+        code = ("from tetherdeploy.core.compile_cache import _compile_model; "
+                f"_compile_model({name!r})")
+        try:
+            child = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        except OSError:
+            continue
+        _background[name] = child
+        atexit.register(_stop, child)
+        started.append(name)
+    return tuple(started)
+
+
+def _stop(child) -> None:
+    if child.poll() is None:
+        child.terminate()
+        try:
+            child.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            child.kill()
+
+
+def _compile_model(name: str) -> None:
+    """Compile (or load) a model's integrator kernel: the child's whole job."""
+    from tetherdeploy.core import integrate
+
+    spec = _model(name)
+    integrate.compile_kernel(spec.rhs, spec.monitor, wait=False)
+
+
+def wait_for_background(rhs, timeout: float = 300.0) -> None:
+    """Wait for the child compiling the kernel of the model of ``rhs``, if one runs."""
+    for name, child in list(_background.items()):
+        if _model(name).rhs is rhs:
+            try:
+                child.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                _stop(child)
+            _background.pop(name, None)

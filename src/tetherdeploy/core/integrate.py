@@ -834,13 +834,16 @@ SPECIALISED_SIGNATURE = (
 )
 
 
-def compile_kernel(rhs, monitor, *, specialise=True):
+def compile_kernel(rhs, monitor, *, specialise=True, wait=True):
     """Compile, or load from the disk cache, the kernel :func:`integrate` runs for a model.
 
     Call it before timing a run, so that the time measured is the integration's only:
     the first call of a model on a machine compiles it (seconds), later processes load
-    it (about 0.3 s), later calls in the same process return at once. Returns the
-    kernel (the shared one where :func:`integrate` would use it).
+    it (about 0.3 s), later calls in the same process return at once. With ``wait``, a
+    child process compiling this kernel
+    (:func:`tetherdeploy.core.compile_cache.compile_in_background`) is waited for first,
+    and the kernel is then loaded from the cache. Returns the kernel (the shared one
+    where :func:`integrate` would use it).
     """
     _check_jitted("rhs", rhs)
     _check_jitted("monitor", monitor)
@@ -848,6 +851,10 @@ def compile_kernel(rhs, monitor, *, specialise=True):
     if kernel is None:
         return _kernel()
     if not kernel.overloads:
+        if wait:
+            from tetherdeploy.core.compile_cache import wait_for_background
+
+            wait_for_background(rhs)
         kernel.compile(SPECIALISED_SIGNATURE)
     return kernel
 
@@ -1008,6 +1015,8 @@ def integrate(
         raise ValueError(f"max_steps must be an integer >= 0, got {max_steps!r}")
     kernel = _specialise(rhs, monitor) if specialise else None
     if kernel is not None:
+        if not kernel.overloads:  # first call: maybe a child process is compiling it
+            compile_kernel(rhs, monitor)
         return kernel(
             t0, y0, t_eval, params, table, rtol, atol, max_step, first_step,
             int(max_steps),
