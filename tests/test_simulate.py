@@ -434,6 +434,8 @@ def test_figures_render_headless(runs):
         ("elastic", {}, {"errors": {"spin": 0.1}}, r"errors key 'spin' is not allowed"),
         ("elastic", {}, {"errors": {"roll": math.nan}}, r"errors.roll = nan is not allowed"),
         ("elastic", {}, {"seed": -1}, r"seed = -1 is not allowed"),
+        ("elastic", {"control.mode": "closed", "control.replan_rate": 1e308}, {},
+         r"control.replan_rate = 1e\+308 is not allowed: it would re-plan more than 1e\+06"),
     ],
 )
 def test_settings_a_model_cannot_honour_are_refused(model, overrides, kwargs, match,
@@ -519,3 +521,24 @@ def test_cli_closed_loop_with_a_spin_error_ends_aligned(capsys):
     main(["simulate", "--set", "initial_errors.spin_rate=0.15", "--json"])
     open_loop = json.loads(capsys.readouterr().out)
     assert abs(open_loop["pitch_error_at_end"]) > 0.1
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"initial_errors.roll_rate": 1e308}, r"initial_errors.roll_rate = 1e\+308 is not "
+         r"allowed: the push-off state or its rates are not finite"),
+        ({"initial_errors.length_rate": -1e308}, r"initial_errors.length_rate = -1e\+308"),
+        ({"control.tension_feedback": 1e308}, r"control.tension_feedback = 1e\+308 is not "
+         r"allowed"),
+        ({"initial_errors.spin_rate": 1e308}, r"initial_errors.spin_rate = 1e\+308 is not "
+         r"allowed: the run would spin inf turns"),
+        ({"control.mode": "closed", "control.replan_rate": 1e308},
+         r"control.replan_rate = 1e\+308 is not allowed"),
+    ],
+)
+def test_extreme_flight_settings_are_refused_not_flown(overrides, match, baseline_design):
+    """Finite extremes that v0.1 flew into NaN, overflow or a traceback: refused."""
+    with pytest.raises(ScenarioError, match=match) as info:
+        simulate(BASE.with_overrides(overrides), t_end=60.0, design=baseline_design)
+    assert "\n" not in str(info.value)

@@ -136,7 +136,12 @@ def run_batch(plans: tuple[FlightPlan, ...], errors: dict, seed: int, items: ran
             continue
         for col, plan in enumerate(plans):
             rng = item_rngs((seed, NOISE_STREAM), [i])[0]
-            f = fly(plan, run_errors, noise_rng=rng)
+            try:
+                f = fly(plan, run_errors, noise_rng=rng)
+            except TetherDeployError as exc:  # a plant the model cannot fly
+                loop_status[row, col] = Status.INVALID
+                why.append(f"{plan.mode} loop: {exc}")
+                continue
             numbers = f.numbers()
             for k in RUN_KEYS:
                 out[k][row, col] = numbers[k]

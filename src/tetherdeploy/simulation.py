@@ -114,6 +114,9 @@ ROLL_WARNING = math.radians(80.0)
 #: 1 s gives 4e-3 rad, 0.04 mm and 0.014 mm; 2 s about the same as 1 s.
 REPLAN_STOP = 1.0
 
+#: Most re-plans a closed-loop run may make (each holds its plan's table: memory).
+MAX_REPLANS = 1_000_000
+
 #: Numeric keys of :meth:`Trajectory.summary` (and ``simulate --json``), with units.
 SIMULATION_SUMMARY_UNITS = {
     "final_length_mean": "m",
@@ -208,6 +211,9 @@ _POSITION_VARIABLES = tuple(k for k in _VARIABLE_UNITS if k[0] in "xyz"
 _DESIGN_COMPARED = ("length", "length_rate", "pitch", "spin_rate", "tension", "reel_length")
 
 _MAX_DEFAULT_SAMPLES = 400_001
+
+#: Most output samples a run may ask for (8 bytes x states x samples of memory).
+_MAX_SAMPLES = 100_000_000
 
 #: The closed-loop settings of ``[control]``: an open-loop run cannot honour them.
 _CLOSED_LOOP_KEYS = ("hold", "replan_rate", "noise_pitch", "noise_spin_rate",
@@ -379,7 +385,16 @@ def sample_times(scenario: Scenario, d: Design, t_end: float,
     spin = float(np.max(np.abs(d.programs["spin_rate"]))) + abs(
         scenario.initial_errors.spin_rate) + omega
     # The pitch of the cartesian model is unwrapped from the samples: keep 8 per turn.
-    least = int(math.ceil(t_end * 8.0 * spin / (2.0 * np.pi))) + 2
+    turns = t_end * spin / (2.0 * np.pi)
+    if not turns * 8.0 < _MAX_SAMPLES:
+        err = scenario.initial_errors.spin_rate
+        key, value = (("initial_errors.spin_rate", err) if abs(err) > omega + 1.0
+                      else ("t_end", t_end))
+        raise ScenarioError(
+            f"{key} = {value!r} is not allowed: the run would spin {turns:.3g} turns, "
+            f"more than {_MAX_SAMPLES / 8:.3g} that {_MAX_SAMPLES:.0e} samples resolve "
+            "(8 per turn)")
+    least = int(math.ceil(turns * 8.0)) + 2
     if samples is None or isinstance(samples, str):
         resolution = "summary" if samples is None else samples
         if resolution not in AXIAL_SAMPLES:
@@ -555,6 +570,11 @@ def prepare_flight(
                 raise _refuse(key, value, "it applies to closed-loop re-planning only; set "
                               f"control.mode = 'closed' or leave it at {default!r}")
     if mode == "closed":
+        rate = scenario.control.replan_rate
+        if not rate * (T_F - min(replan_stop, T_F)) <= MAX_REPLANS:
+            raise _refuse("control.replan_rate", rate, f"it would re-plan more than "
+                          f"{MAX_REPLANS:.0e} times over the deployment; expected at most "
+                          f"{MAX_REPLANS / T_F:.4g} Hz for deployment.duration = {T_F:g} s")
         if replan_stop >= T_F:
             raise ScenarioError(f"replan_stop = {replan_stop!r} is not allowed: expected a "
                                 f"time below deployment.duration = {T_F:g} s")
@@ -667,6 +687,56 @@ def _command_outputs(spec: Model):
     return outputs
 
 
+def _settings_in_force(plan: FlightPlan) -> list[str]:
+    """Return ``key = value`` of the perturbations and reel/loop settings away from
+    their defaults (what a run that cannot be flown most likely owes it to)."""
+    from tetherdeploy.scenario import Scenario as _Default
+
+    base = _Default.default().flat()
+    flat = plan.scenario.flat()
+    return [f"{k} = {flat[k]!r}" for k in flat
+            if k.split(".")[0] in ("initial_errors", "reel", "control") and flat[k] != base[k]]
+
+
+def _out_of_range(plan: FlightPlan, what: str) -> ScenarioError:
+    keys = _settings_in_force(plan)
+    named = ", ".join(keys[:3]) if keys else "the design"
+    return ScenarioError(f"{named} is not allowed: {what}; expected settings the model can "
+                         "fly with finite rates")
+
+
+def _check_start(spec: Model, y0: np.ndarray, params: np.ndarray, table: np.ndarray,
+                 plan: FlightPlan) -> None:
+    """Refuse a push-off whose state or rates are not finite (an input out of range)."""
+    dydt = np.empty_like(y0)
+    with np.errstate(all="ignore"):
+        try:
+            spec.rhs(0.0, y0, params, table, dydt)
+        except (ZeroDivisionError, OverflowError):
+            dydt[:] = np.nan
+    if not (np.all(np.isfinite(y0)) and np.all(np.isfinite(dydt))):
+        raise _out_of_range(plan, "the push-off state or its rates are not finite")
+
+
+def _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng):
+    """Fly the deployment and the free phase, open or closed loop."""
+    if plan.mode == "open":
+        Y, nsteps, nfev, status, n_events, t_first = integrate_legs(
+            spec, y0, t, T_F, params, plan.table, plan.rtol, plan.atol, plan.max_steps)
+        return (Y, outputs(t, Y, params, plan.table), nsteps, nfev, status, n_events,
+                t_first, None)
+    cfg = plan.replan
+    n = cfg.replan_times.size
+    if any(cfg.noise):
+        rng = np.random.default_rng(0) if noise_rng is None else noise_rng
+        noise = rng.standard_normal((n, 4))
+    else:
+        noise = np.zeros((n, 4))
+    return fly_closed_loop(spec.rhs, spec.monitor, y0, t, params, cfg, noise, outputs,
+                           reel=reel, rtol=plan.rtol, atol=plan.atol,
+                           max_steps=plan.max_steps)
+
+
 def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         noise_rng: np.random.Generator | None = None) -> Trajectory:
     """Fly one run of ``plan`` on the plant with the dispersed ``errors``.
@@ -709,29 +779,19 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         outputs = _elastic_outputs if spec.name == "elastic" else _command_outputs(spec)
     T_F = s.deployment.duration
     t = plan.t_eval
-    report = None
     if plan.mode == "open":  # compile or load the kernel first: elapsed times the run only
         compile_kernel(spec.rhs, spec.monitor)
+    _check_start(spec, y0, params, plan.table, plan)
     begin = _time.perf_counter()
     with np.errstate(all="ignore"):
-        if plan.mode == "open":
-            Y, nsteps, nfev, status, n_events, t_first = integrate_legs(
-                spec, y0, t, T_F, params, plan.table, plan.rtol, plan.atol, plan.max_steps)
-            elapsed = _time.perf_counter() - begin
-            out = outputs(t, Y, params, plan.table)
-        else:
-            cfg = plan.replan
-            n = cfg.replan_times.size
-            if any(cfg.noise):
-                rng = np.random.default_rng(0) if noise_rng is None else noise_rng
-                noise = rng.standard_normal((n, 4))
-            else:
-                noise = np.zeros((n, 4))
-            Y, out, nsteps, nfev, status, n_events, t_first, report = fly_closed_loop(
-                spec.rhs, spec.monitor, y0, t, params, cfg, noise, outputs, reel=reel,
-                rtol=plan.rtol, atol=plan.atol, max_steps=plan.max_steps)
-            elapsed = _time.perf_counter() - begin
+        try:
+            flown = _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng)
+        except (ZeroDivisionError, OverflowError) as exc:
+            raise _out_of_range(plan, f"the integration failed ({exc})") from None
+        Y, out, nsteps, nfev, status, n_events, t_first, report = flown
+        elapsed = _time.perf_counter() - begin
         variables = spec.spherical(t, Y, params, plan.table, pitch0=ic.pitch)
+
         variables.update(out)
         variables["clearance"] = clearance_series(
             t, variables["length"], variables["pitch"], variables["roll"],
