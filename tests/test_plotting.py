@@ -258,7 +258,15 @@ def test_report_data_holds_the_numbers(report, law, run):
     assert report.summary["final_length"] == pytest.approx(15.4842, abs=1e-4)
     assert report.summary == {k: float(law.scalars[k]) for k in report.summary}
     assert report.feasible and report.violations == () and report.margin >= 0
-    assert report.binding in report.feasibility.replace(" ", "_")
+    # the closest limit is the nearest permissible edge in parameter space, not the
+    # smallest normalised margin (min tension, 0.0172: incomparable normalisations)
+    assert "closest limit" not in report.feasibility
+    assert "deployment.turns = 73.62 (retrieval), 3.62 turns away" in report.feasibility
+    assert "deployment.duration = 47.54 s (retrieval), 2.46 s away" in report.feasibility
+    slack = {r.constraint: r for r in report.limits}
+    assert slack["min_tension"].unit == "N" and slack["min_tension"].slack == pytest.approx(
+        77.588, abs=1e-3)
+    assert report.version and report.simulation_rows
     (lo, hi), = report.ranges["deployment.turns"].intervals
     assert abs(lo - 55.08) < 0.01 and abs(hi - 73.62) < 0.01
     assert report.simulation == run[1]

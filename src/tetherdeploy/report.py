@@ -1,22 +1,29 @@
 """A design report: one self-contained HTML page and the same in Markdown.
 
-The page holds the scenario, the summary table, the feasibility in words, the
-permissible ranges of ``turns`` and ``duration`` around the design, and the figures
-(embedded as base64 PNG, so the page is one file that opens anywhere); the Markdown
-links the same figures, written beside it.
+The page opens with what a reader wants first: the verdict and the key numbers (final
+length and spin, peak tension, peak reel speed, largest strain, the nearest
+permissible edges in parameter space). The figures follow (embedded as base64 PNG,
+so the page is one file that opens anywhere), then the scenario (only the sections in
+force: those the report uses and those changed from the defaults), then the details:
+every design number, each limit with its slack in its own unit, the permissible
+ranges and, with a simulation, its numbers with labels and units. The Markdown links
+the same figures, written beside it. Every page carries the version that wrote it.
 
 Two stages: :func:`report_data` computes everything the report says into a frozen
-:class:`ReportData` (the design summary, the feasibility, the permissible ranges, the
-region map and margin scans, the simulation summary); :func:`render_figures`,
-:func:`render_html` and :func:`render_markdown` turn it into figures and pages and
-compute nothing. :func:`write_report` does both.
+:class:`ReportData` (the design summary, the feasibility, the limits and their
+slacks, the permissible ranges and their nearest edges, the region map and margin
+scans, the simulation summary, labelled); :func:`render_figures`, :func:`render_html`
+and :func:`render_markdown` turn it into figures and pages and compute nothing.
+:func:`write_report` does both.
 """
 
 from __future__ import annotations
 
 import base64
+import dataclasses
 import datetime as _dt
 import html
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,10 +32,13 @@ import numpy as np
 
 from tetherdeploy.feedforward import SUMMARY_LABELS, SUMMARY_UNITS, Design
 from tetherdeploy.feedforward import design as _design
+from tetherdeploy.scenario import SECTIONS as SCENARIO_SECTIONS
 from tetherdeploy.scenario import Scenario, key_unit
 
-#: Section titles, in page order (the tests check that every one is present).
-SECTIONS = ("Scenario", "Summary", "Feasibility", "Permissible ranges", "Figures")
+#: Section titles, in page order (the tests check that every one is present); a
+#: report with a simulation adds "Simulation" after them.
+SECTIONS = ("Verdict", "Figures", "Scenario", "Design numbers", "Limits and margins",
+            "Permissible ranges")
 
 #: Readable names of the summary keys.
 LABELS = SUMMARY_LABELS
@@ -36,6 +46,59 @@ LABELS = SUMMARY_LABELS
 #: Parameters whose permissible range the report gives, with the scan window as
 #: factors of the design's value.
 RANGE_KEYS = {"deployment.turns": (0.5, 1.5), "deployment.duration": (0.5, 1.5)}
+
+#: Scenario sections every design report uses; a simulation uses :data:`FLIGHT_SECTIONS`
+#: too. Any other section is shown only when it differs from the defaults.
+DESIGN_SECTIONS = ("tether", "orbit", "deployment", "limits")
+FLIGHT_SECTIONS = ("spacecraft", "initial_errors", "reel", "control")
+
+#: Simulation summary keys, with a readable label (the unit comes from the simulation's
+#: own tables), in the order the report lists them. Keys not here are not numbers a
+#: reader needs (integrator counters and messages).
+SIMULATION_LABELS = {
+    "final_length_mean": "final length (mean after deployment)",
+    "design_final_length": "designed final length",
+    "final_length_error": "final length error (simulated - designed)",
+    "final_length_amplitude": "length oscillation after deployment (amplitude)",
+    "max_length_deviation": "largest length error during deployment",
+    "max_length_deviation_time": "largest length error at",
+    "spin_rate_mean": "spin rate (mean after deployment)",
+    "design_final_spin_rate": "designed final spin rate",
+    "spin_rate_ripple": "spin-rate ripple after deployment",
+    "spin_ripple_frequency": "spin-ripple frequency",
+    "pitch_error_at_end": "pitch error at T_F (against 2 pi n)",
+    "max_roll": "largest roll",
+    "tension_mean": "tension (mean after deployment)",
+    "tension_ripple": "tension ripple after deployment",
+    "min_tension": "minimum tension",
+    "max_tension": "maximum tension",
+    "slack_events": "slack events",
+    "first_slack_time": "first slack at",
+    "keep_out_exit_time": "tether leaves the keep-out radius at",
+    "min_clearance": "closest approach to the spacecraft afterwards",
+    "min_clearance_time": "closest approach at",
+    "recontact": "comes back inside the keep-out radius",
+    "reel_tracking_error": "largest reel tracking error",
+    "reel_tracking_error_time": "largest reel tracking error at",
+    "max_reel_speed": "largest reel speed",
+    "reel_saturated": "reel saturated",
+    "replans": "re-plans flown",
+    "replans_rejected": "re-plans refused",
+    "first_rejected_time": "first refused re-plan at",
+    "final_spin_target": "final spin the last plan aimed at",
+}
+
+#: What a NaN means for a simulation key (an event that did not happen).
+_NEVER = {"first_slack_time": "never", "first_rejected_time": "never",
+          "keep_out_exit_time": "never"}
+
+#: Readable constraint names.
+CONSTRAINT_LABELS = {
+    "retrieval": "cable reeled back in",
+    "min_tension": "minimum tension",
+    "max_tension": "maximum tension",
+    "reel_speed": "reel speed",
+}
 
 
 @dataclass(frozen=True)
@@ -64,6 +127,100 @@ class ReportFigureData:
 
 
 @dataclass(frozen=True)
+class Quantity:
+    """A labelled number: ``label``, ``value`` in ``unit``, shown with ``fmt``; ``note``
+    (for example the time of a peak) follows it in words."""
+
+    label: str
+    value: float
+    unit: str
+    fmt: str = ".6g"
+    note: str = ""
+
+    def text(self) -> str:
+        """Return the value with its unit (``"inf"`` as "no limit", NaN as "none")."""
+        v = self.value
+        if isinstance(v, bool):
+            return "yes" if v else "no"
+        if isinstance(v, str):
+            return v
+        if isinstance(v, float) and math.isnan(v):
+            return "none"
+        if isinstance(v, float) and math.isinf(v):
+            return "no limit" if v > 0 else "-inf"
+        unit = "" if self.unit in ("", "1") else f" {self.unit}"
+        return f"{format(v, self.fmt)}{unit}"
+
+
+@dataclass(frozen=True)
+class Edge:
+    """The permissible edge of one parameter nearest to the design.
+
+    ``value`` is the design's value of ``key``; ``edge`` the edge, ``constraint`` the
+    constraint that binds there, ``distance = |edge - value|`` (all in ``unit``);
+    ``edge`` is None when the scan ``[lo, hi]`` holds no edge.
+    """
+
+    key: str
+    value: float
+    unit: str
+    lo: float
+    hi: float
+    edge: float | None = None
+    constraint: str = ""
+    distance: float = math.nan
+
+    def text(self) -> str:
+        """Return e.g. ``deployment.turns = 73.62 (retrieval), 3.62 turns away``."""
+        if self.edge is None:
+            return f"{self.key}: {self.short()}"
+        return f"{self.key} = {self.short()}"
+
+    def short(self) -> str:
+        """Return :meth:`text` without the key: ``73.62 (retrieval), 3.62 turns away``."""
+        u = _unit_words(self.key, self.unit)
+        sp = f" {u}" if u and u != "turns" else ""
+        if self.edge is None:
+            return f"no permissible edge in the scanned [{self.lo:.4g}, {self.hi:.4g}]{sp}"
+        away = f"{self.distance:.3g} {u} away" if u else f"{self.distance:.3g} away"
+        return f"{self.edge:.4g}{sp} ({self.constraint.replace('_', ' ')}), {away}"
+
+
+@dataclass(frozen=True)
+class LimitRow:
+    """One constraint against its limit: the design's value, the limit, the slack
+    (limit minus value, in ``unit``), the normalised margin (dimensionless) and whether
+    it holds."""
+
+    constraint: str
+    label: str
+    value: float
+    limit: float
+    slack: float
+    unit: str
+    margin: float
+    holds: bool
+    normalisation: str
+
+
+@dataclass(frozen=True)
+class ScenarioSection:
+    """A scenario section in force: its rows ``(key, value, unit, meaning, changed)``
+    and why it is shown; ``compact`` when every value is the default (a one-line
+    listing is enough)."""
+
+    name: str
+    why: str
+    rows: tuple
+    compact: bool = False
+
+    def line(self) -> str:
+        """Return ``key = value unit, ...`` of the section on one line."""
+        return ", ".join(f"{k.split('.', 1)[1]} = {v}" + (f" {u}" if u else "")
+                         for k, v, u, _, _ in self.rows)
+
+
+@dataclass(frozen=True)
 class ReportData:
     """Everything a report says, computed (:func:`report_data`); rendering only formats it.
 
@@ -73,6 +230,8 @@ class ReportData:
     title : str
     date : str
         ISO date of the computation.
+    version : str
+        ``tetherdeploy.__version__`` of the computation.
     summary : dict of str to float
         The design's ``design --json`` scalars, keys and units of
         :data:`~tetherdeploy.feedforward.SUMMARY_UNITS`.
@@ -80,29 +239,51 @@ class ReportData:
     violations : tuple of str
         One sentence per violated limit.
     margin : float
-        The overall feasibility margin (>= 0 feasible, dimensionless).
+        The overall normalised margin (>= 0 feasible, dimensionless; not comparable
+        between constraints, so the report names the nearest edges instead).
     binding : str
-        The constraint with the smallest margin.
+        The constraint with the smallest normalised margin.
     feasibility : str
-        The feasibility in words.
+        The verdict in words, with the nearest permissible edges.
+    key_numbers : tuple of Quantity
+        What the report opens with.
+    nearest_edges : tuple of Edge
+        Per key of :data:`RANGE_KEYS`, the permissible edge nearest to the design.
+    limits : tuple of LimitRow
+        Each constraint with its slack in its own unit.
     ranges : dict of str to RangeResult
         The permissible range of each key of :data:`RANGE_KEYS` around the design.
+    scenario_sections : tuple of ScenarioSection
+        The sections in force; ``omitted_sections`` names the others.
+    omitted_sections : tuple of str
     simulation : dict or None
         The simulation's summary (``simulate --json``), when the report has one.
+    simulation_rows : tuple of Quantity
+        Its numbers, labelled, with units.
+    simulation_words : str
+        What was flown and whether it follows the design, in words.
     figures : ReportFigureData
     """
 
     scenario: Scenario
     title: str
     date: str
+    version: str
     summary: dict
     feasible: bool
     violations: tuple
     margin: float
     binding: str
     feasibility: str
+    key_numbers: tuple
+    nearest_edges: tuple
+    limits: tuple
     ranges: dict
+    scenario_sections: tuple
+    omitted_sections: tuple
     simulation: dict | None
+    simulation_rows: tuple
+    simulation_words: str
     figures: ReportFigureData
 
 
@@ -113,6 +294,12 @@ class ReportFigure:
     name: str
     caption: str
     png: bytes
+
+
+def _unit_words(key: str, unit: str) -> str:
+    if unit in ("", "1"):
+        return "turns" if key.endswith(".turns") else ""
+    return unit
 
 
 def _ranges(scenario: Scenario) -> dict:
@@ -126,16 +313,154 @@ def _ranges(scenario: Scenario) -> dict:
     return out
 
 
-def feasibility_words(d: Design, margin: float | None = None, binding: str = "") -> str:
-    """Return the feasibility of ``d`` as sentences."""
+def nearest_edges(ranges: dict, scenario: Scenario) -> tuple:
+    """Return the :class:`Edge` nearest to the design of each permissible range."""
+    out = []
+    for key, r in ranges.items():
+        v = float(scenario.get(key))
+        near = r.nearest_edge(v)
+        base = dict(key=key, value=v, unit=key_unit(key), lo=float(r.values[0]),
+                    hi=float(r.values[-1]))
+        if near is None:
+            out.append(Edge(**base))
+        else:
+            edge, constraint, distance = near
+            out.append(Edge(**base, edge=edge, constraint=constraint, distance=distance))
+    return tuple(out)
+
+
+def feasibility_words(d: Design, edges: tuple = ()) -> str:
+    """Return the feasibility of ``d`` as sentences, naming the nearest permissible edges.
+
+    ``edges`` are :class:`Edge` objects (:func:`nearest_edges`); the nearest edge in
+    parameter space is what "closest limit" means (normalised margins of different
+    constraints are not comparable).
+    """
+    found = [e for e in edges if e.edge is not None]
     if d.feasible:
         text = ("Feasible: the reel only pays out cable, the cable stays taut and within "
                 "its limits over the whole deployment.")
-        if binding and margin is not None and np.isfinite(margin):
-            text += (f" The closest limit is {binding.replace('_', ' ')}, with a margin of "
-                     f"{margin:.3g} (dimensionless; 0 is the limit).")
+        if found:
+            word = "edge is" if len(found) == 1 else "edges are"
+            text += f" The nearest permissible {word} " + "; ".join(e.text() for e in found) + "."
         return text
-    return "Infeasible: " + " ".join(v[0].upper() + v[1:] + "." for v in d.violations)
+    text = "Infeasible: " + " ".join(v[0].upper() + v[1:] + "." for v in d.violations)
+    if found:
+        word = "edge is" if len(found) == 1 else "edges are"
+        text += (f" The nearest permissible {word} " + "; ".join(e.text() for e in found)
+                 + ".")
+    return text
+
+
+def _limit_rows(d: Design, batch: dict) -> tuple:
+    from tetherdeploy.core.feasibility import NORMALISATION, SLACK_UNITS
+
+    lim = d.scenario.limits
+    values = {"retrieval": d.scalars["retrieval_length"],
+              "min_tension": d.scalars["min_tension"],
+              "max_tension": d.scalars["max_tension"],
+              "reel_speed": d.scalars["max_reel_speed"]}
+    limits = {"retrieval": lim.retrieval_tolerance, "min_tension": lim.min_tension,
+              "max_tension": lim.max_tension, "reel_speed": lim.max_reel_speed}
+    rows = []
+    for c, unit in SLACK_UNITS.items():
+        slack = float(batch[f"slack_{c}"][0])
+        rows.append(LimitRow(c, CONSTRAINT_LABELS.get(c, c.replace("_", " ")),
+                             float(values[c]), float(limits[c]), slack, unit,
+                             float(batch[f"margin_{c}"][0]), bool(slack >= 0),
+                             NORMALISATION[c]))
+    return tuple(rows)
+
+
+def _key_numbers(d: Design, simulation: dict | None) -> tuple:
+    sc = d.scalars
+    s = d.scenario
+    q = [Quantity("final length L_F (designed)", float(sc["final_length"]), "m")]
+    if simulation is not None:
+        q.append(Quantity("final length (simulated, mean after deployment)",
+                          float(simulation["final_length_mean"]), "m"))
+    q.append(Quantity("final spin rate wF (designed)", float(s.deployment.final_spin_rate),
+                      "rad/s"))
+    if simulation is not None:
+        q.append(Quantity("final spin rate (simulated, mean after deployment)",
+                          float(simulation["spin_rate_mean"]), "rad/s"))
+    q.append(Quantity("peak tension", float(sc["max_tension"]), "N",
+                      note=f"at t = {sc['max_tension_time']:.2f} s"))
+    q.append(Quantity("minimum tension", float(sc["min_tension"]), "N",
+                      note=f"at t = {sc['min_tension_time']:.2f} s"))
+    q.append(Quantity("peak reel speed", float(sc["max_reel_speed"]), "m/s",
+                      note=f"at t = {sc['max_reel_speed_time']:.2f} s"))
+    q.append(Quantity("largest elongation", float(sc["max_elongation"]), "m",
+                      note=f"at t = {sc['max_elongation_time']:.2f} s"))
+    return tuple(q)
+
+
+def _scenario_sections(s: Scenario, flown: bool) -> tuple[tuple, tuple]:
+    default = Scenario.default()
+    shown, omitted = [], []
+    for name, cls in SCENARIO_SECTIONS.items():
+        rows = []
+        changed_any = False
+        for f in dataclasses.fields(cls):
+            key = f"{name}.{f.name}"
+            v, v0 = s.get(key), default.get(key)
+            changed = v != v0
+            changed_any |= changed
+            unit = f.metadata.get("unit", "")
+            rows.append((key, f"{v:g}" if isinstance(v, float) else str(v),
+                         "" if unit == "1" else unit, f.metadata.get("doc", ""), changed))
+        if name in DESIGN_SECTIONS:
+            why, compact = "used by the design", False
+        elif flown and name in FLIGHT_SECTIONS:
+            why, compact = "used by the simulation", not changed_any
+        elif changed_any:
+            why, compact = "changed from the defaults", False
+        else:
+            omitted.append(name)
+            continue
+        shown.append(ScenarioSection(name, why, tuple(rows), compact))
+    return tuple(shown), tuple(omitted)
+
+
+def _simulation_rows(simulation: dict | None) -> tuple:
+    if not simulation:
+        return ()
+    from tetherdeploy.simulation import REEL_SUMMARY_UNITS, SIMULATION_SUMMARY_UNITS
+
+    units = {**SIMULATION_SUMMARY_UNITS, **REEL_SUMMARY_UNITS}
+    rows = []
+    for k, label in SIMULATION_LABELS.items():
+        if k not in simulation:
+            continue
+        v = simulation[k]
+        if isinstance(v, float) and math.isnan(v) and k in _NEVER:
+            v = _NEVER[k]
+        fmt = "d" if isinstance(v, int) and not isinstance(v, bool) else ".6g"
+        rows.append(Quantity(label, v, units.get(k, ""), fmt))
+    return tuple(rows)
+
+
+def _simulation_words(simulation: dict | None, trajectory) -> str:
+    if not simulation:
+        return ""
+    comp = {True: "compensated reel", False: "uncompensated reel (l = L)",
+            None: "rigid cable"}.get(simulation.get("compensated"), "")
+    loop = "closed loop (re-planning)" if simulation.get("mode") == "closed" else "open loop"
+    model = simulation.get("flown_model") or simulation.get("model", "")
+    t_end = simulation.get("t_end")
+    T = trajectory.scenario.deployment.duration if trajectory is not None else None
+    span = (f", {T:g} s of deployment and {t_end - T:g} s free"
+            if t_end is not None and T is not None else "")
+    head = f"Simulated with the {model} model, {comp}, {loop}{span}."
+    if simulation.get("follows_design"):
+        verdict = " The flight follows the design."
+    else:
+        misses = simulation.get("misses") or []
+        verdict = " The flight misses the design: " + " ".join(
+            m[0].upper() + m[1:] + "." for m in misses)
+    notes = simulation.get("notes") or []
+    extra = "".join(" Note: " + n[0].upper() + n[1:] + "." for n in notes)
+    return head + verdict + extra
 
 
 def _ranges_words(ranges: dict, scenario: Scenario) -> list[str]:
@@ -179,6 +504,7 @@ def report_data(
     """
     from tqdm.auto import tqdm
 
+    import tetherdeploy
     from tetherdeploy.core.feasibility import CONSTRAINTS
     from tetherdeploy.feedforward import design_batch
     from tetherdeploy.region import margins, region_map
@@ -186,9 +512,9 @@ def report_data(
     d = design if design is not None else _design(scenario)
     s = d.scenario
     with tqdm(total=3, desc="report", unit="step", delay=1.0, disable=not progress) as bar:
-        batch = design_batch([scenario], samples=len(d.t))
+        batch = design_batch([s], samples=len(d.t), programs=False)
         margin, binding = float(batch["margin"][0]), CONSTRAINTS[batch["binding"][0]]
-        ranges = _ranges(scenario)
+        ranges = _ranges(s)
         bar.update()
         scans = {key: margins(s, {key: r.values}, executor=executor)
                  for key, r in ranges.items()}
@@ -200,15 +526,22 @@ def report_data(
         bar.update()
         simulation = trajectory.summary() if trajectory is not None else None
         bar.update()
-    dep = scenario.deployment
+    dep = s.deployment
     title = title or (f"Deployment report: {dep.turns:g} turns in {dep.duration:g} s, "
                       f"L0 = {dep.initial_length:g} m")
+    edges = nearest_edges(ranges, s)
+    sections, omitted = _scenario_sections(s, simulation is not None)
     return ReportData(
-        scenario=scenario, title=title, date=_dt.date.today().isoformat(),
+        scenario=s, title=title, date=_dt.date.today().isoformat(),
+        version=str(tetherdeploy.__version__),
         summary={k: float(d.scalars[k]) for k in SUMMARY_UNITS},
         feasible=bool(d.feasible), violations=tuple(d.violations), margin=margin,
-        binding=binding, feasibility=feasibility_words(d, margin, binding), ranges=ranges,
-        simulation=simulation,
+        binding=binding, feasibility=feasibility_words(d, edges),
+        key_numbers=_key_numbers(d, simulation), nearest_edges=edges,
+        limits=_limit_rows(d, batch), ranges=ranges, scenario_sections=sections,
+        omitted_sections=omitted, simulation=simulation,
+        simulation_rows=_simulation_rows(simulation),
+        simulation_words=_simulation_words(simulation, trajectory),
         figures=ReportFigureData(design=d, margins=scans, region=region, mark=(vx, vy),
                                  trajectory=trajectory))
 
@@ -229,12 +562,13 @@ def render_figures(data: ReportData) -> list[ReportFigure]:
     for key, ds in f.margins.items():
         figs.append(ReportFigure(
             f"margins_{key.split('.')[-1]}",
-            f"Margin of every constraint along {key} (shaded: feasible); dashed: this design.",
+            f"Normalised margin of every constraint along {key} (dimensionless, >= 0 holds; "
+            "shaded green: feasible; hatched: singular law, no margin); dashed: this design.",
             png_bytes(plot_margins_1d(ds, key, mark=s.get(key), caption=cap))))
     kx, ky = f.region.attrs["x"], f.region.attrs["y"]
     figs.append(ReportFigure(
         "region", f"Permissible region over {kx} and {ky}: binding constraint and overall "
-        "margin; the star is this design.",
+        "normalised margin (hatched: singular law, no margin); the star is this design.",
         png_bytes(plot_region(f.region, mark=f.mark, caption=cap))))
     if f.trajectory is not None:
         figs.append(ReportFigure(
@@ -246,31 +580,36 @@ def render_figures(data: ReportData) -> list[ReportFigure]:
     return figs
 
 
-def _summary_rows(data: ReportData) -> list[tuple[str, str, str, str]]:
-    return [(LABELS[k], k, f"{data.summary[k]:.6g}", SUMMARY_UNITS[k]) for k in SUMMARY_UNITS]
+def _design_rows(data: ReportData) -> list[tuple[str, str, str]]:
+    return [(LABELS[k], Quantity(LABELS[k], data.summary[k], SUMMARY_UNITS[k]).text(), k)
+            for k in SUMMARY_UNITS]
 
 
-def _scenario_rows(s: Scenario) -> list[tuple[str, str, str]]:
-    return [(k, f"{v:g}" if isinstance(v, float) else str(v), key_unit(k))
-            for k, v in s.flat().items()]
+def _limit_cells(r: LimitRow) -> tuple[str, str, str, str, str, str]:
+    def q(v):
+        return Quantity("", v, r.unit, ".6g").text()
 
-
-def _simulation_rows(data: ReportData) -> list[tuple[str, str]]:
-    rows = []
-    for k, v in (data.simulation or {}).items():
-        if isinstance(v, bool) or not isinstance(v, (int, float, str)):
-            continue
-        rows.append((k, f"{v:.6g}" if isinstance(v, float) else str(v)))
-    return rows
+    if math.isinf(r.limit):
+        return (r.label, q(r.value), "no limit", "no limit", "no limit", "yes")
+    return (r.label, q(r.value), q(r.limit), q(r.slack), f"{r.margin:.3g}",
+            "yes" if r.holds else "NO")
 
 
 _CSS = """
-body{font-family:system-ui,sans-serif;max-width:960px;margin:2em auto;padding:0 1em;
+body{font-family:system-ui,sans-serif;max-width:980px;margin:2em auto;padding:0 1em;
 color:#222;line-height:1.45}
-h1{font-size:1.5em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.6em}
-table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:.2em .6em}
-th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}
-.ok{color:#1a7f37;font-weight:600}.bad{color:#b42318;font-weight:600}
+h1{font-size:1.5em;margin-bottom:.2em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;
+margin-top:1.6em}h3{font-size:1.05em;margin:1.2em 0 .3em}
+.stamp{color:#666;font-size:.9em;margin-top:0}
+table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:.2em .6em;
+vertical-align:top}th{background:#f3f3f3;text-align:left}
+td.num{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
+.verdict{padding:.6em 1em;border-radius:6px;margin:.8em 0}
+.verdict.ok{background:#e9f6ec;border:1px solid #1a7f37}
+.verdict.bad{background:#fdecea;border:1px solid #b42318}
+.verdict strong{font-size:1.1em}.ok strong{color:#1a7f37}.bad strong{color:#b42318}
+tr.changed td{background:#fff8e1}td.no{color:#b42318;font-weight:600}
+.note{color:#555;font-size:.9em}
 figure{margin:1.2em 0}figure img{max-width:100%}figcaption{font-size:.9em;color:#555}
 """
 
@@ -279,39 +618,76 @@ def render_html(data: ReportData, figures: list[ReportFigure]) -> str:
     """Return the self-contained HTML page of ``data`` (figures embedded as base64 PNG)."""
     e = html.escape
     s = data.scenario
+    cls = "ok" if data.feasible else "bad"
+    head, _, rest = data.feasibility.partition(": ")
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
              f"<title>{e(data.title)}</title><style>{_CSS}</style></head><body>",
              f"<h1>{e(data.title)}</h1>",
-             f"<p>Written by tetherdeploy on {e(data.date)}.</p>",
-             "<h2 id='scenario'>Scenario</h2><table><tr><th>key</th><th>value</th>"
-             "<th>unit</th></tr>"]
-    parts += [f"<tr><td><code>{e(k)}</code></td><td class='num'>{e(v)}</td><td>{e(u)}</td>"
-              f"</tr>" for k, v, u in _scenario_rows(s)]
-    parts.append("</table><details><summary>scenario TOML</summary><pre>"
-                 f"{e(s.to_toml())}</pre></details>")
-    parts.append("<h2 id='summary'>Summary</h2><table><tr><th>quantity</th><th>key</th>"
-                 "<th>value</th><th>unit</th></tr>")
-    parts += [f"<tr><td>{e(a)}</td><td><code>{e(k)}</code></td><td class='num'>{e(v)}</td>"
-              f"<td>{e(u)}</td></tr>" for a, k, v, u in _summary_rows(data)]
+             f"<p class='stamp'>Written by tetherdeploy {e(data.version)} on {e(data.date)}.</p>",
+             "<h2 id='verdict'>Verdict</h2>",
+             f"<div class='verdict {cls}'><strong>{e(head.upper())}</strong>: {e(rest)}</div>"]
+    if data.simulation_words:
+        parts.append(f"<p>{e(data.simulation_words)}</p>")
+    parts.append("<table><tr><th>key number</th><th>value</th><th></th></tr>")
+    parts += [f"<tr><td>{e(q.label)}</td><td class='num'>{e(q.text())}</td>"
+              f"<td>{e(q.note)}</td></tr>" for q in data.key_numbers]
+    for edge in data.nearest_edges:
+        parts.append(f"<tr><td>nearest permissible edge of <code>{e(edge.key)}</code></td>"
+                     f"<td colspan='2'>{e(edge.short())}</td></tr>")
     parts.append("</table>")
-    cls = "ok" if data.feasible else "bad"
-    parts.append(f"<h2 id='feasibility'>Feasibility</h2><p class='{cls}'>"
-                 f"{e(data.feasibility)}</p>")
-    parts.append("<h2 id='ranges'>Permissible ranges</h2><ul>")
-    parts += [f"<li>{e(line)}</li>" for line in _ranges_words(data.ranges, s)]
-    parts.append("</ul>")
-    sim_rows = _simulation_rows(data)
-    if sim_rows:
-        parts.append("<h2 id='simulation'>Simulation</h2><table><tr><th>key</th>"
-                     "<th>value</th></tr>")
-        parts += [f"<tr><td><code>{e(k)}</code></td><td class='num'>{e(v)}</td></tr>"
-                  for k, v in sim_rows]
-        parts.append("</table>")
     parts.append("<h2 id='figures'>Figures</h2>")
     for f in figures:
         png = base64.b64encode(f.png).decode("ascii")
         parts.append(f"<figure><img alt='{e(f.name)}' src='data:image/png;base64,{png}'>"
                      f"<figcaption>{e(f.caption)}</figcaption></figure>")
+    parts.append("<h2 id='scenario'>Scenario</h2><p class='note'>The sections in force; "
+                 "values changed from the defaults are highlighted.</p>")
+    for sec in data.scenario_sections:
+        if sec.compact:
+            parts.append(f"<p><strong>[{e(sec.name)}]</strong> <span class='note'>"
+                         f"({e(sec.why)}, all at their defaults)</span>: {e(sec.line())}</p>")
+            continue
+        parts.append(f"<h3>[{e(sec.name)}] <span class='note'>({e(sec.why)})</span></h3>"
+                     "<table><tr><th>key</th><th>value</th><th>unit</th><th>meaning</th></tr>")
+        for key, v, u, doc, changed in sec.rows:
+            c = " class='changed'" if changed else ""
+            parts.append(f"<tr{c}><td><code>{e(key)}</code></td><td class='num'>{e(v)}</td>"
+                         f"<td>{e(u)}</td><td>{e(doc)}</td></tr>")
+        parts.append("</table>")
+    if data.omitted_sections:
+        parts.append("<p class='note'>Not shown (at their defaults and not used here): "
+                     + ", ".join(f"[{e(n)}]" for n in data.omitted_sections) + ".</p>")
+    parts.append("<details><summary>scenario TOML</summary><pre>"
+                 f"{e(s.to_toml())}</pre></details>")
+    parts.append("<h2 id='design-numbers'>Design numbers</h2><table><tr><th>quantity</th>"
+                 "<th>value</th><th>JSON key</th></tr>")
+    parts += [f"<tr><td>{e(a)}</td><td class='num'>{e(v)}</td><td><code>{e(k)}</code></td>"
+              f"</tr>" for a, v, k in _design_rows(data)]
+    parts.append("</table>")
+    parts.append("<h2 id='limits'>Limits and margins</h2><table><tr><th>constraint</th>"
+                 "<th>design</th><th>limit</th><th>slack (limit minus value)</th>"
+                 "<th>normalised margin</th><th>holds</th></tr>")
+    for r in data.limits:
+        cells = _limit_cells(r)
+        no = " no" if cells[-1] == "NO" else ""
+        parts.append(f"<tr><td>{e(cells[0])}</td>"
+                     + "".join(f"<td class='num'>{e(c)}</td>" for c in cells[1:5])
+                     + f"<td class='num{no}'>{e(cells[5])}</td></tr>")
+    parts.append("</table><p class='note'>The slack is in the constraint's own unit. The "
+                 "normalised margins are dimensionless and not comparable between "
+                 "constraints (" + "; ".join(e(f"{r.label}: {r.normalisation}")
+                                             for r in data.limits)
+                 + "); the nearest edges in parameter space are in the verdict.</p>")
+    parts.append("<h2 id='ranges'>Permissible ranges</h2><ul>")
+    parts += [f"<li>{e(line)}</li>" for line in _ranges_words(data.ranges, s)]
+    parts.append("</ul>")
+    if data.simulation_rows:
+        parts.append("<h2 id='simulation'>Simulation</h2>"
+                     f"<p>{e(data.simulation_words)}</p><table><tr><th>quantity</th>"
+                     "<th>value</th></tr>")
+        parts += [f"<tr><td>{e(q.label)}</td><td class='num'>{e(q.text())}</td></tr>"
+                  for q in data.simulation_rows]
+        parts.append("</table>")
     parts.append("</body></html>\n")
     return "\n".join(parts)
 
@@ -319,21 +695,51 @@ def render_html(data: ReportData, figures: list[ReportFigure]) -> str:
 def render_markdown(data: ReportData, figures: list[ReportFigure], fig_dir: str) -> str:
     """Return the Markdown report of ``data``, linking the figures as ``fig_dir/NAME.png``."""
     s = data.scenario
-    lines = [f"# {data.title}", "", "## Scenario", "", "| key | value | unit |",
-             "| --- | ---: | --- |"]
-    lines += [f"| `{k}` | {v} | {u} |" for k, v, u in _scenario_rows(s)]
-    lines += ["", "## Summary", "", "| quantity | key | value | unit |",
-              "| --- | --- | ---: | --- |"]
-    lines += [f"| {a} | `{k}` | {v} | {u} |" for a, k, v, u in _summary_rows(data)]
-    lines += ["", "## Feasibility", "", data.feasibility, "", "## Permissible ranges", ""]
-    lines += [f"- {line}" for line in _ranges_words(data.ranges, s)]
-    sim_rows = _simulation_rows(data)
-    if sim_rows:
-        lines += ["", "## Simulation", "", "| key | value |", "| --- | ---: |"]
-        lines += [f"| `{k}` | {v} |" for k, v in sim_rows]
+    lines = [f"# {data.title}", "",
+             f"*Written by tetherdeploy {data.version} on {data.date}.*", "",
+             "## Verdict", "", f"**{data.feasibility}**", ""]
+    if data.simulation_words:
+        lines += [data.simulation_words, ""]
+    lines += ["| key number | value | |", "| --- | ---: | --- |"]
+    lines += [f"| {q.label} | {q.text()} | {q.note} |" for q in data.key_numbers]
+    lines += [f"| nearest permissible edge of `{edge.key}` | {edge.short()} | |"
+              for edge in data.nearest_edges]
     lines += ["", "## Figures", ""]
     for f in figures:
         lines += [f"![{f.name}]({fig_dir}/{f.name}.png)", "", f"*{f.caption}*", ""]
+    lines += ["## Scenario", "",
+              "The sections in force; values changed from the defaults are in bold.", ""]
+    for sec in data.scenario_sections:
+        if sec.compact:
+            lines += [f"**[{sec.name}]** ({sec.why}, all at their defaults): {sec.line()}", ""]
+            continue
+        lines += [f"### [{sec.name}] ({sec.why})", "", "| key | value | unit | meaning |",
+                  "| --- | ---: | --- | --- |"]
+        for key, v, u, doc, changed in sec.rows:
+            v = f"**{v}**" if changed else v
+            lines.append(f"| `{key}` | {v} | {u} | {doc} |")
+        lines.append("")
+    if data.omitted_sections:
+        lines += ["Not shown (at their defaults and not used here): "
+                  + ", ".join(f"[{n}]" for n in data.omitted_sections) + ".", ""]
+    lines += ["## Design numbers", "", "| quantity | value | JSON key |",
+              "| --- | ---: | --- |"]
+    lines += [f"| {a} | {v} | `{k}` |" for a, v, k in _design_rows(data)]
+    lines += ["", "## Limits and margins", "",
+              "| constraint | design | limit | slack (limit minus value) | normalised margin "
+              "| holds |", "| --- | ---: | ---: | ---: | ---: | --- |"]
+    lines += ["| " + " | ".join(_limit_cells(r)) + " |" for r in data.limits]
+    lines += ["", "The slack is in the constraint's own unit. The normalised margins are "
+              "dimensionless and not comparable between constraints ("
+              + "; ".join(f"{r.label}: `{r.normalisation}`" for r in data.limits)
+              + "); the nearest edges in parameter space are in the verdict.", "",
+              "## Permissible ranges", ""]
+    lines += [f"- {line}" for line in _ranges_words(data.ranges, s)]
+    if data.simulation_rows:
+        lines += ["", "## Simulation", "", data.simulation_words, "",
+                  "| quantity | value |", "| --- | ---: |"]
+        lines += [f"| {q.label} | {q.text()} |" for q in data.simulation_rows]
+    lines.append("")
     return "\n".join(lines)
 
 
