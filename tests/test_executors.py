@@ -294,3 +294,63 @@ def test_a_scheduler_without_workers_fails_within_seconds():
         with pytest.raises(ExecutorError, match="has no workers.*dask worker"):
             DaskExecutor(scheduler=cluster.scheduler_address, timeout=1.0)
         assert time.monotonic() - start < 5
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.slow
+def test_a_scheduler_lost_in_mid_run_ends_the_sweep_in_seconds_with_one_line(tmp_path):
+    """Kill a real ``dask scheduler`` while a sweep runs: exit 3, one line, store kept."""
+    import shutil
+    import subprocess
+    import sys
+    import time
+
+    dask_cli = shutil.which("dask")
+    if dask_cli is None:
+        pytest.skip("the dask command is not installed")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    scheduler = subprocess.Popen([dask_cli, "scheduler", "--host", "127.0.0.1", "--port",
+                                  str(port), "--no-dashboard"], **quiet)
+    worker = subprocess.Popen([dask_cli, "worker", address, "--nworkers", "1", "--nthreads",
+                               "1", "--no-dashboard", "--host", "127.0.0.1"], **quiet)
+    out = tmp_path / "s.nc"
+    partial = tmp_path / "s.nc.partial"
+    sweep = None
+    try:
+        sweep = subprocess.Popen(
+            [sys.executable, "-m", "tetherdeploy", "sweep", "--param",
+             "deployment.turns=50:80:4000", "--no-programs", "--batch-size", "40",
+             "--scheduler", address, "--out", str(out), "--quiet"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and sweep.poll() is None:
+            if partial.exists() and len(list(partial.glob("items-*.npz"))) >= 2:
+                break
+            time.sleep(0.05)
+        assert sweep.poll() is None, "the sweep ended before the scheduler could be killed"
+        scheduler.kill()
+        killed = time.monotonic()
+        try:
+            _, err = sweep.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            sweep.kill()
+            raise AssertionError("the sweep did not end after its scheduler was lost") from None
+        assert time.monotonic() - killed < 10
+        assert sweep.returncode == 3, err
+        assert err.count("\n") == 1 and "scheduler" in err and "lost" in err, err
+        assert len(list(partial.glob("items-*.npz"))) >= 2 and not out.exists()
+    finally:
+        for proc in (sweep, worker, scheduler):
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+            if proc is not None:
+                proc.wait(timeout=30)

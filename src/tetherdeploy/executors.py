@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import logging
 import math
 import multiprocessing
 import multiprocessing.connection
@@ -35,6 +36,7 @@ import shutil
 import signal
 import tempfile
 import threading
+import time
 import traceback
 import uuid
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
@@ -577,6 +579,17 @@ class DaskExecutor(_Closing):
     ExecutorError
         No scheduler answers at `scheduler` within `timeout`, or it has no workers.
 
+    Attributes
+    ----------
+    lost_after : float
+        Seconds that the client may be disconnected from the scheduler in the middle
+        of a :meth:`map` before it raises :class:`~tetherdeploy.errors.ExecutorError`
+        (default 2; a lost scheduler takes every task with it, so waiting 30 s for a
+        reconnection gains nothing). The client's own log records of the lost
+        connection are silenced during :meth:`map`: the error is the one line.
+    close_timeout : float
+        Seconds :meth:`close` waits for the client to close (default 2).
+
     Notes
     -----
     Dask retries a batch whose worker died on another worker
@@ -598,6 +611,8 @@ class DaskExecutor(_Closing):
             raise ValueError(f"workers must be >= 1, got {workers}")
         self.client = None
         self._cluster = None
+        self.lost_after = 2.0
+        self.close_timeout = 2.0
         if scheduler is not None:
             self.client = _connect(scheduler, timeout)
             self.workers = max(1, sum(self.client.nthreads().values()))
@@ -617,35 +632,110 @@ class DaskExecutor(_Closing):
         """Close the client, and the local cluster if this executor started it."""
         client, self.client = getattr(self, "client", None), None
         if client is not None:
-            client.close()
+            # Bounded: a client whose scheduler is gone would wait to reconnect.
+            with _quiet_connection_logs(), contextlib.suppress(Exception):
+                client.close(timeout=self.close_timeout)
         cluster, self._cluster = self._cluster, None
         if cluster is not None:
             cluster.close()
 
     def map(self, fn: BatchFn, batches: Sequence[range]) -> Iterator[tuple[int, Any]]:
         """Run ``fn`` on every batch on the cluster; see :meth:`Executor.map`."""
-        from distributed import as_completed
-
         if self.client is None:
             raise RuntimeError("this DaskExecutor is closed")
+        with _quiet_connection_logs():
+            yield from self._map(fn, batches)
+
+    def _map(self, fn: BatchFn, batches: Sequence[range]) -> Iterator[tuple[int, Any]]:
+        from distributed import as_completed
+
         # One map call, not a submit per batch: ~0.05 ms per batch instead of ~1.5 ms.
         # pure=False: two runs of a batch must not be merged into one cached task.
         submitted = self.client.map(fn, list(batches), pure=False)
         futures = {future: index for index, future in enumerate(submitted)}
+        completed = as_completed(futures, with_results=True, raise_errors=False)
         try:
-            for future, result in as_completed(futures, with_results=True, raise_errors=False):
+            for future, result in self._watched(completed, len(futures)):
                 index = futures.pop(future)
                 if future.status == "error":
                     _, exc, tb = result
                     result = BatchFailure.from_exception(exc.with_traceback(tb))
                 elif future.status == "cancelled":
+                    if not self._connected():
+                        raise self._lost()
                     result = BatchFailure("CancelledError", "the batch was cancelled",
                                           infrastructure=True)
                 future.release()
                 yield index, result
         finally:
-            if futures:  # interrupted or closed early
-                self.client.cancel(list(futures))
+            if futures and self._connected():  # interrupted or closed early
+                with contextlib.suppress(Exception):
+                    self.client.cancel(list(futures))
+
+    def _connected(self) -> bool:
+        client = self.client
+        return client is not None and client.status == "running"
+
+    def _watched(self, completed, n: int) -> Iterator[tuple[Any, Any]]:
+        """Yield what `completed` yields, checking the scheduler while waiting.
+
+        A lost scheduler takes every task with it, and the client would try to
+        reconnect for ``distributed.comm.timeouts.connect`` (30 s) and then yield the
+        futures as cancelled: stop within :attr:`lost_after` seconds instead.
+        """
+        lost_since = None
+        for _ in range(n):
+            while not completed.has_ready():
+                if completed.is_empty():
+                    return
+                if self._connected():
+                    lost_since = None
+                else:
+                    now = time.monotonic()
+                    lost_since = lost_since or now
+                    if now - lost_since > self.lost_after:
+                        raise self._lost()
+                with completed.thread_condition:
+                    if not completed.has_ready():
+                        completed.thread_condition.wait(timeout=0.2)
+            yield next(completed)
+
+    def _lost(self) -> ExecutorError:
+        return ExecutorError(
+            f"the Dask scheduler {self._address()} was lost in mid-run (the client is "
+            f"{self.client.status if self.client else 'closed'}); the batches that "
+            "finished are kept: start the cluster again and run again to resume")
+
+    def _address(self) -> str:
+        with contextlib.suppress(Exception):
+            return str(self.client.scheduler.address)
+        return "?"
+
+
+class _ConnectionNoise(logging.Filter):
+    """Drop the client's log records of a lost connection: the executor reports it."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        if exc is not None and (type(exc).__name__ in INFRASTRUCTURE_FAILURES
+                                or isinstance(exc, OSError)):
+            return False
+        text = record.getMessage().lower()
+        return not any(w in text for w in ("reconnect", "connection", "scheduler broken"))
+
+
+@contextlib.contextmanager
+def _quiet_connection_logs():
+    noise = _ConnectionNoise()
+    loggers = [logging.getLogger(name) for name in (
+        "distributed.client", "distributed.comm", "distributed.core", "tornado.application")]
+    for logger in loggers:
+        logger.addFilter(noise)
+    try:
+        yield
+    finally:
+        for logger in loggers:
+            logger.removeFilter(noise)
 
 
 _SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://")
