@@ -43,7 +43,8 @@ def _same(a: dict, b: dict) -> None:
 
 
 def test_zero_uncertainty_reproduces_the_nominal_run_exactly():
-    r = monte_carlo(BASE, 2, seed=0)
+    with pytest.warns(UserWarning, match="same plant"):
+        r = monte_carlo(BASE, 2, seed=0)
     ref = simulate(BASE).summary()
     run = r.loop("open")
     shared = [k for k in RUN_KEYS if k in ref]
@@ -191,3 +192,16 @@ def test_cli_writes_the_study_and_a_table(tmp_path, capsys):
     assert code == 1  # runs that could not be flown
     assert '"invalid": 2' in capsys.readouterr().out
     assert Path(tmp_path / "j.nc").exists()
+
+
+def test_a_study_without_dispersions_warns_that_its_runs_are_identical(tmp_path, capsys):
+    with pytest.warns(UserWarning, match="all 2 runs fly the same plant.*--reference"):
+        r = monte_carlo(BASE, 2, seed=0)
+    assert "same plant" in r.to_xarray().attrs["warning"]
+    ref = monte_carlo(REFERENCE, 2, seed=0)  # dispersed: no warning
+    assert "warning" not in ref.to_xarray().attrs
+    code = main(["montecarlo", "--runs", "2", "--seed", "0", "--serial", "--quiet",
+                 "--out", str(tmp_path / "same.nc")])
+    err = capsys.readouterr().err
+    assert code == 0
+    assert "tetherdeploy montecarlo: warning: all 2 runs fly the same plant" in err

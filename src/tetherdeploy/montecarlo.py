@@ -27,6 +27,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,6 +52,7 @@ from tetherdeploy.uncertainty import SAMPLE_BYTES_PER_RUN, check_runs_and_seed, 
 
 __all__ = [
     "COMPARED",
+    "identical_runs_warning",
     "NOISE_STREAM",
     "RUN_KEYS",
     "MonteCarloResult",
@@ -96,6 +98,25 @@ def _modes(scenario: Scenario, closed_loop: bool | None, compare: bool) -> tuple
     if closed_loop is None:
         return (scenario.control.mode,)
     return ("closed",) if closed_loop else ("open",)
+
+
+def identical_runs_warning(scenario: Scenario, errors: dict, modes: tuple,
+                           runs: int) -> str:
+    """Return why every run of a study would be the same flight ("" when they differ).
+
+    Runs differ only through the sampled ``[uncertainty]`` and, in closed loop, the
+    measurement noise of ``[control]``.
+    """
+    if runs < 2 or any(np.ptp(np.asarray(v, dtype=float)) > 0 for v in errors.values()):
+        return ""
+    c = scenario.control
+    noisy = any((c.noise_pitch, c.noise_spin_rate, c.noise_length, c.noise_length_rate))
+    if noisy and "closed" in modes:
+        return ""
+    return (f"all {runs} runs fly the same plant: [uncertainty] sets no dispersion "
+            "(every key is a fixed value), so the study repeats one run; set some "
+            "dispersions, or use the reference set (--reference, "
+            "tetherdeploy.REFERENCE_SET)")
 
 
 def run_batch(plans: tuple[FlightPlan, ...], errors: dict, seed: int, items: range) -> dict:
@@ -432,6 +453,9 @@ def monte_carlo(
                                      design=first.design) for m in modes[1:]))
     setup = first
     errors = sample(scenario.uncertainty, runs, seed)
+    warning = identical_runs_warning(scenario, errors, modes, runs)
+    if warning:
+        warnings.warn(warning, UserWarning, stacklevel=2)
     fn = functools.partial(run_batch, plans, errors, seed)
     store = None
     if output is not None:
@@ -462,7 +486,8 @@ def monte_carlo(
         design_final_length=float(d.scalars["final_length"]),
         design_final_spin_rate=float(scenario.deployment.final_spin_rate),
         settings={"replan_stop": float(replan_stop), "rtol": float(rtol),
-                  "atol": float(atol), "t_end": float(setup.t_eval[-1])},
+                  "atol": float(atol), "t_end": float(setup.t_eval[-1]),
+                  **({"warning": warning} if warning else {})},
     )
     if store is not None:
         store.finalize(lambda path: result.to_xarray().to_netcdf(path, engine="h5netcdf"))

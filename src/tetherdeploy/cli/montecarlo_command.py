@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from tetherdeploy import REFERENCE_SET, monte_carlo
@@ -66,12 +67,15 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     figures = Path(args.figures) if args.figures else None
     executor = make_executor_from(args)
     try:
-        with executor:
+        with executor, warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", UserWarning)
             result = monte_carlo(
                 scenario, runs, seed, closed_loop=True if args.closed_loop else None,
                 compare=args.compare, executor=executor, output=args.out,
                 restart=args.restart, batch_size=args.batch_size, progress=not args.quiet,
                 **options)
+        for w in caught:  # one line each, as every message of the tool
+            sys.stderr.write(f"tetherdeploy montecarlo: warning: {w.message}\n")
     except KeyboardInterrupt:
         partial = out.with_name(out.name + ".partial")
         kept = (f"the finished runs are kept in {partial}/" if partial.is_dir()
