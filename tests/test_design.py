@@ -9,6 +9,7 @@ from scenario_strategies import scenarios
 
 from tetherdeploy import Scenario, SingularLawError, design, design_batch
 from tetherdeploy.core.pitch_program import closed_form_coefficients, spin_zero_crossing
+from tetherdeploy.feedforward import CableModelError
 
 BASE = Scenario.default()
 NO_GRAVITY = BASE.with_overrides({"orbit.mu": 0.0})
@@ -144,7 +145,13 @@ def test_properties_over_random_valid_scenarios(s):
         with pytest.raises(SingularLawError):
             design(s)
         return
-    des = design(s)
+    try:
+        des = design(s)
+    except CableModelError as exc:  # |T| >= EF somewhere: outside the cable model
+        ef = s.tether.axial_stiffness
+        assert exc.scalars["max_tension"] >= ef or exc.scalars["min_tension"] <= -ef
+        assert "linear-elastic cable model" in str(exc)
+        return
     summ = des.summary()
     for k, v in summ.items():
         if isinstance(v, float):

@@ -44,6 +44,7 @@ SUMMARY_UNITS = {
     "min_tension": "N",
     "max_tension": "N",
     "max_elongation": "m",
+    "max_strain": "1",
     "max_reel_speed": "m/s",
     "retrieval_length": "m",
     "overshoot": "m",
@@ -58,6 +59,7 @@ SUMMARY_LABELS = {
     "min_tension": "minimum tension",
     "max_tension": "maximum tension",
     "max_elongation": "maximum elongation",
+    "max_strain": "maximum strain T/EF",
     "max_reel_speed": "maximum reel speed",
     "retrieval_length": "cable to retrieve",
     "overshoot": "length overshoot",
@@ -231,15 +233,70 @@ def _violations(s: Scenario, d: dict) -> list[str]:
             f"t = {d['max_reel_speed_time']:.2f} s, above limits.max_reel_speed = "
             f"{lim.max_reel_speed:g} m/s"
         )
+    if d["max_strain"] > lim.max_strain:
+        out.append(
+            f"the cable strain T/EF reaches {d['max_strain']:.4g} ({d['max_strain']:.2%}) at "
+            f"t = {d['max_tension_time']:.2f} s (tension {d['max_tension']:.4g} N on "
+            f"tether.axial_stiffness = {s.tether.axial_stiffness:g} N), above "
+            f"limits.max_strain = {lim.max_strain:g}"
+        )
     return out
 
 
+class CableModelError(ScenarioError):
+    """A design whose tension leaves the linear-elastic cable model (``|T| >= EF``).
+
+    Attributes
+    ----------
+    scalars : dict
+        The design's diagnostics as computed (what the refused design would be), so
+        that a search over designs (:func:`~tetherdeploy.inverse_design.solve_for`)
+        can go on through it and refuse only its answer.
+    """
+
+    def __init__(self, message: str, scalars: dict):
+        super().__init__(message)
+        self.scalars = scalars
+
+
+def cable_model_problem(scenario: Scenario, d: dict) -> str | None:
+    """Return why a design is outside the linear-elastic cable model, or None.
+
+    The law pays out ``l = L / (1 + T/EF)`` and the elastic models fly
+    ``T = EF (L - l) / l``: a tension at or above ``EF`` (a strain of 100 %, or a
+    compression to nothing at ``-EF``) is no cable. ``d`` holds the design's
+    ``max_tension``, ``min_tension`` and their times.
+    """
+    ef = scenario.tether.axial_stiffness
+    if d["max_tension"] >= ef:
+        eps = d["max_tension"] / ef
+        return (f"the design is outside the linear-elastic cable model: the tension reaches "
+                f"{d['max_tension']:.4g} N at t = {d['max_tension_time']:.2f} s, at or above EF"
+                f" = tether.axial_stiffness = {ef:g} N (a strain T/EF of {eps:.3g}, "
+                f"{eps:.0%}); expected a design whose tension stays below EF (a stiffer "
+                f"cable, lighter end bodies, a shorter cable or a slower spin; "
+                f"limits.max_strain = {scenario.limits.max_strain:g} bounds a feasible one)")
+    if d["min_tension"] <= -ef:
+        return (f"the design is outside the linear-elastic cable model: the tension falls to "
+                f"{d['min_tension']:.4g} N at t = {d['min_tension_time']:.2f} s, at or below "
+                f"-EF = -tether.axial_stiffness = {-ef:g} N (the cable would be compressed to "
+                f"nothing); expected a design whose tension stays above -EF")
+    return None
+
+
 def limit_arrays(scenarios: Sequence[Scenario]) -> dict:
-    """Return the ``[limits]`` of a batch of scenarios as arrays."""
-    return {
+    """Return the ``[limits]`` of a batch of scenarios as arrays, with the cable's EF.
+
+    ``axial_stiffness`` (N) is what ``max_strain`` is measured against.
+    """
+    out = {
         k: np.array([getattr(s.limits, k) for s in scenarios], dtype=float)
-        for k in ("retrieval_tolerance", "min_tension", "max_tension", "max_reel_speed")
+        for k in ("retrieval_tolerance", "min_tension", "max_tension", "max_reel_speed",
+                  "max_strain")
     }
+    out["axial_stiffness"] = np.array([s.tether.axial_stiffness for s in scenarios],
+                                      dtype=float)
+    return out
 
 
 @dataclass(frozen=True)
@@ -360,6 +417,9 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
         When the pitch program cannot be computed to the accuracy the law needs
         (:func:`precision_problems`: too many turns for the duration), or a number of
         the law overflows (the message names the key that makes it so).
+    CableModelError
+        A :class:`ScenarioError` too: the tension reaches ``EF`` (or ``-EF``), outside
+        the linear-elastic cable model (:func:`cable_model_problem`).
     """
     problem = precision_problems([scenario])[0]
     if problem is not None:
@@ -374,9 +434,13 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     scalars = {
         k: float(v[0]) for k, v in out.items() if isinstance(v, np.ndarray) and v.ndim == 1
     }
+    scalars["max_strain"] = scalars["max_tension"] / scenario.tether.axial_stiffness
     problem = overflow_problem(scenario, scalars, programs)
     if problem is not None:
         raise ScenarioError(problem)
+    problem = cable_model_problem(scenario, scalars)
+    if problem is not None:
+        raise CableModelError(problem, scalars)
     return Design(
         scenario=scenario,
         t=out["t"][0],
@@ -474,13 +538,16 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
     singular = np.array([ts is not None for ts in t_sing], dtype=bool)
     with np.errstate(all="ignore"):
         out = law_batch(p, samples, skip=singular | invalid, programs=programs)
+        out["max_strain"] = out["max_tension"] / p.axial_stiffness
     for i in np.flatnonzero(~singular & ~invalid):
         problem = overflow_problem(scenarios[i], {k: out[k][i] for k in SUMMARY_UNITS})
+        if problem is None:
+            problem = cable_model_problem(scenarios[i], {k: out[k][i] for k in SCALARS})
         if problem is not None:
             problems[i] = problem
             invalid[i] = True
     if invalid.any():  # no numbers for a point that is not a valid design
-        for k in SCALARS:
+        for k in (*SCALARS, "max_strain"):
             out[k][invalid] = np.nan
         if programs:
             for k in (*PROGRAM_UNITS, "gravity_integral"):

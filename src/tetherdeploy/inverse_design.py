@@ -8,8 +8,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from tetherdeploy.errors import ScenarioError, SolveError, TetherDeployError
-from tetherdeploy.feedforward import SUMMARY_UNITS, design
-from tetherdeploy.scenario import Scenario, parse_number
+from tetherdeploy.feedforward import SUMMARY_UNITS, CableModelError, design
+from tetherdeploy.scenario import Scenario, key_unit, parse_number
 
 
 @dataclass(frozen=True)
@@ -87,6 +87,8 @@ def solve_for(
     def f(x: float) -> float:
         try:
             got = design(scenario.with_overrides({key: x})).scalars[target]
+        except CableModelError as exc:  # outside the cable model: search on, refuse the answer
+            got = exc.scalars[target]
         except TetherDeployError:
             return np.nan
         seen.append((float(x), float(got)))
@@ -139,7 +141,12 @@ def solve_for(
             f" the search stopped); expected a target in that interval or other bounds"
         )
     x = brentq(f, a, b, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
-    best = design(scenario.with_overrides({key: x}))
+    try:
+        best = design(scenario.with_overrides({key: x}))
+    except CableModelError as exc:
+        raise CableModelError(
+            f"{key} = {x:.6g} {key_unit(key)} gives {target} = {want:g} "
+            f"{SUMMARY_UNITS[target]}, but {exc}", exc.scalars) from None
     achieved = best.scalars[target]
     if abs(achieved - want) > tol * max(1.0, abs(want)):
         raise SolveError(

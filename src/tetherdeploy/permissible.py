@@ -8,7 +8,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from tetherdeploy.core.feasibility import CONSTRAINTS, root_margin
-from tetherdeploy.errors import ScenarioError
+from tetherdeploy.errors import ScenarioError, Status
 from tetherdeploy.feedforward import design_batch
 from tetherdeploy.scenario import Scenario, key_unit, parse_number
 
@@ -25,7 +25,8 @@ class RangeResult:
         Closed feasible intervals, in the parameter's unit; edges found by root finding
         on the feasibility margin to ``xtol`` (1e-6 of the span by default).
     edges : list of (float, str)
-        Every interior edge with the constraint that binds there.
+        Every interior edge with the constraint that binds there (``"refused"`` where
+        the other side is no design: the cable model or the pitch program refuses it).
     values, margin : ndarray
         The scan grid and the overall normalised margin on it (>= 0 feasible, NaN where
         the law is singular).
@@ -103,7 +104,8 @@ def margin_at(scenario: Scenario, key: str, values) -> tuple[np.ndarray, list]:
     for idx, out in groups:
         for j, i in enumerate(idx):
             margin[i] = out["margin"][j]
-            binding[i] = CONSTRAINTS[int(out["binding"][j])]
+            if out["status"][j] != Status.INVALID:  # a refused point binds nothing
+                binding[i] = CONSTRAINTS[int(out["binding"][j])]
     return margin, binding
 
 
@@ -158,8 +160,8 @@ def permissible_ranges(
     ok = margin >= 0
 
     def f(x: float) -> float:
-        m, b = margin_at(scenario, key, [x])
-        return float(root_margin(m, [b[0] == "singular"])[0])
+        m, b = margin_at(scenario, key, [x])  # no design (singular, refused): below 0
+        return float(root_margin(m, [b[0] == "singular" or bool(np.isnan(m[0]))])[0])
 
     intervals, edges = [], []
     start = lo if ok[0] else None
@@ -167,7 +169,7 @@ def permissible_ranges(
         if ok[i] == ok[i + 1]:
             continue
         edge = brentq(f, values[i], values[i + 1], xtol=xtol)
-        edges.append((edge, binding[i] if not ok[i] else binding[i + 1]))
+        edges.append((edge, (binding[i] if not ok[i] else binding[i + 1]) or "refused"))
         if ok[i + 1]:
             start = edge
         else:

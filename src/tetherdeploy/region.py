@@ -3,8 +3,9 @@
 A region map is a sweep without the sampled programs: at every point of a grid over
 two scenario keys it holds the overall feasibility margin (>= 0 feasible), the
 normalised margin of each constraint (retrieval, minimum and maximum tension, reel
-speed, singular law; dimensionless, :data:`~tetherdeploy.core.feasibility.NORMALISATION`),
-its slack in its own unit (``slack_<constraint>``: limit minus value in m, N or m/s,
+speed, cable strain, singular law; dimensionless,
+:data:`~tetherdeploy.core.feasibility.NORMALISATION`), its slack in its own unit
+(``slack_<constraint>``: limit minus value in m, N, m/s or 1 for the strain,
 :data:`~tetherdeploy.core.feasibility.SLACK_UNITS`) and the name of the binding one.
 A singular point has no margin and no slack (NaN) and ``singular`` binds.
 :func:`margins` is the same computation on any grid; the one-parameter
@@ -30,11 +31,13 @@ CONSTRAINT_WORDS = {
     "min_tension": "cable goes slack (minimum tension)",
     "max_tension": "tension above its limit",
     "reel_speed": "reel speed above its limit",
+    "max_strain": "cable strain above its limit",
     "singular": "singular law (absolute spin stops)",
 }
 
 #: The ``[limits]`` keys the slacks are measured against.
-_LIMIT_KEYS = ("retrieval_tolerance", "min_tension", "max_tension", "max_reel_speed")
+_LIMIT_KEYS = ("retrieval_tolerance", "min_tension", "max_tension", "max_reel_speed",
+               "max_strain")
 
 
 def with_slacks(ds, scenario: Scenario):
@@ -52,7 +55,8 @@ def with_slacks(ds, scenario: Scenario):
         return ds
     ref = ds["margin"]
     d = {k: xr.broadcast(ds[k], ref)[0].values
-         for k in ("retrieval_length", "min_tension", "max_tension", "max_reel_speed")}
+         for k in ("retrieval_length", "min_tension", "max_tension", "max_reel_speed",
+                   "max_strain")}
     limits = {}
     for k in _LIMIT_KEYS:
         key = f"limits.{k}"

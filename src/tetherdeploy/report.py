@@ -98,6 +98,7 @@ CONSTRAINT_LABELS = {
     "min_tension": "minimum tension",
     "max_tension": "maximum tension",
     "reel_speed": "reel speed",
+    "max_strain": "cable strain T/EF",
 }
 
 
@@ -359,9 +360,11 @@ def _limit_rows(d: Design, batch: dict) -> tuple:
     values = {"retrieval": d.scalars["retrieval_length"],
               "min_tension": d.scalars["min_tension"],
               "max_tension": d.scalars["max_tension"],
-              "reel_speed": d.scalars["max_reel_speed"]}
+              "reel_speed": d.scalars["max_reel_speed"],
+              "max_strain": d.scalars["max_strain"]}
     limits = {"retrieval": lim.retrieval_tolerance, "min_tension": lim.min_tension,
-              "max_tension": lim.max_tension, "reel_speed": lim.max_reel_speed}
+              "max_tension": lim.max_tension, "reel_speed": lim.max_reel_speed,
+              "max_strain": lim.max_strain}
     rows = []
     for c, unit in SLACK_UNITS.items():
         slack = float(batch[f"slack_{c}"][0])
@@ -390,6 +393,9 @@ def _key_numbers(d: Design, simulation: dict | None) -> tuple:
                       note=f"at t = {sc['min_tension_time']:.2f} s"))
     q.append(Quantity("peak reel speed", float(sc["max_reel_speed"]), "m/s",
                       note=f"at t = {sc['max_reel_speed_time']:.2f} s"))
+    q.append(Quantity("largest strain T/EF", float(sc["max_strain"]), "1", ".3%",
+                      note=f"at t = {sc['max_tension_time']:.2f} s; limit "
+                           f"limits.max_strain = {s.limits.max_strain:g}"))
     q.append(Quantity("largest elongation", float(sc["max_elongation"]), "m",
                       note=f"at t = {sc['max_elongation_time']:.2f} s"))
     return tuple(q)

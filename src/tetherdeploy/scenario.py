@@ -186,12 +186,17 @@ class Limits:
         The tension must stay below this, N (``inf``: no limit).
     max_reel_speed : float
         The reel speed ``|dl/dt|`` must stay below this, m/s (``inf``: no limit).
+    max_strain : float
+        The cable strain ``T / EF`` must stay below this, dimensionless (default 0.05;
+        ``inf``: no limit). A tension at or above ``EF`` is outside the linear-elastic
+        cable model whatever this limit: such a design is refused.
     """
 
     retrieval_tolerance: float = _param(1e-3, "m", "cable that may be reeled back", "nonnegative")
     min_tension: float = _param(0.0, "N", "the cable must stay above this")
     max_tension: float = _param(math.inf, "N", "upper tension limit", "positive_or_inf")
     max_reel_speed: float = _param(math.inf, "m/s", "upper reel speed", "positive_or_inf")
+    max_strain: float = _param(0.05, "1", "largest cable strain T / EF", "positive_or_inf")
 
     def __post_init__(self) -> None:
         _validate_section("limits", self)

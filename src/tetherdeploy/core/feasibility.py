@@ -4,7 +4,7 @@ Two numbers per constraint, both positive when it holds and negative when it is
 violated:
 
 - the **slack**, ``slack_<constraint>``: the limit minus the value, in the
-  constraint's own unit (:data:`SLACK_UNITS`: m, N, m/s, 1), which is what a person
+  constraint's own unit (:data:`SLACK_UNITS`: m, N, m/s, 1 for the strain), which is what a person
   reads ("77.6 N above the minimum tension");
 - the **normalised margin**, ``margin_<constraint>``: the slack divided by a scale
   of the constraint (:data:`NORMALISATION`), dimensionless. It varies continuously
@@ -23,7 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 #: Constraint names, in the order they are checked (``singular`` is always last).
-CONSTRAINTS = ("retrieval", "min_tension", "max_tension", "reel_speed", "singular")
+CONSTRAINTS = ("retrieval", "min_tension", "max_tension", "reel_speed", "max_strain",
+               "singular")
 
 #: Unit of each constraint's slack (limit minus value).
 SLACK_UNITS = {
@@ -31,21 +32,37 @@ SLACK_UNITS = {
     "min_tension": "N",
     "max_tension": "N",
     "reel_speed": "m/s",
+    "max_strain": "1",
 }
 
 #: How each normalised margin is formed (``r`` cable retrieved, ``T`` tension, ``v``
-#: reel speed; the limits are those of ``[limits]``).
+#: reel speed, ``eps = T_max / EF`` the largest strain; the limits are those of
+#: ``[limits]``).
 NORMALISATION = {
     "retrieval": "(retrieval_tolerance - r) / max(retrieval_tolerance, 1 mm)",
     "min_tension": "(T_min - min_tension) / max(|T(0)|, 1 N)",
     "max_tension": "(max_tension - T_max) / max_tension",
     "reel_speed": "(max_reel_speed - v_max) / max_reel_speed",
+    "max_strain": "(max_strain - eps_max) / max_strain",
     "singular": "NaN where the law is singular, +inf elsewhere",
 }
 
 #: The value the root finding of permissible ranges gives a singular design (below
 #: every feasible margin, so that the edge next to a singular span is still bracketed).
 SINGULAR_MARGIN = -1.0
+
+
+def max_strain(d: dict, limits: dict) -> np.ndarray:
+    """Return the largest strain ``T_max / EF`` (dimensionless).
+
+    ``d["max_strain"]`` where the diagnostics hold it, else ``d["max_tension"]``
+    divided by ``limits["axial_stiffness"]`` (the same division, the same bits).
+    """
+    if "max_strain" in d:
+        return np.asarray(d["max_strain"], dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.asarray(d["max_tension"], dtype=float) / np.asarray(
+            limits["axial_stiffness"], dtype=float)
 
 
 def slacks(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
@@ -57,7 +74,8 @@ def slacks(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
         Scalar diagnostics from :func:`tetherdeploy.core.deployment_law.law_batch`.
     limits : dict of array_like
         ``retrieval_tolerance`` m, ``min_tension`` N, ``max_tension`` N,
-        ``max_reel_speed`` m/s.
+        ``max_reel_speed`` m/s, ``max_strain`` (1) and the cable's ``axial_stiffness``
+        ``EF`` N (what the strain is measured against).
     singular : ndarray of bool, optional
         Designs whose law is singular: NaN.
 
@@ -67,18 +85,20 @@ def slacks(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
         One slack per key of :data:`SLACK_UNITS` (limit minus value, unit there;
         ``+inf`` where the limit is ``inf``): retrieval ``tol - r`` m, min tension
         ``T_min - limit`` N, max tension ``limit - T_max`` N, reel speed
-        ``limit - v_max`` m/s.
+        ``limit - v_max`` m/s, max strain ``limit - T_max / EF`` (dimensionless).
     """
     tol = np.asarray(limits["retrieval_tolerance"], dtype=float)
     tmin = np.asarray(limits["min_tension"], dtype=float)
     tmax = np.asarray(limits["max_tension"], dtype=float)
     vmax = np.asarray(limits["max_reel_speed"], dtype=float)
+    emax = np.asarray(limits["max_strain"], dtype=float)
     with np.errstate(invalid="ignore"):
         s = {
             "retrieval": tol - d["retrieval_length"],
             "min_tension": d["min_tension"] - tmin,
             "max_tension": np.where(np.isinf(tmax), np.inf, tmax - d["max_tension"]),
             "reel_speed": np.where(np.isinf(vmax), np.inf, vmax - d["max_reel_speed"]),
+            "max_strain": np.where(np.isinf(emax), np.inf, emax - max_strain(d, limits)),
         }
     if singular is not None:
         sing = np.asarray(singular, bool)
@@ -95,7 +115,8 @@ def margins(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
         Scalar diagnostics from :func:`tetherdeploy.core.deployment_law.law_batch`.
     limits : dict of array_like
         ``retrieval_tolerance`` m, ``min_tension`` N, ``max_tension`` N,
-        ``max_reel_speed`` m/s.
+        ``max_reel_speed`` m/s, ``max_strain`` (1) and the cable's ``axial_stiffness``
+        ``EF`` N (what the strain is measured against).
     singular : ndarray of bool, optional
         Designs whose law is singular.
 
@@ -105,14 +126,16 @@ def margins(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
         One dimensionless margin per name in :data:`CONSTRAINTS`, formed as
         :data:`NORMALISATION` says: retrieval ``(tol - r) / max(tol, 1 mm)``, min
         tension ``(T_min - limit) / max(|T(0)|, 1 N)``, max tension
-        ``(limit - T_max) / limit``, reel speed ``(limit - v_max) / limit`` (``+inf``
-        where a limit is ``inf``); singular ``+inf``. A singular design has NaN in
+        ``(limit - T_max) / limit``, reel speed ``(limit - v_max) / limit``, max strain
+        ``(limit - T_max / EF) / limit`` (``+inf`` where a limit is ``inf``); singular
+        ``+inf``. A singular design has NaN in
         every entry.
     """
     tol = np.asarray(limits["retrieval_tolerance"], dtype=float)
     tmin = np.asarray(limits["min_tension"], dtype=float)
     tmax = np.asarray(limits["max_tension"], dtype=float)
     vmax = np.asarray(limits["max_reel_speed"], dtype=float)
+    emax = np.asarray(limits["max_strain"], dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
         m = {
             "retrieval": (tol - d["retrieval_length"]) / np.maximum(tol, 1e-3),
@@ -120,6 +143,8 @@ def margins(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
             / np.maximum(np.abs(d["initial_tension"]), 1.0),
             "max_tension": np.where(np.isinf(tmax), np.inf, 1.0 - d["max_tension"] / tmax),
             "reel_speed": np.where(np.isinf(vmax), np.inf, 1.0 - d["max_reel_speed"] / vmax),
+            "max_strain": np.where(np.isinf(emax), np.inf,
+                                   1.0 - max_strain(d, limits) / emax),
         }
     shape = np.shape(m["retrieval"])
     sing = np.zeros(shape, bool) if singular is None else np.asarray(singular, bool)

@@ -22,6 +22,7 @@ CONSTRAINT_COLOURS = {
     "min_tension": "#1f77b4",
     "max_tension": "#ff7f0e",
     "reel_speed": "#9467bd",
+    "max_strain": "#8c564b",
     "singular": "#7f7f7f",
 }
 
