@@ -26,6 +26,7 @@ from tetherdeploy.montecarlo import (
     load_montecarlo,
     monte_carlo,
 )
+from tetherdeploy.optimization import OptimizeResult, optimize, pareto
 from tetherdeploy.permissible import RangeResult, permissible_ranges
 from tetherdeploy.region import region_map
 from tetherdeploy.report import write_report
@@ -41,6 +42,7 @@ __all__ = [
     "MODELS",
     "Model",
     "MonteCarloResult",
+    "OptimizeResult",
     "REFERENCE_SET",
     "RangeResult",
     "SIMULATION_SUMMARY_UNITS",
@@ -61,6 +63,8 @@ __all__ = [
     "make_executor",
     "monte_carlo",
     "open_sweep",
+    "optimize",
+    "pareto",
     "permissible_ranges",
     "region_map",
     "simulate",

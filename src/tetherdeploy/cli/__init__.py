@@ -26,11 +26,13 @@ def command_modules() -> list:
     from tetherdeploy.cli import (
         design_commands,
         montecarlo_command,
+        optimize_command,
         simulate_command,
         study_commands,
     )
 
-    return [design_commands, study_commands, simulate_command, montecarlo_command]
+    return [design_commands, study_commands, simulate_command, montecarlo_command,
+            optimize_command]
 
 
 def build_parser():
