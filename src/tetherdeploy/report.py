@@ -394,8 +394,8 @@ def _key_numbers(d: Design, simulation: dict | None) -> tuple:
     q.append(Quantity("peak reel speed", float(sc["max_reel_speed"]), "m/s",
                       note=f"at t = {sc['max_reel_speed_time']:.2f} s"))
     q.append(Quantity("largest strain T/EF", float(sc["max_strain"]), "1", ".3%",
-                      note=f"at t = {sc['max_tension_time']:.2f} s; limit "
-                           f"limits.max_strain = {s.limits.max_strain:g}"))
+                      note=f"at t = {sc['max_tension_time']:.2f} s (limits.max_strain = "
+                           f"{s.limits.max_strain:g})"))
     q.append(Quantity("largest elongation", float(sc["max_elongation"]), "m",
                       note=f"at t = {sc['max_elongation_time']:.2f} s"))
     return tuple(q)
