@@ -210,6 +210,10 @@ class Grid:
         return np.broadcast_to(self.axes[i].reshape(shape), self.shape).ravel()
 
 
+#: Points at a time of the whole-grid computations (:func:`grid_samples`).
+_CHUNK_POINTS = 2**18
+
+
 def grid_samples(scenario: Scenario, grid: Grid, time_samples: int | None) -> int:
     """Return one sample count for every point of ``grid``.
 
@@ -219,11 +223,19 @@ def grid_samples(scenario: Scenario, grid: Grid, time_samples: int | None) -> in
     """
     from tetherdeploy.core.deployment_law import LawParameters, default_samples
 
-    p = {k: grid.parameter(scenario, f"deployment.{k}")
-         for k in ("initial_spin_rate", "final_spin_rate", "turns", "duration")}
+    keys = ("initial_spin_rate", "final_spin_rate", "turns", "duration")
     one = np.ones(1)
-    n = default_samples(LawParameters(omega=one, initial_length=one, reduced_mass=one,
-                                      axial_stiffness=one, **p))
+    n = 0
+    # In chunks of points: the whole grid's parameters would cost 32 B a point.
+    for lo in range(0, grid.size, _CHUNK_POINTS):
+        index = np.unravel_index(np.arange(lo, min(lo + _CHUNK_POINTS, grid.size)),
+                                 grid.shape)
+        p = {k: grid.axes[grid.keys.index(f"deployment.{k}")][index[
+                 grid.keys.index(f"deployment.{k}")]]
+             if f"deployment.{k}" in grid.keys else
+             np.full(len(index[0]), scenario.get(f"deployment.{k}")) for k in keys}
+        n = max(n, int(default_samples(LawParameters(
+            omega=one, initial_length=one, reduced_mass=one, axial_stiffness=one, **p))))
     if time_samples and time_samples > 1:
         step = time_samples - 1
         n = math.ceil((n - 1) / step) * step + 1
