@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from tetherdeploy.core.deployment_law import PROGRAM_UNITS
-from tetherdeploy.core.feasibility import CONSTRAINTS
+from tetherdeploy.core.feasibility import CONSTRAINTS, SLACK_UNITS
 from tetherdeploy.errors import ScenarioError, Status, TetherDeployError
 from tetherdeploy.feedforward import SUMMARY_UNITS, design_batch
 from tetherdeploy.scenario import Scenario, is_numeric, key_unit, parse_number, valid_keys
@@ -43,6 +43,7 @@ DEFAULT_TIME_SAMPLES = 201
 EXTRA_UNITS = {
     "margin": "1",
     **{f"margin_{c}": "1" for c in CONSTRAINTS},
+    **{f"slack_{c}": unit for c, unit in SLACK_UNITS.items()},
 }
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?inf"
@@ -252,7 +253,11 @@ def _design_point_arrays(out: dict, stride: int, programs: bool) -> dict[str, np
          for r, s in zip(out["reason"], out["status"], strict=True)], dtype=str)
     for k in EXTRA_UNITS:
         res[k] = out[k]
-    res["binding"] = np.array([CONSTRAINTS[i] for i in out["binding"]], dtype=str)
+    # A point without a design (refused, singular) has no binding limit of its own.
+    res["binding"] = np.array(
+        [CONSTRAINTS[i] if st in (Status.OK, Status.INFEASIBLE) else
+         ("singular" if st == Status.SINGULAR else "")
+         for i, st in zip(out["binding"], out["status"], strict=True)], dtype=str)
     if programs:
         res["time"] = out["t"][:, ::stride]
         for k in PROGRAM_UNITS:
