@@ -1018,7 +1018,7 @@ def best_designs(scenario: Scenario) -> list[dict]:
         r = optimize(scenario, objective, vary, "min")
         words = [binding_words(c, scenario) for c in r.binding]
         words += [f"{k} sits on the {side} bound of the search, "
-                  f"{vary[k][0 if side == 'lower' else 1]:g} {key_unit(k)}"
+                  f"{vary[k][0 if side == 'lower' else 1]:g}{_unit_note(k)}"
                   for k, side in r.at_bounds.items()]
         unit = SUMMARY_UNITS.get(objective) or key_unit(objective)
         out.append({
