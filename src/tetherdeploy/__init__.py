@@ -4,36 +4,60 @@ The public API: everything a user or the command line needs is re-exported here,
 ``__all__`` lists it. The implementation modules are named after what they hold
 (``feedforward``, ``simulation``, ``sweeps``, ...), so no module is shadowed by a
 function of the same name.
+
+The names are imported on first use (PEP 562): ``import tetherdeploy`` costs a few
+milliseconds instead of the second that NumPy, SciPy, Numba, xarray and Dask take, so a
+command line that is interrupted or refused early never waits for them.
 """
 
-# First: tetherdeploy.core sets NUMBA_CACHE_DIR (core/compile_cache.py) before Numba loads.
-import tetherdeploy.core  # noqa: F401
-from tetherdeploy.core.models.protocol import InitialConditions, Model
-from tetherdeploy.errors import (
-    ScenarioError,
-    SingularLawError,
-    SolveError,
-    Status,
-    TetherDeployError,
-)
-from tetherdeploy.executors import make_executor
-from tetherdeploy.feedforward import SUMMARY_UNITS, Design, design, design_batch
-from tetherdeploy.hardware import ERROR_KEYS
-from tetherdeploy.inverse_design import SolveResult, solve_for
-from tetherdeploy.montecarlo import (
-    MonteCarloResult,
-    comparison_table,
-    load_montecarlo,
-    monte_carlo,
-)
-from tetherdeploy.optimization import OptimizeResult, optimize, pareto
-from tetherdeploy.permissible import RangeResult, permissible_ranges
-from tetherdeploy.region import region_map
-from tetherdeploy.report import write_report
-from tetherdeploy.scenario import Scenario, valid_keys
-from tetherdeploy.simulation import MODELS, SIMULATION_SUMMARY_UNITS, Trajectory, simulate
-from tetherdeploy.sweeps import open_sweep, sweep
-from tetherdeploy.uncertainty import REFERENCE_SET
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+# Only modules under tetherdeploy.core import Numba, and importing any of them runs
+# tetherdeploy/core/__init__.py first, which points Numba's cache at the per-user,
+# per-version directory (core/compile_cache.py) before Numba loads.
+
+#: Public name -> the module that defines it.
+_EXPORTS = {
+    "InitialConditions": "tetherdeploy.core.models.protocol",
+    "Model": "tetherdeploy.core.models.protocol",
+    "ScenarioError": "tetherdeploy.errors",
+    "SingularLawError": "tetherdeploy.errors",
+    "SolveError": "tetherdeploy.errors",
+    "Status": "tetherdeploy.errors",
+    "TetherDeployError": "tetherdeploy.errors",
+    "make_executor": "tetherdeploy.executors",
+    "SUMMARY_UNITS": "tetherdeploy.feedforward",
+    "Design": "tetherdeploy.feedforward",
+    "design": "tetherdeploy.feedforward",
+    "design_batch": "tetherdeploy.feedforward",
+    "ERROR_KEYS": "tetherdeploy.hardware",
+    "SolveResult": "tetherdeploy.inverse_design",
+    "solve_for": "tetherdeploy.inverse_design",
+    "MonteCarloResult": "tetherdeploy.montecarlo",
+    "comparison_table": "tetherdeploy.montecarlo",
+    "load_montecarlo": "tetherdeploy.montecarlo",
+    "monte_carlo": "tetherdeploy.montecarlo",
+    "OptimizeResult": "tetherdeploy.optimization",
+    "optimize": "tetherdeploy.optimization",
+    "pareto": "tetherdeploy.optimization",
+    "write_figures": "tetherdeploy.paper_figures",
+    "RangeResult": "tetherdeploy.permissible",
+    "permissible_ranges": "tetherdeploy.permissible",
+    "region_map": "tetherdeploy.region",
+    "write_report": "tetherdeploy.report",
+    "Scenario": "tetherdeploy.scenario",
+    "valid_keys": "tetherdeploy.scenario",
+    "MODELS": "tetherdeploy.simulation",
+    "SIMULATION_SUMMARY_UNITS": "tetherdeploy.simulation",
+    "Trajectory": "tetherdeploy.simulation",
+    "simulate": "tetherdeploy.simulation",
+    "open_sweep": "tetherdeploy.sweeps",
+    "sweep": "tetherdeploy.sweeps",
+    "REFERENCE_SET": "tetherdeploy.uncertainty",
+}
 
 __all__ = [
     "Design",
@@ -75,6 +99,35 @@ __all__ = [
     "write_report",
 ]
 
+if TYPE_CHECKING:  # what static tools see; at run time the names load on first use
+    from tetherdeploy.core.models.protocol import InitialConditions, Model
+    from tetherdeploy.errors import (
+        ScenarioError,
+        SingularLawError,
+        SolveError,
+        Status,
+        TetherDeployError,
+    )
+    from tetherdeploy.executors import make_executor
+    from tetherdeploy.feedforward import SUMMARY_UNITS, Design, design, design_batch
+    from tetherdeploy.hardware import ERROR_KEYS
+    from tetherdeploy.inverse_design import SolveResult, solve_for
+    from tetherdeploy.montecarlo import (
+        MonteCarloResult,
+        comparison_table,
+        load_montecarlo,
+        monte_carlo,
+    )
+    from tetherdeploy.optimization import OptimizeResult, optimize, pareto
+    from tetherdeploy.paper_figures import write_figures
+    from tetherdeploy.permissible import RangeResult, permissible_ranges
+    from tetherdeploy.region import region_map
+    from tetherdeploy.report import write_report
+    from tetherdeploy.scenario import Scenario, valid_keys
+    from tetherdeploy.simulation import MODELS, SIMULATION_SUMMARY_UNITS, Trajectory, simulate
+    from tetherdeploy.sweeps import open_sweep, sweep
+    from tetherdeploy.uncertainty import REFERENCE_SET
+
 
 def _version() -> str:
     try:
@@ -89,9 +142,13 @@ __version__ = _version()
 
 
 def __getattr__(name: str):
-    # The paper's figures pull in Matplotlib: imported on first use only.
-    if name == "write_figures":
-        from tetherdeploy.paper_figures import write_figures
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'tetherdeploy' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # the next access is a plain attribute
+    return value
 
-        return write_figures
-    raise AttributeError(f"module 'tetherdeploy' has no attribute {name!r}")
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
