@@ -205,3 +205,14 @@ def test_a_study_without_dispersions_warns_that_its_runs_are_identical(tmp_path,
     err = capsys.readouterr().err
     assert code == 0
     assert "tetherdeploy montecarlo: warning: all 2 runs fly the same plant" in err
+
+
+def test_a_short_open_loop_study_is_not_refused_for_the_closed_loop_stop():
+    """v0.1 refused any duration <= 1 s (the closed loop's replan_stop) even open loop."""
+    s = BASE.with_overrides({"deployment.duration": 0.8, "deployment.turns": 1.2,
+                             "uncertainty.roll": "normal(0.01)"})
+    r = monte_carlo(s, 3, seed=1)
+    assert np.all(r.status == Status.OK)
+    with pytest.raises(ScenarioError, match="replan_stop = 1.0 is not allowed: expected a "
+                       "time below deployment.duration = 0.8 s"):
+        monte_carlo(s.with_overrides({"control.mode": "closed"}), 3, seed=1)
