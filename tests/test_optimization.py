@@ -106,6 +106,7 @@ def test_lowest_peak_tension_ending_at_16_m_binds_retrieval():
 
 
 @pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the bounded search meets inf
 def test_shortest_duration_under_a_reel_speed_limit_binds_reel_speed():
     """A tangent optimum on the curved reel-speed edge (turns and duration free).
 
@@ -279,11 +280,12 @@ def test_cli_bad_input_is_one_line_exit_2(argv, words, capsys):
 
 
 # --- fronts -----------------------------------------------------------------------
+@pytest.mark.slow
 def test_pareto_front_of_duration_against_reel_speed(tmp_path, capsys):
     vary = {"deployment.duration": (40.0, 120.0), "deployment.turns": (40.0, 160.0)}
-    ds = pareto(BASE, ["deployment.duration", "max_reel_speed"], vary, points=25)
+    ds = pareto(BASE, ["deployment.duration", "max_reel_speed"], vary, points=15)
     n = ds.sizes["point"]
-    assert n >= 10
+    assert n >= 12
     a, b = ds["deployment.duration"].values, ds["max_reel_speed"].values
     assert np.all(np.diff(b) > 0) and np.all(np.diff(a) < 0)  # a trade-off, sorted
     assert np.all(ds["margin"].values >= 0)
@@ -304,7 +306,7 @@ def test_pareto_front_of_duration_against_reel_speed(tmp_path, capsys):
     fig = tmp_path / "front.png"
     rc = main(["pareto", "--objectives", "deployment.duration,max_reel_speed", "--vary",
                "deployment.duration=40:120", "--vary", "deployment.turns=40:160",
-               "--points", "25", "--out", str(out), "--figure", str(fig)])
+               "--points", "15", "--out", str(out), "--figure", str(fig)])
     text = capsys.readouterr().out
     assert rc == 0 and out.exists() and fig.stat().st_size > 10_000
     assert "non-dominated designs" in text
@@ -314,15 +316,38 @@ def test_pareto_front_of_duration_against_reel_speed(tmp_path, capsys):
         np.testing.assert_array_equal(back["max_reel_speed"].values, b)
 
 
-def test_pareto_bad_input(capsys):
+def test_pareto_cli_writes_the_front_and_its_figure(tmp_path, capsys):
+    out, fig = tmp_path / "f.nc", tmp_path / "f.png"
+    rc = main(["pareto", "--objectives", "max_reel_speed,-deployment.turns", "--vary",
+               "deployment.turns=45:90", "--points", "8", "--out", str(out),
+               "--figure", str(fig), "--json"])
+    got = json.loads(capsys.readouterr().out)
+    assert rc == 0 and got["points"] >= 2 and fig.stat().st_size > 10_000
+    import xarray as xr
+
+    with xr.open_dataset(out, engine="h5netcdf") as ds:
+        turns, speed = ds["deployment.turns"].values, ds["max_reel_speed"].values
+        # ordered by the second objective as minimised: the turns fall, so does the speed
+        assert np.all(np.diff(speed) < 0) and np.all(np.diff(turns) < 0)
+        assert ds.attrs["senses"] == "min,max"
+        assert str(ds["binding_first"].values[0]) == "retrieval"  # the band's upper edge
+        assert abs(turns[-1] - 57.352) < 1e-3  # the slowest reel (interior)
+
+
+def test_pareto_bad_input(capsys, tmp_path):
     vary = {"deployment.turns": (45, 90)}
     with pytest.raises(ScenarioError, match="expected two"):
         pareto(BASE, ["max_tension"], vary)
     with pytest.raises(ScenarioError, match="different"):
         pareto(BASE, ["max_tension", "-max_tension"], vary)
     assert main(["pareto", "--objectives", "foo,max_tension", "--vary",
-                 "deployment.turns=45:90", "--out", "x.nc"]) == 2
-    assert "--objectives 'foo'" in capsys.readouterr().err or True
+                 "deployment.turns=45:90", "--out", str(tmp_path / "x.nc")]) == 2
+    err = capsys.readouterr().err
+    assert "--objectives 'foo' is not allowed" in err and err.count("\n") == 1
+    assert main(["pareto", "--objectives", "max_tension,reel_work", "--vary",
+                 "deployment.turns=45:90", "--out", str(tmp_path / "x.txt")]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert not (tmp_path / "x.nc").exists()
 
 
 # --- the report's section ---------------------------------------------------------

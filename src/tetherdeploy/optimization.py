@@ -330,13 +330,15 @@ class _Problem:
             return out
         try:
             groups = [(where, design_batch(scenarios, programs=False))]
-        except Exception:  # noqa: BLE001 - as a sweep does: one bad point must not sink all
+        except Exception as exc:  # noqa: BLE001 - as a sweep: one bad point must not sink all
             groups = []
             for i, s in zip(where, scenarios, strict=True):
                 try:
                     groups.append(([i], design_batch([s], programs=False)))
                 except Exception:  # noqa: BLE001 - it stays invalid
                     continue
+            if not groups:  # every point fails: a fault, not a bad point
+                raise exc
         for idx, res in groups:
             idx = np.asarray(idx)
             out["status"][idx] = res["status"]
