@@ -38,6 +38,7 @@ import numpy as np
 from tetherdeploy.errors import ScenarioError, Status, TetherDeployError
 from tetherdeploy.executors import Executor, auto_batch_size, item_rngs
 from tetherdeploy.hardware import ERROR_KEYS, build_plant
+from tetherdeploy.netcdf_files import encode_netcdf, write_bytes_atomically
 from tetherdeploy.result_store import ResultStore, fingerprint, run_batched
 from tetherdeploy.scenario import Scenario
 from tetherdeploy.simulation import (
@@ -490,7 +491,8 @@ def monte_carlo(
                   **({"warning": warning} if warning else {})},
     )
     if store is not None:
-        store.finalize(lambda path: result.to_xarray().to_netcdf(path, engine="h5netcdf"))
+        data = encode_netcdf(result.to_xarray())  # in memory: a full disk cannot crash HDF5
+        store.finalize(lambda path: write_bytes_atomically(data, path))
     return result
 
 

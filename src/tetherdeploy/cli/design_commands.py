@@ -16,6 +16,7 @@ from tetherdeploy.cli.common import (
 )
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import SUMMARY_LABELS
+from tetherdeploy.netcdf_files import write_netcdf
 from tetherdeploy.scenario import is_numeric, valid_keys
 
 
@@ -108,7 +109,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     written = [out / n for n in ("scenario.toml", "law.csv", "law.nc", "law.png")]
     written[0].write_text(scenario.to_toml())
     d.to_csv(written[1])
-    d.to_xarray().to_netcdf(written[2], engine="h5netcdf")
+    write_netcdf(d.to_xarray(), written[2])
     plot_law(d).savefig(written[3], dpi=120)
     plt.close("all")
     print(f"\nSimulating the design (elastic cable, {2 * scenario.deployment.duration:g} s;"
@@ -118,7 +119,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(simulation_text(traj, s))
     more = [out / n for n in ("simulation.nc", "fig12_spin_ripple.png",
                               "fig13_trajectory_3d.png")]
-    traj.to_xarray().to_netcdf(more[0], engine="h5netcdf")
+    write_netcdf(traj.to_xarray(), more[0])
     plot_spin_ripple(traj).savefig(more[1], dpi=120)
     plot_trajectory_3d(traj).savefig(more[2], dpi=120)
     plt.close("all")

@@ -22,6 +22,7 @@ from tetherdeploy.cli.common import (
 )
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import SUMMARY_LABELS
+from tetherdeploy.netcdf_files import write_netcdf
 from tetherdeploy.scenario import key_unit
 
 #: Name endings of the front's figure.
@@ -174,7 +175,7 @@ def _cmd_pareto(args: argparse.Namespace) -> int:
         ds = pareto(scenario, objectives, vary, targets, points=args.points)
     except ScenarioError as exc:
         raise ScenarioError(_flags(exc, "--objectives")) from None
-    ds.to_netcdf(out, engine="h5netcdf")
+    write_netcdf(ds, out)
     written = [str(out)]
     if figure is not None and ds.sizes["point"]:
         from tetherdeploy.plotting import plt

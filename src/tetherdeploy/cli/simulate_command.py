@@ -25,6 +25,7 @@ from tetherdeploy.cli.common import (
     table,
 )
 from tetherdeploy.errors import ScenarioError
+from tetherdeploy.netcdf_files import write_netcdf
 from tetherdeploy.run_metrics import LENGTH_TOLERANCE
 
 #: How the messages of simulate() name its parameters, and the flags that set them
@@ -112,7 +113,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                     samples="fine" if args.out else None)
     summary = traj.summary()
     if args.out:
-        traj.to_xarray().to_netcdf(args.out, engine="h5netcdf")
+        write_netcdf(traj.to_xarray(), args.out)
     if args.json:
         print_json(summary)
     else:
