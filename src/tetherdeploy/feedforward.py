@@ -19,6 +19,8 @@ import numpy as np
 
 from tetherdeploy.core import feasibility
 from tetherdeploy.core.deployment_law import (
+    CABLE_MASS_PROGRAM_UNITS,
+    CABLE_MASS_SCALARS,
     PROGRAM_UNITS,
     SCALARS,
     LawParameters,
@@ -26,6 +28,7 @@ from tetherdeploy.core.deployment_law import (
     gravity_integral_at,
     law_arrays,
     law_batch,
+    massless_cable_scalars,
 )
 from tetherdeploy.core.pitch_program import (
     PITCH_RTOL,
@@ -43,6 +46,9 @@ SUMMARY_UNITS = {
     "final_tension": "N",
     "min_tension": "N",
     "max_tension": "N",
+    "deployer_tension_max": "N",
+    "far_tension_max": "N",
+    "min_deployer_mass": "kg",
     "max_elongation": "m",
     "max_strain": "1",
     "max_reel_speed": "m/s",
@@ -58,6 +64,9 @@ SUMMARY_LABELS = {
     "final_tension": "final tension",
     "min_tension": "minimum tension",
     "max_tension": "maximum tension",
+    "deployer_tension_max": "maximum tension at the deployer",
+    "far_tension_max": "maximum tension at the far body",
+    "min_deployer_mass": "smallest deployer mass",
     "max_elongation": "maximum elongation",
     "max_strain": "maximum strain T/EF",
     "max_reel_speed": "maximum reel speed",
@@ -82,6 +91,7 @@ def law_parameters(scenarios: Sequence[Scenario]) -> LawParameters:
         duration=arr(lambda s: s.deployment.duration),
         reduced_mass=arr(lambda s: s.tether.end_mass / 2.0),
         axial_stiffness=arr(lambda s: s.tether.axial_stiffness),
+        linear_density=arr(lambda s: s.tether.linear_density),
     )
 
 
@@ -110,7 +120,7 @@ def singular_message(scenario: Scenario, t_sing: float) -> str:
 LAW_KEYS = (
     "deployment.turns", "deployment.initial_spin_rate", "deployment.final_spin_rate",
     "deployment.duration", "deployment.initial_length", "tether.end_mass",
-    "tether.axial_stiffness", "orbit.radius", "orbit.mu",
+    "tether.axial_stiffness", "tether.linear_density", "orbit.radius", "orbit.mu",
 )
 
 
@@ -284,6 +294,32 @@ def cable_model_problem(scenario: Scenario, d: dict) -> str | None:
     return None
 
 
+def cable_supply_problem(scenario: Scenario, d: dict) -> str | None:
+    """Return why a design pays out more cable than the deployer carries, or None.
+
+    The deployer body (``end_mass`` at push-off) carries the cable not yet paid out and
+    loses ``linear_density`` kg per metre of unstretched cable it pays out
+    (docs/method.md, "A cable with mass"); ``d`` holds ``min_deployer_mass``, kg.
+    """
+    m = d["min_deployer_mass"]
+    if not m <= 0.0:
+        return None
+    tt = scenario.tether
+    return (f"tether.linear_density = {tt.linear_density:g} kg/m is not allowed with "
+            f"tether.end_mass = {tt.end_mass:g} kg: the design pays out more cable than the "
+            f"deployer carries (its mass would reach zero: the {tt.end_mass:g} kg at push-off "
+            f"are {tt.end_mass / tt.linear_density:.4g} m of this cable); expected a lighter "
+            f"cable, heavier end bodies or a shorter deployment")
+
+
+def _programs_of(out: dict, i: int) -> dict:
+    """Return design ``i``'s programs of a :func:`law_batch` answer."""
+    programs = {k: out[k][i] for k in PROGRAM_UNITS}
+    programs["gravity_integral"] = out["gravity_integral"][i]
+    programs.update({k: out[k][i] for k in CABLE_MASS_PROGRAM_UNITS if k in out})
+    return programs
+
+
 def limit_arrays(scenarios: Sequence[Scenario]) -> dict:
     """Return the ``[limits]`` of a batch of scenarios as arrays, with the cable's EF.
 
@@ -311,7 +347,11 @@ class Design:
         Sample times, s.
     programs : dict of str to ndarray
         Sampled programs, units in :data:`tetherdeploy.core.deployment_law.PROGRAM_UNITS`
-        (``length`` m, ``length_rate`` m/s, ``tension`` N, ``reel_length`` m, ...).
+        (``length`` m, ``length_rate`` m/s, ``tension`` N, ``reel_length`` m, ...). On a
+        cable with mass (``tether.linear_density > 0``) ``tension`` is the tension at the
+        deployer end, and the programs of
+        :data:`~tetherdeploy.core.deployment_law.CABLE_MASS_PROGRAM_UNITS` come too
+        (``tension_far``, ``tension_max_along``, ``deployer_mass``, ...).
     coefficients : ndarray, shape (8,)
         Pitch polynomial ``c0..c7`` in ``t`` (rad/s^i).
     scalars : dict of str to float
@@ -364,16 +404,21 @@ class Design:
 
     def program(self, name: str):
         """Return the program ``name`` as a callable of time (s)."""
-        if name not in PROGRAM_UNITS:
-            raise KeyError(f"unknown program {name!r}: choose from {', '.join(PROGRAM_UNITS)}")
+        names = self._program_names()
+        if name not in names:
+            raise KeyError(f"unknown program {name!r}: choose from {', '.join(names)}")
         return lambda t: self.evaluate(t)[name]
+
+    def _program_names(self) -> list[str]:
+        return [*PROGRAM_UNITS, *(k for k in CABLE_MASS_PROGRAM_UNITS if k in self.programs)]
 
     def to_xarray(self):
         """Return the sampled law as an xarray Dataset (time in s)."""
         import xarray as xr
 
+        units = {**PROGRAM_UNITS, **CABLE_MASS_PROGRAM_UNITS}
         data = {
-            k: ("time", self.programs[k], {"units": u}) for k, u in PROGRAM_UNITS.items()
+            k: ("time", self.programs[k], {"units": units[k]}) for k in self._program_names()
         }
         ds = xr.Dataset(data, coords={"time": ("time", self.t, {"units": "s"})})
         ds["pitch_coefficients"] = ("power", self.coefficients, {"units": "rad/s^power"})
@@ -387,10 +432,11 @@ class Design:
 
     def to_csv(self, path: str | Path) -> None:
         """Write the sampled law as CSV, one column per program, units in the header."""
-        names = list(PROGRAM_UNITS)
+        names = self._program_names()
+        units = {**PROGRAM_UNITS, **CABLE_MASS_PROGRAM_UNITS}
         with Path(path).open("w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["time [s]"] + [f"{n} [{PROGRAM_UNITS[n]}]" for n in names])
+            w.writerow(["time [s]"] + [f"{n} [{units[n]}]" for n in names])
             cols = np.column_stack([self.t] + [self.programs[n] for n in names])
             w.writerows([[repr(float(v)) for v in row] for row in cols])
 
@@ -429,12 +475,15 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
         raise SingularLawError(singular_message(scenario, t_sing))
     with np.errstate(all="ignore"):
         out = law_batch(law_parameters([scenario]), samples)
-    programs = {k: out[k][0] for k in PROGRAM_UNITS}
-    programs["gravity_integral"] = out["gravity_integral"][0]
+        massless_cable_scalars(out, scenario.tether.end_mass / 2.0)
+    programs = _programs_of(out, 0)
     scalars = {
         k: float(v[0]) for k, v in out.items() if isinstance(v, np.ndarray) and v.ndim == 1
     }
     scalars["max_strain"] = scalars["max_tension"] / scenario.tether.axial_stiffness
+    problem = cable_supply_problem(scenario, scalars)
+    if problem is not None:
+        raise ScenarioError(problem)
     problem = overflow_problem(scenario, scalars, programs)
     if problem is not None:
         raise ScenarioError(problem)
@@ -538,19 +587,24 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
     singular = np.array([ts is not None for ts in t_sing], dtype=bool)
     with np.errstate(all="ignore"):
         out = law_batch(p, samples, skip=singular | invalid, programs=programs)
+        massless_cable_scalars(out, p.reduced_mass)
         out["max_strain"] = out["max_tension"] / p.axial_stiffness
     for i in np.flatnonzero(~singular & ~invalid):
-        problem = overflow_problem(scenarios[i], {k: out[k][i] for k in SUMMARY_UNITS})
+        problem = cable_supply_problem(scenarios[i], {"min_deployer_mass":
+                                                      out["min_deployer_mass"][i]})
+        if problem is None:
+            problem = overflow_problem(scenarios[i], {k: out[k][i] for k in SUMMARY_UNITS})
         if problem is None:
             problem = cable_model_problem(scenarios[i], {k: out[k][i] for k in SCALARS})
         if problem is not None:
             problems[i] = problem
             invalid[i] = True
     if invalid.any():  # no numbers for a point that is not a valid design
-        for k in (*SCALARS, "max_strain"):
+        for k in (*SCALARS, *CABLE_MASS_SCALARS, "max_strain"):
             out[k][invalid] = np.nan
         if programs:
-            for k in (*PROGRAM_UNITS, "gravity_integral"):
+            for k in (*PROGRAM_UNITS, "gravity_integral",
+                      *(k for k in CABLE_MASS_PROGRAM_UNITS if k in out)):
                 out[k][invalid] = np.nan
     m = feasibility.margins(out, limit_arrays(scenarios), singular)
     margin, binding = feasibility.overall_margin(m)

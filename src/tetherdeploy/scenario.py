@@ -86,10 +86,16 @@ class Tether:
         Mass of each end body, kg.
     axial_stiffness : float
         Axial stiffness ``EF`` of the cable (Young's modulus times area), N.
+    linear_density : float
+        Mass of the cable per metre of unstretched length, kg/m (0: the paper's
+        massless cable). ``end_mass`` is each body's mass at push-off; the deployer
+        carries the cable not yet paid out (docs/method.md, "A cable with mass").
     """
 
     end_mass: float = _param(10.0, "kg", "each end body", "positive")
     axial_stiffness: float = _param(2.6e5, "N", "EF", "positive")
+    linear_density: float = _param(0.0, "kg/m", "cable mass per unstretched metre",
+                                   "nonnegative")
 
     def __post_init__(self) -> None:
         _validate_section("tether", self)

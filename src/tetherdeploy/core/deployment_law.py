@@ -66,9 +66,10 @@ import numpy as np
 from tetherdeploy.core.pitch_program import closed_form_coefficients
 
 __all__ = [
-    "ARRAYS", "DEFAULT_NODES", "PROGRAM_UNITS", "SCALARS", "SEGMENT_ROWS", "LawParameters",
-    "default_samples", "gravity_integral_at", "law_arrays", "law_batch", "segment_law",
-    "segment_programs",
+    "ARRAYS", "CABLE_MASS_PROGRAM_UNITS", "CABLE_MASS_SCALARS", "DEFAULT_NODES",
+    "PROGRAM_UNITS", "SCALARS", "SEGMENT_ROWS", "LawParameters", "default_samples",
+    "gravity_integral_at", "law_arrays", "law_batch", "massless_cable_scalars",
+    "segment_law", "segment_programs",
 ]
 
 #: Programme arrays of a design, with their units.
@@ -102,6 +103,9 @@ class LawParameters:
     duration: np.ndarray  #: T_F, s
     reduced_mass: np.ndarray  #: m*, kg
     axial_stiffness: np.ndarray  #: EF, N
+    #: cable mass per unstretched metre, kg/m (None: massless, the paper's law); the
+    #: end bodies are equal, ``end_mass = 2 m*`` each at push-off
+    linear_density: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -916,6 +920,352 @@ def _gravity_at(t, t_grid, table, c, omega, xq, wq, out):
         out[j] = table[i] + k * _gl_piece(c, omega, t_grid[i], x, xq, wq)
 
 
+# --- a cable with mass (docs/method.md, "A cable with mass") ---------------------------
+#: Jet order of the massive law's per-sample solve. The cable's slow-manifold relation
+#: ties ``l_k`` to ``l_(k+2)`` through ``L''`` in the tension; the two top orders are
+#: estimated (the stretch at order 0 applied to the length jet), and their error reaches
+#: ``l`` multiplied by ``(l m* dI/dl / (I EF) nu^2)^(K/2)`` with ``nu`` the fastest rate
+#: of the programs: below 1e-14 m for the paper's baseline at 0.2 kg/m.
+MASS_ORDER = 14
+
+#: Largest number of fixed-point sweeps of one sample's jets.
+MASS_ITER = 200
+
+# Rows of the massive law's scratch jets (each of length MASS_ORDER + 1).
+(_ZS, _ZC, _ZW, _ZWW, _ZB, _ZNUM, _ZDEN, _ZG, _ZE, _ZLU, _ZLN, _ZMC, _ZM1, _ZS12, _ZT1,
+ _ZT2, _ZJ, _ZH, _ZL, _ZA, _ZP, _ZQ, _ZBP, _ZBQ, _ZX, _ZY, _ZLX, _ZLL, _ZLLY, _ZTB,
+ _ZTD) = range(31)
+_Z_ROWS = 31
+
+#: Programs of a design on a cable with mass, beyond :data:`PROGRAM_UNITS`
+#: (``tension`` is the tension at the deployer end, where the reel is).
+CABLE_MASS_PROGRAM_UNITS = {
+    "tension_deployer": "N",
+    "tension_far": "N",
+    "tension_max_along": "N",
+    "tension_min_along": "N",
+    "deployer_mass": "kg",
+    "cable_mass": "kg",
+}
+
+#: Scalars of every design beyond :data:`SCALARS` (massless: the tension is the same
+#: everywhere and the deployer keeps its mass).
+CABLE_MASS_SCALARS = ("deployer_tension_max", "deployer_tension_max_time",
+                      "far_tension_max", "far_tension_max_time", "min_deployer_mass")
+
+# Extra rows of the output block of a massive batch, after those of ARRAYS.
+_TFAR, _TPEAK, _TLOW, _M1, _MC = range(len(ARRAYS), len(ARRAYS) + 5)
+_MASS_ROWS = len(ARRAYS) + 5
+_DEP_TMAX, _DEP_TMAX_T, _FAR_TMAX, _FAR_TMAX_T, _MIN_M1 = range(
+    len(SCALARS), len(SCALARS) + 5)
+_MASS_SCALARS = len(SCALARS) + 5
+
+
+@_jit_inline
+def _jmul(a, b, out, K):
+    """``out = a * b`` (jets to order ``K``; ``out`` is neither ``a`` nor ``b``)."""
+    for k in range(K + 1):
+        acc = 0.0
+        for j in range(k + 1):
+            acc += a[j] * b[k - j]
+        out[k] = acc
+
+
+@_jit_inline
+def _jdiv(a, b, out, K):
+    """``out = a / b`` (jets to order ``K``; ``out`` is neither ``a`` nor ``b``)."""
+    r = 1.0 / b[0]
+    for k in range(K + 1):
+        acc = a[k]
+        for j in range(1, k + 1):
+            acc -= b[j] * out[k - j]
+        out[k] = acc * r
+
+
+@_jit_inline
+def _jpow(a, p, out, K):
+    """``out = a ** p`` (jets to order ``K``, ``a[0] > 0``)."""
+    out[0] = a[0] ** p
+    for k in range(1, K + 1):
+        acc = 0.0
+        for j in range(1, k + 1):
+            acc += ((p + 1.0) * j - k) * a[j] * out[k - j]
+        out[k] = acc / (k * a[0])
+
+
+@_jit_pass
+def _massless_jets(omega, L0, w0r, th, S0, C0, ex, z):
+    """Rows of ``z`` that do not depend on the cable: ``sin 2theta``, ``cos 2theta``,
+    ``W = omega + theta'``, ``B = W^2 + omega^2 (3 cos^2 theta - 1)``, ``g`` and the
+    massless length ``E = L0 sqrt((omega + w0)/W) exp(-G)``, jets to :data:`MASS_ORDER`.
+
+    ``th`` holds ``theta_k``, ``k = 0..7``, at the sample.
+    """
+    K = MASS_ORDER
+    S, C, W, WW, B = z[_ZS], z[_ZC], z[_ZW], z[_ZWW], z[_ZB]
+    num, den, g, E = z[_ZNUM], z[_ZDEN], z[_ZG], z[_ZE]
+    S[0] = S0
+    C[0] = C0
+    for k in range(1, K + 1):
+        s = 0.0
+        c = 0.0
+        for j in range(1, min(k, 7) + 1):
+            fj = j * (2.0 * th[j])  # j f_j, f = 2 theta
+            s += fj * C[k - j]
+            c += fj * S[k - j]
+        S[k] = s / k
+        C[k] = -c / k
+    W[0] = omega + th[1]
+    for k in range(1, K + 1):
+        W[k] = (k + 1) * th[k + 1] if k + 1 <= 7 else 0.0
+    _jmul(W, W, WW, K)
+    o2 = omega * omega
+    k15 = 1.5 * o2
+    B[0] = W[0] * W[0] + k15 * C[0] + k15 - o2
+    for k in range(1, K + 1):
+        B[k] = WW[k] + k15 * C[k]
+    k3 = 3.0 * o2
+    for k in range(K + 1):
+        acc = (k + 1) * (k + 2) * th[k + 2] if k + 2 <= 7 else 0.0
+        num[k] = k3 * S[k] + 2.0 * acc
+        den[k] = 4.0 * W[k]
+    _jdiv(num, den, g, K)
+    E[0] = L0 * math.sqrt(w0r / (omega + th[1])) * ex
+    for k in range(1, K + 1):
+        acc = 0.0
+        for i in range(k):
+            acc += g[i] * E[k - 1 - i]
+        E[k] = -acc / k
+
+
+@_jit_pass
+def _cable_sweep(m, rho, inv_EF, l0, inv_M, inv_J0, z):
+    """One sweep of the cable's fixed point: ``z[_ZLN]`` from the unstretched guess ``z[_ZLU]``.
+
+    Masses ``m1 = m - rho (l - l0)``, ``m_c = rho l``, ``m2 = m``; inertia
+    ``I = L^2 J``, ``J = [m1 m2 + (m1 + m2) m_c/3 + m_c^2/12] / M``; length
+    ``L = E (J(l)/J0)^(-1/2)``; ``P = L (m1 + m_c/2)/M`` (far body from the centre of
+    mass), ``Q = L/l`` (stretch); ``X = B P - P''``, ``Y = B Q - Q''``; mean tension
+    over the unstretched cable ``Tbar = m X + rho l X/2 - rho l^2 Y/6``;
+    ``l = L / (1 + Tbar/EF)``. Orders ``0..K-2`` come out; returns nothing.
+    """
+    K = MASS_ORDER
+    lu, ln = z[_ZLU], z[_ZLN]
+    mc, m1, s12, t1, t2 = z[_ZMC], z[_ZM1], z[_ZS12], z[_ZT1], z[_ZT2]
+    J, h, L, a, P, Q = z[_ZJ], z[_ZH], z[_ZL], z[_ZA], z[_ZP], z[_ZQ]
+    B, BP, BQ, X, Y = z[_ZB], z[_ZBP], z[_ZBQ], z[_ZX], z[_ZY]
+    lX, ll, llY, Tb = z[_ZLX], z[_ZLL], z[_ZLLY], z[_ZTB]
+    for k in range(K + 1):
+        mc[k] = rho * lu[k]
+        m1[k] = -(rho * lu[k])
+    m1[0] = m - rho * (lu[0] - l0)
+    for k in range(K + 1):
+        s12[k] = m1[k]
+    s12[0] = m1[0] + m
+    _jmul(s12, mc, t1, K)
+    _jmul(mc, mc, t2, K)
+    for k in range(K + 1):
+        J[k] = (m * m1[k] + t1[k] * (1.0 / 3.0) + t2[k] * (1.0 / 12.0)) * inv_M * inv_J0
+    _jpow(J, -0.5, h, K)
+    _jmul(z[_ZE], h, L, K)
+    for k in range(K + 1):
+        a[k] = (m1[k] + 0.5 * mc[k]) * inv_M
+    _jmul(L, a, P, K)
+    _jdiv(L, lu, Q, K)
+    _jmul(B, P, BP, K)
+    _jmul(B, Q, BQ, K)
+    for k in range(K - 1):
+        X[k] = BP[k] - (k + 1) * (k + 2) * P[k + 2]
+        Y[k] = BQ[k] - (k + 1) * (k + 2) * Q[k + 2]
+    _jmul(lu, X, lX, K - 2)
+    _jmul(lu, lu, ll, K - 2)
+    _jmul(ll, Y, llY, K - 2)
+    for k in range(K - 1):
+        Tb[k] = (m * X[k] + 0.5 * rho * lX[k] - (rho / 6.0) * llY[k]) * inv_EF
+    Tb[0] += 1.0
+    _jdiv(L, Tb, ln, K - 2)
+
+
+@_jit_pass
+def _cable_solve(m, rho, inv_EF, state, first, tau, z):
+    """Solve one sample's cable jets by fixed-point sweeps; return their number (-1: failed).
+
+    ``state = (l0, 1/M, 1/J0)``; with ``first`` (``t = 0``) they are solved too, from
+    ``l(0)`` (the deployer's mass is ``m`` there). The guess is the massless length jet.
+    Converged when the change of ``l, l', l'', l'''`` (in ``tau^k`` units) is below
+    1e-15 of ``l`` and at least ``K/2 + 2`` sweeps have carried the top orders down.
+    """
+    K = MASS_ORDER
+    lu, ln, E, L, Tb = z[_ZLU], z[_ZLN], z[_ZE], z[_ZL], z[_ZTB]
+    for k in range(K + 1):
+        lu[k] = E[k]
+    for it in range(MASS_ITER):
+        if first:
+            l0 = lu[0]
+            M = 2.0 * m + rho * l0
+            J0 = (m * m + 2.0 * m * (rho * l0) / 3.0 + (rho * l0) ** 2 / 12.0) / M
+            state[0], state[1], state[2] = l0, 1.0 / M, 1.0 / J0
+        _cable_sweep(m, rho, inv_EF, state[0], state[1], state[2], z)
+        delta = 0.0
+        f = 1.0
+        for k in range(4):
+            delta += abs(ln[k] - lu[k]) * f
+            f *= tau
+        for k in range(K - 1):
+            lu[k] = ln[k]
+        r = 1.0 / Tb[0]  # the top orders: the stretch at order 0
+        lu[K - 1] = L[K - 1] * r
+        lu[K] = L[K] * r
+        if delta <= 1e-15 * abs(lu[0]) and it >= K // 2 + 2:
+            if first:
+                l0 = lu[0]
+                M = 2.0 * m + rho * l0
+                J0 = (m * m + 2.0 * m * (rho * l0) / 3.0 + (rho * l0) ** 2 / 12.0) / M
+                state[0], state[1], state[2] = l0, 1.0 / M, 1.0 / J0
+            _cable_sweep(m, rho, inv_EF, state[0], state[1], state[2], z)
+            return it + 1
+        if not delta == delta:
+            break
+    return -1
+
+
+@_jit_pass
+def _cable_sample(omega, L0, w0r, m, rho, EF, th, S0, C0, ex, state, first, z, out, r, j):
+    """Every program of a massive design at sample ``j`` (row ``r`` of ``out``)."""
+    _massless_jets(omega, L0, w0r, th, S0, C0, ex, z)
+    tau = 1.0 / (2.0 * abs(omega + th[1]) + 1e-300)
+    it = _cable_solve(m, rho, 1.0 / EF, state, first, tau, z)
+    L, lu, X, Y, lX, llY = z[_ZL], z[_ZLU], z[_ZX], z[_ZY], z[_ZLX], z[_ZLLY]
+    J, mc, m1 = z[_ZJ], z[_ZMC], z[_ZM1]
+    bad = 0.0 if it > 0 else np.nan
+    # tension along the unstretched cable from the far body: T(s) = m X + rho X s - rho Y s^2/2
+    Tfar = m * X[0]
+    l = lu[0]
+    Tdep0 = m * X[0] + rho * lX[0] - 0.5 * rho * llY[0]
+    Tdep1 = m * X[1] + rho * lX[1] - 0.5 * rho * llY[1]
+    hi = max(Tfar, Tdep0)
+    lo = min(Tfar, Tdep0)
+    if Y[0] != 0.0:
+        sv = X[0] / Y[0]
+        if 0.0 < sv < l:
+            Tv = m * X[0] + 0.5 * rho * X[0] * sv
+            if Y[0] > 0.0:
+                hi = max(hi, Tv)
+            else:
+                lo = min(lo, Tv)
+    out[_L, r, j] = L[0] + bad
+    out[_LD, r, j] = L[1] + bad
+    out[_LDD, r, j] = 2.0 * L[2] + bad
+    out[_TEN, r, j] = Tdep0 + bad
+    out[_TEN_D, r, j] = Tdep1 + bad
+    out[_ELONG, r, j] = L[0] - l + bad
+    out[_RL, r, j] = l + bad
+    out[_RLD, r, j] = lu[1] + bad
+    out[_RLDD, r, j] = 2.0 * lu[2] + bad
+    I0 = L[0] * L[0] * (J[0] / state[2])
+    out[_TORQUE, r, j] = -1.5 * (omega * omega) * I0 * S0 + bad
+    out[_MOMENTUM, r, j] = I0 * (omega + th[1]) + bad
+    out[_TFAR, r, j] = Tfar + bad
+    out[_TPEAK, r, j] = hi + bad
+    out[_TLOW, r, j] = lo + bad
+    out[_M1, r, j] = m1[0]  # even where the solve failed: the deployer may have run out
+    out[_MC, r, j] = mc[0] + bad
+
+
+@_jit_pass
+def _cable_programs(omega, L0, w0, m, rho, EF, w, z, th, state, out, r, n, start):
+    """:func:`_cable_sample` at every sample; ``start``: sample 0 is ``t = 0`` (solves ``l0``)."""
+    w0r = omega + w0
+    sin2, cos2, ex = w[_SIN2], w[_COS2], w[_EXPG]
+    for j in range(n):
+        for k in range(8):
+            th[k] = w[_TH + k, j]
+        _cable_sample(omega, L0, w0r, m, rho, EF, th, sin2[j], cos2[j], ex[j], state,
+                      start and j == 0, z, out, r, j)
+    o_pitch, o_spin, o_acc = out[_PITCH, r], out[_SPIN, r], out[_SPIN_ACC, r]
+    for j in range(n):
+        o_pitch[j] = w[_TH, j]
+        o_spin[j] = w[_TH + 1, j]
+        o_acc[j] = 2.0 * w[_TH + 2, j]
+
+
+@_jit_pass
+def _cable_diagnostics(t, out, r, scal, i):
+    """:func:`_diagnostics`, then the tensions along the cable and the deployer's mass."""
+    _diagnostics(t, out, r, scal, i)
+    v, tv = _refined_max(t, out[_TLOW, r], 1)
+    scal[_TMIN, i], scal[_TMIN_T, i] = -v, tv
+    scal[_TMAX, i], scal[_TMAX_T, i] = _refined_max(t, out[_TPEAK, r], 0)
+    scal[_DEP_TMAX, i], scal[_DEP_TMAX_T, i] = _refined_max(t, out[_TEN, r], 0)
+    scal[_FAR_TMAX, i], scal[_FAR_TMAX_T, i] = _refined_max(t, out[_TFAR, r], 0)
+    m1 = out[_M1, r]
+    low = np.inf
+    for j in range(m1.size):
+        if m1[j] < low:
+            low = m1[j]
+    scal[_MIN_M1, i] = low if low < np.inf else np.nan
+
+
+@_jit_pass
+def _design_cable(i, r, params, coeffs, lin, skip, xq, wq, out, scal, w, z, th, state):
+    """:func:`_design` on a cable with mass (``params[i, 6] > 0``) or without (today's)."""
+    rho = params[i, 6]
+    if rho == 0.0 or skip[i]:
+        _design(i, r, params, coeffs, lin, skip, xq, wq, out, scal, w)
+        return
+    omega, L0, w0, ms, EF, TF = (params[i, 0], params[i, 1], params[i, 2], params[i, 3],
+                                 params[i, 4], params[i, 5])
+    n = lin.size
+    t = out[_T, r]
+    for j in range(n):
+        t[j] = TF * lin[j]
+    _segment_gravity(omega, coeffs[i], t, 0.0, xq, wq, w, out[_GRAV, r], n)
+    _cable_programs(omega, L0, w0, 2.0 * ms, rho, EF, w, z, th, state, out, r, n, True)
+    _cable_diagnostics(t, out, r, scal, i)
+
+
+@_jit
+def _kernel_cable(params, coeffs, lin, skip, xq, wq, out, scal, keep):
+    w = np.empty((_SCRATCH_ROWS, lin.size + 1))
+    z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
+    th = np.empty(8)
+    state = np.empty(3)
+    for i in range(params.shape[0]):
+        _design_cable(i, i if keep else 0, params, coeffs, lin, skip, xq, wq, out, scal, w,
+                      z, th, state)
+
+
+@_jit
+def _at_times_cable(params, c, t, G, out):
+    """:func:`_at_times` on a cable with mass: ``l0`` solved again at ``t = 0`` first."""
+    n = t.size
+    w = np.empty((_SCRATCH_ROWS, n + 1))
+    z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
+    th = np.empty(8)
+    state = np.empty(3)
+    omega, L0, w0, m, EF, rho = params[0], params[1], params[2], 2.0 * params[3], params[4], \
+        params[5]
+    # t = 0: the masses at push-off
+    t0 = np.zeros(1)
+    w1 = np.empty((_SCRATCH_ROWS, 2))
+    _pitch_taylor(c, t0, w1, 1)
+    for k in range(8):
+        th[k] = w1[_TH + k, 0]
+    x = 2.0 * th[0]
+    scratch = np.empty((_MASS_ROWS, 1, 1))
+    _cable_sample(omega, L0, omega + w0, m, rho, EF, th, math.sin(x), math.cos(x), 1.0, state,
+                  True, z, scratch, 0, 0)
+    _pitch_taylor(c, t, w, n)
+    _sin_cos_2theta(w, n)
+    ex = w[_EXPG]
+    o_t, o_G = out[_T, 0], out[_GRAV, 0]
+    for j in range(n):
+        ex[j] = math.exp(-G[j])
+        o_t[j] = t[j]
+        o_G[j] = G[j]
+    _cable_programs(omega, L0, w0, m, rho, EF, w, z, th, state, out, 0, n, False)
+
+
 # --- Python entry points ----------------------------------------------------------------
 def law_batch(p: LawParameters, samples: int | None = None, *, skip=None,
               programs: bool = True, parallel: bool = False) -> dict:
@@ -970,6 +1320,10 @@ def law_batch(p: LawParameters, samples: int | None = None, *, skip=None,
                               p.axial_stiffness, p.duration)
     ], axis=-1), dtype=float).reshape(P, 6)
     skip = np.zeros(P, bool) if skip is None else np.ascontiguousarray(skip, dtype=bool)
+    rho = (np.zeros(P) if p.linear_density is None
+           else np.ascontiguousarray(np.ravel(p.linear_density), dtype=float).reshape(P))
+    if np.any(rho != 0.0):
+        return _law_batch_cable(params, coeffs, n, skip, programs, rho)
     out = np.empty((len(ARRAYS), P if programs else 1, n))
     scal = np.empty((len(SCALARS), P))
     kernel = _kernel_parallel if parallel else _kernel
@@ -983,6 +1337,58 @@ def law_batch(p: LawParameters, samples: int | None = None, *, skip=None,
     if programs:
         res["gravity_integral"] = out[_GRAV]
     res.update({k: scal[m] for m, k in enumerate(SCALARS)})
+    return res
+
+
+def massless_cable_scalars(res: dict, reduced_mass) -> None:
+    """Add the :data:`CABLE_MASS_SCALARS` of massless designs to a :func:`law_batch` answer.
+
+    One tension along the cable, and the deployer keeps its mass ``2 m*``. A batch with
+    a massive design returns them already (this fills nothing there).
+    """
+    if "deployer_tension_max" in res:
+        return
+    res["deployer_tension_max"] = res["max_tension"].copy()
+    res["deployer_tension_max_time"] = res["max_tension_time"].copy()
+    res["far_tension_max"] = res["max_tension"].copy()
+    res["far_tension_max_time"] = res["max_tension_time"].copy()
+    res["min_deployer_mass"] = np.where(np.isnan(res["max_tension"]), np.nan,
+                                        2.0 * np.ravel(reduced_mass))
+
+
+def _law_batch_cable(params, coeffs, n, skip, programs, rho) -> dict:
+    """:func:`law_batch` of a batch holding designs on a cable with mass (serial)."""
+    P = params.shape[0]
+    pc = np.ascontiguousarray(np.column_stack([params, rho]))
+    out = np.empty((_MASS_ROWS, P if programs else 1, n))
+    scal = np.empty((_MASS_SCALARS, P))
+    _kernel_cable(pc, np.ascontiguousarray(coeffs.T), np.linspace(0.0, 1.0, n), skip, _GL_X,
+                  _GL_W, out, scal, bool(programs))
+    light = (rho == 0.0) & ~skip  # massless designs of the batch: today's law
+    if programs and light.any():
+        for row in (_TFAR, _TPEAK, _TLOW):
+            out[row, light] = out[_TEN, light]
+        out[_M1, light] = 2.0 * params[light, 3][:, None]
+        out[_MC, light] = 0.0
+    res: dict = {}
+    if programs:
+        res.update({k: out[ARRAYS.index(k)] for k in PROGRAM_UNITS})
+        res["t"] = out[_T]
+    res["coefficients"] = coeffs
+    if programs:
+        res["gravity_integral"] = out[_GRAV]
+        res["tension_deployer"] = out[_TEN]
+        for k, row in zip(("tension_far", "tension_max_along", "tension_min_along",
+                           "deployer_mass", "cable_mass"), (_TFAR, _TPEAK, _TLOW, _M1, _MC),
+                          strict=True):
+            res[k] = out[row]
+    res.update({k: scal[m] for m, k in enumerate(SCALARS)})
+    res.update({k: scal[len(SCALARS) + m] for m, k in enumerate(CABLE_MASS_SCALARS)})
+    if light.any():
+        part: dict = {k: scal[m, light] for m, k in enumerate(SCALARS)}
+        massless_cable_scalars(part, params[light, 3])
+        for k in CABLE_MASS_SCALARS:
+            res[k][light] = part[k]
     return res
 
 
@@ -1017,6 +1423,17 @@ def law_arrays(p: LawParameters, coeffs, t, G_grav) -> dict:
     params = np.array([_scalar(x) for x in (p.omega, p.initial_length, p.initial_spin_rate,
                                             p.reduced_mass, p.axial_stiffness)])
     c = np.ascontiguousarray(np.asarray(coeffs, dtype=float).reshape(8))
+    rho = 0.0 if p.linear_density is None else _scalar(p.linear_density)
+    if rho != 0.0:
+        out = np.empty((_MASS_ROWS, 1, t.size))
+        _at_times_cable(np.append(params, rho), c, np.ascontiguousarray(t.ravel()),
+                        np.ascontiguousarray(G.ravel()), out)
+        res = {k: out[ARRAYS.index(k), 0].reshape(t.shape) for k in PROGRAM_UNITS}
+        res["tension_deployer"] = res["tension"]
+        for k, row in zip(CABLE_MASS_PROGRAM_UNITS, (_TEN, _TFAR, _TPEAK, _TLOW, _M1, _MC),
+                          strict=True):
+            res[k] = out[row, 0].reshape(t.shape)
+        return res
     out = np.empty((len(ARRAYS), 1, t.size))
     _at_times(params, c, np.ascontiguousarray(t.ravel()), np.ascontiguousarray(G.ravel()), out)
     return {k: out[ARRAYS.index(k), 0].reshape(t.shape) for k in PROGRAM_UNITS}
