@@ -38,7 +38,7 @@ from tetherdeploy.scenario import Scenario, key_unit
 #: Section titles, in page order (the tests check that every one is present); a
 #: report with a simulation adds "Simulation" after them.
 SECTIONS = ("Verdict", "Figures", "Scenario", "Design numbers", "Limits and margins",
-            "Permissible ranges")
+            "Permissible ranges", "Best designs within these limits")
 
 #: Readable names of the summary keys.
 LABELS = SUMMARY_LABELS
@@ -264,6 +264,9 @@ class ReportData:
     simulation_words : str
         What was flown and whether it follows the design, in words.
     figures : ReportFigureData
+    best_designs : tuple of BestDesign
+        The best designs within the scenario's limits
+        (:func:`tetherdeploy.optimization.best_designs`).
     """
 
     scenario: Scenario
@@ -286,6 +289,48 @@ class ReportData:
     simulation_rows: tuple
     simulation_words: str
     figures: ReportFigureData
+    best_designs: tuple = ()
+
+
+@dataclass(frozen=True)
+class BestDesign:
+    """One optimum of :func:`tetherdeploy.optimization.best_designs`, for the report.
+
+    ``value`` in ``unit``; ``parameters`` the optimum's varied keys and values (in
+    ``units``); ``binding`` the constraint(s) it sits on, in words.
+    """
+
+    title: str
+    value: float
+    unit: str
+    parameters: tuple
+    binding: str
+    feasible: bool
+    reason: str = ""
+
+    def text(self) -> str:
+        """Return the optimum in one sentence."""
+        if not self.feasible:
+            return f"{self.title}: none ({self.reason})"
+        unit = f" {self.unit}" if self.unit and self.unit != "1" else ""
+        at = ", ".join(f"{k} = {v:.6g}{' ' + u if u and u != '1' else ''}"
+                       for k, v, u in self.parameters)
+        return f"{self.title}: {self.value:.6g}{unit}, at {at}; {self.binding}"
+
+
+def _best_designs(s: Scenario) -> tuple:
+    from tetherdeploy.optimization import best_designs
+
+    rows = []
+    for b in best_designs(s):
+        params = tuple((k, float(v), b.get("units", {}).get(k, ""))
+                       for k, v in b.get("parameters", {}).items())
+        rows.append(BestDesign(title=b["title"], value=float(b.get("value", math.nan)),
+                               unit=b.get("unit", ""), parameters=params,
+                               binding=b.get("binding_text", ""),
+                               feasible=bool(b.get("feasible", False)),
+                               reason=b.get("reason", "")))
+    return tuple(rows)
 
 
 @dataclass(frozen=True)
@@ -517,7 +562,7 @@ def report_data(
 
     d = design if design is not None else _design(scenario)
     s = d.scenario
-    with tqdm(total=3, desc="report", unit="step", delay=1.0, disable=not progress) as bar:
+    with tqdm(total=4, desc="report", unit="step", delay=1.0, disable=not progress) as bar:
         batch = design_batch([s], samples=len(d.t), programs=False)
         margin, binding = float(batch["margin"][0]), CONSTRAINTS[batch["binding"][0]]
         ranges = _ranges(s)
@@ -531,6 +576,8 @@ def report_data(
                             progress=False)
         bar.update()
         simulation = trajectory.summary() if trajectory is not None else None
+        bar.update()
+        best = _best_designs(s)
         bar.update()
     dep = s.deployment
     title = title or (f"Deployment report: {dep.turns:g} turns in {dep.duration:g} s, "
@@ -549,7 +596,8 @@ def report_data(
         simulation_rows=_simulation_rows(simulation),
         simulation_words=_simulation_words(simulation, trajectory),
         figures=ReportFigureData(design=d, margins=scans, region=region, mark=(vx, vy),
-                                 trajectory=trajectory))
+                                 trajectory=trajectory),
+        best_designs=best)
 
 
 def render_figures(data: ReportData) -> list[ReportFigure]:
@@ -687,6 +735,9 @@ def render_html(data: ReportData, figures: list[ReportFigure]) -> str:
     parts.append("<h2 id='ranges'>Permissible ranges</h2><ul>")
     parts += [f"<li>{e(line)}</li>" for line in _ranges_words(data.ranges, s)]
     parts.append("</ul>")
+    parts.append("<h2 id='best'>Best designs within these limits</h2><ul>")
+    parts += [f"<li>{e(b.text())}</li>" for b in data.best_designs]
+    parts.append("</ul>")
     if data.simulation_rows:
         parts.append("<h2 id='simulation'>Simulation</h2>"
                      f"<p>{e(data.simulation_words)}</p><table><tr><th>quantity</th>"
@@ -741,6 +792,8 @@ def render_markdown(data: ReportData, figures: list[ReportFigure], fig_dir: str)
               + "); the nearest edges in parameter space are in the verdict.", "",
               "## Permissible ranges", ""]
     lines += [f"- {line}" for line in _ranges_words(data.ranges, s)]
+    lines += ["", "## Best designs within these limits", ""]
+    lines += [f"- {b.text()}" for b in data.best_designs]
     if data.simulation_rows:
         lines += ["", "## Simulation", "", data.simulation_words, "",
                   "| quantity | value |", "| --- | ---: |"]
