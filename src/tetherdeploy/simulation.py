@@ -49,7 +49,7 @@ from tetherdeploy.core.clearance import clearance_series
 from tetherdeploy.core.closed_loop import ClosedLoopReport, ReplanSettings, fly_closed_loop
 from tetherdeploy.core.closed_loop import replan_times as _replan_times
 from tetherdeploy.core.integrate import STATUS_MESSAGES, compile_kernel, integrate
-from tetherdeploy.core.models import cartesian, elastic, elastic_reel, rigid
+from tetherdeploy.core.models import beads, cartesian, elastic, elastic_reel, rigid
 from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position
 from tetherdeploy.core.models.protocol import (
     P_H,
@@ -96,7 +96,7 @@ __all__ = [
 #: is the elastic model with the reel servo as states: :func:`simulate` flies it
 #: whenever the scenario's reel is not ideal, so a user never has to name it.
 MODELS: dict[str, Model] = {m.name: m for m in (rigid.MODEL, elastic.MODEL, cartesian.MODEL,
-                                                 elastic_reel.MODEL)}
+                                                 elastic_reel.MODEL, beads.MODEL)}
 
 #: How far the mean spin rate after deployment may be from ``wF``, rad/s.
 SPIN_RATE_TOLERANCE = 1e-3
@@ -117,31 +117,25 @@ REPLAN_STOP = 1.0
 #: Most re-plans a closed-loop run may make (each holds its plan's table: memory).
 MAX_REPLANS = 1_000_000
 
-#: Numeric keys of :meth:`Trajectory.summary` (and ``simulate --json``), with units.
-SIMULATION_SUMMARY_UNITS = {
-    "final_length_mean": "m",
-    "final_length_amplitude": "m",
-    "design_final_length": "m",
-    "final_length_error": "m",
-    "spin_rate_mean": "rad/s",
-    "spin_rate_ripple": "rad/s",
-    "spin_ripple_frequency": "rad/s",
-    "design_final_spin_rate": "rad/s",
-    "tension_mean": "N",
-    "tension_ripple": "N",
-    "pitch_error_at_end": "rad",
-    "max_length_deviation": "m",
-    "max_length_deviation_time": "s",
-    "max_roll": "rad",
-    "min_tension": "N",
-    "max_tension": "N",
-    "slack_events": "1",
-    "first_slack_time": "s",
-    "min_clearance": "m",
-    "min_clearance_time": "s",
-    "keep_out_exit_time": "s",
-    "recontact": "1",
-}
+#: What the summary adds to the numbers of :data:`RUN_NUMBER_UNITS`, and after which key.
+_DESIGN_KEYS = {"final_length_amplitude": ("design_final_length", "m"),
+                "spin_rate_ripple": ("spin_ripple_frequency", "rad/s"),
+                "spin_ripple_frequency": ("design_final_spin_rate", "rad/s")}
+
+
+def _summary_units() -> dict[str, str]:
+    out: dict[str, str] = {}
+    for key, unit in RUN_NUMBER_UNITS.items():
+        out[key] = unit
+        while key in _DESIGN_KEYS:  # the design's value beside the simulated one
+            key, unit = _DESIGN_KEYS[key]
+            out[key] = unit
+    return out
+
+
+#: Numeric keys of :meth:`Trajectory.summary` (and ``simulate --json``), with units:
+#: the run's numbers (:data:`RUN_NUMBER_UNITS`) with the designed values beside them.
+SIMULATION_SUMMARY_UNITS = _summary_units()
 
 #: Keys the summary gains when a reel model or the closed loop is flown, with units:
 #: the largest tracking error (command minus paid out) and its time, the largest reel
@@ -188,6 +182,8 @@ _VARIABLE_UNITS = {
     "speed_saturated": "1",
     "accel_saturated": "1",
     "clearance": "m",
+    "transverse_deflection": "m",
+    "active_nodes": "1",
     "x": "m",
     "y": "m",
     "z": "m",
@@ -348,6 +344,18 @@ def _check_honoured(scenario: Scenario, spec: Model, mode: str, mode_given: bool
                               f"at {getattr(defaults, key)!r}")
 
 
+def _check_beads(scenario: Scenario) -> None:
+    """Refuse a bead-model flight of a massless cable or a bad segment count."""
+    t = scenario.tether
+    if not t.linear_density > 0.0:
+        raise _refuse("tether.linear_density", t.linear_density, "the bead model needs a "
+                      "cable with mass (expected > 0 kg/m with model = 'beads'); the "
+                      "massless models ('elastic', 'cartesian') cover a massless cable")
+    n = t.segments
+    if isinstance(n, bool) or int(n) != n or not 1 <= n <= 400:
+        raise _refuse("tether.segments", n, "expected an integer from 1 to 400")
+
+
 def _check_errors_honoured(spec: Model, plant: Plant) -> None:
     """Refuse dispersed errors that ``spec`` cannot fly."""
     e = plant.errors
@@ -358,9 +366,9 @@ def _check_errors_honoured(spec: Model, plant: Plant) -> None:
             if e[key] != 0.0:
                 raise _refuse(f"errors.{key}", e[key], f"the rigid model cannot honour it: "
                               f"{why} (use model = 'elastic')")
-    if spec.name == "cartesian" and e["reel_lag"] != 0.0:
-        raise _refuse("errors.reel_lag", e["reel_lag"], "the cartesian model flies an ideal "
-                      "reel (use model = 'elastic')")
+    if spec.name in ("cartesian", "beads") and e["reel_lag"] != 0.0:
+        raise _refuse("errors.reel_lag", e["reel_lag"], f"the {spec.name} model flies an "
+                      "ideal reel (use model = 'elastic')")
 
 
 #: Samples per period of the cable's axial oscillation (at the shortest reel length) of
@@ -561,6 +569,8 @@ def prepare_flight(
         if key.startswith("initial_errors.") and not math.isfinite(value):
             raise ScenarioError(f"{key} = {value!r} is not allowed: expected a finite number")
     _check_honoured(scenario, spec, mode, mode_given, bool(compensate), damping)
+    if spec.name == "beads":
+        _check_beads(scenario)
     replan_stop = _positive_finite("replan_stop", replan_stop, "s", zero=True)
     if mode == "open" and not mode_given:
         for key, value, default in (("replan_stop", replan_stop, REPLAN_STOP),
@@ -720,6 +730,14 @@ def _check_start(spec: Model, y0: np.ndarray, params: np.ndarray, table: np.ndar
 
 def _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng):
     """Fly the deployment and the free phase, open or closed loop."""
+    if spec.name == "beads":  # in legs between node insertions (open loop only)
+        try:
+            Y, nsteps, nfev, status, n_events, t_first, active = beads.integrate_flight(
+                y0, t, T_F, params, plan.table, plan.rtol, plan.atol, plan.max_steps)
+        except ValueError as exc:
+            raise _out_of_range(plan, f"the bead model cannot fly it ({exc})") from None
+        return (Y, beads.flight_outputs(t, Y, params, plan.table, active), nsteps, nfev,
+                status, n_events, t_first, None)
     if plan.mode == "open":
         Y, nsteps, nfev, status, n_events, t_first = integrate_legs(
             spec, y0, t, T_F, params, plan.table, plan.rtol, plan.atol, plan.max_steps)
@@ -763,7 +781,14 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
                             plan.damping, plan.grid)
     ic = plant.initial
     P = plan.design.programs
-    if reel:
+    if spec.name == "beads":
+        spec = beads.model_for(int(s.tether.segments))
+        params = beads.bead_parameters(
+            base, linear_density=s.tether.linear_density, segments=int(s.tether.segments),
+            deployer_mass=plant.mass_lower, far_mass=plant.mass_upper)
+        y0 = spec.initial_state(ic, params, plan.table)
+        outputs = None
+    elif reel:
         r = s.reel
         params = elastic_reel.reel_parameters(
             base, lag=plant.reel_lag, max_speed=r.max_speed, max_accel=r.max_accel,
@@ -1103,6 +1128,8 @@ class Trajectory:
         }
         if self.reel_model or self.mode == "closed":
             out.update({k: numbers[k] for k in REEL_SUMMARY_UNITS})
+        if "transverse_deflection" in v:  # the bead model: m
+            out["max_transverse_deflection"] = float(np.nanmax(v["transverse_deflection"]))
         out.update({"status": int(self.status), "message": self.message,
                     "nsteps": int(self.nsteps), "nfev": int(self.nfev)})
         misses, notes = self._sentences(out, numbers, recedes)
@@ -1222,7 +1249,7 @@ class Trajectory:
                 f"{out['keep_out_exit_time']:.3f} s)"
             )
         roll_max = out["max_roll"]
-        if self.model != "cartesian" and roll_max > ROLL_WARNING:
+        if self.model not in ("cartesian", "beads") and roll_max > ROLL_WARNING:
             notes.append(
                 f"the roll reaches {math.degrees(roll_max):.1f} deg: the spherical "
                 "coordinates are singular at 90 deg; the cartesian model has no such point"
