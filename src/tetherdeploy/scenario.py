@@ -90,12 +90,17 @@ class Tether:
         Mass of the cable per metre of unstretched length, kg/m (0: the paper's
         massless cable). ``end_mass`` is each body's mass at push-off; the deployer
         carries the cable not yet paid out (docs/method.md, "A cable with mass").
+    segments : int
+        Number of segments of the final length in the bead model (``model = "beads"``),
+        an integer >= 1 (default 10).
     """
 
     end_mass: float = _param(10.0, "kg", "each end body", "positive")
     axial_stiffness: float = _param(2.6e5, "N", "EF", "positive")
     linear_density: float = _param(0.0, "kg/m", "cable mass per unstretched metre",
                                    "nonnegative")
+    segments: float = _param(10, "1", "segments of the final length in the bead model",
+                             "positive")
 
     def __post_init__(self) -> None:
         _validate_section("tether", self)

@@ -1,0 +1,616 @@
+"""Lumped-mass ("bead") tether: the end bodies joined by a chain of point masses.
+
+The cable with mass, resolved: the deployer body ``D`` (the lower body, the first of
+the pair) and the far body ``F`` (the upper one) joined by beads and unilateral,
+viscously damped spring segments with the cable's ``EF``, each node moving in the
+orbital (Hill) frame with the full Coriolis and gravity-gradient terms of the
+cartesian model (docs/method.md; :mod:`tetherdeploy.core.models.cartesian`)::
+
+    x_i'' =  2 omega y_i' + 3 omega^2 x_i + F_i,x / m_i
+    y_i'' = -2 omega x_i'                 + F_i,y / m_i
+    z_i'' =            -    omega^2 z_i   + F_i,z / m_i
+
+with ``F_i`` the pull of the segments on either side of node ``i``: a segment of
+unstretched length ``l_j`` and length ``L_j`` pulls with
+``T_j = EF (L_j - l_j) / l_j + c (l / l_j) (L_j' - l_j')`` while taut (clipped at
+zero, zero when slack), so the damping of the whole chain in series is the cable's
+``c`` on its total stretch rate, as in the elastic model. The positions are taken
+from the centre of mass of the whole system: the equations are linear and the
+segment forces cancel in pairs, so it stays at the origin (the centre of mass itself
+drifts by Clohessy-Wiltshire from its separation velocity, as in every model).
+
+Mesh and pay-out (the scheme)
+-----------------------------
+The nominal segment length is ``ds = l_F / segments`` (``l_F`` the final unstretched
+length of the command, ``[tether] segments``). Every segment is ``ds`` long except the
+*deployer segment* next to ``D``, which takes the reel's pay-out: its unstretched
+length is ``lambda(t) = l(t) - k ds`` (``k`` full segments), in ``[ds/2, 3 ds/2)``.
+
+Masses: a full segment's ``rho ds`` is lumped half on each of its nodes; the deployer
+segment's ``rho lambda`` is lumped on ``D`` together with the cable still on the
+reel. So the paid-out cable never changes node: ``D``'s mass is constant between
+insertions, and the chain between insertions is a closed system of point masses with
+central forces, which conserves momentum and (``mu = 0``) angular momentum exactly.
+
+When ``lambda`` reaches ``3 ds / 2`` a node is inserted: the deployer segment is cut at
+the point that leaves ``ds`` on the far side and ``ds / 2`` next to ``D``, on the
+straight line between its nodes at the same strain (so every tension is continuous);
+its velocity is interpolated the same way. ``D`` gives up ``rho ds`` (the new full
+segment): half to the new node, half to the node beyond. Moving that mass from ``D``
+moves the centre of mass and changes the momentum and angular momentum by small amounts
+(the lumping at ``D`` overstates the paid-out cable's moment arm); a rigid-body motion
+of the whole chain -- a translation, a uniform velocity and a rigid rotation rate
+``Omega = I^-1 dH`` about the centre of mass -- gives them back exactly. A rigid motion
+changes no segment's length or its rate, so no tension jumps. The insertion is a
+discontinuity of the state: :func:`integrate_flight` integrates in legs between
+insertions, restarting the integrator at each (as at ``T_F``). After the last one the
+mesh is uniform: ``segments`` segments of ``ds``.
+
+Why not split a node off at the same position and velocity (exact without any
+correction)? The new segment between the coincident nodes would start at zero length,
+with an unbounded stiffness ``EF / l`` (or a slack coil and a snap): the explicit step
+would collapse. The deployer segment here stays between ``ds/2`` and ``3 ds/2``.
+
+State
+-----
+A fixed maximum of ``segments + 1`` nodes (slots): slot 0 is ``D``, the last slot
+``F``; the beads fill the slots next to ``F`` first, and each inserted node takes the
+free slot next to the active ones, so nothing is ever renumbered. Inactive slots are
+parked at the origin, frozen (zero derivative). Per slot ``i``: position ``node{i}_x``,
+``_y``, ``_z`` (m), then all velocities ``node{i}_x_rate`` ... (m/s). The number of
+active nodes of a leg is ``params[P_ACTIVE]``; 0 (the library default, and a plain
+one-leg integration) means the count at the first value of the command, without
+insertions.
+
+The monitor is the smallest stretch ``L_j - l_j`` over the segments (m): any segment
+going slack is an event. The tension is that of the deployer segment (at the
+deployer's end).
+
+References
+----------
+.. [1] docs/method.md, "System and equations of motion".
+.. [2] W. H. Clohessy, R. S. Wiltshire, "Terminal guidance system for satellite
+       rendezvous", J. Aerospace Sci. 27 (1960) 653-658.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numba
+import numpy as np
+from scipy.optimize import brentq
+
+from tetherdeploy.core.integrate import integrate
+from tetherdeploy.core.models.elastic import cable_tension
+from tetherdeploy.core.models.protocol import (
+    N_PARAMS,
+    P_DAMPING,
+    P_EF,
+    P_H,
+    P_NODES,
+    P_OMEGA,
+    P_REDUCED_MASS,
+    P_T_FIRST,
+    InitialConditions,
+    Model,
+)
+from tetherdeploy.core.models.reel_table import program_at, programs_at
+
+__all__ = [
+    "DEFAULT_DENSITY",
+    "DEFAULT_SEGMENTS",
+    "MODEL",
+    "P_ACTIVE",
+    "P_DENSITY",
+    "P_DEPLOYER_MASS",
+    "P_FAR_MASS",
+    "P_SEGMENTS",
+    "bead_parameters",
+    "chain",
+    "insert_node",
+    "insertion_times",
+    "integrate_flight",
+    "invariants",
+    "model_for",
+    "monitor",
+    "rhs",
+]
+
+P_DENSITY = N_PARAMS  #: linear density rho of the cable, kg/m
+P_SEGMENTS = N_PARAMS + 1  #: segments of the final length (as a float)
+P_ACTIVE = N_PARAMS + 2  #: active nodes of the leg (0: as at the first command value)
+P_DEPLOYER_MASS = N_PARAMS + 3  #: deployer body at push-off with the cable on its reel, kg
+P_FAR_MASS = N_PARAMS + 4  #: far body, kg
+N_BEAD_PARAMS = N_PARAMS + 5
+
+#: Linear density of the library default parameters (the conformance test), kg/m; a
+#: flight takes ``[tether] linear_density``.
+DEFAULT_DENSITY = 0.02
+#: Segments of the default model (``[tether] segments``).
+DEFAULT_SEGMENTS = 10
+
+
+# ---------------------------------------------------------------------------------
+# Compiled
+# ---------------------------------------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _mesh(params, table):
+    """Return ``(ds, l0, k0)``: nominal segment, first command value, its full segments."""
+    last = int(params[P_NODES]) - 1
+    ds = table[last, 0] / params[P_SEGMENTS]
+    l0 = table[0, 0]
+    k0 = int(math.floor(l0 / ds - 0.5))
+    if k0 < 0:
+        k0 = 0
+    return ds, l0, k0
+
+
+@numba.njit(cache=True, inline="always")
+def _active(params, k0):
+    n = int(params[P_ACTIVE])
+    return n if n > 0 else k0 + 2
+
+
+@numba.njit(cache=True, inline="always")
+def _slot(j, n, n_max):
+    """Slot of the ``j``-th active node (0 the deployer, ``n - 1`` the far body)."""
+    return 0 if j == 0 else n_max - n + j
+
+
+@numba.njit(cache=True, inline="always")
+def _mass(j, n, params, ds, l0):
+    """Mass of the ``j``-th of ``n`` active nodes, kg (see the module docstring)."""
+    rho = params[P_DENSITY]
+    if j == 0:
+        return params[P_DEPLOYER_MASS] + rho * (l0 - (n - 2) * ds)
+    if j == n - 1:
+        return params[P_FAR_MASS] + (0.5 * rho * ds if n >= 3 else 0.0)
+    return 0.5 * rho * ds if j == 1 else rho * ds
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rhs(t, y, params, table, dydt):
+    """Write the derivative of the chain's positions and velocities at ``t`` (s)."""
+    l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
+    ds, l0, k0 = _mesh(params, table)
+    n_max = y.size // 6
+    n = _active(params, k0)
+    v0 = 3 * n_max
+    omega = params[P_OMEGA]
+    oo = omega * omega
+    EF = params[P_EF]
+    c = params[P_DAMPING]
+    for i in range(6 * n_max):
+        dydt[i] = 0.0
+    for j in range(n):
+        s = _slot(j, n, n_max)
+        m = _mass(j, n, params, ds, l0)
+        for a in range(3):
+            dydt[3 * s + a] = y[v0 + 3 * s + a]
+        dydt[v0 + 3 * s] += 2.0 * omega * y[v0 + 3 * s + 1] + 3.0 * oo * y[3 * s]
+        dydt[v0 + 3 * s + 1] += -2.0 * omega * y[v0 + 3 * s]
+        dydt[v0 + 3 * s + 2] += -oo * y[3 * s + 2]
+        # accelerations are summed as forces first, then divided (below)
+        dydt[v0 + 3 * s] *= m
+        dydt[v0 + 3 * s + 1] *= m
+        dydt[v0 + 3 * s + 2] *= m
+    for j in range(n - 1):
+        a_ = _slot(j, n, n_max)
+        b_ = _slot(j + 1, n, n_max)
+        dx = y[3 * b_] - y[3 * a_]
+        dy = y[3 * b_ + 1] - y[3 * a_ + 1]
+        dz = y[3 * b_ + 2] - y[3 * a_ + 2]
+        ux = y[v0 + 3 * b_] - y[v0 + 3 * a_]
+        uy = y[v0 + 3 * b_ + 1] - y[v0 + 3 * a_ + 1]
+        uz = y[v0 + 3 * b_ + 2] - y[v0 + 3 * a_ + 2]
+        L = math.sqrt(dx * dx + dy * dy + dz * dz)
+        Ld = (dx * ux + dy * uy + dz * uz) / L
+        if j == 0:
+            lj = l - (n - 2) * ds
+            ldj = ld
+        else:
+            lj = ds
+            ldj = 0.0
+        T = cable_tension(L, Ld, lj, ldj, EF, c * l / lj)
+        k = T / L
+        dydt[v0 + 3 * a_] += k * dx
+        dydt[v0 + 3 * a_ + 1] += k * dy
+        dydt[v0 + 3 * a_ + 2] += k * dz
+        dydt[v0 + 3 * b_] -= k * dx
+        dydt[v0 + 3 * b_ + 1] -= k * dy
+        dydt[v0 + 3 * b_ + 2] -= k * dz
+    for j in range(n):
+        s = _slot(j, n, n_max)
+        m = _mass(j, n, params, ds, l0)
+        dydt[v0 + 3 * s] /= m
+        dydt[v0 + 3 * s + 1] /= m
+        dydt[v0 + 3 * s + 2] /= m
+
+
+@numba.njit(cache=True, error_model="numpy")
+def monitor(t, y, params, table):
+    """Return the smallest stretch ``L_j - l_j`` of the segments, m (<= 0: a slack one)."""
+    l, _, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
+    ds, l0, k0 = _mesh(params, table)
+    n_max = y.size // 6
+    n = _active(params, k0)
+    least = np.inf
+    for j in range(n - 1):
+        a_ = _slot(j, n, n_max)
+        b_ = _slot(j + 1, n, n_max)
+        dx = y[3 * b_] - y[3 * a_]
+        dy = y[3 * b_ + 1] - y[3 * a_ + 1]
+        dz = y[3 * b_ + 2] - y[3 * a_ + 2]
+        lj = l - (n - 2) * ds if j == 0 else ds
+        stretch = math.sqrt(dx * dx + dy * dy + dz * dz) - lj
+        if stretch < least:
+            least = stretch
+    return least
+
+
+# ---------------------------------------------------------------------------------
+# The chain in Python
+# ---------------------------------------------------------------------------------
+def _mesh_py(params, table):
+    last = int(params[P_NODES]) - 1
+    ds = float(table[last, 0] / params[P_SEGMENTS])
+    l0 = float(table[0, 0])
+    return ds, l0, max(0, int(math.floor(l0 / ds - 0.5)))
+
+
+def chain(y, params, table, active=None):
+    """Return the active nodes of a state: ``(slots, masses, positions, velocities)``.
+
+    ``slots`` (ints, deployer first, far body last), masses (kg), positions (m) and
+    velocities (m/s), shape ``(n, 3)``. ``active`` overrides ``params[P_ACTIVE]``.
+    """
+    ds, l0, k0 = _mesh_py(params, table)
+    n_max = y.size // 6
+    n = int(active if active is not None else params[P_ACTIVE]) or k0 + 2
+    slots = np.array([0] + [n_max - n + j for j in range(1, n)])
+    rho = params[P_DENSITY]
+    m = np.full(n, rho * ds)
+    m[0] = params[P_DEPLOYER_MASS] + rho * (l0 - (n - 2) * ds)
+    if n >= 3:
+        m[1] = 0.5 * rho * ds
+        m[-1] = params[P_FAR_MASS] + 0.5 * rho * ds
+    else:
+        m[-1] = params[P_FAR_MASS]
+    pos = y[:3 * n_max].reshape(n_max, 3)[slots]
+    vel = y[3 * n_max:].reshape(n_max, 3)[slots]
+    return slots, m, pos, vel
+
+
+def invariants(y, params, table, active=None):
+    """Return total mass (kg), centre of mass (m), momentum (kg m/s) and angular
+    momentum about the centre of mass (kg m^2/s) of the active chain."""
+    _, m, r, v = chain(y, params, table, active)
+    M = m.sum()
+    c = (m[:, None] * r).sum(axis=0) / M
+    P = (m[:, None] * v).sum(axis=0)
+    H = (m[:, None] * np.cross(r - c, v - P / M)).sum(axis=0)
+    return M, c, P, H
+
+
+def insert_node(y, params, table, t):
+    """Insert a node next to the deployer at ``t`` (s); return the new state and params.
+
+    The scheme of the module docstring: the deployer segment is cut at the same strain,
+    ``D`` gives up ``rho ds`` (half to the new node, half to the node beyond), and a
+    rigid-body motion of the chain restores the centre of mass, the momentum and the
+    angular momentum about the centre of mass.
+    """
+    ds, l0, k0 = _mesh_py(params, table)
+    n_max = y.size // 6
+    n = int(params[P_ACTIVE]) or k0 + 2
+    if n >= n_max:
+        raise ValueError(f"no free node slot: {n} of {n_max} active")
+    l = float(program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)[0])
+    M0, c0, P0, H0 = invariants(y, params, table, n)
+    new = y.copy()
+    pos = new[:3 * n_max].reshape(n_max, 3)
+    vel = new[3 * n_max:].reshape(n_max, 3)
+    lam = l - (n - 2) * ds
+    beyond = n_max - n + 1  # the first node beyond the deployer segment
+    f = (lam - ds) / lam  # the new node leaves lam - ds on the deployer side
+    slot = n_max - n
+    pos[slot] = pos[0] + f * (pos[beyond] - pos[0])
+    vel[slot] = vel[0] + f * (vel[beyond] - vel[0])
+    p2 = params.copy()
+    p2[P_ACTIVE] = n + 1
+    # Rigid-body correction: translation, uniform velocity, rotation rate.
+    _, m, r, v = chain(new, p2, table)
+    slots = np.array([0] + [n_max - n - 1 + j for j in range(1, n + 1)])
+    M = m.sum()
+    c = (m[:, None] * r).sum(axis=0) / M
+    pos[slots] += c0 - c
+    vel[slots] += (P0 - (m[:, None] * v).sum(axis=0)) / M
+    _, m, r, v = chain(new, p2, table)
+    Vc = P0 / M
+    H = (m[:, None] * np.cross(r - c0, v - Vc)).sum(axis=0)
+    rel = r - c0
+    inertia = (m[:, None, None] * ((rel * rel).sum(axis=1)[:, None, None] * np.eye(3)
+                                   - rel[:, :, None] * rel[:, None, :])).sum(axis=0)
+    Omega = np.linalg.solve(inertia, H0 - H)
+    vel[slots] += np.cross(Omega, rel)
+    return new, p2
+
+
+def bead_parameters(base: np.ndarray, *, linear_density: float = DEFAULT_DENSITY,
+                    segments: int = DEFAULT_SEGMENTS, deployer_mass: float | None = None,
+                    far_mass: float | None = None, active: int = 0) -> np.ndarray:
+    """Return the bead model's ``params``: the common vector and the chain's entries.
+
+    ``deployer_mass`` and ``far_mass`` (kg) default to twice the reduced mass (equal
+    end bodies); ``active`` 0 takes the node count of the first command value.
+    """
+    m = 2.0 * float(base[P_REDUCED_MASS])
+    p = np.empty(N_BEAD_PARAMS)
+    p[:N_PARAMS] = base[:N_PARAMS]
+    p[P_DENSITY] = linear_density
+    p[P_SEGMENTS] = float(segments)
+    p[P_ACTIVE] = float(active)
+    p[P_DEPLOYER_MASS] = m if deployer_mass is None else deployer_mass
+    p[P_FAR_MASS] = m if far_mass is None else far_mass
+    return p
+
+
+def initial_state(ic: InitialConditions, params=None, table=None) -> np.ndarray:
+    """Return the chain at push-off: straight, at uniform strain, moving as one line.
+
+    The nodes lie on the line from ``D`` to ``F`` at their unstretched arc length times
+    ``L / l``; the velocities are interpolated linearly between the bodies' (the
+    rotation and stretch of the whole line); the centre of mass is at rest at the
+    origin.
+    """
+    if params is None or table is None:
+        raise ValueError("the bead model needs params and table to build its chain")
+    ds, l0, k0 = _mesh_py(params, table)
+    n_max = int(params[P_SEGMENTS]) + 1
+    n = int(params[P_ACTIVE]) or k0 + 2
+    ct, st = math.cos(ic.pitch), math.sin(ic.pitch)
+    cp, sp = math.cos(ic.roll), math.sin(ic.roll)
+    u = np.array([cp * ct, cp * st, sp])
+    du_dtheta = np.array([-cp * st, cp * ct, 0.0])
+    du_dphi = np.array([-sp * ct, -sp * st, cp])
+    r = ic.length * u
+    dr = ic.length_rate * u + ic.length * (ic.spin_rate * du_dtheta + ic.roll_rate * du_dphi)
+    lam = l0 - (n - 2) * ds
+    arc = np.concatenate([[0.0], lam + ds * np.arange(n - 1)])
+    sigma = arc / arc[-1]
+    y = np.zeros(6 * n_max)
+    slots, m, _, _ = chain(y, params, table, n)
+    shift = (m * sigma).sum() / m.sum()
+    pos = y[:3 * n_max].reshape(n_max, 3)
+    vel = y[3 * n_max:].reshape(n_max, 3)
+    pos[slots] = (sigma - shift)[:, None] * r
+    vel[slots] = (sigma - shift)[:, None] * dr
+    return y
+
+
+def _relative(Y):
+    n_max = Y.shape[1] // 6
+    r = Y[:, 3 * (n_max - 1):3 * n_max] - Y[:, 0:3]
+    v = Y[:, 3 * n_max + 3 * (n_max - 1):] - Y[:, 3 * n_max:3 * n_max + 3]
+    return r, v
+
+
+def spherical(t, Y, params, table, pitch0: float = 0.0) -> dict:
+    """Return the common spherical view of the line between the end bodies.
+
+    The length is the distance between the bodies, the pitch and spin those of the
+    line between them; the pitch is unwrapped from the samples (see the cartesian
+    model).
+    """
+    r, v = _relative(Y)
+    x, y, z = r.T
+    vx, vy, vz = v.T
+    rho2 = x * x + y * y
+    rho = np.sqrt(rho2)
+    L = np.sqrt(rho2 + z * z)
+    rho_d = (x * vx + y * vy) / rho
+    with np.errstate(invalid="ignore", divide="ignore"):
+        pitch = np.unwrap(np.arctan2(y, x))
+        if pitch.size:
+            pitch += 2.0 * np.pi * np.round((pitch0 - pitch[0]) / (2.0 * np.pi))
+        return {
+            "length": L,
+            "length_rate": (x * vx + y * vy + z * vz) / L,
+            "pitch": pitch,
+            "spin_rate": (x * vy - y * vx) / rho2,
+            "roll": np.arctan2(z, rho),
+            "roll_rate": (rho * vz - z * rho_d) / (L * L),
+        }
+
+
+def _deployer_tension(t, Y, params, table, active):
+    """Tension of the deployer segment at the samples, N (``active`` per sample)."""
+    ds, _, _ = _mesh_py(params, table)
+    n_max = Y.shape[1] // 6
+    grid = params[[P_T_FIRST, P_H, P_NODES]]
+    l, ld, _ = programs_at(table, grid, 0, t) if t.size else np.zeros((3, 0))
+    beyond = n_max - active + 1
+    rows = np.arange(t.size)
+    pos = Y[:, :3 * n_max].reshape(-1, n_max, 3)
+    vel = Y[:, 3 * n_max:].reshape(-1, n_max, 3)
+    d = pos[rows, beyond] - pos[:, 0]
+    u = vel[rows, beyond] - vel[:, 0]
+    L = np.sqrt(np.sum(d * d, axis=1))
+    Ld = np.sum(d * u, axis=1) / L
+    lam = l - (active - 2) * ds
+    stretch = L - lam
+    T = params[P_EF] * stretch / lam + params[P_DAMPING] * (l / lam) * (Ld - ld)
+    return np.where(stretch > 0.0, np.maximum(T, 0.0), 0.0)
+
+
+def _active_of(params, table, n_samples):
+    ds, l0, k0 = _mesh_py(params, table)
+    return np.full(n_samples, int(params[P_ACTIVE]) or k0 + 2)
+
+
+def tension(t, Y, params, table) -> np.ndarray:
+    """Return the tension at the deployer's end at the samples (one leg), N."""
+    t = np.asarray(t, dtype=float)
+    return _deployer_tension(t, Y, params, table, _active_of(params, table, t.size))
+
+
+def transverse_deflection(Y, active) -> np.ndarray:
+    """Return the largest distance of a node from the line between the bodies, m."""
+    n_max = Y.shape[1] // 6
+    pos = Y[:, :3 * n_max].reshape(-1, n_max, 3)
+    r = pos[:, -1] - pos[:, 0]
+    e = r / np.linalg.norm(r, axis=1)[:, None]
+    rel = pos - pos[:, :1]
+    along = np.sum(rel * e[:, None, :], axis=2)
+    dist = np.linalg.norm(rel - along[:, :, None] * e[:, None, :], axis=2)
+    slots = np.arange(n_max)[None, :]
+    parked = (slots > 0) & (slots < n_max - active[:, None] + 1)
+    dist[parked] = 0.0
+    return dist.max(axis=1)
+
+
+# ---------------------------------------------------------------------------------
+# Flight in legs between insertions
+# ---------------------------------------------------------------------------------
+def insertion_times(params, table, T_F: float) -> np.ndarray:
+    """Return the times (s, in ``(0, T_F)``) at which a node is inserted.
+
+    The deployer segment reaches ``3 ds / 2`` when the command ``l(t)`` reaches
+    ``(k + 3/2) ds`` with ``k`` full segments; the first upward crossing of each.
+
+    Raises
+    ------
+    ValueError
+        If the reel takes cable back in so far that the deployer segment would fall
+        below ``ds / 4`` after an insertion (nodes are never removed).
+    """
+    ds, l0, k0 = _mesh_py(params, table)
+    n_seg = int(params[P_SEGMENTS])
+    grid = params[[P_T_FIRST, P_H, P_NODES]]
+    tg = np.linspace(0.0, T_F, max(2, 4 * int(params[P_NODES])))
+    lg = programs_at(table, grid, 0, tg)[0]
+
+    def l_at(s):
+        return float(program_at(table, 0, grid[0], grid[1], grid[2], s)[0])
+
+    times = []
+    start = 0
+    for k in range(k0, n_seg - 1):
+        target = (k + 1.5) * ds
+        above = np.flatnonzero(lg[start:] >= target)
+        if not above.size:
+            break
+        i = start + int(above[0])
+        if i == 0:
+            times.append(0.0)
+            continue
+        ti = brentq(lambda s, g=target: l_at(s) - g, tg[i - 1], tg[i], xtol=1e-14,
+                    rtol=4 * np.finfo(float).eps)
+        times.append(ti)
+        start = i
+        if np.min(lg[i:]) - (k + 1) * ds < 0.25 * ds:
+            raise ValueError("the reel takes cable back in: the deployer segment would "
+                             "fall below a quarter of a segment after a node insertion")
+    return np.array(times)
+
+
+def integrate_flight(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
+    """Integrate the chain over ``t_eval`` in legs: between insertions and at ``T_F``.
+
+    Returns ``(Y, nsteps, nfev, status, n_events, t_first_event, active)`` as
+    :func:`tetherdeploy.core.integrate.integrate`, with ``active`` the number of
+    active nodes at each sample. The insertion times are those of
+    :func:`insertion_times`; a sample at an insertion belongs to the leg before it.
+    """
+    t_eval = np.asarray(t_eval, dtype=float)
+    inserts = [float(s) for s in insertion_times(params, table, T_F)]
+    if inserts and inserts[0] == 0.0:
+        raise ValueError("the first command value already needs a node insertion")
+    bounds = [0.0, *inserts, T_F, float(t_eval[-1])]
+    n_max = y0.size // 6
+    Y = np.full((t_eval.size, y0.size), np.nan)
+    active = np.zeros(t_eval.size, dtype=int)
+    p = params.copy()
+    ds, l0, k0 = _mesh_py(p, table)
+    if not p[P_ACTIVE]:
+        p[P_ACTIVE] = k0 + 2
+    y = np.asarray(y0, dtype=float).copy()
+    nsteps = nfev = n_events = 0
+    t_first = math.nan
+    status = 0
+    for leg in range(len(bounds) - 1):
+        a, b = bounds[leg], bounds[leg + 1]
+        if b <= a and leg > 0:
+            continue
+        sel = (t_eval > a) & (t_eval <= b) if leg else (t_eval <= b)
+        times = t_eval[sel]
+        if not times.size or times[-1] < b:
+            times = np.append(times, b)
+        Yl, ns, nf, status, ne, tf = integrate(
+            rhs, monitor, a, y, times, p, table, rtol, atol,
+            max_steps=max(0, max_steps - nsteps))
+        nsteps += ns
+        nfev += nf
+        n_events += ne
+        if math.isnan(t_first) and ne:
+            t_first = tf
+        k = int(np.count_nonzero(sel))
+        Y[sel] = Yl[:k]
+        active[sel] = int(p[P_ACTIVE])
+        if status != 0:
+            break
+        y = Yl[-1].copy()
+        if leg < len(inserts) and int(p[P_ACTIVE]) < n_max:
+            y, p = insert_node(y, p, table, b)
+    active[active == 0] = int(p[P_ACTIVE])
+    return Y, nsteps, nfev, status, n_events, t_first, active
+
+
+def flight_outputs(t, Y, params, table, active) -> dict:
+    """Return the run's outputs: the deployer-end tension, the command, the deflection."""
+    grid = params[[P_T_FIRST, P_H, P_NODES]]
+    command = programs_at(table, grid, 0, t) if t.size else np.zeros((3, 0))
+    with np.errstate(all="ignore"):
+        T = _deployer_tension(t, Y, params, table, active)
+        deflection = transverse_deflection(Y, active)
+    return {"tension": T, "reel_length": command[0], "reel_command": command[0],
+            "tracking_error": np.zeros(t.size), "reel_speed": command[1],
+            "speed_saturated": np.zeros(t.size, bool),
+            "accel_saturated": np.zeros(t.size, bool),
+            "transverse_deflection": deflection, "active_nodes": active.astype(float)}
+
+
+# ---------------------------------------------------------------------------------
+# The model
+# ---------------------------------------------------------------------------------
+@functools.cache
+def model_for(segments: int) -> Model:
+    """Return the bead model with ``segments`` segments of the final length."""
+    n_max = int(segments) + 1
+    names = tuple(f"node{i}_{a}" for i in range(n_max) for a in "xyz")
+    names += tuple(f"node{i}_{a}_rate" for i in range(n_max) for a in "xyz")
+    units = ("m",) * (3 * n_max) + ("m/s",) * (3 * n_max)
+    return Model(
+        name="beads",
+        description="lumped-mass cable: beads and spring segments in the Hill frame, "
+                    "nodes inserted as the reel pays out",
+        state_names=names,
+        state_units=units,
+        command="unstretched_length",
+        monitor_meaning="the stretch L_j - l_j of a segment reaches zero (it goes slack)",
+        rhs=rhs,
+        monitor=monitor,
+        initial_state=initial_state,
+        tension=tension,
+        spherical=spherical,
+        parameters=functools.partial(_segments_parameters, segments=int(segments)),
+    )
+
+
+def _segments_parameters(base: np.ndarray, segments: int) -> np.ndarray:
+    return bead_parameters(base, segments=segments)
+
+
+MODEL = model_for(DEFAULT_SEGMENTS)
