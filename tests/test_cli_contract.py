@@ -333,12 +333,13 @@ def test_a_missing_parent_folder_is_never_created(capsys, tmp_path, no_work):
 
 # --- 6: faults after the work: one line, exit 3 -----------------------------------------
 def test_disk_full_after_the_work_is_an_io_error(capsys, tmp_path, monkeypatch):
-    def write(path, **kwargs):
+    def write(ds, path):  # the whole file is written after the work (netcdf_files)
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
 
     traj = SimpleNamespace(summary=lambda: {"follows_design": True},
-                           to_xarray=lambda: SimpleNamespace(to_netcdf=write))
+                           to_xarray=lambda: None)
     monkeypatch.setattr(simulate_command, "simulate", lambda *a, **k: traj)
+    monkeypatch.setattr(simulate_command, "write_netcdf", write)
     out = tmp_path / "t.nc"
     code, _, err, seconds = run(capsys, "simulate", "--json", "--out", str(out))
     assert_refused(code, err, seconds, "No space left on device", exit_code=3)

@@ -58,3 +58,32 @@ def test_simulate_into_a_full_disk_ends_with_one_line_and_exit_3(small_disk: Pat
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 3, done.stderr
     assert len(lines) == 1 and "Traceback" not in done.stderr
+
+
+def test_a_failed_write_names_the_target_and_leaves_nothing(tmp_path, monkeypatch):
+    import errno
+    import os
+
+    from tetherdeploy import netcdf_files
+
+    real = os.fdopen
+
+    class Full:
+        def __init__(self, fd, mode):
+            self.fh = real(fd, mode)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.fh.close()
+
+        def write(self, data):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "a temporary file")
+
+    monkeypatch.setattr(netcdf_files.os, "fdopen", Full)
+    target = tmp_path / "out.nc"
+    with pytest.raises(OSError, match="No space left on device") as info:
+        netcdf_files.write_bytes_atomically(b"netCDF", target)
+    assert info.value.filename == str(target)
+    assert list(tmp_path.iterdir()) == []
