@@ -1,0 +1,173 @@
+"""The lumped-mass (bead) tether, each check against an independent route.
+
+* Conservation: with ``mu = 0`` the chain is a closed system; the mass, centre of mass,
+  momentum and angular momentum about the centre of mass are recomputed from the
+  nodes before and after every insertion (and over the whole run).
+* The massless limit: the gap to the ``elastic`` model falls in proportion to the
+  linear density.
+* Transverse vibration: the out-of-plane mode of a spun chain at constant length
+  against the taut-string frequency ``(pi / L) sqrt(T / rho)``.
+* Convergence in the number of segments.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tetherdeploy import Scenario, design, simulate
+from tetherdeploy.core.integrate import integrate
+from tetherdeploy.core.models import beads
+from tetherdeploy.core.models.protocol import InitialConditions, model_parameters
+from tetherdeploy.core.models.reel_table import build_table
+from tetherdeploy.errors import ScenarioError
+from tetherdeploy.simulation import dominant_frequency
+
+
+def _flight(s: Scenario, rho: float, segments: int, roll: float = 0.0):
+    d = design(s)
+    P = d.programs
+    table, grid = build_table(d.t, [(P["reel_length"], P["reel_speed"], P["reel_accel"]),
+                                    (P["tension"], P["tension_rate"],
+                                     np.gradient(P["tension_rate"], d.t))])
+    base = model_parameters(s.orbit.rate, 5.0, s.tether.axial_stiffness, 0.0, grid)
+    p = beads.bead_parameters(base, linear_density=rho, segments=segments,
+                              deployer_mass=10.0, far_mass=11.0)
+    ic = InitialConditions(P["length"][0], P["length_rate"][0], 0.3, P["spin_rate"][0],
+                           roll, 0.02)
+    return beads.initial_state(ic, p, table), p, table
+
+
+@pytest.mark.parametrize("roll", [0.0, 0.1])
+def test_every_insertion_conserves_mass_and_momentum(roll):
+    s = Scenario.default().with_overrides({"orbit.mu": 0.0, "tether.linear_density": 0.05})
+    y0, p, table = _flight(s, 0.05, 10, roll)
+    T_F = s.deployment.duration
+    times = beads.insertion_times(p, table, T_F)
+    assert times.size == 7 and np.all(np.diff(times) > 0)
+    t = np.concatenate([[0.0], times, [T_F]])
+    M0, c0, P0, H0 = beads.invariants(y0, p, table)
+    y, q = y0, p.copy()
+    q[beads.P_ACTIVE] = int(round(beads.chain(y0, p, table)[1].size))
+    for a, b in zip(t[:-1], t[1:], strict=True):
+        Y = integrate(beads.rhs, beads.monitor, a, y, [b], q, table, 1e-11, 1e-11)[0]
+        y = Y[-1]
+        before = beads.invariants(y, q, table)
+        if b == T_F:
+            break
+        n = int(q[beads.P_ACTIVE])
+        y2, q2 = beads.insert_node(y, q, table, b)
+        after = beads.invariants(y2, q2, table)
+        assert int(q2[beads.P_ACTIVE]) == n + 1
+        scale = np.linalg.norm(before[3])
+        assert after[0] == pytest.approx(before[0], rel=1e-14)  # mass, kg
+        np.testing.assert_allclose(after[1], before[1], rtol=0, atol=1e-12)  # m
+        np.testing.assert_allclose(after[2], before[2], rtol=0, atol=1e-12)  # kg m/s
+        assert np.linalg.norm(after[3] - before[3]) < 1e-9 * scale  # kg m^2/s
+        # The correction is a small rigid motion: no segment length changes.
+        _, _, r1, _ = beads.chain(y, q, table)
+        _, _, r2, v2 = beads.chain(y2, q2, table)
+        L1 = np.linalg.norm(np.diff(r1, axis=0), axis=1)
+        L2 = np.linalg.norm(np.diff(r2, axis=0), axis=1)
+        np.testing.assert_allclose(L2[2:], L1[1:], rtol=1e-12)
+        np.testing.assert_allclose(L2[0] + L2[1], L1[0], rtol=1e-12)
+        y, q = y2, q2
+    # Over the whole run (integration error included): to 1e-9 relative.
+    M1, c1, P1, H1 = beads.invariants(y, q, table)
+    assert M1 == pytest.approx(M0, rel=1e-14)
+    assert np.linalg.norm(H1 - H0) < 1e-9 * np.linalg.norm(H0)
+    assert np.linalg.norm(P1 - P0) < 1e-9 and np.linalg.norm(c1 - c0) < 1e-9
+    assert int(q[beads.P_ACTIVE]) == 11  # 10 segments at the end
+
+
+def test_the_mesh_ends_uniform_and_the_mass_adds_up():
+    s = Scenario.default().with_overrides({"tether.linear_density": 0.05})
+    y0, p, table = _flight(s, 0.05, 10)
+    ds = table[-1, 0] / 10
+    _, m, r, _ = beads.chain(y0, p, table)
+    l0 = table[0, 0]
+    assert m.sum() == pytest.approx(10.0 + 11.0 + 0.05 * l0, rel=1e-14)
+    # Straight, at one strain, centre of mass at the origin.
+    seg = np.linalg.norm(np.diff(r, axis=0), axis=1)
+    lengths = np.concatenate([[l0 - (m.size - 2) * ds], np.full(m.size - 2, ds)])
+    np.testing.assert_allclose(seg / lengths, seg[0] / lengths[0], rtol=1e-12)
+    np.testing.assert_allclose((m[:, None] * r).sum(axis=0), 0.0, atol=1e-12)
+
+
+def test_flat_string_out_of_plane_frequency():
+    """A spun chain at constant length: the first out-of-plane mode is the taut string's."""
+    n, rho, L, spin = 20, 0.01, 16.0, 1.0
+    t_grid = np.linspace(0.0, 1.0, 3)
+    l = L / (1.0 + 80.0 / 2.6e5)
+    table, grid = build_table(t_grid, [(np.full(3, l), np.zeros(3), np.zeros(3)),
+                                       (np.zeros(3), np.zeros(3), np.zeros(3))])
+    base = model_parameters(0.0, 5.0, 2.6e5, 0.0, grid)
+    p = beads.bead_parameters(base, linear_density=rho, segments=n, deployer_mass=10.0,
+                              far_mass=10.0)
+    y0 = beads.initial_state(InitialConditions(L, 0.0, 0.0, spin, 0.0, 0.0), p, table)
+    slots, m, r, _ = beads.chain(y0, p, table)
+    sigma = np.linspace(0.0, 1.0, n + 1)
+    vz = 1e-3 * np.sin(np.pi * sigma)  # the first mode's shape, m/s
+    y0[3 * (n + 1) + 3 * slots + 2] += vz - np.sum(m * vz) / m.sum()
+    t = np.linspace(0.0, 20.0, 4001)
+    Y, _, _, status, _, _ = integrate(beads.rhs, beads.monitor, 0.0, y0, t, p, table,
+                                      1e-10, 1e-10)
+    assert status == 0
+    mid = slots[n // 2]
+    z = Y[:, 3 * mid + 2] - 0.5 * (Y[:, 2] + Y[:, 3 * n + 2])  # off the bodies' line
+    T = beads.tension(t, Y, p, table).mean()
+    length = beads.spherical(t, Y, p, table)["length"].mean()
+    expected = math.pi / length * math.sqrt(T / rho)
+    got = dominant_frequency(t, z)
+    # Discrete chain of n segments: sin(pi / 2n) / (pi / 2n), 0.1 % at n = 20.
+    assert got == pytest.approx(expected, rel=0.01)
+
+
+@pytest.fixture(scope="module")
+def density_runs():
+    out = {}
+    for rho in (0.05, 0.01, 0.002):
+        s = Scenario.default().with_overrides({"tether.linear_density": rho,
+                                               "tether.segments": 5})
+        d = design(s)
+        b = simulate(s, model="beads", t_end=60.0, design=d).summary()
+        e = simulate(s, model="elastic", t_end=60.0, design=d).summary()
+        out[rho] = (b, e)
+    return out
+
+
+def test_gap_to_the_massless_model_falls_with_the_density(density_runs):
+    gaps = {rho: (abs(b["final_length_mean"] - e["final_length_mean"]),
+                  abs(b["spin_rate_mean"] - e["spin_rate_mean"]))
+            for rho, (b, e) in density_runs.items()}
+    for key in (0, 1):
+        g = [gaps[rho][key] for rho in (0.05, 0.01, 0.002)]
+        # Each step divides the density by 5: the gap by 5 (first order in rho).
+        assert 3.5 < g[0] / g[1] < 6.5 and 3.5 < g[1] / g[2] < 6.5, g
+
+
+def test_simulate_beads_summary(density_runs):
+    b, _ = density_runs[0.05]
+    assert b["model"] == "beads" and b["status"] == 0
+    assert 0.0 < b["max_transverse_deflection"] < 0.5
+    assert abs(b["final_length_error"]) < 0.01
+
+
+def test_beads_refused_without_cable_mass():
+    with pytest.raises(ScenarioError, match="tether.linear_density"):
+        simulate(Scenario.default(), model="beads")
+    s = Scenario.default().with_overrides({"tether.linear_density": 0.05,
+                                           "tether.segments": 2.5})
+    with pytest.raises(ScenarioError, match="tether.segments"):
+        simulate(s, model="beads")
+    s = Scenario.default().with_overrides({"tether.linear_density": 0.05,
+                                           "control.mode": "closed"})
+    with pytest.raises(ScenarioError, match="control.mode"):
+        simulate(s, model="beads")
+    run = subprocess.run([sys.executable, "-m", "tetherdeploy", "simulate", "--model",
+                          "beads"], capture_output=True, text=True)
+    assert run.returncode == 2 and "tether.linear_density" in run.stderr
