@@ -378,29 +378,74 @@ def _all_finite(x):
     return True
 
 
-@_jit
-def _combine(row, K, y, h, out):
-    """Write ``y + (sum_{j < row} A[row, j] K[j]) h`` into ``out`` (scipy ``rk_step``).
-
-    Plain loops over the constant tableau: LLVM unrolls them and drops the zero
-    coefficients, which measured 4 times faster than an explicit sparse pattern.
-    """
-    for i in range(y.size):
-        acc = 0.0
-        for j in range(row):
-            acc += A[row, j] * K[j, i]
-        out[i] = y[i] + acc * h
-
-
 @_jit_inline
 def _rk_step(rhs, t, y, h, params, table, K, y_stage, y_new):
-    """Fill stages 1..12 of K and ``y_new``; K[0] must hold f(t, y) (scipy ``rk_step``)."""
-    for s in range(1, N_STAGES):
-        _combine(s, K, y, h, y_stage)
-        rhs(t + C[s] * h, y_stage, params, table, K[s])
-    # Row N_STAGES of A is B: the 8th-order solution, and its derivative is FSAL.
-    _combine(N_STAGES, K, y, h, y_new)
-    rhs(t + h, y_new, params, table, K[N_STAGES])
+    """Fill stages 1..12 of K and ``y_new``; K[0] must hold f(t, y) (scipy ``rk_step``).
+
+    Unrolled from the tableau, each sum in the order of scipy's loop with the zero
+    coefficients left out (a skipped term adds +0.0 to a sum that starts at +0.0, which
+    changes no bit), except in the sum of ``y_new``, which keeps all 12 terms so that a
+    non-finite stage makes ``y_new`` non-finite and the trial is rejected, as in scipy.
+    """
+    n = y.size
+    for i in range(n):
+        y_stage[i] = y[i] + (0.0 + A[1, 0] * K[0, i]) * h
+    rhs(t + C[1] * h, y_stage, params, table, K[1])
+    for i in range(n):
+        y_stage[i] = y[i] + (0.0 + A[2, 0] * K[0, i] + A[2, 1] * K[1, i]) * h
+    rhs(t + C[2] * h, y_stage, params, table, K[2])
+    for i in range(n):
+        y_stage[i] = y[i] + (0.0 + A[3, 0] * K[0, i] + A[3, 2] * K[2, i]) * h
+    rhs(t + C[3] * h, y_stage, params, table, K[3])
+    for i in range(n):
+        y_stage[i] = y[i] + (0.0 + A[4, 0] * K[0, i] + A[4, 2] * K[2, i] + A[4, 3] * K[3, i]) * h
+    rhs(t + C[4] * h, y_stage, params, table, K[4])
+    for i in range(n):
+        y_stage[i] = y[i] + (0.0 + A[5, 0] * K[0, i] + A[5, 3] * K[3, i] + A[5, 4] * K[4, i]) * h
+    rhs(t + C[5] * h, y_stage, params, table, K[5])
+    for i in range(n):
+        y_stage[i] = y[i] + (
+            0.0 + A[6, 0] * K[0, i] + A[6, 3] * K[3, i] + A[6, 4] * K[4, i] + A[6, 5] * K[5, i]
+        ) * h
+    rhs(t + C[6] * h, y_stage, params, table, K[6])
+    for i in range(n):
+        y_stage[i] = y[i] + (
+            0.0 + A[7, 0] * K[0, i] + A[7, 3] * K[3, i] + A[7, 4] * K[4, i] + A[7, 5] * K[5, i]
+            + A[7, 6] * K[6, i]
+        ) * h
+    rhs(t + C[7] * h, y_stage, params, table, K[7])
+    for i in range(n):
+        y_stage[i] = y[i] + (
+            0.0 + A[8, 0] * K[0, i] + A[8, 3] * K[3, i] + A[8, 4] * K[4, i] + A[8, 5] * K[5, i]
+            + A[8, 6] * K[6, i] + A[8, 7] * K[7, i]
+        ) * h
+    rhs(t + C[8] * h, y_stage, params, table, K[8])
+    for i in range(n):
+        y_stage[i] = y[i] + (
+            0.0 + A[9, 0] * K[0, i] + A[9, 3] * K[3, i] + A[9, 4] * K[4, i] + A[9, 5] * K[5, i]
+            + A[9, 6] * K[6, i] + A[9, 7] * K[7, i] + A[9, 8] * K[8, i]
+        ) * h
+    rhs(t + C[9] * h, y_stage, params, table, K[9])
+    for i in range(n):
+        y_stage[i] = y[i] + (
+            0.0 + A[10, 0] * K[0, i] + A[10, 3] * K[3, i] + A[10, 4] * K[4, i] + A[10, 5] * K[5, i]
+            + A[10, 6] * K[6, i] + A[10, 7] * K[7, i] + A[10, 8] * K[8, i] + A[10, 9] * K[9, i]
+        ) * h
+    rhs(t + C[10] * h, y_stage, params, table, K[10])
+    for i in range(n):
+        y_stage[i] = y[i] + (
+            0.0 + A[11, 0] * K[0, i] + A[11, 3] * K[3, i] + A[11, 4] * K[4, i] + A[11, 5] * K[5, i]
+            + A[11, 6] * K[6, i] + A[11, 7] * K[7, i] + A[11, 8] * K[8, i] + A[11, 9] * K[9, i]
+            + A[11, 10] * K[10, i]
+        ) * h
+    rhs(t + C[11] * h, y_stage, params, table, K[11])
+    for i in range(n):
+        y_new[i] = y[i] + (
+            0.0 + A[12, 0] * K[0, i] + A[12, 1] * K[1, i] + A[12, 2] * K[2, i] + A[12, 3] * K[3, i]
+            + A[12, 4] * K[4, i] + A[12, 5] * K[5, i] + A[12, 6] * K[6, i] + A[12, 7] * K[7, i]
+            + A[12, 8] * K[8, i] + A[12, 9] * K[9, i] + A[12, 10] * K[10, i] + A[12, 11] * K[11, i]
+        ) * h
+    rhs(t + h, y_new, params, table, K[12])
 
 
 @_jit
@@ -408,19 +453,24 @@ def _error_norm(K, y, y_new, h, rtol, atol):
     """Return the scaled error of the step, < 1 to accept (scipy ``_estimate_error_norm``).
 
     The 5th-order estimate is damped by the 3rd-order one as in Hairer's dop853.f; the
-    scale is ``atol + rtol max(|y|, |y_new|)`` per component.
+    scale is ``atol + rtol max(|y|, |y_new|)`` per component. Unrolled as
+    :func:`_rk_step`, keeping the zero-weighted term of K[12] so that a non-finite
+    derivative at the step end gives a non-finite norm (the trial is rejected).
     """
     e5_sq = 0.0
     e3_sq = 0.0
     for i in range(y.size):
         scale = atol + max(abs(y[i]), abs(y_new[i])) * rtol
-        e5 = 0.0
-        e3 = 0.0
-        for j in range(N_STAGES + 1):
-            e5 += E5[j] * K[j, i]
-            e3 += E3[j] * K[j, i]
-        e5 /= scale
-        e3 /= scale
+        e5 = (
+            0.0 + E5[0] * K[0, i] + E5[5] * K[5, i] + E5[6] * K[6, i] + E5[7] * K[7, i]
+            + E5[8] * K[8, i] + E5[9] * K[9, i] + E5[10] * K[10, i] + E5[11] * K[11, i]
+            + E5[12] * K[12, i]
+        ) / scale
+        e3 = (
+            0.0 + E3[0] * K[0, i] + E3[5] * K[5, i] + E3[6] * K[6, i] + E3[7] * K[7, i]
+            + E3[8] * K[8, i] + E3[9] * K[9, i] + E3[10] * K[10, i] + E3[11] * K[11, i]
+            + E3[12] * K[12, i]
+        ) / scale
         e5_sq += e5 * e5
         e3_sq += e3 * e3
     if e5_sq == 0.0 and e3_sq == 0.0:
@@ -434,37 +484,72 @@ def _dense_coefficients(rhs, t_old, y_old, y_new, h, params, table, K, y_stage, 
     """Compute the 3 extra stages and the 7 rows F of the interpolant of the last step.
 
     Mirrors scipy ``DOP853._dense_output_impl``; K[0] holds f(t_old) and K[12]
-    f(t_old + h).
+    f(t_old + h). Unrolled as :func:`_rk_step`.
     """
-    for s in range(N_STAGES + 1, N_STAGES_EXTENDED):
-        _combine(s, K, y_old, h, y_stage)
-        rhs(t_old + C[s] * h, y_stage, params, table, K[s])
-    for i in range(y_old.size):
+    n = y_old.size
+    for i in range(n):
+        y_stage[i] = y_old[i] + (
+            0.0 + A[13, 0] * K[0, i] + A[13, 6] * K[6, i] + A[13, 7] * K[7, i] + A[13, 8] * K[8, i]
+            + A[13, 9] * K[9, i] + A[13, 10] * K[10, i] + A[13, 11] * K[11, i]
+            + A[13, 12] * K[12, i]
+        ) * h
+    rhs(t_old + C[13] * h, y_stage, params, table, K[13])
+    for i in range(n):
+        y_stage[i] = y_old[i] + (
+            0.0 + A[14, 0] * K[0, i] + A[14, 5] * K[5, i] + A[14, 6] * K[6, i] + A[14, 7] * K[7, i]
+            + A[14, 10] * K[10, i] + A[14, 11] * K[11, i] + A[14, 12] * K[12, i]
+            + A[14, 13] * K[13, i]
+        ) * h
+    rhs(t_old + C[14] * h, y_stage, params, table, K[14])
+    for i in range(n):
+        y_stage[i] = y_old[i] + (
+            0.0 + A[15, 0] * K[0, i] + A[15, 5] * K[5, i] + A[15, 6] * K[6, i] + A[15, 7] * K[7, i]
+            + A[15, 8] * K[8, i] + A[15, 12] * K[12, i] + A[15, 13] * K[13, i]
+            + A[15, 14] * K[14, i]
+        ) * h
+    rhs(t_old + C[15] * h, y_stage, params, table, K[15])
+    for i in range(n):
         delta = y_new[i] - y_old[i]
         F[0, i] = delta
         F[1, i] = h * K[0, i] - delta
-        F[2, i] = 2.0 * delta - h * (K[N_STAGES, i] + K[0, i])
-    for k in range(INTERPOLATOR_POWER - 3):
-        for i in range(y_old.size):
-            acc = 0.0
-            for j in range(N_STAGES_EXTENDED):
-                acc += D[k, j] * K[j, i]
-            F[3 + k, i] = h * acc
+        F[2, i] = 2.0 * delta - h * (K[12, i] + K[0, i])
+        F[3, i] = h * (
+            0.0 + D[0, 0] * K[0, i] + D[0, 5] * K[5, i] + D[0, 6] * K[6, i] + D[0, 7] * K[7, i]
+            + D[0, 8] * K[8, i] + D[0, 9] * K[9, i] + D[0, 10] * K[10, i] + D[0, 11] * K[11, i]
+            + D[0, 12] * K[12, i] + D[0, 13] * K[13, i] + D[0, 14] * K[14, i] + D[0, 15] * K[15, i]
+        )
+        F[4, i] = h * (
+            0.0 + D[1, 0] * K[0, i] + D[1, 5] * K[5, i] + D[1, 6] * K[6, i] + D[1, 7] * K[7, i]
+            + D[1, 8] * K[8, i] + D[1, 9] * K[9, i] + D[1, 10] * K[10, i] + D[1, 11] * K[11, i]
+            + D[1, 12] * K[12, i] + D[1, 13] * K[13, i] + D[1, 14] * K[14, i] + D[1, 15] * K[15, i]
+        )
+        F[5, i] = h * (
+            0.0 + D[2, 0] * K[0, i] + D[2, 5] * K[5, i] + D[2, 6] * K[6, i] + D[2, 7] * K[7, i]
+            + D[2, 8] * K[8, i] + D[2, 9] * K[9, i] + D[2, 10] * K[10, i] + D[2, 11] * K[11, i]
+            + D[2, 12] * K[12, i] + D[2, 13] * K[13, i] + D[2, 14] * K[14, i] + D[2, 15] * K[15, i]
+        )
+        F[6, i] = h * (
+            0.0 + D[3, 0] * K[0, i] + D[3, 5] * K[5, i] + D[3, 6] * K[6, i] + D[3, 7] * K[7, i]
+            + D[3, 8] * K[8, i] + D[3, 9] * K[9, i] + D[3, 10] * K[10, i] + D[3, 11] * K[11, i]
+            + D[3, 12] * K[12, i] + D[3, 13] * K[13, i] + D[3, 14] * K[14, i] + D[3, 15] * K[15, i]
+        )
 
 
 @_jit
 def _dense_eval(t, t_old, h, y_old, F, out):
-    """Evaluate the interpolant at ``t`` into ``out`` (scipy ``Dop853DenseOutput``)."""
+    """Evaluate the interpolant at ``t`` into ``out`` (scipy ``Dop853DenseOutput``).
+
+    A Horner-like scheme in x and 1 - x over the rows of F, last row first.
+    """
     x = (t - t_old) / h
     for i in range(y_old.size):
-        acc = 0.0
-        # Horner-like scheme in x and 1 - x over the rows of F, last row first.
-        for k in range(INTERPOLATOR_POWER):
-            acc += F[INTERPOLATOR_POWER - 1 - k, i]
-            if k % 2 == 0:
-                acc *= x
-            else:
-                acc *= 1.0 - x
+        acc = (0.0 + F[6, i]) * x
+        acc = (acc + F[5, i]) * (1.0 - x)
+        acc = (acc + F[4, i]) * x
+        acc = (acc + F[3, i]) * (1.0 - x)
+        acc = (acc + F[2, i]) * x
+        acc = (acc + F[1, i]) * (1.0 - x)
+        acc = (acc + F[0, i]) * x
         out[i] = acc + y_old[i]
 
 
