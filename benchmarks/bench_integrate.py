@@ -147,7 +147,8 @@ def main(argv=None):
     for label, seconds, steps, evaluations, code, x in rows:
         print(
             f"{label:24s}: {seconds * 1e3:9.2f} ms  steps {steps:6d}  nfev {evaluations:7d}"
-            f"  status {code}  max error {np.abs(x - exact).max():.2e} m"
+            f" ({seconds / evaluations * 1e9:5.1f} ns each)  status {code}"
+            f"  max error {np.abs(x - exact).max():.2e} m"
         )
     print(
         f"speed ratio scipy / integrate: specialised {t_scipy / t_spec:.0f}, "

@@ -201,7 +201,8 @@ def main() -> int:
     print("100-s elastic compensated baseline run, rtol = atol = 1e-10")
     print(f"  tetherdeploy.simulate : {r['total'] * 1e3:9.1f} ms end to end, "
           f"{r['kernel'] * 1e3:7.1f} ms integrating; {r['steps']} steps, {r['nfev']} "
-          f"evaluations, {r['samples']} output samples")
+          f"evaluations ({r['kernel'] / r['nfev'] * 1e9:.0f} ns each, all included), "
+          f"{r['samples']} output samples")
     print(f"  solve_ivp DOP853 (py) : {r['scipy'] * 1e3:9.1f} ms with the same samples, "
           f"{r['scipy_bare'] * 1e3:.1f} ms for its steps only; {r['scipy_steps']} steps, "
           f"{r['scipy_nfev']} evaluations")

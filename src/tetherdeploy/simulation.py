@@ -47,6 +47,7 @@ import scipy.fft
 
 from tetherdeploy.core.clearance import clearance_series
 from tetherdeploy.core.closed_loop import ClosedLoopReport, ReplanSettings, fly_closed_loop
+from tetherdeploy.core.closed_loop import compile_kernel as compile_closed_loop
 from tetherdeploy.core.closed_loop import replan_times as _replan_times
 from tetherdeploy.core.integrate import STATUS_MESSAGES, compile_kernel, integrate
 from tetherdeploy.core.models import beads, cartesian, elastic, elastic_reel, rigid
@@ -806,6 +807,8 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     t = plan.t_eval
     if plan.mode == "open":  # compile or load the kernel first: elapsed times the run only
         compile_kernel(spec.rhs, spec.monitor)
+    else:
+        compile_closed_loop(spec.rhs, spec.monitor)
     _check_start(spec, y0, params, plan.table, plan)
     begin = _time.perf_counter()
     with np.errstate(all="ignore"):

@@ -90,8 +90,8 @@ from tetherdeploy.core.models.protocol import P_EF, P_H, P_NODES, P_T_FIRST
 from tetherdeploy.core.models.reel_table import fill_program, program_at
 from tetherdeploy.core.replan import replan_coefficients
 
-__all__ = ["ClosedLoopReport", "ReplanSettings", "fly_closed_loop", "identify_lag",
-           "replan_times"]
+__all__ = ["ClosedLoopReport", "ReplanSettings", "compile_kernel", "fly_closed_loop",
+           "identify_lag", "replan_times"]
 
 #: Gauss-Legendre nodes and weights of the gravity integral of the segment law.
 _XQ, _WQ = np.polynomial.legendre.leggauss(DEFAULT_NODES)
@@ -591,6 +591,36 @@ def _kernel(rhs, monitor):
         py_func = pytypes.FunctionType(_closed_loop_template.__code__, namespace,
                                        _closed_loop_template.__name__)
         kernel = numba.njit(nogil=True)(py_func)
+    return kernel
+
+
+_vector = numba.types.float64[::1]
+#: The one signature :func:`fly_closed_loop` calls the kernel with (it converts its
+#: arguments to these types), so that :func:`compile_kernel` can compile it ahead.
+KERNEL_SIGNATURE = (
+    _vector, _vector, _vector, _vector, numba.types.float64[:, ::1], _vector, _vector,
+    _vector, numba.types.boolean, numba.types.boolean, numba.types.boolean,
+    numba.types.boolean, numba.types.float64, numba.types.float64, numba.types.int64,
+    _vector, _vector,
+)
+
+
+def compile_kernel(rhs, monitor, *, wait=True):
+    """Compile, or load from the disk cache, the closed loop of a model ahead of a run.
+
+    The counterpart of :func:`tetherdeploy.core.integrate.compile_kernel`: call it
+    before timing a closed-loop run, so that the time measured is the run's only. With
+    ``wait``, a child process compiling this model's kernels
+    (:func:`tetherdeploy.core.compile_cache.compile_in_background`) is waited for first.
+    Returns the kernel.
+    """
+    kernel = _kernel(rhs, monitor)
+    if not kernel.overloads:
+        if wait:
+            from tetherdeploy.core.compile_cache import wait_for_background
+
+            wait_for_background(rhs)
+        kernel.compile(KERNEL_SIGNATURE)
     return kernel
 
 
