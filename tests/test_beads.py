@@ -135,7 +135,8 @@ def density_runs():
                                                "tether.segments": 5})
         d = design(s)
         b = simulate(s, model="beads", t_end=60.0, design=d).summary()
-        e = simulate(s, model="elastic", t_end=60.0, design=d).summary()
+        e = simulate(s, model="elastic", t_end=60.0, design=d,
+                     ignore_cable_mass=True).summary()
         out[rho] = (b, e)
     return out
 

@@ -434,6 +434,9 @@ def test_figures_render_headless(runs):
         ("elastic", {}, {"errors": {"spin": 0.1}}, r"errors key 'spin' is not allowed"),
         ("elastic", {}, {"errors": {"roll": math.nan}}, r"errors.roll = nan is not allowed"),
         ("elastic", {}, {"seed": -1}, r"seed = -1 is not allowed"),
+        ("elastic", {"tether.linear_density": 0.01}, {}, r"tether.linear_density = 0.01 is "
+         r"not allowed: model = 'elastic' has a massless cable; use model = 'beads'"),
+        ("cartesian", {"tether.linear_density": 0.01}, {}, r"tether.linear_density = 0.01"),
         ("elastic", {"control.mode": "closed", "control.replan_rate": 1e308}, {},
          r"control.replan_rate = 1e\+308 is not allowed: it would re-plan more than 1e\+06"),
     ],

@@ -321,6 +321,15 @@ class BestDesign:
 def _best_designs(s: Scenario) -> tuple:
     from tetherdeploy.optimization import best_designs
 
+    if s.tether.linear_density > 0:
+        # The law of a cable with mass costs about 13 ms a design against 0.07 ms (the
+        # per-sample solve): the two searches would take minutes, measured 194 s.
+        return (BestDesign(
+            title="best designs within these limits", value=math.nan, unit="",
+            parameters=(), binding="", feasible=False,
+            reason="not searched for a cable with mass (tether.linear_density > 0), whose "
+                   "law costs about 200 times more a design; run tetherdeploy optimize "
+                   "for one"),)
     rows = []
     for b in best_designs(s):
         params = tuple((k, float(v), b.get("units", {}).get(k, ""))

@@ -514,6 +514,7 @@ class FlightPlan:
     damping: float
     max_steps: int
     direction: tuple
+    cable_mass_ignored: bool = False
 
 
 def prepare_flight(
@@ -533,6 +534,7 @@ def prepare_flight(
     replan_stop: float = REPLAN_STOP,
     length_rate: str = "plan",
     length_source: str = "reel",
+    ignore_cable_mass: bool = False,
 ) -> FlightPlan:
     """Validate the settings of a flight, design ``scenario`` and tabulate what runs share.
 
@@ -570,6 +572,14 @@ def prepare_flight(
         if key.startswith("initial_errors.") and not math.isfinite(value):
             raise ScenarioError(f"{key} = {value!r} is not allowed: expected a finite number")
     _check_honoured(scenario, spec, mode, mode_given, bool(compensate), damping)
+    rho = scenario.tether.linear_density
+    if rho > 0 and spec.name != "beads" and not ignore_cable_mass:
+        raise _refuse("tether.linear_density", rho, f"model = {spec.name!r} has a massless "
+                      "cable; use model = 'beads' for a cable with mass, or pass "
+                      "ignore_cable_mass=True to fly the massless approximation")
+    if rho > 0 and mode == "closed":
+        raise _refuse("tether.linear_density", rho, "closed-loop re-planning uses the "
+                      "massless law; expected 0 with control.mode = 'closed'")
     if spec.name == "beads":
         _check_beads(scenario)
     replan_stop = _positive_finite("replan_stop", replan_stop, "s", zero=True)
@@ -630,7 +640,8 @@ def prepare_flight(
         if mode == "closed" else None
     return FlightPlan(scenario, d, spec, mode, None if rigid_model else bool(compensate),
                       t_eval, table, grid, design_length, replan, rtol, atol, damping,
-                      int(max_steps), tuple(float(x) for x in direction))
+                      int(max_steps), tuple(float(x) for x in direction),
+                      bool(ignore_cable_mass and rho > 0 and spec.name != "beads"))
 
 
 def _replan_settings(scenario: Scenario, d: Design, replan_stop: float, length_rate: str,
@@ -825,6 +836,10 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
             t, variables["length"], variables["pitch"], variables["roll"],
             plant.separation_velocity, s.orbit.rate, plant.mass_lower, plant.mass_upper)
     notes = []
+    if plan.cable_mass_ignored:
+        notes.append(f"the cable's mass (tether.linear_density = "
+                     f"{s.tether.linear_density:g} kg/m) is ignored: model = "
+                     f"{plan.model.name!r} flies a massless cable (ignore_cable_mass=True)")
     if plan.compensated is False:
         notes.append("the reel paid out l = L (uncompensated): the cable stretch of the "
                      "design's tension was not paid out in advance")
@@ -1360,6 +1375,7 @@ def simulate(
     replan_stop: float = REPLAN_STOP,
     length_rate: str = "plan",
     length_source: str = "reel",
+    ignore_cable_mass: bool = False,
 ) -> Trajectory:
     """Simulate the deployment of ``scenario`` under its designed reel program.
 
@@ -1414,6 +1430,10 @@ def simulate(
         :mod:`tetherdeploy.core.closed_loop`).
     length_source : {"reel", "measured"}
         Closed loop: initial length of a re-plan.
+    ignore_cable_mass : bool
+        Fly a massive cable (``tether.linear_density > 0``) in a massless model anyway,
+        to measure what the massless approximation costs (a note says so); refused by
+        default. The ``beads`` model carries the cable's mass.
 
     Returns
     -------
@@ -1437,7 +1457,8 @@ def simulate(
         scenario, model=model, t_end=t_end, compensate=compensate, damping=damping,
         rtol=rtol, atol=atol, samples=samples, design=design,
         separation_direction=separation_direction, max_steps=max_steps,
-        replan_stop=replan_stop, length_rate=length_rate, length_source=length_source)
+        replan_stop=replan_stop, length_rate=length_rate, length_source=length_source,
+        ignore_cable_mass=ignore_cable_mass)
     rng = seed if isinstance(seed, np.random.Generator) else None
     if rng is None:
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:

@@ -112,9 +112,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     write_netcdf(d.to_xarray(), written[2])
     plot_law(d).savefig(written[3], dpi=120)
     plt.close("all")
-    print(f"\nSimulating the design (elastic cable, {2 * scenario.deployment.duration:g} s;"
-          " the first run after installing compiles the model, about 10 s) ...", flush=True)
-    traj = simulate(scenario, model="elastic", design=d, samples="fine")
+    # A cable with mass is flown as the bead chain; the massless one as the elastic cable.
+    model = "beads" if scenario.tether.linear_density > 0 else "elastic"
+    cable = "bead-chain" if model == "beads" else "elastic"
+    print(f"\nSimulating the design ({cable} cable, {2 * scenario.deployment.duration:g} s)"
+          " ...", flush=True)
+    traj = simulate(scenario, model=model, design=d, samples="fine")
     s = traj.summary()
     print(simulation_text(traj, s))
     more = [out / n for n in ("simulation.nc", "fig12_spin_ripple.png",
