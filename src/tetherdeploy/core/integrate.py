@@ -473,6 +473,11 @@ def _error_norm(K, y, y_new, h, rtol, atol):
         ) / scale
         e5_sq += e5 * e5
         e3_sq += e3 * e3
+    # scipy squares np.linalg.norm, sqrt(sum of squares): the same two roundings here.
+    e5_norm = math.sqrt(e5_sq)
+    e3_norm = math.sqrt(e3_sq)
+    e5_sq = e5_norm * e5_norm
+    e3_sq = e3_norm * e3_norm
     if e5_sq == 0.0 and e3_sq == 0.0:
         return 0.0
     denominator = e5_sq + 0.01 * e3_sq
