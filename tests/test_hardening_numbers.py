@@ -68,7 +68,11 @@ def test_too_many_turns_are_refused_with_the_limit():
                        r"pitch program's rounding error .* exceeds 1e-09 .* expected \|turns\| "
                        r"below about 1.59e\+04 for deployment.duration = 50 s"):
         design(BASE.with_overrides({"deployment.turns": 5e12}))
-    ok = design(BASE.with_overrides({"deployment.turns": 1.5e4}))
+    # Just inside the limit the law is computed (on a cable stiff enough for the 2e7 N
+    # that so fast a spin pulls; on the baseline's it is refused as beyond the cable).
+    ok = design(BASE.with_overrides({"deployment.turns": 1.5e4,
+                                     "tether.axial_stiffness": 1e12,
+                                     "limits.max_strain": "inf"}))
     assert abs(ok.scalars["final_length"] - 15.4841) < 1e-3
     assert PITCH_RTOL == 1e-9
 
