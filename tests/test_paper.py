@@ -1,4 +1,4 @@
-"""The paper's reported numbers (Wang & Zakrzhevskyi), with SPEC.md's errata.
+"""The paper's reported numbers (Wang & Zakrzhevskyi), with the errata of the README.
 
 Where the numbers differ the README explains why; the tolerances here are those
 differences, in physical units.

@@ -67,7 +67,7 @@ def test_rigid_reproduces_the_designed_pitch_and_stays_in_plane(runs):
     assert np.max(np.abs(r.spin_rate[dep] - r.design_programs["spin_rate"][dep])) < 1e-8
     np.testing.assert_array_equal(r.roll, 0.0)  # in-plane initial state stays in plane
     np.testing.assert_array_equal(r.z, 0.0)
-    # The constraint force is the design's tension (SPEC.md item 3).
+    # The constraint force is the design's tension (docs/method.md, the paper's (20)).
     np.testing.assert_allclose(r.tension[dep], r.design_programs["tension"][dep], rtol=1e-8)
 
 

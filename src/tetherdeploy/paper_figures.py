@@ -15,7 +15,7 @@ This module computes: :func:`figure_data` designs, sweeps, solves and simulates 
 
 References
 ----------
-Wang & Zakrzhevskyi, Figs. 2-13; SPEC.md, "What the paper reports".
+Wang & Zakrzhevskyi, Figs. 2-13; the README, "The paper's numbers, reproduced".
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ TURNS_FIGURES = {
 #: Figs. 9-10: programs over ``r0``.
 R0_FIGURES = {9: ("length", "length L [m]"), 10: ("length_rate", "length rate L' [m/s]")}
 
-#: What the paper reports, for the comparison table (SPEC.md).
+#: What the paper reports, for the comparison table (read with the errata of the README).
 PAPER = {
     "turns_band": (60.0, 80.0),
     "r0_final_lengths": (15.48, 22.45),
