@@ -393,9 +393,10 @@ def test_specialised_cache_keys_tell_models_apart(tmp_path):
         integ._specialise(oscillator, no_monitor),
         integ._specialise(decay, no_monitor),
         integ._specialise(oscillator, position),
+        integ._specialise(oscillator, no_monitor, 2),  # the state size is in the key
     ]
     keys = [kernel._cache._model_key for kernel in kernels]
-    assert len(set(keys)) == 3
+    assert len(set(keys)) == 4
     assert keys[0][0][:2] == (__name__, "oscillator")
     # The key holds the digest of the model's file: an edit gives a new key.
     model = tmp_path / "model.py"

@@ -52,7 +52,7 @@ def _generic_rk_step(t, y, h, params, table, K, y_stage, y_new):
 
 @numba.njit
 def _unrolled_rk_step(t, y, h, params, table, K, y_stage, y_new):
-    integ._rk_step(_nonlinear, t, y, h, params, table, K, y_stage, y_new)
+    integ._rk_step(_nonlinear, y.size, t, y, h, params, table, K, y_stage, y_new)
 
 
 @numba.njit
@@ -101,8 +101,8 @@ def _generic_dense(t_old, y_old, y_new, h, params, table, K, y_stage, F):
 
 @numba.njit
 def _unrolled_dense(t_old, y_old, y_new, h, params, table, K, y_stage, F):
-    integ._dense_coefficients(_nonlinear, t_old, y_old, y_new, h, params, table, K,
-                              y_stage, F)
+    integ._dense_coefficients(_nonlinear, y_old.size, t_old, y_old, y_new, h, params,
+                              table, K, y_stage, F)
 
 
 @numba.njit
@@ -154,7 +154,7 @@ def test_rk_step_and_error_norm_are_the_generic_loops(n, seed):
     assert _bits_equal(outs[0][1], outs[1][1])
     for rtol, atol in ((1e-10, 1e-10), (1e-6, 1e-300), (0.0, 1e-8)):
         generic = _generic_error_norm(Ks[0], y, outs[0][1], h, rtol, atol)
-        unrolled = integ._error_norm(Ks[1], y, outs[1][1], h, rtol, atol)
+        unrolled = integ._error_norm(n, Ks[1], y, outs[1][1], h, rtol, atol)
         assert _bits_equal(np.array([generic]), np.array([unrolled]))
     # Dense output of the step, then the interpolant at interior points and the ends.
     Fs = [np.empty((POWER, n)) for _ in range(2)]
@@ -166,7 +166,7 @@ def test_rk_step_and_error_norm_are_the_generic_loops(n, seed):
         a = np.empty(n)
         b = np.empty(n)
         _generic_dense_eval(t + x * h, t, h, y, Fs[0], a)
-        integ._dense_eval(t + x * h, t, h, y, Fs[1], b)
+        integ._dense_eval(n, t + x * h, t, h, y, Fs[1], b)
         assert _bits_equal(a, b)
 
 
@@ -188,7 +188,7 @@ def test_a_non_finite_stage_rejects_the_trial_as_the_generic_loop_does(stage, ba
     assert _bits_equal(generic, unrolled)  # y_new keeps all 12 terms
     assert np.isfinite(generic).all() == (stage == N_STAGES)
     g = _generic_error_norm(K, y, generic, h, 1e-10, 1e-10)
-    u = integ._error_norm(K, y, unrolled, h, 1e-10, 1e-10)
+    u = integ._error_norm(n, K, y, unrolled, h, 1e-10, 1e-10)
     assert not np.isfinite(g)
     assert np.isfinite(u) == (stage in (1, 2, 3, 4))  # E5, E3 are 0 there; y_new is not
     rejected = [not (np.isfinite(norm) and np.isfinite(ynew).all())
@@ -207,4 +207,5 @@ def _y_new_only(K, y, h, y_new):
     # is the 12-term combination of the given stages.
     y_stage = np.empty(y.size)
     K2 = K.copy()
-    integ._rk_step(_keep, 0.0, y, h, np.zeros(1), np.zeros((1, 1)), K2, y_stage, y_new)
+    integ._rk_step(_keep, y.size, 0.0, y, h, np.zeros(1), np.zeros((1, 1)), K2, y_stage,
+                   y_new)

@@ -817,7 +817,9 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     T_F = s.deployment.duration
     t = plan.t_eval
     if plan.mode == "open":  # compile or load the kernel first: elapsed times the run only
-        compile_kernel(spec.rhs, spec.monitor)
+        # For the state size the integrator will get (the bead model's is its maximum,
+        # fixed for the run whatever the number of active nodes).
+        compile_kernel(spec.rhs, spec.monitor, n_states=y0.size)
     else:
         compile_closed_loop(spec.rhs, spec.monitor)
     _check_start(spec, y0, params, plan.table, plan)

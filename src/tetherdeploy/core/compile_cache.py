@@ -237,7 +237,7 @@ def _kernels(law: bool, models: Iterable[str], closed_loop: bool) -> list:
         else:
             from tetherdeploy.core import integrate
 
-            kernel = integrate._specialise(spec.rhs, spec.monitor)
+            kernel = integrate._specialise(spec.rhs, spec.monitor, spec.size)
             if kernel is not None:
                 out.append((name, kernel))
     return out
@@ -394,7 +394,7 @@ def _compile_model(name: str) -> None:
     from tetherdeploy.core import integrate
 
     spec = _model(name)
-    integrate.compile_kernel(spec.rhs, spec.monitor, wait=False)
+    integrate.compile_kernel(spec.rhs, spec.monitor, n_states=spec.size, wait=False)
 
 
 def wait_for_background(rhs, timeout: float = 300.0) -> None:

@@ -42,7 +42,11 @@ Two patterns do work, and :func:`integrate` uses both:
    it with Numba's disk cache under a key extended by the model's module, name and
    the SHA-256 of its source file and of this file. A second process loads it from
    disk; editing the model file or this file recompiles it; models never collide.
-   Cost: one compile per model and machine.
+   The copy's global ``N_STATE`` is the number of states
+   (``y0.size``; :func:`compile_kernel` takes it as ``n_states``), so the loops over
+   the states have a constant trip count that LLVM unrolls (100-s elastic baseline:
+   4.4 ms integrating instead of 5.7 ms, trajectories bit-identical); it is part of
+   the key too. Cost: one compile per model, state size and machine.
 2. *Shared kernel* :func:`dop853` (``specialise=False``, and the fallback for
    functions without a source file): compiled once for all models for the fixed
    signatures :data:`RHS_SIGNATURE` and :data:`MONITOR_SIGNATURE`, taking ``rhs`` and
@@ -379,15 +383,16 @@ def _all_finite(x):
 
 
 @_jit_inline
-def _rk_step(rhs, t, y, h, params, table, K, y_stage, y_new):
+def _rk_step(rhs, n, t, y, h, params, table, K, y_stage, y_new):
     """Fill stages 1..12 of K and ``y_new``; K[0] must hold f(t, y) (scipy ``rk_step``).
 
     Unrolled from the tableau, each sum in the order of scipy's loop with the zero
     coefficients left out (a skipped term adds +0.0 to a sum that starts at +0.0, which
     changes no bit), except in the sum of ``y_new``, which keeps all 12 terms so that a
     non-finite stage makes ``y_new`` non-finite and the trial is rejected, as in scipy.
+    ``n`` is ``y.size``, a compile-time constant in a specialised kernel (the loops
+    over the states then unroll).
     """
-    n = y.size
     for i in range(n):
         y_stage[i] = y[i] + (0.0 + A[1, 0] * K[0, i]) * h
     rhs(t + C[1] * h, y_stage, params, table, K[1])
@@ -448,18 +453,19 @@ def _rk_step(rhs, t, y, h, params, table, K, y_stage, y_new):
     rhs(t + h, y_new, params, table, K[12])
 
 
-@_jit
-def _error_norm(K, y, y_new, h, rtol, atol):
+@_jit_inline
+def _error_norm(n, K, y, y_new, h, rtol, atol):
     """Return the scaled error of the step, < 1 to accept (scipy ``_estimate_error_norm``).
 
     The 5th-order estimate is damped by the 3rd-order one as in Hairer's dop853.f; the
     scale is ``atol + rtol max(|y|, |y_new|)`` per component. Unrolled as
     :func:`_rk_step`, keeping the zero-weighted term of K[12] so that a non-finite
     derivative at the step end gives a non-finite norm (the trial is rejected).
+    ``n`` is ``y.size``.
     """
     e5_sq = 0.0
     e3_sq = 0.0
-    for i in range(y.size):
+    for i in range(n):
         scale = atol + max(abs(y[i]), abs(y_new[i])) * rtol
         e5 = (
             0.0 + E5[0] * K[0, i] + E5[5] * K[5, i] + E5[6] * K[6, i] + E5[7] * K[7, i]
@@ -481,17 +487,16 @@ def _error_norm(K, y, y_new, h, rtol, atol):
     if e5_sq == 0.0 and e3_sq == 0.0:
         return 0.0
     denominator = e5_sq + 0.01 * e3_sq
-    return abs(h) * e5_sq / math.sqrt(denominator * y.size)
+    return abs(h) * e5_sq / math.sqrt(denominator * n)
 
 
 @_jit_inline
-def _dense_coefficients(rhs, t_old, y_old, y_new, h, params, table, K, y_stage, F):
+def _dense_coefficients(rhs, n, t_old, y_old, y_new, h, params, table, K, y_stage, F):
     """Compute the 3 extra stages and the 7 rows F of the interpolant of the last step.
 
     Mirrors scipy ``DOP853._dense_output_impl``; K[0] holds f(t_old) and K[12]
-    f(t_old + h). Unrolled as :func:`_rk_step`.
+    f(t_old + h). Unrolled as :func:`_rk_step`; ``n`` is ``y_old.size``.
     """
-    n = y_old.size
     for i in range(n):
         y_stage[i] = y_old[i] + (
             0.0 + A[13, 0] * K[0, i] + A[13, 6] * K[6, i] + A[13, 7] * K[7, i] + A[13, 8] * K[8, i]
@@ -540,14 +545,15 @@ def _dense_coefficients(rhs, t_old, y_old, y_new, h, params, table, K, y_stage, 
         )
 
 
-@_jit
-def _dense_eval(t, t_old, h, y_old, F, out):
+@_jit_inline
+def _dense_eval(n, t, t_old, h, y_old, F, out):
     """Evaluate the interpolant at ``t`` into ``out`` (scipy ``Dop853DenseOutput``).
 
-    A Horner-like scheme in x and 1 - x over the rows of F, last row first.
+    A Horner-like scheme in x and 1 - x over the rows of F, last row first; ``n`` is
+    ``y_old.size``.
     """
     x = (t - t_old) / h
-    for i in range(y_old.size):
+    for i in range(n):
         acc = (0.0 + F[6, i]) * x
         acc = (acc + F[5, i]) * (1.0 - x)
         acc = (acc + F[4, i]) * x
@@ -600,7 +606,7 @@ def _select_initial_step(rhs, t0, y0, f0, t_end, max_step, rtol, atol, params, t
 
 
 @_jit_inline
-def _locate_event(monitor, t_old, t_new, h, y_old, F, params, table, buffer):
+def _locate_event(monitor, n, t_old, t_new, h, y_old, F, params, table, buffer):
     """Return the first time in (t_old, t_new] where ``monitor`` is <= 0, s.
 
     Bisection on the dense output down to adjacent floats; assumes monitor > 0 at
@@ -614,7 +620,7 @@ def _locate_event(monitor, t_old, t_new, h, y_old, F, params, table, buffer):
         mid = 0.5 * (lo + hi)
         if mid <= lo or mid >= hi:
             break
-        _dense_eval(mid, t_old, h, y_old, F, buffer)
+        _dense_eval(n, mid, t_old, h, y_old, F, buffer)
         if monitor(mid, buffer, params, table) > 0.0:
             lo = mid
         else:
@@ -634,7 +640,22 @@ def _dop853_impl(
     for these types (see the module docstring); reached as ``dop853`` after its first
     access, which compiles it or loads it from Numba's cache.
     """
-    n = y0.size
+    return _dop853_sized(
+        rhs, monitor, y0.size, t0, y0, t_eval, params, table, rtol, atol, max_step,
+        first_step, max_steps,
+    )
+
+
+@_jit_inline
+def _dop853_sized(
+    rhs, monitor, n, t0, y0, t_eval, params, table, rtol, atol, max_step, first_step,
+    max_steps,
+):
+    """The loop of :func:`_dop853_impl` for ``n == y0.size`` states (inlined).
+
+    A specialised kernel passes ``n`` as a compile-time constant, so that LLVM unrolls
+    the loops over the states in the stages, the error norm and the dense output.
+    """
     m = t_eval.size
     Y = np.full((m, n), np.nan)
     nsteps = 0
@@ -701,9 +722,9 @@ def _dop853_impl(
                 t_new = t_end
             h = t_new - t
             h_abs = abs(h)
-            _rk_step(rhs, t, y, h, params, table, K, y_stage, y_new)
+            _rk_step(rhs, n, t, y, h, params, table, K, y_stage, y_new)
             nfev += N_STAGES
-            error_norm = _error_norm(K, y, y_new, h, rtol, atol)
+            error_norm = _error_norm(n, K, y, y_new, h, rtol, atol)
             # A non-finite trial is rejected like a huge error (as in scipy, where a NaN
             # norm fails `< 1`), so a step that overflowed is retried shorter.
             finite = np.isfinite(error_norm) and _all_finite(y_new)
@@ -740,10 +761,10 @@ def _dop853_impl(
                 Y[i_eval, :] = y_new
             else:
                 if not dense:
-                    _dense_coefficients(rhs, t, y, y_new, h, params, table, K, y_stage, F)
+                    _dense_coefficients(rhs, n, t, y, y_new, h, params, table, K, y_stage, F)
                     nfev += 3
                     dense = True
-                _dense_eval(t_eval[i_eval], t, h, y, F, Y[i_eval])
+                _dense_eval(n, t_eval[i_eval], t, h, y, F, Y[i_eval])
             i_eval += 1
 
         g_new = monitor(t_new, y_new, params, table)
@@ -751,11 +772,11 @@ def _dop853_impl(
             n_events += 1
             if n_events == 1:
                 if not dense:
-                    _dense_coefficients(rhs, t, y, y_new, h, params, table, K, y_stage, F)
+                    _dense_coefficients(rhs, n, t, y, y_new, h, params, table, K, y_stage, F)
                     nfev += 3
                     dense = True
                 t_first_event = _locate_event(
-                    monitor, t, t_new, h, y, F, params, table, y_stage
+                    monitor, n, t, t_new, h, y, F, params, table, y_stage
                 )
         g = g_new
 
@@ -795,11 +816,21 @@ _dop853_inline = numba.njit(inline="always")(_dop853_impl)
 def _specialised_template(
     t0, y0, t_eval, params, table, rtol, atol, max_step, first_step, max_steps
 ):
-    """Run the kernel on the ``rhs`` and ``monitor`` globals of this function's copy."""
-    return _dop853_inline(
-        rhs,  # noqa: F821 (a global of each specialised copy, see _specialise)
+    """Run the kernel on the ``rhs``, ``monitor`` and ``N_STATE`` globals of this copy.
+
+    ``N_STATE`` is the number of states the copy is compiled for, a constant that LLVM
+    folds into the loops over the states (unrolling them); -1 takes it from ``y0``.
+    """
+    if N_STATE < 0:  # noqa: F821 (a global of each specialised copy, see _specialise)
+        n = y0.size
+    else:
+        n = N_STATE  # noqa: F821
+        if y0.size != n:
+            raise ValueError("y0 does not have the state size this kernel is compiled for")
+    return _dop853_sized(
+        rhs,  # noqa: F821
         monitor,  # noqa: F821
-        t0, y0, t_eval, params, table, rtol, atol, max_step, first_step, max_steps,
+        n, t0, y0, t_eval, params, table, rtol, atol, max_step, first_step, max_steps,
     )
 
 
@@ -866,16 +897,19 @@ class _SpecialisedCache(FunctionCache):
 
 
 @functools.cache
-def _specialise(rhs, monitor):
-    """Return the kernel compiled for this ``rhs`` and ``monitor``, or None.
+def _specialise(rhs, monitor, n_states=None):
+    """Return the kernel compiled for this ``rhs``, ``monitor`` and number of states, or None.
 
-    None (use the shared kernel) when either function has no source file to key its
-    cache on, such as one defined interactively.
+    ``n_states`` is a compile-time constant of the kernel (LLVM unrolls the loops over
+    the states: about 1.4x faster on the 6 states of the elastic model); None compiles
+    a kernel for any size. None (use the shared kernel) when either function has no
+    source file to key its cache on, such as one defined interactively.
     """
-    return specialise(_specialised_template, rhs, monitor)
+    n = -1 if n_states is None else int(n_states)
+    return specialise(_specialised_template, rhs, monitor, N_STATE=n)
 
 
-def specialise(template, rhs, monitor):
+def specialise(template, rhs, monitor, **constants):
     """Return a copy of ``template`` with ``rhs`` and ``monitor`` bound, compiled and cached.
 
     ``template`` is a plain Python function whose globals ``rhs`` and ``monitor`` name
@@ -884,18 +918,23 @@ def specialise(template, rhs, monitor):
     under a key extended by the model's identity and the digests of the files of
     ``rhs``, ``monitor``, ``template`` and every jitted function the template's module
     reaches (see :class:`_SpecialisedCache`), so that a second process loads it and an
-    edit of any of them recompiles it. Returns None when a function has no source file
-    to key the cache on (the caller then uses a route with function pointers).
+    edit of any of them recompiles it. ``constants`` (ints, such as ``N_STATE``) are
+    bound as further globals of the copy, frozen into its code, and added to the key.
+    Returns None when a function has no source file to key the cache on (the caller
+    then uses a route with function pointers).
     """
     rhs_key = _function_key(rhs)
     monitor_key = _function_key(monitor)
     template_key = _template_digest(template)
     if rhs_key is None or monitor_key is None or template_key is None:
         return None
-    namespace = dict(template.__globals__, rhs=rhs, monitor=monitor)
+    namespace = dict(template.__globals__, rhs=rhs, monitor=monitor, **constants)
     py_func = pytypes.FunctionType(template.__code__, namespace, template.__name__)
     kernel = numba.njit(nogil=True)(py_func)
-    kernel._cache = _SpecialisedCache(py_func, (rhs_key, monitor_key, template_key))
+    key = (rhs_key, monitor_key, template_key)
+    if constants:
+        key += (tuple(sorted(constants.items())),)
+    kernel._cache = _SpecialisedCache(py_func, key)
     return kernel
 
 
@@ -924,10 +963,13 @@ SPECIALISED_SIGNATURE = (
 )
 
 
-def compile_kernel(rhs, monitor, *, specialise=True, wait=True):
+def compile_kernel(rhs, monitor, *, n_states=None, specialise=True, wait=True):
     """Compile, or load from the disk cache, the kernel :func:`integrate` runs for a model.
 
-    Call it before timing a run, so that the time measured is the integration's only:
+    ``n_states`` is the size of the state vector :func:`integrate` will get (``y0.size``):
+    the kernel is compiled for it (see :func:`_specialise`); None gives the kernel for
+    any size, which :func:`integrate` does not use. Call it before timing a run, so that
+    the time measured is the integration's only:
     the first call of a model on a machine compiles it (seconds), later processes load
     it (about 0.3 s), later calls in the same process return at once. With ``wait``, a
     child process compiling this kernel
@@ -937,7 +979,7 @@ def compile_kernel(rhs, monitor, *, specialise=True, wait=True):
     """
     _check_jitted("rhs", rhs)
     _check_jitted("monitor", monitor)
-    kernel = _specialise(rhs, monitor) if specialise else None
+    kernel = _specialise(rhs, monitor, n_states) if specialise else None
     if kernel is None:
         return _kernel()
     if not kernel.overloads:
@@ -1103,10 +1145,10 @@ def integrate(
         )
     if int(max_steps) != max_steps or max_steps < 0:
         raise ValueError(f"max_steps must be an integer >= 0, got {max_steps!r}")
-    kernel = _specialise(rhs, monitor) if specialise else None
+    kernel = _specialise(rhs, monitor, y0.size) if specialise else None
     if kernel is not None:
         if not kernel.overloads:  # first call: maybe a child process is compiling it
-            compile_kernel(rhs, monitor)
+            compile_kernel(rhs, monitor, n_states=y0.size)
         return kernel(
             t0, y0, t_eval, params, table, rtol, atol, max_step, first_step,
             int(max_steps),
