@@ -134,11 +134,17 @@ def measure() -> dict:
         traj = simulate(scenario, model="elastic", t_end=T_END, rtol=TOL, atol=TOL, design=d)
         best_total = min(best_total, time.perf_counter() - start)
         best_kernel = min(best_kernel, traj.elapsed)
+    best_whole = math.inf
+    for _ in range(5):  # the whole call: design, tabulation, integration and summary
+        start = time.perf_counter()
+        simulate(scenario, model="elastic", t_end=T_END, rtol=TOL, atol=TOL).summary()
+        best_whole = min(best_whole, time.perf_counter() - start)
     y_ref, steps_ref, nfev_ref, t_ref, t_bare = baseline(scenario, d, traj.time)
     gap = abs(traj.length[-1] - y_ref[0])
     return {
         "first_call": first,
         "total": best_total,
+        "whole": best_whole,
         "kernel": best_kernel,
         "steps": traj.nsteps,
         "nfev": traj.nfev,
@@ -206,6 +212,10 @@ def main() -> int:
     print(f"  solve_ivp DOP853 (py) : {r['scipy'] * 1e3:9.1f} ms with the same samples, "
           f"{r['scipy_bare'] * 1e3:.1f} ms for its steps only; {r['scipy_steps']} steps, "
           f"{r['scipy_nfev']} evaluations")
+    print(f"  whole call            : {r['whole'] * 1e3:9.1f} ms: simulate() designing the "
+          "law itself, then .summary()")
+    print(f"  ratio, whole call     : {r['scipy'] / r['whole']:9.0f}x (design, tabulation, "
+          "integration and summary; goal >= 100x)")
     print(f"  ratio                 : {r['scipy'] / r['total']:9.0f}x end to end, "
           f"{r['scipy'] / r['kernel']:.0f}x integrating (goal >= 100x); "
           f"{r['scipy_bare'] / r['kernel']:.0f}x against scipy's steps only")
