@@ -36,6 +36,8 @@ References
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import time as _time
 from collections.abc import Mapping, Sequence
@@ -217,6 +219,14 @@ _CLOSED_LOOP_KEYS = ("hold", "replan_rate", "noise_pitch", "noise_spin_rate",
                      "noise_length", "noise_length_rate")
 
 
+@functools.lru_cache(maxsize=8)
+def _hann(n: int) -> np.ndarray:
+    """Return the Hann window of ``n`` samples (read only: shared between calls)."""
+    w = np.hanning(n)
+    w.flags.writeable = False
+    return w
+
+
 def dominant_frequency(t: np.ndarray, signal: np.ndarray) -> float:
     """Return the angular frequency of the strongest line of ``signal``, rad/s.
 
@@ -228,11 +238,16 @@ def dominant_frequency(t: np.ndarray, signal: np.ndarray) -> float:
     if n < 16 or not np.all(np.isfinite(signal)):
         return math.nan
     dt = (t[-1] - t[0]) / (n - 1)
-    x = signal - np.polyval(np.polyfit(t - t[0], signal, 1), t - t[0])
+    # Detrended by the least-squares line through the samples (closed form).
+    tau = t - t[0]
+    tau_c = tau - tau.mean()
+    y_c = signal - signal.mean()
+    slope = float(np.dot(tau_c, y_c) / np.dot(tau_c, tau_c))
+    x = y_c - slope * tau_c
     if not np.any(x):
         return math.nan
     pad = scipy.fft.next_fast_len(8 * n, real=True)  # an awkward length costs 30x
-    spectrum = np.abs(scipy.fft.rfft(x * np.hanning(n), pad))
+    spectrum = np.abs(scipy.fft.rfft(x * _hann(n), pad))
     k = 1 + int(np.argmax(spectrum[1:]))
     shift = 0.0
     if 1 <= k < spectrum.size - 1 and np.all(spectrum[k - 1:k + 2] > 0):
@@ -568,9 +583,11 @@ def prepare_flight(
         raise ScenarioError(f"compensate = {compensate!r} is not allowed: expected True "
                             "or False")
     direction = separation_unit_vector(separation_direction)
-    for key, value in scenario.flat().items():
-        if key.startswith("initial_errors.") and not math.isfinite(value):
-            raise ScenarioError(f"{key} = {value!r} is not allowed: expected a finite number")
+    for f in dataclasses.fields(scenario.initial_errors):
+        value = getattr(scenario.initial_errors, f.name)
+        if not math.isfinite(value):
+            raise ScenarioError(f"initial_errors.{f.name} = {value!r} is not allowed: "
+                                "expected a finite number")
     _check_honoured(scenario, spec, mode, mode_given, bool(compensate), damping)
     rho = scenario.tether.linear_density
     if rho > 0 and spec.name != "beads" and not ignore_cable_mass:
@@ -831,7 +848,11 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
             raise _out_of_range(plan, f"the integration failed ({exc})") from None
         Y, out, nsteps, nfev, status, n_events, t_first, report = flown
         elapsed = _time.perf_counter() - begin
-        variables = spec.spherical(t, Y, params, plan.table, pitch0=ic.pitch)
+        columns = {n: Y[:, i].copy() for i, n in enumerate(spec.state_names)}
+        if spec.spherical is elastic.spherical:  # its view is its first six states
+            variables = {n: columns[n] for n in SPHERICAL_UNITS}
+        else:
+            variables = spec.spherical(t, Y, params, plan.table, pitch0=ic.pitch)
 
         variables.update(out)
         variables["clearance"] = clearance_series(
@@ -848,7 +869,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     return Trajectory(
         scenario=s, design=plan.design, model=plan.model.name, compensated=plan.compensated,
         damping=plan.damping, time=t,
-        states={n: Y[:, i].copy() for i, n in enumerate(spec.state_names)},
+        states=columns,
         state_units=dict(zip(spec.state_names, spec.state_units, strict=True)),
         variables=variables, nsteps=int(nsteps), nfev=int(nfev), status=int(status),
         slack_events=int(n_events), first_slack_time=float(t_first), rtol=plan.rtol,
