@@ -11,7 +11,6 @@ import argparse
 import math
 
 from tetherdeploy import simulate
-from tetherdeploy.cli import common
 from tetherdeploy.cli.common import (
     EXIT_INFEASIBLE,
     EXIT_OK,
@@ -27,10 +26,6 @@ from tetherdeploy.cli.common import (
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.netcdf_files import write_netcdf
 from tetherdeploy.run_metrics import LENGTH_TOLERANCE
-
-#: How the messages of simulate() name its parameters, and the flags that set them
-#: (this command's entry of :data:`tetherdeploy.cli.common.FLAGS`).
-FLAGS = common.FLAGS["simulate"]
 
 #: Rows of the readable summary: (key, label, unit, scale, format).
 _ROWS = [
@@ -58,11 +53,6 @@ _REEL_ROWS = [
     ("reel_saturated", "reel saturated", "", 1.0, ""),
     ("replans", "re-plans", "", 1.0, "d"),
 ]
-
-
-def flag_message(exc: ScenarioError) -> ScenarioError:
-    """Return ``exc`` with its parameter names replaced by the command-line flags."""
-    return type(exc)(common.flag_message(exc, "simulate"))
 
 
 def _format(value, scale: float, fmt: str) -> str:
