@@ -452,7 +452,6 @@ def monte_carlo(
     plans = (first, *(prepare_flight(scenario, mode=m, t_end=t_end, samples=samples,
                                      rtol=rtol, atol=atol, replan_stop=replan_stop,
                                      design=first.design) for m in modes[1:]))
-    setup = first
     errors = sample(scenario.uncertainty, runs, seed)
     warning = identical_runs_warning(scenario, errors, modes, runs)
     if warning:
@@ -461,7 +460,7 @@ def monte_carlo(
     store = None
     if output is not None:
         store = ResultStore(output, fingerprint(
-            "montecarlo", scenario, runs, seed, list(modes), setup.t_eval, replan_stop,
+            "montecarlo", scenario, runs, seed, list(modes), first.t_eval, replan_stop,
             float(rtol), float(atol), _version()), restart=restart)
     workers = getattr(executor, "workers", 1) or 1
     item_seconds = max(_RUN_SECONDS[m] for m in modes) * len(modes)
@@ -478,7 +477,7 @@ def monte_carlo(
     failed = arrays["status"] == Status.ERROR
     results["loop_status"][:, failed] = Status.ERROR
 
-    d = setup.design
+    d = first.design
     result = MonteCarloResult(
         scenario=scenario, runs=runs, seed=seed, modes=modes, errors=errors,
         results=results, status=np.asarray(arrays["status"]),
@@ -487,7 +486,7 @@ def monte_carlo(
         design_final_length=float(d.scalars["final_length"]),
         design_final_spin_rate=float(scenario.deployment.final_spin_rate),
         settings={"replan_stop": float(replan_stop), "rtol": float(rtol),
-                  "atol": float(atol), "t_end": float(setup.t_eval[-1]),
+                  "atol": float(atol), "t_end": float(first.t_eval[-1]),
                   **({"warning": warning} if warning else {})},
     )
     if store is not None:

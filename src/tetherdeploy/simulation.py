@@ -352,12 +352,16 @@ def _check_honoured(scenario: Scenario, spec: Model, mode: str, mode_given: bool
                       "'closed')")
     if mode == "open" and not mode_given:
         defaults = Control()
-        for key in _CLOSED_LOOP_KEYS:
-            value = getattr(control, key)
-            if value != getattr(defaults, key):
-                raise _refuse(f"control.{key}", value, "it applies to closed-loop "
-                              "re-planning only; set control.mode = 'closed' or leave it "
-                              f"at {getattr(defaults, key)!r}")
+        _refuse_closed_loop_only((f"control.{key}", getattr(control, key),
+                                  getattr(defaults, key)) for key in _CLOSED_LOOP_KEYS)
+
+
+def _refuse_closed_loop_only(settings) -> None:
+    """Refuse any ``(key, value, default)`` set away from its default in an open loop."""
+    for key, value, default in settings:
+        if value != default:
+            raise _refuse(key, value, "it applies to closed-loop re-planning only; set "
+                          f"control.mode = 'closed' or leave it at {default!r}")
 
 
 def _check_beads(scenario: Scenario) -> None:
@@ -601,12 +605,9 @@ def prepare_flight(
         _check_beads(scenario)
     replan_stop = _positive_finite("replan_stop", replan_stop, "s", zero=True)
     if mode == "open" and not mode_given:
-        for key, value, default in (("replan_stop", replan_stop, REPLAN_STOP),
-                                    ("length_rate", length_rate, "plan"),
-                                    ("length_source", length_source, "reel")):
-            if value != default:
-                raise _refuse(key, value, "it applies to closed-loop re-planning only; set "
-                              f"control.mode = 'closed' or leave it at {default!r}")
+        _refuse_closed_loop_only((("replan_stop", replan_stop, REPLAN_STOP),
+                                  ("length_rate", length_rate, "plan"),
+                                  ("length_source", length_source, "reel")))
     if mode == "closed":
         rate = scenario.control.replan_rate
         if not rate * (T_F - min(replan_stop, T_F)) <= MAX_REPLANS:
@@ -729,9 +730,7 @@ def _command_outputs(spec: Model):
 def _settings_in_force(plan: FlightPlan) -> list[str]:
     """Return ``key = value`` of the perturbations and reel/loop settings away from
     their defaults (what a run that cannot be flown most likely owes it to)."""
-    from tetherdeploy.scenario import Scenario as _Default
-
-    base = _Default.default().flat()
+    base = Scenario.default().flat()
     flat = plan.scenario.flat()
     return [f"{k} = {flat[k]!r}" for k in flat
             if k.split(".")[0] in ("initial_errors", "reel", "control") and flat[k] != base[k]]
