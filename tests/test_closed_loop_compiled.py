@@ -69,12 +69,35 @@ def test_compiled_loop_reproduces_the_python_loop(case, monkeypatch):
         assert ref.report.rejected > 0
 
 
+def _table_by_arrays(t, programs):
+    """The quintic Hermite table in array form (the independent route)."""
+    h = (t[-1] - t[0]) / (t.size - 1)
+    blocks = []
+    for p, v, a in programs:
+        v = v * h
+        a = a * h * h
+        p0, v0, a0, v1, a1 = p[:-1], v[:-1], a[:-1], v[1:], a[1:]
+        dp = p[1:] - p0
+        block = np.zeros((t.size, 6))
+        block[:-1, 0] = p0
+        block[:-1, 1] = v0
+        block[:-1, 2] = 0.5 * a0
+        block[:-1, 3] = 10.0 * dp - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1
+        block[:-1, 4] = -15.0 * dp + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1
+        block[:-1, 5] = 6.0 * dp - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1
+        block[-1, 0] = p[-1]
+        blocks.append(block)
+    return np.hstack(blocks)
+
+
 def test_fill_program_writes_the_table_of_build_table():
     rng = np.random.default_rng(3)
     t = 2.0 + np.linspace(0.0, 0.1, 11)
     p, v, a = (rng.normal(size=11) for _ in range(3))
     q, w, b = (rng.normal(size=11) * 1e3 for _ in range(3))
-    want, grid = build_table(t, [(p, v, a), (q, w, b)])
+    want = _table_by_arrays(t, [(p, v, a), (q, w, b)])
+    table, grid = build_table(t, [(p, v, a), (q, w, b)])
+    np.testing.assert_array_equal(table, want)
     got = np.full((11, 12), np.nan)
     fill_program(got, 0, p, v, a, grid[1])
     fill_program(got, 6, q, w, b, grid[1])

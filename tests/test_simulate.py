@@ -545,3 +545,40 @@ def test_extreme_flight_settings_are_refused_not_flown(overrides, match, baselin
     with pytest.raises(ScenarioError, match=match) as info:
         simulate(BASE.with_overrides(overrides), t_end=60.0, design=baseline_design)
     assert "\n" not in str(info.value)
+
+
+def _dominant_frequency_whole_transform(t, signal):
+    """The spin ripple's frequency from the whole 8x zero-padded FFT (the direct route)."""
+    import scipy.fft
+
+    n = signal.size
+    dt = (t[-1] - t[0]) / (n - 1)
+    tau_c = (t - t[0]) - (t - t[0]).mean()
+    y_c = signal - signal.mean()
+    x = y_c - float(np.sum(tau_c * y_c) / np.sum(tau_c * tau_c)) * tau_c
+    pad = scipy.fft.next_fast_len(8 * n, real=True)
+    spectrum = np.abs(scipy.fft.rfft(x * np.hanning(n), pad))
+    k = 1 + int(np.argmax(spectrum[1:]))
+    a, b, c = np.log(spectrum[k - 1:k + 2])
+    return 2.0 * np.pi * (k + 0.5 * (a - c) / (a - 2.0 * b + c)) / (pad * dt)
+
+
+def test_dominant_frequency_equals_the_whole_padded_transform():
+    """The peak search (2x FFT, then direct 8x bins) finds the whole transform's peak:
+    single and several lines, near-equal lines, noise, a trend, short and long signals."""
+    from tetherdeploy.simulation import dominant_frequency
+
+    rng = np.random.default_rng(11)
+    for trial in range(60):
+        n = int(rng.integers(2048, 16000)) if trial else 16  # the short route too
+        t = np.linspace(50.0, 50.0 + rng.uniform(5.0, 100.0), n)
+        nyquist = np.pi / (t[1] - t[0])
+        lines = int(rng.integers(1, 4))
+        amp = rng.uniform(0.5, 1.0, lines)
+        if trial % 5 == 0:
+            amp[:] = 1.0  # equal lines: the first of the largest wins in both routes
+        signal = sum(a * np.sin(rng.uniform(0.05, 0.5) * nyquist * t + rng.uniform(0, 6))
+                     for a in amp)
+        signal = signal + 0.01 * t + rng.normal(0.0, [0.0, 0.01, 0.3][trial % 3], n)
+        want = _dominant_frequency_whole_transform(t, signal)
+        assert dominant_frequency(t, signal) == pytest.approx(want, rel=1e-12), trial

@@ -467,14 +467,19 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
         A :class:`ScenarioError` too: the tension reaches ``EF`` (or ``-EF``), outside
         the linear-elastic cable model (:func:`cable_model_problem`).
     """
-    problem = precision_problems([scenario])[0]
+    p = law_parameters([scenario])
+    with np.errstate(all="ignore"):  # one evaluation of the closed form for every check
+        coeffs = closed_form_coefficients(
+            p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega)
+    problem = precision_problems([scenario], p, coeffs)[0]
     if problem is not None:
         raise ScenarioError(problem)
-    t_sing = singular_time(scenario)
+    t_sing = spin_zero_crossing(coeffs[:, 0], scenario.orbit.rate,
+                                scenario.deployment.duration)  # singular_time's
     if t_sing is not None:
         raise SingularLawError(singular_message(scenario, t_sing))
     with np.errstate(all="ignore"):
-        out = law_batch(law_parameters([scenario]), samples)
+        out = law_batch(p, samples, coefficients=coeffs)
         massless_cable_scalars(out, scenario.tether.end_mass / 2.0)
     programs = _programs_of(out, 0)
     scalars = {

@@ -105,16 +105,20 @@ def run_numbers(t: np.ndarray, variables: dict, design_length: np.ndarray, *,
         Whether the clearance never decreases over the run (the tether never turns
         back towards the spacecraft).
     """
-    free = t > duration
-    dep = ~free
     L, spin, T = variables["length"], variables["spin_rate"], variables["tension"]
     ok = np.isfinite(L)
+    # The samples are in time order, so the free phase is a tail: slices (views) select
+    # the same samples as the masks, without the copies, whenever every sample is finite.
+    i_free = int(np.searchsorted(t, duration, side="right"))
+    all_ok = bool(ok.all())
+    free = slice(i_free, None) if all_ok else (t > duration) & ok
+    dep = slice(0, i_free)
 
     def over_free(a):
-        sel = a[free & ok]
+        sel = a[free]
         if sel.size:
             return float(np.mean(sel)), half_range(sel)
-        last = a[ok]
+        last = a if all_ok else a[ok]
         return (float(last[-1]) if last.size else math.nan), math.nan
 
     out: dict[str, Any] = {}
@@ -131,9 +135,9 @@ def run_numbers(t: np.ndarray, variables: dict, design_length: np.ndarray, *,
     out["max_tension"] = float(np.nanmax(T)) if ok.any() else math.nan
     out["slack_events"] = int(slack_events)
     out["first_slack_time"] = float(first_slack_time)
-    c = variables["clearance"][ok]
-    recedes = clearance(t[ok], c)[2]
-    c_min, c_time, exit_time, recontact = keep_out_clearance(t[ok], c, keep_out_radius)
+    c, tc = (variables["clearance"], t) if all_ok else (variables["clearance"][ok], t[ok])
+    recedes = clearance(tc, c)[2]
+    c_min, c_time, exit_time, recontact = keep_out_clearance(tc, c, keep_out_radius)
     out["min_clearance"], out["min_clearance_time"] = c_min, c_time
     out["keep_out_exit_time"] = exit_time
     out["recontact"] = int(recontact)

@@ -33,7 +33,7 @@ def _series(t, L, theta, phi, u0, v0, w0, n, m1, m2, out):
             cx = 0.0 + 3.0 * 0.0 * omc + u0 * s / n + 2.0 * v0 * omc / n
             cy = (0.0 + 6.0 * 0.0 * (s - n * tk) - 2.0 * u0 * omc / n
                   + v0 * (4.0 * s - 3.0 * n * tk) / n)
-            cz = 0.0 * math.cos(n * tk) + w0 * s / n
+            cz = w0 * s / n  # the vectorised form's z0 cos(n t) term, z0 = 0, adds a zero
         cp = math.cos(phi[k])
         rx = L[k] * cp * math.cos(theta[k])
         ry = L[k] * cp * math.sin(theta[k])

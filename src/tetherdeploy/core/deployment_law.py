@@ -1268,7 +1268,8 @@ def _at_times_cable(params, c, t, G, out):
 
 # --- Python entry points ----------------------------------------------------------------
 def law_batch(p: LawParameters, samples: int | None = None, *, skip=None,
-              programs: bool = True, parallel: bool = False) -> dict:
+              programs: bool = True, parallel: bool = False,
+              coefficients: np.ndarray | None = None) -> dict:
     """Return programs and scalar diagnostics for a batch of designs.
 
     Parameters
@@ -1293,6 +1294,9 @@ def law_batch(p: LawParameters, samples: int | None = None, *, skip=None,
         (workqueue) threading layer aborts the process when such a function is called
         from two Python threads at once, and the executors already spread work over
         processes: :func:`tetherdeploy.design_batch` stays serial.
+    coefficients : ndarray, shape (8, P), optional
+        The pitch coefficients of :func:`closed_form_coefficients` of ``p``, when the
+        caller has them already (a single design checks them before it is computed).
 
     Returns
     -------
@@ -1312,9 +1316,10 @@ def law_batch(p: LawParameters, samples: int | None = None, *, skip=None,
     if n < 3:
         raise ValueError(f"samples = {n} is too few for the law: at least 3")
     P = p.size
-    coeffs = closed_form_coefficients(
-        p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega
-    ).reshape(8, P)
+    if coefficients is None:
+        coefficients = closed_form_coefficients(
+            p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega)
+    coeffs = np.asarray(coefficients, dtype=float).reshape(8, P)
     params = np.ascontiguousarray(np.stack([
         np.ravel(a) for a in (p.omega, p.initial_length, p.initial_spin_rate, p.reduced_mass,
                               p.axial_stiffness, p.duration)

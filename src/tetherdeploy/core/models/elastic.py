@@ -83,8 +83,12 @@ def spherical_rates(y, omega, T, reduced_mass, dydt):
     w = theta_d + omega
     st = math.sin(y[2])
     ct = math.cos(y[2])
-    sp = math.sin(y[4])
-    cp = math.cos(y[4])
+    if y[4] == 0.0:  # in the orbit plane (the nominal deployment): sin 0, cos 0 exactly
+        sp = 0.0
+        cp = 1.0
+    else:
+        sp = math.sin(y[4])
+        cp = math.cos(y[4])
     rate = Ld / L
     oo = omega * omega
     dydt[0] = Ld
@@ -112,23 +116,27 @@ def monitor(t, y, params, table):
 
 
 @numba.njit(cache=True)
-def _tension_series(times, length, length_rate, params, table, out, reel):
+def _tension_series(times, length, length_rate, params, table, out, reel, reel_rate):
     for k in range(times.size):
         l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES],
                               times[k])
         reel[k] = l
+        reel_rate[k] = ld
         out[k] = cable_tension(length[k], length_rate[k], l, ld, params[P_EF],
                                params[P_DAMPING])
 
 
 def tension_of_length(t, length, length_rate, params, table):
-    """Return the tension (N) and the unstretched length (m) at the samples ``t`` (s)."""
+    """Return the tension (N), the unstretched length (m) and its rate (m/s) at the
+    samples ``t`` (s)."""
     t = np.ascontiguousarray(t, dtype=float)
     out = np.empty(t.size)
     reel = np.empty(t.size)
+    reel_rate = np.empty(t.size)
     _tension_series(t, np.ascontiguousarray(length, dtype=float),
-                    np.ascontiguousarray(length_rate, dtype=float), params, table, out, reel)
-    return out, reel
+                    np.ascontiguousarray(length_rate, dtype=float), params, table, out, reel,
+                    reel_rate)
+    return out, reel, reel_rate
 
 
 def initial_state(ic: InitialConditions, params=None, table=None) -> np.ndarray:

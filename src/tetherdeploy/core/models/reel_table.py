@@ -64,29 +64,20 @@ def build_table(t: np.ndarray, programs: list[tuple[np.ndarray, np.ndarray, np.n
     h = (t[-1] - t[0]) / (t.size - 1)
     if not h > 0 or np.max(np.abs(np.diff(t) - h)) > 1e-9 * h:
         raise ValueError("t must be a uniform, increasing grid")
-    blocks = []
+    checked = []
     for j, triple in enumerate(programs):
         if len(triple) != 3:
             raise ValueError(f"program {j} must be (value, rate, acceleration)")
-        arrays = [np.asarray(a, dtype=float) for a in triple]
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in triple]
         for a in arrays:
             if a.shape != t.shape:
                 raise ValueError(f"program {j} has shape {a.shape}, expected {t.shape}")
-        p, v, a = arrays
-        v = v * h  # derivatives in the local variable s
-        a = a * h * h
-        p0, v0, a0, v1, a1 = p[:-1], v[:-1], a[:-1], v[1:], a[1:]
-        dp = p[1:] - p0  # the difference keeps rounding small on a long, large program
-        block = np.zeros((t.size, 6))
-        block[:-1, 0] = p0
-        block[:-1, 1] = v0
-        block[:-1, 2] = 0.5 * a0
-        block[:-1, 3] = 10.0 * dp - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1
-        block[:-1, 4] = -15.0 * dp + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1
-        block[:-1, 5] = 6.0 * dp - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1
-        block[-1, 0] = p[-1]  # held after the grid: the reel is stopped
-        blocks.append(block)
-    table = np.ascontiguousarray(np.hstack(blocks))
+        checked.append(arrays)
+    # The compiled fill writes the same numbers as the array form (tests/
+    # test_closed_loop_compiled.py), without a dozen temporaries per program.
+    table = np.empty((t.size, 6 * len(checked)))
+    for j, (p, v, a) in enumerate(checked):
+        fill_program(table, 6 * j, p, v, a, h)
     return table, np.array([t[0], h, float(t.size)])
 
 

@@ -1,0 +1,72 @@
+"""Selected bins of a zero-padded discrete Fourier transform, in one compiled loop.
+
+The spin ripple's frequency is the peak of the 8x zero-padded spectrum of a run's free
+phase (:func:`tetherdeploy.simulation.dominant_frequency`). A whole 8x transform of
+7 000 samples costs more than the rest of a run's summary together, and only the few
+bins around the peak are read; :func:`padded_dft_magnitudes` evaluates just those bins
+by direct summation, the same numbers as the padded FFT's to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["padded_dft_magnitudes"]
+
+#: Samples between exact phasors: the rotation recurrence in between drifts by about
+#: this many roundings (1e-14 relative), far below the transform's own rounding.
+_RESEED = 64
+
+
+@numba.njit(cache=True)
+def _magnitudes(x, bins, pad, out):
+    n = x.size
+    nb = bins.size
+    two_pi = 2.0 * math.pi
+    step_re = np.empty(nb)
+    step_im = np.empty(nb)
+    z_re = np.empty(nb)
+    z_im = np.empty(nb)
+    acc_re = np.zeros(nb)
+    acc_im = np.zeros(nb)
+    for b in range(nb):
+        step_re[b] = math.cos(two_pi * bins[b] / pad)
+        step_im[b] = -math.sin(two_pi * bins[b] / pad)
+    for start in range(0, n, _RESEED):
+        for b in range(nb):  # exact phasors, the angle reduced in integers
+            angle = two_pi * ((bins[b] * start) % pad) / pad
+            z_re[b] = math.cos(angle)
+            z_im[b] = -math.sin(angle)
+        for m in range(start, min(start + _RESEED, n)):
+            xm = x[m]
+            for b in range(nb):  # independent bins side by side: no latency chain
+                acc_re[b] += xm * z_re[b]
+                acc_im[b] += xm * z_im[b]
+                r = z_re[b] * step_re[b] - z_im[b] * step_im[b]
+                z_im[b] = z_re[b] * step_im[b] + z_im[b] * step_re[b]
+                z_re[b] = r
+    for b in range(nb):
+        out[b] = math.sqrt(acc_re[b] * acc_re[b] + acc_im[b] * acc_im[b])
+
+
+def padded_dft_magnitudes(x: np.ndarray, bins: np.ndarray, pad: int) -> np.ndarray:
+    """Return ``|rfft(x, pad)[bins]|``: bins of the transform of ``x`` zero-padded to
+    ``pad`` samples, by direct summation (``O(x.size * bins.size)``).
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Real samples, ``n <= pad``.
+    bins : ndarray of int
+        Bin numbers, each in ``[0, pad // 2]`` (bin ``k`` is ``k / pad`` cycles a sample).
+    pad : int
+        Length of the zero-padded transform.
+    """
+    x = np.ascontiguousarray(x, dtype=float)
+    bins = np.ascontiguousarray(bins, dtype=np.int64)
+    out = np.empty(bins.size)
+    _magnitudes(x, bins, np.int64(pad), out)
+    return out
