@@ -18,6 +18,9 @@ What is flown follows the scenario:
   the measured state (:mod:`tetherdeploy.core.closed_loop`), with ``control.hold`` and
   the measurement noise of ``[control]``.
 
+``law = "massless"`` flies, on a cable with mass in the ``beads`` model, the law designed
+as if the cable had none; the run is still judged against the scenario's own law.
+
 A setting the chosen model cannot honour (a reel or a closed loop on ``rigid`` or
 ``cartesian``, a closed-loop setting in an open-loop run, ...) is refused with a
 :class:`~tetherdeploy.errors.ScenarioError` naming the key, never ignored.
@@ -78,6 +81,7 @@ from tetherdeploy.run_metrics import (
 from tetherdeploy.scenario import Control, Scenario
 
 __all__ = [
+    "LAWS",
     "LENGTH_TOLERANCE",
     "MODELS",
     "REEL_SUMMARY_UNITS",
@@ -100,6 +104,13 @@ __all__ = [
 #: whenever the scenario's reel is not ideal, so a user never has to name it.
 MODELS: dict[str, Model] = {m.name: m for m in (rigid.MODEL, elastic.MODEL, cartesian.MODEL,
                                                  elastic_reel.MODEL, beads.MODEL)}
+
+#: The laws a run may fly, by name: ``"cable"`` the law of the scenario's own cable;
+#: ``"massless"`` the law designed as if the cable had no mass (the scenario with
+#: ``tether.linear_density = 0``), flown on the real cable to measure what ignoring its
+#: mass in the design costs. Either way the run is judged against the scenario's own
+#: law (its final length) and ``deployment.final_spin_rate``.
+LAWS = ("cable", "massless")
 
 #: How far the mean spin rate after deployment may be from ``wF``, rad/s.
 SPIN_RATE_TOLERANCE = 1e-3
@@ -516,6 +527,13 @@ class FlightPlan:
         Integrator step budget per run.
     direction : tuple of 3 floats
         Unit vector of the nominal separation velocity (orbital frame).
+    cable_mass_ignored : bool
+        A massive cable flown in a massless model (``ignore_cable_mass=True``).
+    law : str
+        The law flown, one of :data:`LAWS`.
+    target : Design or None
+        The law of the scenario's own cable when another law is flown (``law =
+        "massless"``): the run is judged against it; None when it is ``design``.
     """
 
     scenario: Scenario
@@ -534,6 +552,8 @@ class FlightPlan:
     max_steps: int
     direction: tuple
     cable_mass_ignored: bool = False
+    law: str = "cable"
+    target: Design | None = None
 
 
 def prepare_flight(
@@ -554,6 +574,7 @@ def prepare_flight(
     length_rate: str = "plan",
     length_source: str = "reel",
     ignore_cable_mass: bool = False,
+    law: str = "cable",
 ) -> FlightPlan:
     """Validate the settings of a flight, design ``scenario`` and tabulate what runs share.
 
@@ -594,6 +615,7 @@ def prepare_flight(
                                 "expected a finite number")
     _check_honoured(scenario, spec, mode, mode_given, bool(compensate), damping)
     rho = scenario.tether.linear_density
+    _check_law(law, rho, spec)
     if rho > 0 and spec.name != "beads" and not ignore_cable_mass:
         raise _refuse("tether.linear_density", rho, f"model = {spec.name!r} has a massless "
                       "cable; use model = 'beads' for a cable with mass, or pass "
@@ -623,15 +645,23 @@ def prepare_flight(
         if length_source not in ("reel", "measured"):
             raise ScenarioError(f"length_source = {length_source!r} is not allowed: "
                                 "expected 'reel' or 'measured'")
+    # The law flown is designed for law_scenario; the run is judged against the law of
+    # the scenario's own cable (target), designed first: a cable it cannot supply is
+    # refused before anything is flown.
+    target = _design(scenario) if law == "massless" else None
+    law_scenario = (scenario.with_overrides({"tether.linear_density": 0.0})
+                    if law == "massless" else scenario)
     if design is None:
-        d = _design(scenario)
+        d = _design(law_scenario)
     else:
         d = design
-        if any(getattr(d.scenario, sec) != getattr(scenario, sec)
+        if any(getattr(d.scenario, sec) != getattr(law_scenario, sec)
                for sec in ("tether", "orbit", "deployment")):
+            which = (" (with law = 'massless': a design of this scenario with "
+                     "tether.linear_density = 0)" if law == "massless" else "")
             raise ScenarioError(
                 "design is not allowed: it was made for another scenario (its tether, "
-                "orbit or deployment differ); pass design=None to design this one"
+                f"orbit or deployment differ){which}; pass design=None to design this one"
             )
 
     P = d.programs
@@ -650,16 +680,38 @@ def prepare_flight(
                           elastic=spec.command == "unstretched_length")
     dep = t_eval <= T_F
     design_length = np.full(t_eval.size, np.nan)
+    # The length the run is judged against: the law of the scenario's own cable.
     # Interpolated from the design's samples (within 1e-12 m of the closed form).
+    judged = d if target is None else target
+    J = judged.programs
     length_table, length_grid = build_table(
-        d.t, [(P["length"], P["length_rate"], P["length_accel"])])
+        judged.t, [(J["length"], J["length_rate"], J["length_accel"])])
     design_length[dep] = programs_at(length_table, length_grid, 0, t_eval[dep])[0]
     replan = _replan_settings(scenario, d, replan_stop, length_rate, length_source) \
         if mode == "closed" else None
     return FlightPlan(scenario, d, spec, mode, None if rigid_model else bool(compensate),
                       t_eval, table, grid, design_length, replan, rtol, atol, damping,
                       int(max_steps), tuple(float(x) for x in direction),
-                      bool(ignore_cable_mass and rho > 0 and spec.name != "beads"))
+                      bool(ignore_cable_mass and rho > 0 and spec.name != "beads"),
+                      law, target)
+
+
+def _check_law(law: Any, rho: float, spec: Model) -> None:
+    """Refuse a law of :data:`LAWS` that is unknown or changes nothing for this run."""
+    if not isinstance(law, str) or law not in LAWS:
+        raise ScenarioError(f"law = {law!r} is not allowed: expected 'cable' (the law of "
+                            "the scenario's cable) or 'massless' (the law designed as if "
+                            "the cable had no mass)")
+    if law == "cable":
+        return
+    if not rho > 0.0:
+        raise _refuse("law", law, f"tether.linear_density = {rho:g}: the cable is "
+                      "massless, so its own law is the massless law (expected law = "
+                      "'cable', or a cable with mass)")
+    if spec.name != "beads":
+        raise _refuse("law", law, f"model = {spec.name!r} flies a massless cable, on which "
+                      "the massless law is the cable's own law; expected model = 'beads' "
+                      "to fly it on the cable with mass")
 
 
 def _replan_settings(scenario: Scenario, d: Design, replan_stop: float, length_rate: str,
@@ -862,6 +914,14 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         notes.append(f"the cable's mass (tether.linear_density = "
                      f"{s.tether.linear_density:g} kg/m) is ignored: model = "
                      f"{plan.model.name!r} flies a massless cable (ignore_cable_mass=True)")
+    if plan.target is not None:
+        notes.append(
+            f"flown: the massless law (designed as if tether.linear_density were 0, final "
+            f"length {float(plan.design.scalars['final_length']):.6f} m) on this cable of "
+            f"{s.tether.linear_density:g} kg/m (law = 'massless'); judged against the law "
+            f"of this cable (final length "
+            f"{float(plan.target.scalars['final_length']):.6f} m) and "
+            f"deployment.final_spin_rate = {s.deployment.final_spin_rate:g} rad/s")
     if plan.compensated is False:
         notes.append("the reel paid out l = L (uncompensated): the cable stretch of the "
                      "design's tension was not paid out in advance")
@@ -874,7 +934,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         slack_events=int(n_events), first_slack_time=float(t_first), rtol=plan.rtol,
         atol=plan.atol, separation_direction=plan.direction, elapsed=elapsed, notes=notes,
         mode=plan.mode, flown_model=spec.name, reel_model=reel, plant=plant, report=report,
-        design_length=plan.design_length,
+        design_length=plan.design_length, law=plan.law, target_design=plan.target,
     )
 
 
@@ -927,7 +987,8 @@ class Trajectory:
     scenario : Scenario
         What was simulated (including ``[initial_errors]``, ``[reel]``, ``[control]``).
     design : Design
-        The law whose reel program was flown.
+        The law whose reel program was flown (its programs are
+        :attr:`design_programs`).
     model : str
         Name of the dynamics model asked for (a key of :data:`MODELS`).
     compensated : bool or None
@@ -978,7 +1039,13 @@ class Trajectory:
     report : ClosedLoopReport or None
         What re-planning did (closed loop only).
     design_length : ndarray or None
-        The designed length at ``time``, m (NaN after the deployment).
+        The designed length at ``time`` that the run is judged against, m (NaN after
+        the deployment): that of :attr:`target_design` when there is one.
+    law : str
+        The law flown, one of :data:`LAWS`.
+    target_design : Design or None
+        The law of the scenario's own cable when another was flown (``law =
+        "massless"``): the summary's ``design_final_length`` and the misses are its.
     """
 
     scenario: Scenario
@@ -1006,6 +1073,8 @@ class Trajectory:
     plant: Plant | None = None
     report: ClosedLoopReport | None = None
     design_length: np.ndarray | None = None
+    law: str = "cable"
+    target_design: Design | None = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -1095,7 +1164,15 @@ class Trajectory:
     def _design_length(self) -> np.ndarray:
         if self.design_length is not None:
             return self.design_length
+        if self.target_design is not None:
+            return _design_programs_at(self.target_design, self.time,
+                                       self.deployment)["length"]
         return self.design_programs["length"]
+
+    @property
+    def _target_final_length(self) -> float:
+        """The final length the run is judged against, m (the scenario's own law)."""
+        return float((self.target_design or self.design).scalars["final_length"])
 
     def numbers(self) -> dict[str, float]:
         """Return the numbers of the run that a Monte Carlo study keeps.
@@ -1110,7 +1187,7 @@ class Trajectory:
         v = self.variables
         out, recedes = run_numbers(
             t, v, self._design_length(), duration=s.deployment.duration,
-            turns=s.deployment.turns, final_length=float(self.design.scalars["final_length"]),
+            turns=s.deployment.turns, final_length=self._target_final_length,
             slack_events=self.slack_events, first_slack_time=self.first_slack_time,
             keep_out_radius=s.spacecraft.keep_out_radius)
         ok = np.isfinite(v["length"])
@@ -1152,7 +1229,7 @@ class Trajectory:
         sel = self.free_phase & ok
         numbers["spin_ripple_frequency"] = (dominant_frequency(t[sel], v["spin_rate"][sel])
                                             if np.count_nonzero(sel) else math.nan)
-        numbers["design_final_length"] = float(self.design.scalars["final_length"])
+        numbers["design_final_length"] = self._target_final_length
         numbers["design_final_spin_rate"] = s.deployment.final_spin_rate
         numbers["reel_saturated"] = bool(numbers["reel_speed_saturated"]
                                          or numbers["reel_accel_saturated"])
@@ -1161,6 +1238,7 @@ class Trajectory:
             "model": self.model,
             "mode": self.mode,
             "flown_model": self.flown_model or self.model,
+            "law": self.law,
             "compensated": self.compensated,
             "damping": self.damping,
             "t_end": float(t[-1]),
@@ -1398,6 +1476,7 @@ def simulate(
     length_rate: str = "plan",
     length_source: str = "reel",
     ignore_cable_mass: bool = False,
+    law: str = "cable",
 ) -> Trajectory:
     """Simulate the deployment of ``scenario`` under its designed reel program.
 
@@ -1456,6 +1535,15 @@ def simulate(
         Fly a massive cable (``tether.linear_density > 0``) in a massless model anyway,
         to measure what the massless approximation costs (a note says so); refused by
         default. The ``beads`` model carries the cable's mass.
+    law : {"cable", "massless"}
+        The law whose reel program (and push-off) is flown: ``"cable"`` (default) the
+        law of the scenario's own cable; ``"massless"`` the law designed as if the cable
+        had no mass (the scenario with ``tether.linear_density = 0``), flown on the real
+        cable in the ``beads`` model, to measure what the massless law costs. The run
+        is judged against the scenario's own law (``design_final_length``, the misses)
+        and ``deployment.final_spin_rate``; a note says which law was flown. Refused
+        on a massless cable and in the massless models (it would change nothing). A
+        given ``design`` must then be one of the massless scenario.
 
     Returns
     -------
@@ -1466,8 +1554,9 @@ def simulate(
     ScenarioError
         For an unknown model, a bad ``t_end``, tolerance, damping, sample count,
         direction or error, non-finite initial errors, a design of another scenario,
-        or a setting the model cannot honour (a reel or a closed loop on ``rigid`` or
-        ``cartesian``, closed-loop keys in an open-loop run).
+        a ``law`` that changes nothing, or a setting the model cannot honour (a reel
+        or a closed loop on ``rigid`` or ``cartesian``, closed-loop keys in an open-loop
+        run).
     SingularLawError
         When the law of the scenario is singular (no design exists).
 
@@ -1480,7 +1569,7 @@ def simulate(
         rtol=rtol, atol=atol, samples=samples, design=design,
         separation_direction=separation_direction, max_steps=max_steps,
         replan_stop=replan_stop, length_rate=length_rate, length_source=length_source,
-        ignore_cable_mass=ignore_cable_mass)
+        ignore_cable_mass=ignore_cable_mass, law=law)
     rng = seed if isinstance(seed, np.random.Generator) else None
     if rng is None:
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:

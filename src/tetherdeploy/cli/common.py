@@ -85,7 +85,7 @@ _EXECUTOR_FLAGS = {"scheduler": "--scheduler", "workers": "--workers",
                    "dask_workers": "--dask-workers", "batch_size": "--batch-size"}
 FLAGS: dict[str, dict[str, str]] = {
     "simulate": {"compensate = False": "--no-compensate", "t_end": "--t-end",
-                 "model": "--model", "seed": "--seed"},
+                 "model": "--model", "seed": "--seed", "law": "--law"},
     "sweep": {"restart=True": "--restart", "model": "--model",
               "time_samples": "--time-samples", **_EXECUTOR_FLAGS},
     # replan_stop keeps its name: the message names the closed loop's parameter.

@@ -26,6 +26,7 @@ from tetherdeploy.cli.common import (
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.netcdf_files import write_netcdf
 from tetherdeploy.run_metrics import LENGTH_TOLERANCE
+from tetherdeploy.simulation import LAWS
 
 #: Rows of the readable summary: (key, label, unit, scale, format).
 _ROWS = [
@@ -67,8 +68,10 @@ def summary_text(traj, summary: dict) -> str:
     comp = {True: "compensated reel", False: "UNCOMPENSATED reel (l = L)", None: "rigid cable"}
     loop = "closed loop (re-planning)" if summary.get("mode") == "closed" else "open loop"
     reel = ", reel model" if traj.reel_model else ""
+    law = ", MASSLESS law on this cable" if summary.get("law") == "massless" else ""
     head = (
-        f"Simulation, {summary['model']} model, {comp[summary['compensated']]}, {loop}{reel}: "
+        f"Simulation, {summary['model']} model{law}, {comp[summary['compensated']]}, "
+        f"{loop}{reel}: "
         f"{s.deployment.duration:g} s deployment + {summary['t_end'] - s.deployment.duration:g}"
         f" s free, {summary['nsteps']} steps in {traj.elapsed * 1e3:.1f} ms"
     )
@@ -99,7 +102,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     # A file is for plots: it gets the fine samples (the summary needs fewer). The
     # library's parameter names become flags in main() (common.flag_message).
     traj = simulate(scenario, model=args.model, t_end=args.t_end,
-                    compensate=not args.no_compensate, seed=args.seed,
+                    compensate=not args.no_compensate, seed=args.seed, law=args.law,
                     samples="fine" if args.out else None)
     summary = traj.summary()
     if args.out:
@@ -125,6 +128,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_model_option(p, default="elastic", help="dynamics model (default elastic)")
     p.add_argument("--no-compensate", action="store_true",
                    help="pay out l = L instead of the compensated unstretched length")
+    p.add_argument("--law", choices=LAWS, default="cable",
+                   help="the law flown: cable (default: the law of the scenario's cable) "
+                   "or massless (designed as if tether.linear_density were 0, flown on "
+                   "the real cable with --model beads; judged against the cable's own "
+                   "law)")
     p.add_argument("--t-end", metavar="S", default=None,
                    help="end of the run, s, >= deployment.duration (default twice it)")
     p.add_argument("--seed", type=int, default=0,
