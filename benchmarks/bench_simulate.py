@@ -17,7 +17,9 @@ process and integrate the same equations in the same two legs (the reel stops at
   right-hand side (the same equations and the same quintic Hermite reel table, in
   scalar Python), with its dense output at the same samples.
 
-Both must agree on the final length to 1e-6 m. Run by hand::
+Every time is the best of several runs (15 of this package's, 3 of solve_ivp's): the load of a
+shared machine only ever adds time. Both must agree on the final length to 1e-6 m. Run
+by hand::
 
     python benchmarks/bench_simulate.py          # speed ratio and step counts
     python benchmarks/bench_simulate.py --cache  # plus cold compile and cached load
@@ -44,6 +46,7 @@ from tetherdeploy.core.models.reel_table import build_table
 TOL = 1e-10  # rtol and atol
 T_END = 100.0  # s
 AGREEMENT = 1e-6  # m, on the final length
+REPEATS = 15  # best of, for this package's runs (milliseconds each); 3 for solve_ivp
 
 
 def python_rhs(scenario, d):
@@ -91,33 +94,38 @@ def python_rhs(scenario, d):
     return rhs
 
 
-def baseline(scenario, d, t_eval):
+def baseline(scenario, d, t_eval, repeats: int = 3):
     """Run solve_ivp's DOP853 in two legs with dense output at ``t_eval`` (s).
 
     Returns the final state, the accepted steps, the evaluations and the seconds; then
-    the seconds of the same run asked for its steps only (no output samples).
+    the seconds of the same run asked for its steps only (no output samples); both
+    times the best of ``repeats`` (a shared machine's load only ever adds time).
     """
     rhs = python_rhs(scenario, d)
     T_F = scenario.deployment.duration
     P = d.programs
     y0 = [P["length"][0], P["length_rate"][0], P["pitch"][0], P["spin_rate"][0], 0.0, 0.0]
     legs = ((0.0, T_F, t_eval <= T_F), (T_F, T_END, t_eval > T_F))
-    start = time.perf_counter()
-    nfev = 0
-    for t0, t1, sel in legs:  # timed: the same output samples as the package's run
-        sol = solve_ivp(rhs, (t0, t1), y0, method="DOP853", rtol=TOL, atol=TOL,
-                        t_eval=t_eval[sel])
-        nfev += sol.nfev
-        y0 = sol.y[:, -1]
-    elapsed = time.perf_counter() - start
-    steps = 0
-    y = [P["length"][0], P["length_rate"][0], P["pitch"][0], P["spin_rate"][0], 0.0, 0.0]
-    start = time.perf_counter()
-    for t0, t1, _ in legs:  # without t_eval: no interpolant, sol.t holds every step's end
-        sol = solve_ivp(rhs, (t0, t1), y, method="DOP853", rtol=TOL, atol=TOL)
-        steps += sol.t.size - 1
-        y = sol.y[:, -1]
-    bare = time.perf_counter() - start
+    start_state = list(y0)
+    elapsed = bare = math.inf
+    for _ in range(repeats):
+        y0 = start_state
+        start = time.perf_counter()
+        nfev = 0
+        for t0, t1, sel in legs:  # timed: the same output samples as the package's run
+            sol = solve_ivp(rhs, (t0, t1), y0, method="DOP853", rtol=TOL, atol=TOL,
+                            t_eval=t_eval[sel])
+            nfev += sol.nfev
+            y0 = sol.y[:, -1]
+        elapsed = min(elapsed, time.perf_counter() - start)
+        steps = 0
+        y = start_state
+        start = time.perf_counter()
+        for t0, t1, _ in legs:  # without t_eval: no interpolant, sol.t holds every step
+            sol = solve_ivp(rhs, (t0, t1), y, method="DOP853", rtol=TOL, atol=TOL)
+            steps += sol.t.size - 1
+            y = sol.y[:, -1]
+        bare = min(bare, time.perf_counter() - start)
     return y0, steps, nfev, elapsed, bare
 
 
@@ -129,13 +137,13 @@ def measure() -> dict:
     simulate(scenario, model="elastic", t_end=T_END, rtol=TOL, atol=TOL, design=d)
     first = time.perf_counter() - start  # loads (or compiles) the kernel
     best_total = best_kernel = math.inf
-    for _ in range(5):
+    for _ in range(REPEATS):
         start = time.perf_counter()
         traj = simulate(scenario, model="elastic", t_end=T_END, rtol=TOL, atol=TOL, design=d)
         best_total = min(best_total, time.perf_counter() - start)
         best_kernel = min(best_kernel, traj.elapsed)
     best_whole = math.inf
-    for _ in range(5):  # the whole call: design, tabulation, integration and summary
+    for _ in range(REPEATS):  # the whole call: design, tabulation, integration and summary
         start = time.perf_counter()
         simulate(scenario, model="elastic", t_end=T_END, rtol=TOL, atol=TOL).summary()
         best_whole = min(best_whole, time.perf_counter() - start)

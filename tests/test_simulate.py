@@ -582,3 +582,29 @@ def test_dominant_frequency_equals_the_whole_padded_transform():
         signal = signal + 0.01 * t + rng.normal(0.0, [0.0, 0.01, 0.3][trial % 3], n)
         want = _dominant_frequency_whole_transform(t, signal)
         assert dominant_frequency(t, signal) == pytest.approx(want, rel=1e-12), trial
+
+
+@pytest.mark.parametrize("omega", [0.0011, 0.0])
+def test_compiled_clearance_equals_the_vectorised_route(omega):
+    """The compiled clearance against the Clohessy-Wiltshire drift, the body positions
+    and the point-segment distance of the vectorised functions, to rounding."""
+    from tetherdeploy.core.clearance import clearance_series
+    from tetherdeploy.core.models.centre_of_mass import (
+        body_positions,
+        cw_position,
+        segment_distance,
+    )
+
+    rng = np.random.default_rng(4)
+    t = np.linspace(0.0, 300.0, 5001)
+    L = 0.5 + 16.0 * rng.random(t.size)
+    theta = rng.uniform(-500.0, 500.0, t.size)
+    phi = rng.uniform(-1.4, 1.4, t.size)
+    velocity = (0.11, -0.05, 0.03)
+    got = clearance_series(t, L, theta, phi, velocity, omega, 7.0, 12.0)
+    centre = cw_position(t, (0.0, 0.0, 0.0), velocity, omega)
+    relative = L * np.stack([np.cos(phi) * np.cos(theta), np.cos(phi) * np.sin(theta),
+                             np.sin(phi)])
+    lower, upper = body_positions(centre, relative, 7.0, 12.0)
+    want = segment_distance((0.0, 0.0, 0.0), lower, upper)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)

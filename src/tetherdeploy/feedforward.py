@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -204,7 +205,10 @@ def overflow_problem(scenario: Scenario, scalars: dict, programs: dict | None = 
             return (f"{_value_of(scenario, key)} is not allowed: the {SUMMARY_LABELS[k]} "
                     f"overflows ({v} {unit}); expected values for which the law's numbers stay"
                     f" finite")
-    for k, v in (programs or {}).items():
+    programs = programs or {}
+    if programs and math.isfinite(math.fsum(float(np.sum(v)) for v in programs.values())):
+        return None  # a sum of finite numbers only (or it would be inf or NaN)
+    for k, v in programs.items():
         if not np.all(np.isfinite(v)):
             key = _culprit(scenario)
             unit = PROGRAM_UNITS.get(k, "1")

@@ -67,7 +67,7 @@ from tetherdeploy.core.models.protocol import (
     reduced_mass,
 )
 from tetherdeploy.core.models.reel_table import build_table, programs_at
-from tetherdeploy.core.spectrum import padded_dft_magnitudes
+from tetherdeploy.core.spectrum import detrended_windowed, padded_dft_magnitudes
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import Design
 from tetherdeploy.feedforward import design as _design
@@ -260,17 +260,10 @@ def dominant_frequency(t: np.ndarray, signal: np.ndarray) -> float:
     if n < 16 or not np.all(np.isfinite(signal)):
         return math.nan
     dt = (t[-1] - t[0]) / (n - 1)
-    # Detrended by the least-squares line through the samples (closed form). Sums of
-    # products, not np.dot: OpenBLAS threads a dot product above ~10 000 samples, and on
-    # a busy machine its threads cost milliseconds.
-    tau = t - t[0]
-    tau_c = tau - tau.mean()
-    y_c = signal - signal.mean()
-    slope = float(np.sum(tau_c * y_c) / np.sum(tau_c * tau_c))
-    x = y_c - slope * tau_c
-    if not np.any(x):
+    # Detrended by the least-squares line through the samples (closed form), windowed.
+    x, varies = detrended_windowed(t, signal, _hann(n))
+    if not varies:
         return math.nan
-    x = x * _hann(n)
     pad = scipy.fft.next_fast_len(8 * n, real=True)  # an awkward length costs 30x
     k, magnitude = _padded_peak(x, pad)
     shift = 0.0

@@ -5,7 +5,9 @@ Clohessy-Wiltshire drift of the centre of mass from the spacecraft, the position
 the two bodies, the distance from the spacecraft to the segment between them), computed
 sample by sample without the temporaries of the vectorised form: a Monte Carlo run has
 tens of thousands of samples and the vectorised form would cost more than the run's
-integration. The operations are those of the vectorised functions in the same order.
+integration. The same formulas as the vectorised functions, without their zero terms
+(the centre starts at the spacecraft) and with one division by the orbit rate: the
+numbers agree to rounding (tests/test_simulate.py).
 """
 
 from __future__ import annotations
@@ -23,6 +25,9 @@ def _series(t, L, theta, phi, u0, v0, w0, n, m1, m2, out):
     total = m1 + m2
     f_low = m2 / total
     f_up = m1 / total
+    # The Clohessy-Wiltshire drift of a centre starting at the spacecraft (zero initial
+    # offset, so the offset terms of the general solution vanish), per unit 1/n.
+    inv_n = 1.0 / n if n != 0.0 else 0.0
     for k in range(t.size):
         tk = t[k]
         if n == 0.0:
@@ -30,10 +35,9 @@ def _series(t, L, theta, phi, u0, v0, w0, n, m1, m2, out):
         else:
             s = math.sin(n * tk)
             omc = 2.0 * math.sin(0.5 * n * tk) ** 2
-            cx = 0.0 + 3.0 * 0.0 * omc + u0 * s / n + 2.0 * v0 * omc / n
-            cy = (0.0 + 6.0 * 0.0 * (s - n * tk) - 2.0 * u0 * omc / n
-                  + v0 * (4.0 * s - 3.0 * n * tk) / n)
-            cz = w0 * s / n  # the vectorised form's z0 cos(n t) term, z0 = 0, adds a zero
+            cx = (u0 * s + 2.0 * v0 * omc) * inv_n
+            cy = (-2.0 * u0 * omc + v0 * (4.0 * s - 3.0 * n * tk)) * inv_n
+            cz = w0 * s * inv_n
         cp = math.cos(phi[k])
         rx = L[k] * cp * math.cos(theta[k])
         ry = L[k] * cp * math.sin(theta[k])

@@ -190,6 +190,13 @@ PITCH_RTOL = 1e-9
 _ROUNDING_FACTOR = 2.0
 
 
+#: ``i! / (i - k)!`` (zero for ``i < k``): the ``k``-th derivative's factor of ``t^i``.
+_FALLING = np.array([[factorial(i) / factorial(i - k) if i >= k else 0.0 for i in range(8)]
+                     for k in range(4)])
+#: The part of ``S_i`` per turn of the pitch (rad).
+_PER_TURN = np.pi * np.array([0, 0, 0, 0, 70, 168, 140, 40], dtype=float)
+
+
 def rounding_error(w0, wF, turns, duration, omega) -> tuple[np.ndarray, np.ndarray]:
     """Estimate the rounding error of ``theta^(k)`` on ``[0, T]``, ``k = 0..3``.
 
@@ -216,20 +223,15 @@ def rounding_error(w0, wF, turns, duration, omega) -> tuple[np.ndarray, np.ndarr
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         o2T3 = om**2 * T**3
         # S_i = A_i T^i, split into the turns' part (per turn) and the rest.
-        per_turn = np.pi * np.array([0, 0, 0, 0, 70, 168, 140, 40], dtype=float)
-        rest = [0 * T, w0 * T, 0 * T, o2T3 * w0 / 2,
-                (40 * w0 * T + 30 * wF * T + 4 * o2T3 * w0 + o2T3 * wF) / 2,
-                3 * (30 * w0 * T + 26 * wF * T + 2 * o2T3 * w0 + o2T3 * wF) / 2,
-                (72 * w0 * T + 68 * wF * T + 4 * o2T3 * w0 + 3 * o2T3 * wF) / 2,
-                (20 * w0 * T + 20 * wF * T + o2T3 * w0 + o2T3 * wF) / 2]
-        e0, e1 = [], []
-        for k in range(4):
-            falling = [factorial(i) / factorial(i - k) for i in range(k, 8)]
-            e0.append(sum(f * rest[i] for f, i in zip(falling, range(k, 8), strict=True))
-                      / T**k)
-            e1.append(sum(f * per_turn[i] for f, i in zip(falling, range(k, 8), strict=True))
-                      / T**k)
+        rest = np.stack([0 * T, w0 * T, 0 * T, o2T3 * w0 / 2,
+                         (40 * w0 * T + 30 * wF * T + 4 * o2T3 * w0 + o2T3 * wF) / 2,
+                         3 * (30 * w0 * T + 26 * wF * T + 2 * o2T3 * w0 + o2T3 * wF) / 2,
+                         (72 * w0 * T + 68 * wF * T + 4 * o2T3 * w0 + 3 * o2T3 * wF) / 2,
+                         (20 * w0 * T + 20 * wF * T + o2T3 * w0 + o2T3 * wF) / 2])
+        # sum_i i!/(i-k)! S_i / T^k for k = 0..3: a (4, 8) matrix against the S_i
+        # (einsum's own loop: no threaded BLAS call for a batch of designs).
+        Tk = np.stack([np.ones_like(T), T, T * T, T * T * T])
         eps = _ROUNDING_FACTOR * np.finfo(float).eps
-        E0 = eps * np.stack(e0)
-        E1 = eps * np.stack([np.broadcast_to(x, E0.shape[1:]) for x in e1])
+        E0 = eps * np.einsum("ki,i...->k...", _FALLING, rest) / Tk
+        E1 = eps * (_FALLING @ _PER_TURN).reshape((4,) + (1,) * T.ndim) / Tk
     return E0, E1

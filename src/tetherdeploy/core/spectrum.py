@@ -14,7 +14,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["padded_dft_magnitudes"]
+__all__ = ["detrended_windowed", "padded_dft_magnitudes"]
 
 #: Samples between exact phasors: the rotation recurrence in between drifts by about
 #: this many roundings (1e-14 relative), far below the transform's own rounding.
@@ -50,6 +50,44 @@ def _magnitudes(x, bins, pad, out):
                 z_re[b] = r
     for b in range(nb):
         out[b] = math.sqrt(acc_re[b] * acc_re[b] + acc_im[b] * acc_im[b])
+
+
+@numba.njit(cache=True)
+def _detrend_window(t, y, window, out):
+    n = t.size
+    t_mean = 0.0
+    y_mean = 0.0
+    for m in range(n):
+        t_mean += t[m] - t[0]
+        y_mean += y[m]
+    t_mean /= n
+    y_mean /= n
+    sty = 0.0
+    stt = 0.0
+    for m in range(n):
+        tc = (t[m] - t[0]) - t_mean
+        sty += tc * (y[m] - y_mean)
+        stt += tc * tc
+    slope = sty / stt
+    varies = False
+    for m in range(n):
+        x = (y[m] - y_mean) - slope * ((t[m] - t[0]) - t_mean)
+        varies = varies or x != 0.0
+        out[m] = x * window[m]
+    return varies
+
+
+def detrended_windowed(t: np.ndarray, signal: np.ndarray, window: np.ndarray):
+    """Return ``signal`` less its least-squares line in ``t``, times ``window``, and
+    whether anything is left before the window (False: a straight line).
+
+    ``t`` (s) and ``signal`` of one size ``n >= 2``, ``window`` of ``n`` weights.
+    """
+    out = np.empty(signal.size)
+    varies = _detrend_window(np.ascontiguousarray(t, dtype=float),
+                             np.ascontiguousarray(signal, dtype=float),
+                             np.ascontiguousarray(window, dtype=float), out)
+    return out, bool(varies)
 
 
 def padded_dft_magnitudes(x: np.ndarray, bins: np.ndarray, pad: int) -> np.ndarray:

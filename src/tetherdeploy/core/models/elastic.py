@@ -83,12 +83,8 @@ def spherical_rates(y, omega, T, reduced_mass, dydt):
     w = theta_d + omega
     st = math.sin(y[2])
     ct = math.cos(y[2])
-    if y[4] == 0.0:  # in the orbit plane (the nominal deployment): sin 0, cos 0 exactly
-        sp = 0.0
-        cp = 1.0
-    else:
-        sp = math.sin(y[4])
-        cp = math.cos(y[4])
+    sp = math.sin(y[4])
+    cp = math.cos(y[4])
     rate = Ld / L
     oo = omega * omega
     dydt[0] = Ld
