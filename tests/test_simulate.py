@@ -608,3 +608,52 @@ def test_compiled_clearance_equals_the_vectorised_route(omega):
     lower, upper = body_positions(centre, relative, 7.0, 12.0)
     want = segment_distance((0.0, 0.0, 0.0), lower, upper)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def _reductions_by_numpy(t, L, spin, T, roll, c, design, duration, radius):
+    """The summary reductions as NumPy masks and reductions (the independent route)."""
+    from tetherdeploy.core.models.centre_of_mass import clearance, keep_out_clearance
+
+    ok = np.isfinite(L)
+    free = (t > duration) & ok
+    dep = t <= duration
+    out = []
+    for a in (L, spin, T):
+        sel = a[free]
+        if sel.size:
+            out += [np.mean(sel), 0.5 * (np.max(sel) - np.min(sel))]
+        else:
+            out += [a[ok][-1] if ok.any() else math.nan, math.nan]
+    dev = np.abs(L[dep] - design[dep])
+    if np.any(np.isfinite(dev)):
+        k = int(np.nanargmax(dev))
+        out += [dev[k], t[dep][k]]
+    else:
+        out += [math.nan, math.nan]
+    out += [np.nanmax(np.abs(roll)), np.nanmin(T), np.nanmax(T)]
+    recedes = clearance(t[ok], c[ok])[2]
+    c_min, c_time, exit_time, recontact = keep_out_clearance(t[ok], c[ok], radius)
+    return out + [float(recedes), c_min, c_time, exit_time, float(recontact)]
+
+
+@pytest.mark.parametrize("stop", [None, 7000, 3000])
+def test_run_reductions_equal_the_numpy_route(stop):
+    """The compiled reductions of the summary against NumPy's, with a run that stops
+    during the free phase, during deployment, or not at all (NaN after the stop)."""
+    from tetherdeploy.core.run_reductions import RUN_REDUCTIONS, reduce_run
+
+    rng = np.random.default_rng(8)
+    t = np.linspace(0.0, 100.0, 10001)
+    L = 16.0 + rng.normal(0.0, 1e-3, t.size)
+    spin = 1.0 + rng.normal(0.0, 1e-4, t.size)
+    T = 77.0 + rng.normal(0.0, 1.0, t.size)
+    roll = rng.normal(0.0, 0.01, t.size)
+    c = np.concatenate([np.linspace(0.0, 3.0, 4000), 3.0 + np.sin(t[4000:])])  # recedes, then not
+    design = L + rng.normal(0.0, 1e-6, t.size)
+    if stop is not None:
+        for a in (L, spin, T, roll, c):
+            a[stop:] = np.nan
+    got = reduce_run(t, L, spin, T, roll, c, design, 50.0, 1.0)
+    want = _reductions_by_numpy(t, L, spin, T, roll, c, design, 50.0, 1.0)
+    for name, w in zip(RUN_REDUCTIONS, want, strict=True):
+        assert got[name] == pytest.approx(w, rel=1e-13, abs=0.0, nan_ok=True), name

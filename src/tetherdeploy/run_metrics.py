@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from tetherdeploy.core.models.centre_of_mass import clearance, keep_out_clearance
+from tetherdeploy.core.run_reductions import reduce_run
 
 __all__ = [
     "LENGTH_TOLERANCE",
@@ -105,42 +105,28 @@ def run_numbers(t: np.ndarray, variables: dict, design_length: np.ndarray, *,
         Whether the clearance never decreases over the run (the tether never turns
         back towards the spacecraft).
     """
-    L, spin, T = variables["length"], variables["spin_rate"], variables["tension"]
-    ok = np.isfinite(L)
-    # The samples are in time order, so the free phase is a tail: slices (views) select
-    # the same samples as the masks, without the copies, whenever every sample is finite.
-    i_free = int(np.searchsorted(t, duration, side="right"))
-    all_ok = bool(ok.all())
-    free = slice(i_free, None) if all_ok else (t > duration) & ok
-    dep = slice(0, i_free)
-
-    def over_free(a):
-        sel = a[free]
-        if sel.size:
-            return float(np.mean(sel)), half_range(sel)
-        last = a if all_ok else a[ok]
-        return (float(last[-1]) if last.size else math.nan), math.nan
-
+    r = reduce_run(t, variables["length"], variables["spin_rate"], variables["tension"],
+                   variables["roll"], variables["clearance"], design_length,
+                   duration, keep_out_radius)
     out: dict[str, Any] = {}
-    out["final_length_mean"], out["final_length_amplitude"] = over_free(L)
+    out["final_length_mean"] = r["length_mean"]
+    out["final_length_amplitude"] = r["length_half_range"]
     out["final_length_error"] = out["final_length_mean"] - final_length
-    out["spin_rate_mean"], out["spin_rate_ripple"] = over_free(spin)
-    out["tension_mean"], out["tension_ripple"] = over_free(T)
+    out["spin_rate_mean"], out["spin_rate_ripple"] = r["spin_mean"], r["spin_half_range"]
+    out["tension_mean"], out["tension_ripple"] = r["tension_mean"], r["tension_half_range"]
     i_end = int(np.searchsorted(t, duration))
     out["pitch_error_at_end"] = float(variables["pitch"][i_end] - 2.0 * np.pi * turns)
-    dev = np.abs(L[dep] - design_length[dep])
-    out["max_length_deviation"], out["max_length_deviation_time"] = argmax_time(t[dep], dev)
-    out["max_roll"] = float(np.nanmax(np.abs(variables["roll"]))) if ok.any() else math.nan
-    out["min_tension"] = float(np.nanmin(T)) if ok.any() else math.nan
-    out["max_tension"] = float(np.nanmax(T)) if ok.any() else math.nan
+    out["max_length_deviation"] = r["max_deviation"]
+    out["max_length_deviation_time"] = r["max_deviation_time"]
+    out["max_roll"] = r["max_abs_roll"]
+    out["min_tension"] = r["min_tension"]
+    out["max_tension"] = r["max_tension"]
     out["slack_events"] = int(slack_events)
     out["first_slack_time"] = float(first_slack_time)
-    c, tc = (variables["clearance"], t) if all_ok else (variables["clearance"][ok], t[ok])
-    recedes = clearance(tc, c)[2]
-    c_min, c_time, exit_time, recontact = keep_out_clearance(tc, c, keep_out_radius)
-    out["min_clearance"], out["min_clearance_time"] = c_min, c_time
-    out["keep_out_exit_time"] = exit_time
-    out["recontact"] = int(recontact)
+    out["min_clearance"], out["min_clearance_time"] = r["min_clearance"], r["min_clearance_time"]
+    out["keep_out_exit_time"] = r["exit_time"]
+    out["recontact"] = int(r["recontact"])
+    recedes = bool(r["recedes"])
     return out, recedes
 
 

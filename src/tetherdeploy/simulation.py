@@ -1267,9 +1267,12 @@ class Trajectory:
         numbers = self.numbers()
         recedes = self._cache["recedes"]
         ok = np.isfinite(v["length"])
-        sel = self.free_phase & ok
+        if ok.all():  # the free phase is the tail of the samples: a view, not a copy
+            sel = slice(int(np.searchsorted(t, s.deployment.duration, side="right")), None)
+        else:
+            sel = self.free_phase & ok
         numbers["spin_ripple_frequency"] = (dominant_frequency(t[sel], v["spin_rate"][sel])
-                                            if np.count_nonzero(sel) else math.nan)
+                                            if t[sel].size else math.nan)
         numbers["design_final_length"] = self._target_final_length
         numbers["design_final_spin_rate"] = s.deployment.final_spin_rate
         numbers["reel_saturated"] = bool(numbers["reel_speed_saturated"]

@@ -1,0 +1,140 @@
+"""The sample reductions of a run's summary, in one compiled pass.
+
+:func:`tetherdeploy.run_metrics.run_numbers` reads a dozen means, extrema and first
+crossings off a run's 10 000 - 30 000 samples; as NumPy reductions with their masks
+and copies they cost about as much as a tenth of the run's integration. Here they are
+one loop, with the same definitions (samples where the integration stopped are
+skipped; the first of equal extrema is taken, as ``argmax`` does). Sums are compensated
+(Neumaier), so means agree with NumPy's pairwise ones to rounding
+(tests/test_simulate.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["reduce_run", "RUN_REDUCTIONS"]
+
+#: The values of :func:`reduce_run`, in order (units of the inputs; times in s).
+RUN_REDUCTIONS = (
+    "length_mean", "length_half_range", "spin_mean", "spin_half_range", "tension_mean",
+    "tension_half_range", "max_deviation", "max_deviation_time", "max_abs_roll",
+    "min_tension", "max_tension", "recedes", "min_clearance", "min_clearance_time",
+    "exit_time", "recontact",
+)
+
+
+@numba.njit(cache=True)
+def _reduce(t, L, spin, T, roll, clearance, design_length, duration, radius, out):
+    m = t.size
+    nan = math.nan
+    # Free phase (t > duration, finite samples): mean and half range of L, spin, T.
+    count = 0
+    sums = np.zeros(3)
+    carry = np.zeros(3)
+    highs = np.full(3, -np.inf)
+    lows = np.full(3, np.inf)
+    last = -1
+    any_ok = False
+    max_roll = -np.inf
+    t_min = np.inf
+    t_max = -np.inf
+    dev_max = -np.inf
+    dev_time = nan
+    for k in range(m):
+        ok = math.isfinite(L[k])
+        if ok:
+            any_ok = True
+            last = k
+        if t[k] <= duration:
+            d = abs(L[k] - design_length[k])
+            if d > dev_max:  # NaN never: skipped as nanargmax does
+                dev_max = d
+                dev_time = t[k]
+        elif ok:
+            count += 1
+            for j, a in enumerate((L, spin, T)):
+                v = a[k]
+                total = sums[j] + v  # Neumaier's compensated sum: a mean of 10^4
+                if abs(sums[j]) >= abs(v):  # samples to rounding, as NumPy's pairwise
+                    carry[j] += (sums[j] - total) + v
+                else:
+                    carry[j] += (v - total) + sums[j]
+                sums[j] = total
+                if v > highs[j]:
+                    highs[j] = v
+                if v < lows[j]:
+                    lows[j] = v
+        r = abs(roll[k])
+        if r > max_roll:
+            max_roll = r
+        if T[k] < t_min:
+            t_min = T[k]
+        if T[k] > t_max:
+            t_max = T[k]
+    for j, a in enumerate((L, spin, T)):
+        if count:
+            out[2 * j] = (sums[j] + carry[j]) / count
+            out[2 * j + 1] = 0.5 * (highs[j] - lows[j])
+        else:
+            out[2 * j] = a[last] if last >= 0 else nan
+            out[2 * j + 1] = nan
+    out[6] = dev_max if dev_max > -np.inf else nan
+    out[7] = dev_time
+    out[8] = max_roll if any_ok and max_roll > -np.inf else nan
+    out[9] = t_min if any_ok and t_min < np.inf else nan
+    out[10] = t_max if any_ok and t_max > -np.inf else nan
+    # Clearance over the finite samples: does it ever fall; the closest approach after
+    # the first sample at or beyond the keep-out radius.
+    recedes = True
+    previous = nan
+    exit_k = -1
+    for k in range(m):
+        if not math.isfinite(L[k]):
+            continue
+        c = clearance[k]
+        if not math.isnan(previous) and c - previous < 0.0:
+            recedes = False
+        previous = c
+        if exit_k < 0 and c >= radius:
+            exit_k = k
+    out[11] = 1.0 if recedes else 0.0
+    if exit_k < 0:
+        out[12] = nan
+        out[13] = nan
+        out[14] = nan
+        out[15] = 0.0
+        return
+    best = clearance[exit_k]
+    best_k = exit_k
+    for k in range(exit_k + 1, m):
+        if not math.isfinite(L[k]):
+            continue
+        if clearance[k] < best:
+            best = clearance[k]
+            best_k = k
+    out[12] = best
+    out[13] = t[best_k]
+    out[14] = t[exit_k]
+    out[15] = 1.0 if best < radius else 0.0
+
+
+def reduce_run(t, length, spin_rate, tension, roll, clearance, design_length,
+               duration: float, radius: float) -> dict[str, float]:
+    """Return the reductions of :data:`RUN_REDUCTIONS` of one run's samples.
+
+    ``t`` (s, increasing); ``length`` (m, NaN where the integration stopped: samples
+    without a finite length are skipped), ``spin_rate`` (rad/s), ``tension`` (N), ``roll`` (rad),
+    ``clearance`` (m) and ``design_length`` (m, read during deployment) at ``t``;
+    ``duration`` is ``T_F`` (s), ``radius`` the keep-out radius (m). Means and half
+    ranges are over the free phase ``t > T_F`` (the last finite sample and NaN without
+    one); the deviation is the largest ``|L - L_design|`` during deployment.
+    """
+    arrays = [np.ascontiguousarray(a, dtype=float)
+              for a in (t, length, spin_rate, tension, roll, clearance, design_length)]
+    out = np.empty(len(RUN_REDUCTIONS))
+    _reduce(*arrays, float(duration), float(radius), out)
+    return dict(zip(RUN_REDUCTIONS, out.tolist(), strict=True))
