@@ -5,7 +5,7 @@ crossings off a run's 10 000 - 30 000 samples; as NumPy reductions with their ma
 and copies they cost about as much as a tenth of the run's integration. Here they are
 one loop, with the same definitions (samples where the integration stopped are
 skipped; the first of equal extrema is taken, as ``argmax`` does). Sums are compensated
-(Neumaier), so means agree with NumPy's pairwise ones to rounding
+(Kahan), so means agree with NumPy's pairwise ones to rounding
 (tests/test_simulate.py).
 """
 
@@ -27,47 +27,62 @@ RUN_REDUCTIONS = (
 )
 
 
+@numba.njit(cache=True, inline="always")
+def _mean_half_range(a, lo, hi, ok):
+    """Kahan-compensated mean and half range of ``a[lo:hi]`` where ``ok``; count."""
+    total = 0.0
+    carry = 0.0
+    high = -np.inf
+    low = np.inf
+    count = 0
+    for k in range(lo, hi):
+        if ok[k]:
+            v = a[k]
+            y = v - carry
+            s = total + y
+            carry = (s - total) - y
+            total = s
+            high = max(high, v)
+            low = min(low, v)
+            count += 1
+    if count == 0:
+        return math.nan, math.nan, 0
+    return total / count, 0.5 * (high - low), count
+
+
 @numba.njit(cache=True)
 def _reduce(t, L, spin, T, roll, clearance, design_length, duration, radius, out):
     m = t.size
     nan = math.nan
-    # Free phase (t > duration, finite samples): mean and half range of L, spin, T.
-    count = 0
-    sums = np.zeros(3)
-    carry = np.zeros(3)
-    highs = np.full(3, -np.inf)
-    lows = np.full(3, np.inf)
+    ok = np.empty(m, np.bool_)
     last = -1
-    any_ok = False
+    for k in range(m):
+        ok[k] = math.isfinite(L[k])
+        if ok[k]:
+            last = k
+    i_free = np.searchsorted(t, duration, side="right")
+    # Free phase (t > duration, finite samples): mean and half range of L, spin, T.
+    out[0], out[1], count = _mean_half_range(L, i_free, m, ok)
+    out[2], out[3], _ = _mean_half_range(spin, i_free, m, ok)
+    out[4], out[5], _ = _mean_half_range(T, i_free, m, ok)
+    if count == 0:  # no free phase flown: the last finite sample
+        out[0] = L[last] if last >= 0 else nan
+        out[2] = spin[last] if last >= 0 else nan
+        out[4] = T[last] if last >= 0 else nan
+    # Deployment: the largest |L - L_design| (NaN skipped, the first of equal ones).
+    dev_max = -np.inf
+    dev_time = nan
+    for k in range(i_free):
+        d = abs(L[k] - design_length[k])
+        if d > dev_max:
+            dev_max = d
+            dev_time = t[k]
+    out[6] = dev_max if dev_max > -np.inf else nan
+    out[7] = dev_time
     max_roll = -np.inf
     t_min = np.inf
     t_max = -np.inf
-    dev_max = -np.inf
-    dev_time = nan
-    for k in range(m):
-        ok = math.isfinite(L[k])
-        if ok:
-            any_ok = True
-            last = k
-        if t[k] <= duration:
-            d = abs(L[k] - design_length[k])
-            if d > dev_max:  # NaN never: skipped as nanargmax does
-                dev_max = d
-                dev_time = t[k]
-        elif ok:
-            count += 1
-            for j, a in enumerate((L, spin, T)):
-                v = a[k]
-                total = sums[j] + v  # Neumaier's compensated sum: a mean of 10^4
-                if abs(sums[j]) >= abs(v):  # samples to rounding, as NumPy's pairwise
-                    carry[j] += (sums[j] - total) + v
-                else:
-                    carry[j] += (v - total) + sums[j]
-                sums[j] = total
-                if v > highs[j]:
-                    highs[j] = v
-                if v < lows[j]:
-                    lows[j] = v
+    for k in range(m):  # NaN fails every comparison: skipped
         r = abs(roll[k])
         if r > max_roll:
             max_roll = r
@@ -75,32 +90,22 @@ def _reduce(t, L, spin, T, roll, clearance, design_length, duration, radius, out
             t_min = T[k]
         if T[k] > t_max:
             t_max = T[k]
-    for j, a in enumerate((L, spin, T)):
-        if count:
-            out[2 * j] = (sums[j] + carry[j]) / count
-            out[2 * j + 1] = 0.5 * (highs[j] - lows[j])
-        else:
-            out[2 * j] = a[last] if last >= 0 else nan
-            out[2 * j + 1] = nan
-    out[6] = dev_max if dev_max > -np.inf else nan
-    out[7] = dev_time
-    out[8] = max_roll if any_ok and max_roll > -np.inf else nan
-    out[9] = t_min if any_ok and t_min < np.inf else nan
-    out[10] = t_max if any_ok and t_max > -np.inf else nan
+    out[8] = max_roll if last >= 0 and max_roll > -np.inf else nan
+    out[9] = t_min if last >= 0 and t_min < np.inf else nan
+    out[10] = t_max if last >= 0 and t_max > -np.inf else nan
     # Clearance over the finite samples: does it ever fall; the closest approach after
     # the first sample at or beyond the keep-out radius.
     recedes = True
     previous = nan
     exit_k = -1
     for k in range(m):
-        if not math.isfinite(L[k]):
-            continue
-        c = clearance[k]
-        if not math.isnan(previous) and c - previous < 0.0:
-            recedes = False
-        previous = c
-        if exit_k < 0 and c >= radius:
-            exit_k = k
+        if ok[k]:
+            c = clearance[k]
+            if c - previous < 0.0:  # False while previous is NaN
+                recedes = False
+            previous = c
+            if exit_k < 0 and c >= radius:
+                exit_k = k
     out[11] = 1.0 if recedes else 0.0
     if exit_k < 0:
         out[12] = nan
@@ -111,9 +116,7 @@ def _reduce(t, L, spin, T, roll, clearance, design_length, duration, radius, out
     best = clearance[exit_k]
     best_k = exit_k
     for k in range(exit_k + 1, m):
-        if not math.isfinite(L[k]):
-            continue
-        if clearance[k] < best:
+        if ok[k] and clearance[k] < best:
             best = clearance[k]
             best_k = k
     out[12] = best
