@@ -519,18 +519,23 @@ def integrate_legs(spec: Model, y0, t_eval, T_F, params, table, rtol, atol, max_
         spec.rhs, spec.monitor, 0.0, y0, t_eval[dep], params, table, rtol, atol,
         max_steps=max_steps,
     )
+    # The legs go into one state-major block, returned as its (samples, states) view:
+    # each state's samples are then contiguous, and the copies of the columns that every
+    # caller takes are cheap (a strided copy of a (samples, states) array is not).
+    m1 = Y.shape[0]
+    block = np.empty((Y.shape[1], t_eval.size))
+    block[:, :m1] = Y.T
     if dep.all() or status != 0:
-        if not dep.all():
-            Y = np.vstack([Y, np.full((np.count_nonzero(~dep), Y.shape[1]), np.nan)])
-        return Y, nsteps, nfev, status, n_events, t_first
+        block[:, m1:] = np.nan
+        return block.T, nsteps, nfev, status, n_events, t_first
     Y2, nsteps2, nfev2, status, n2, t2 = integrate(
         spec.rhs, spec.monitor, T_F, Y[-1], t_eval[~dep], params, table, rtol, atol,
         max_steps=max(0, max_steps - nsteps),
     )
+    block[:, m1:] = Y2.T
     if n_events == 0:
         t_first = t2
-    return (np.vstack([Y, Y2]), nsteps + nsteps2, nfev + nfev2, status, n_events + n2,
-            t_first)
+    return block.T, nsteps + nsteps2, nfev + nfev2, status, n_events + n2, t_first
 
 
 # ---------------------------------------------------------------------------------
