@@ -30,11 +30,12 @@ def main(argv=None) -> None:
                                                "tether.segments": n})
         d = design(s)
         simulate(s, model="beads", t_end=a.t_end, design=d)  # load the kernels
-        simulate(s, model="elastic", t_end=a.t_end, design=d)
+        simulate(s, model="elastic", t_end=a.t_end, design=d, ignore_cable_mass=True)
         tb, te = [], []
         for _ in range(a.repeat):
             b = simulate(s, model="beads", t_end=a.t_end, design=d)
-            e = simulate(s, model="elastic", t_end=a.t_end, design=d)
+            e = simulate(s, model="elastic", t_end=a.t_end, design=d,
+                         ignore_cable_mass=True)
             tb.append(b.elapsed)
             te.append(e.elapsed)
         sm = b.summary()

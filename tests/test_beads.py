@@ -28,7 +28,8 @@ from tetherdeploy.errors import ScenarioError
 from tetherdeploy.simulation import dominant_frequency
 
 
-def _flight(s: Scenario, rho: float, segments: int, roll: float = 0.0):
+def _flight(s: Scenario, rho: float, segments: int, roll: float = 0.0,
+            far_mass: float = 11.0, roll_rate: float = 0.02):
     d = design(s)
     P = d.programs
     table, grid = build_table(d.t, [(P["reel_length"], P["reel_speed"], P["reel_accel"]),
@@ -36,9 +37,9 @@ def _flight(s: Scenario, rho: float, segments: int, roll: float = 0.0):
                                      np.gradient(P["tension_rate"], d.t))])
     base = model_parameters(s.orbit.rate, 5.0, s.tether.axial_stiffness, 0.0, grid)
     p = beads.bead_parameters(base, linear_density=rho, segments=segments,
-                              deployer_mass=10.0, far_mass=11.0)
+                              deployer_mass=10.0, far_mass=far_mass)
     ic = InitialConditions(P["length"][0], P["length_rate"][0], 0.3, P["spin_rate"][0],
-                           roll, 0.02)
+                           roll, roll_rate)
     return beads.initial_state(ic, p, table), p, table
 
 
@@ -84,18 +85,59 @@ def test_every_insertion_conserves_mass_and_momentum(roll):
     assert int(q[beads.P_ACTIVE]) == 11  # 10 segments at the end
 
 
-def test_the_mesh_ends_uniform_and_the_mass_adds_up():
+@pytest.mark.parametrize("segments", [10, 40])
+def test_the_push_off_chain_is_in_its_spinning_equilibrium(segments):
+    """At push-off: the design's length and angular momentum, no axial mode rung."""
     s = Scenario.default().with_overrides({"tether.linear_density": 0.05})
-    y0, p, table = _flight(s, 0.05, 10)
-    ds = table[-1, 0] / 10
-    _, m, r, _ = beads.chain(y0, p, table)
+    d = design(s)
+    y0, p, table = _flight(s, 0.05, segments, far_mass=10.0, roll_rate=0.0)
+    _, m, r, v = beads.chain(y0, p, table)
     l0 = table[0, 0]
-    assert m.sum() == pytest.approx(10.0 + 11.0 + 0.05 * l0, rel=1e-14)
-    # Straight, at one strain, centre of mass at the origin.
-    seg = np.linalg.norm(np.diff(r, axis=0), axis=1)
-    lengths = np.concatenate([[l0 - (m.size - 2) * ds], np.full(m.size - 2, ds)])
-    np.testing.assert_allclose(seg / lengths, seg[0] / lengths[0], rtol=1e-12)
+    assert m.sum() == pytest.approx(20.0 + 0.05 * l0, rel=1e-14)
     np.testing.assert_allclose((m[:, None] * r).sum(axis=0), 0.0, atol=1e-12)
+    np.testing.assert_allclose((m[:, None] * v).sum(axis=0), 0.0, atol=1e-12)
+    u = (r[-1] - r[0]) / np.linalg.norm(r[-1] - r[0])
+    assert np.linalg.norm(r[-1] - r[0]) == pytest.approx(d.programs["length"][0], rel=1e-14)
+    np.testing.assert_allclose(np.cross(r - r[0], u), 0.0, atol=1e-14)  # straight
+    # The angular momentum (absolute, about the centre of mass) is the law's.
+    omega = s.orbit.rate
+    H = beads.invariants(y0, p, table)[3][2] + omega * np.sum(m * (r[:, 0] ** 2
+                                                                 + r[:, 1] ** 2))
+    assert H == pytest.approx(d.programs["angular_momentum"][0], rel=1e-12)
+    # Equilibrium: every node's acceleration along the line is in proportion to its
+    # distance from the centre of mass (the line turns and stretches as one; a
+    # uniform strain instead leaves each node's own unbalanced pull).
+    dydt = np.empty_like(y0)
+    p[beads.P_ACTIVE] = m.size
+    beads.rhs(0.0, y0, p, table, dydt)
+    n_max = y0.size // 6
+    slots = beads.chain(y0, p, table)[0]
+    along = dydt[3 * n_max:].reshape(n_max, 3)[slots] @ u
+    rho_e = r @ u
+    ratio = along @ rho_e / (rho_e @ rho_e)
+    np.testing.assert_allclose(along, ratio * rho_e, rtol=0,
+                               atol=1e-9 * np.max(np.abs(along)))
+    # The tension's variation along the cable is the law's parabola (docs/method.md,
+    # "Tension along the cable": T = T_far + rho X sigma - rho Y sigma^2 / 2 with
+    # X = T_far / m2 and the peak rho X^2 / (2 Y) above T_far), sampled where the
+    # lumped balance puts each segment: a full one at its middle, the deployer
+    # segment at the node beyond it (its cable is lumped on D).
+    L = np.linalg.norm(np.diff(r, axis=0), axis=1)
+    ds = table[-1, 0] / segments
+    k = m.size - 2
+    lengths = np.concatenate([[l0 - k * ds], np.full(k, ds)])
+    T = s.tether.axial_stiffness * (L / lengths - 1.0)
+    P = d.programs
+    X = P["tension_far"][0] / 10.0
+    Y = 0.05 * X * X / (2.0 * (P["tension_max_along"][0] - P["tension_far"][0]))
+    sigma = np.concatenate([[k * ds], (np.arange(k)[::-1] + 0.5) * ds])
+    law = 0.05 * X * sigma - 0.05 * Y * sigma ** 2 / 2.0
+    # The lumped quadrature misses rho Y ds^2 / 8 at the deployer segment (its half
+    # cell next to the node beyond): 3.5 N at 10 segments, 0.2 N at 40.
+    tol = 0.05 * Y * ds ** 2 / 4.0
+    rise = P["tension_max_along"][0] - P["tension_far"][0]  # 22 N
+    np.testing.assert_allclose(T[1:] - T[-1], law[1:] - law[-1], rtol=0, atol=1e-3 * rise)
+    np.testing.assert_allclose(T - T[-1], law - law[-1], rtol=0, atol=tol)
 
 
 def test_flat_string_out_of_plane_frequency():

@@ -133,6 +133,12 @@ def test_model_conforms_to_the_protocol(name, baseline):
     for key in SPHERICAL_NAMES:
         if model.command == "length" and key == "length_rate":
             continue  # prescribed by the program
+        if name == "beads" and key in ("spin_rate", "roll_rate"):
+            # The chain turns with the continuous cable's angular momentum: its lumped
+            # moment of inertia is off by the deployer segment's lumping
+            # (test_beads.py, the push-off equilibrium).
+            assert view[key][0] == pytest.approx(getattr(ic, key), rel=2e-3), key
+            continue
         assert view[key][0] == pytest.approx(getattr(ic, key), rel=1e-12, abs=1e-12), key
     # A short compiled run: finite, tension positive and close to the design's.
     t = np.linspace(0.0, 0.5, 11)

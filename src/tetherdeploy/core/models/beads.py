@@ -34,8 +34,16 @@ central forces, which conserves momentum and (``mu = 0``) angular momentum exact
 
 When ``lambda`` reaches ``3 ds / 2`` a node is inserted: the deployer segment is cut at
 the point that leaves ``ds`` on the far side and ``ds / 2`` next to ``D``, on the
-straight line between its nodes at the same strain (so every tension is continuous);
-its velocity is interpolated the same way. ``D`` gives up ``rho ds`` (the new full
+straight line between its nodes at the same strain (so every tension is continuous).
+Its velocity is that of the cable material there: across the line the segment's
+rotation, interpolated; along it the node beyond's, less the stretch rate of the
+``ds`` between them (:func:`_material_velocity`). The paid-out cable slides out of
+the reel and the whole segment's material moves outward at the pay-out speed; a
+velocity interpolated from ``D`` would give the new node a radial deficit of two
+thirds of ``lambda'`` and kick the chain's undamped axial modes by about
+``lambda' sqrt(EF rho)`` (tens of N at the baseline's 0.8 m/s, against the 77 N at
+the end of the deployment: the spurious slack events of the first version, 16, 908
+and 1869 at 10, 20 and 40 segments). ``D`` gives up ``rho ds`` (the new full
 segment): half to the new node, half to the node beyond. Moving that mass from ``D``
 moves the centre of mass and changes the momentum and angular momentum by small amounts
 (the lumping at ``D`` overstates the paid-out cable's moment arm); a rigid-body motion
@@ -45,6 +53,20 @@ changes no segment's length or its rate, so no tension jumps. The insertion is a
 discontinuity of the state: :func:`integrate_flight` integrates in legs between
 insertions, restarting the integrator at each (as at ``T_F``). After the last one the
 mesh is uniform: ``segments`` segments of ``ds``.
+
+Push-off
+--------
+The chain starts straight, ``ic.length`` between the bodies, in the quasi-static
+balance of the spinning chain (each segment carries the centripetal pull of what lies
+beyond it: the law's tension profile, lumped), turning as one line
+(:func:`initial_state`). Two lumping errors of the deployer segment are of the order
+``rho lambda^2``: its moment of inertia (its cable sits on ``D``) and, at the same
+length, its equilibrium tension. The line is given the continuous cable's angular
+momentum ``I (omega + theta')`` (docs/method.md), which the chain then conserves to
+the final spin (so the line starts 1.5e-3 below ``ic.spin_rate`` at 10 segments on
+the baseline, 2.6e-4 at 40: a lumped chain cannot match both); the remaining
+mismatch of the tension level rings the fundamental axial mode by 0.14 % of the
+push-off tension at 10 segments (6 N), 0.08 % at 20 and 0.01 % at 40.
 
 Why not split a node off at the same position and velocity (exact without any
 correction)? The new segment between the coincident nodes would start at zero length,
@@ -294,6 +316,28 @@ def invariants(y, params, table, active=None):
     return M, c, P, H
 
 
+def _material_velocity(r0, v0, rb, vb, f, lam, ds, lam_rate):
+    """Return the velocity of the cable material at ``f`` of the deployer segment, m/s.
+
+    Across the line: the rotation of the segment, interpolated (``f`` from the
+    deployer). Along it: the node beyond less the stretch rate of the ``ds`` of cable
+    between them, ``ds eps'``: the paid-out cable slides out of the reel at
+    ``(1 + eps) lambda'`` and the whole segment's material moves outward with it, so a
+    linear interpolation of the velocity (the deployer's along the line at ``f = 0``)
+    would give the new node a radial velocity deficit of about ``(1 - f) lambda'`` and a
+    kick of order ``lambda' sqrt(EF rho)`` to the axial modes (tens of N at the
+    baseline's 0.8 m/s: the spurious slack events of the first version).
+    """
+    d = rb - r0
+    L = float(np.linalg.norm(d))
+    e = d / L
+    strain = L / lam - 1.0
+    strain_rate = (float(np.dot(vb - v0, e)) - (1.0 + strain) * lam_rate) / lam
+    v = v0 + f * (vb - v0)
+    along = float(np.dot(vb, e)) - ds * strain_rate
+    return v + (along - float(np.dot(v, e))) * e
+
+
 def insert_node(y, params, table, t):
     """Insert a node next to the deployer at ``t`` (s); return the new state and params.
 
@@ -317,7 +361,9 @@ def insert_node(y, params, table, t):
     f = (lam - ds) / lam  # the new node leaves lam - ds on the deployer side
     slot = n_max - n
     pos[slot] = pos[0] + f * (pos[beyond] - pos[0])
-    vel[slot] = vel[0] + f * (vel[beyond] - vel[0])
+    vel[slot] = _material_velocity(pos[0], vel[0], pos[beyond], vel[beyond], f, lam, ds,
+                                   float(program_at(table, 0, params[P_T_FIRST],
+                                                    params[P_H], params[P_NODES], t)[1]))
     p2 = params.copy()
     p2[P_ACTIVE] = n + 1
     # Rigid-body correction: translation, uniform velocity, rotation rate.
@@ -357,13 +403,60 @@ def bead_parameters(base: np.ndarray, *, linear_density: float = DEFAULT_DENSITY
     return p
 
 
-def initial_state(ic: InitialConditions, params=None, table=None) -> np.ndarray:
-    """Return the chain at push-off: straight, at uniform strain, moving as one line.
+def _field_along(u, du, omega):
+    """Return ``B`` (1/s^2): the outward pull per unit mass and metre along the line.
 
-    The nodes lie on the line from ``D`` to ``F`` at their unstretched arc length times
-    ``L / l``; the velocities are interpolated linearly between the bodies' (the
-    rotation and stretch of the whole line); the centre of mass is at rest at the
-    origin.
+    A point at ``rho`` along the unit vector ``u`` turning at ``du`` (its rate in the
+    Hill frame) needs ``-rho |du|^2`` along ``u`` to stay on the line; the Coriolis and
+    gravity-gradient terms of the equations of motion give it ``rho (a . u)`` with
+    ``a`` those terms at ``(u, du)``. The tension must supply the difference,
+    ``-B rho``. Planar: ``B = (omega + theta')^2 + omega^2 (3 cos^2 theta - 1)``, the
+    law's bracket (docs/method.md, "Tension along the cable").
+    """
+    a = np.array([2.0 * omega * du[1] + 3.0 * omega * omega * u[0],
+                  -2.0 * omega * du[0], -omega * omega * u[2]])
+    return float(np.dot(du, du) + np.dot(a, u))
+
+
+def _spinning_profile(m, lengths, L, B, EF):
+    """Return the nodes' distances from the deployer along a straight spinning chain, m.
+
+    The quasi-static balance of each node, ``T_in - T_out = m_j B r_j`` (``r_j`` from
+    the centre of mass; the far body ``T = m B r``), gives the tensions' shape; their
+    level is set by the total length ``L``: ``sum l_j (1 + T_j / EF) = L``, so a length
+    off the design's (an initial error) is a uniform extra stretch, as in the elastic
+    model. Solved by fixed point (the strain moves the masses by under 2 %; it
+    contracts by about the strain). ``B`` only picks the shape's sign; returns the
+    uniform strain if the chain is not taut (``L <= sum l_j``) or not spinning.
+    """
+    s = np.concatenate([[0.0], np.cumsum(lengths)]) * (L / lengths.sum())
+    if not (L > lengths.sum() and B > 0.0):
+        return s
+    M = m.sum()
+    for _ in range(100):
+        r = s - np.dot(m, s) / M
+        # the shape for B = 1: from the far body in, T_in = T_out + m_j r_j
+        shape = np.cumsum((m * r)[::-1])[::-1][1:]
+        beta = EF * (L - lengths.sum()) / np.dot(lengths, shape)
+        new = np.concatenate([[0.0], np.cumsum(lengths * (1.0 + beta * shape / EF))])
+        if np.max(np.abs(new - s)) <= 1e-15 * L:
+            return new
+        s = new
+    return s
+
+
+def initial_state(ic: InitialConditions, params=None, table=None) -> np.ndarray:
+    """Return the chain at push-off: straight, in its spinning equilibrium, turning as one.
+
+    The nodes lie on the line from ``D`` to ``F`` at the strain of the quasi-static
+    balance of the spinning chain (:func:`_spinning_profile`: each segment carries the
+    centripetal pull of the cable and body beyond it, the tension profile of
+    docs/method.md, "A cable with mass", lumped), with the distance between the bodies
+    ``ic.length``. A uniform strain instead leaves every segment off that profile by
+    up to the tension's variation along the cable (28 N at push-off on the 0.05 kg/m
+    baseline), which rings the chain's undamped axial modes. The velocities are those
+    of the line's rotation and stretch, in proportion to each node's distance from the
+    centre of mass, which is at rest at the origin.
     """
     if params is None or table is None:
         raise ValueError("the bead model needs params and table to build its chain")
@@ -375,18 +468,34 @@ def initial_state(ic: InitialConditions, params=None, table=None) -> np.ndarray:
     u = np.array([cp * ct, cp * st, sp])
     du_dtheta = np.array([-cp * st, cp * ct, 0.0])
     du_dphi = np.array([-sp * ct, -sp * st, cp])
-    r = ic.length * u
-    dr = ic.length_rate * u + ic.length * (ic.spin_rate * du_dtheta + ic.roll_rate * du_dphi)
+    du = ic.spin_rate * du_dtheta + ic.roll_rate * du_dphi
+    dr = ic.length_rate * u + ic.length * du
     lam = l0 - (n - 2) * ds
-    arc = np.concatenate([[0.0], lam + ds * np.arange(n - 1)])
-    sigma = arc / arc[-1]
+    lengths = np.concatenate([[lam], np.full(n - 2, ds)])
     y = np.zeros(6 * n_max)
     slots, m, _, _ = chain(y, params, table, n)
-    shift = (m * sigma).sum() / m.sum()
+    omega = float(params[P_OMEGA])
+    s = _spinning_profile(m, lengths, ic.length, _field_along(u, du, omega),
+                          float(params[P_EF]))
+    sigma = (s - np.dot(m, s) / m.sum()) / ic.length
+    # The angular momentum of the continuous cable: lumping the deployer segment's
+    # cable on D overstates the moment of inertia by about rho lambda^2 |r_D| (8e-4 of
+    # it at push-off on the baseline, 10 or 20 segments), and the (nearly conserved)
+    # angular momentum carries that error to the final spin. The line turns at the
+    # rate that gives the chain the straight uniform cable's I (omega + theta').
+    rho = float(params[P_DENSITY])
+    m1, m2, mc = float(params[P_DEPLOYER_MASS]), float(params[P_FAR_MASS]), rho * l0
+    inertia = ic.length ** 2 * (m1 * m2 + (m1 + m2) * mc / 3.0 + mc * mc / 12.0) / (
+        m1 + m2 + mc)
+    lumped = ic.length ** 2 * float(np.dot(m, sigma * sigma))
+    w = np.cross(u, du) + np.array([0.0, 0.0, omega])
+    w -= np.dot(w, u) * u
+    du = np.cross(inertia / lumped * w - np.array([0.0, 0.0, omega]), u)
+    dr = ic.length_rate * u + ic.length * du
     pos = y[:3 * n_max].reshape(n_max, 3)
     vel = y[3 * n_max:].reshape(n_max, 3)
-    pos[slots] = (sigma - shift)[:, None] * r
-    vel[slots] = (sigma - shift)[:, None] * dr
+    pos[slots] = sigma[:, None] * (ic.length * u)
+    vel[slots] = sigma[:, None] * dr
     return y
 
 
