@@ -214,3 +214,31 @@ def test_beads_refused_without_cable_mass():
     run = subprocess.run([sys.executable, "-m", "tetherdeploy", "simulate", "--model",
                           "beads"], capture_output=True, text=True)
     assert run.returncode == 2 and "tether.linear_density" in run.stderr
+
+
+@pytest.mark.slow
+def test_convergence_in_the_number_of_segments():
+    """Final length and spin converge with the segments (10, 20, 40), with no slack.
+
+    The baseline (0.05 kg/m) deployed in half the time (25 s, 35 turns: the same law
+    at twice the rates, so twice the pay-out speed through every insertion of the
+    mesh), with 5 s of free phase for the means: 40 segments cost about 3 s instead of
+    13 s for the 100-s baseline run, and the means move by under 1e-7 m and 3e-7 rad/s
+    from a 10-s free phase. The errors fall as ``segments^-2`` (the lumping, see the
+    README's table): each refinement's change at least halves, and 40 segments are
+    within 2e-6 m and 2e-4 rad/s of the design.
+    """
+    runs = {}
+    for n in (10, 20, 40):
+        s = Scenario.default().with_overrides({
+            "tether.linear_density": 0.05, "tether.segments": n,
+            "deployment.duration": 25.0, "deployment.turns": 35.0})
+        traj = simulate(s, model="beads", t_end=30.0)
+        sm = traj.summary()
+        assert sm["status"] == 0 and sm["slack_events"] == 0, n
+        assert traj.variables["active_nodes"][-1] == n + 1  # every insertion was made
+        runs[n] = (sm["final_length_error"], sm["spin_rate_mean"] - 1.0)
+    for key, tol in ((0, 2e-6), (1, 2e-4)):  # m, rad/s
+        e = [runs[n][key] for n in (10, 20, 40)]
+        assert abs(e[2] - e[1]) < 0.5 * abs(e[1] - e[0]), (key, e)
+        assert abs(e[2]) < tol, (key, e)
