@@ -242,3 +242,58 @@ def test_convergence_in_the_number_of_segments():
         e = [runs[n][key] for n in (10, 20, 40)]
         assert abs(e[2] - e[1]) < 0.5 * abs(e[1] - e[0]), (key, e)
         assert abs(e[2]) < tol, (key, e)
+
+
+# ---------------------------------------------------------------------------------
+# The reel servo driving the deployer segment
+# ---------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def reel_runs():
+    """5 segments, 0.01 kg/m, 60 s: the chain and the massless elastic model, with the
+    ideal reel, the reel model held ideal (a speed limit never reached) and a lag."""
+    out = {}
+    for name, extra in (("plain", {}), ("ideal", {"reel.max_speed": 1e3}),
+                        ("lag", {"reel.lag": 0.1})):
+        s = Scenario.default().with_overrides({"tether.linear_density": 0.01,
+                                               "tether.segments": 5, **extra})
+        d = design(s)
+        out[name] = (simulate(s, model="beads", t_end=60.0, design=d),
+                     simulate(s, model="elastic", t_end=60.0, design=d,
+                              ignore_cable_mass=True))
+    return out
+
+
+def test_the_reel_model_held_ideal_flies_the_plain_chain(reel_runs):
+    plain, ideal = reel_runs["plain"][0], reel_runs["ideal"][0]
+    assert not plain.reel_model and ideal.reel_model and ideal.flown_model == "beads"
+    assert "reel_length" in ideal.states and "reel_length" not in plain.states
+    a, b = plain.summary(), ideal.summary()
+    assert "reel_tracking_error" in b and "reel_tracking_error" not in a
+    assert b["reel_tracking_error"] < 1e-9 and not b["reel_saturated"]  # m
+    assert b["final_length_mean"] == pytest.approx(a["final_length_mean"], abs=1e-8)  # m
+    assert b["spin_rate_mean"] == pytest.approx(a["spin_rate_mean"], abs=1e-8)  # rad/s
+    # The insertions follow the reel's own length: here the command's, to its samples.
+    np.testing.assert_array_equal(ideal.variables["active_nodes"],
+                                  plain.variables["active_nodes"])
+    dT = np.abs(ideal.variables["tension"] - plain.variables["tension"])
+    assert np.max(dT) < 1e-4 * np.max(plain.variables["tension"])
+
+
+def test_a_lagging_reel_moves_the_chain_as_it_moves_the_elastic_model(reel_runs):
+    beads_run, elastic_run = reel_runs["lag"]
+    b, e = beads_run.summary(), elastic_run.summary()
+    assert elastic_run.flown_model == "elastic_reel" and beads_run.flown_model == "beads"
+    assert b["slack_events"] == 0 and b["status"] == 0
+    # The first-order lag's tracking error, tau l_c' at the top speed (no feedback: the
+    # same in both models, whatever the cable).
+    top = np.max(beads_run.design.programs["reel_speed"])
+    assert b["reel_tracking_error"] == pytest.approx(0.1 * top, rel=0.01)
+    assert b["reel_tracking_error"] == pytest.approx(e["reel_tracking_error"], rel=1e-9)
+    # The length falls behind the design by about the tracking error, as in the
+    # elastic model (the gap is the cable's mass, here 0.01 kg/m).
+    plain = reel_runs["plain"][0].summary()
+    assert plain["max_length_deviation"] < 1e-2 * b["max_length_deviation"]
+    assert b["max_length_deviation"] == pytest.approx(b["reel_tracking_error"], rel=0.02)
+    assert b["max_length_deviation"] == pytest.approx(e["max_length_deviation"], rel=2e-3)
+    # The command is still the law's; the chain ends on it once the reel catches up.
+    assert abs(b["final_length_error"]) < 1e-4

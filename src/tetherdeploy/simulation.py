@@ -373,8 +373,13 @@ def _check_honoured(scenario: Scenario, spec: Model, mode: str, mode_given: bool
                     compensate: bool, damping: float) -> None:
     """Refuse every setting of ``scenario`` that ``spec`` flown in ``mode`` ignores."""
     name = spec.name
-    elastic_family = name in ("elastic", "elastic_reel")
+    # the models with a reel servo (the bead chain's drives its deployer segment)
+    elastic_family = name in ("elastic", "elastic_reel", "beads")
     reel, control = scenario.reel, scenario.control
+    if name == "beads" and mode == "closed":
+        raise _refuse("control.mode", "closed", "model = 'beads' flies the open loop only "
+                      "(closed-loop re-planning uses the massless law); use model = "
+                      "'elastic' with a massless cable for closed-loop re-planning")
     if not elastic_family:
         other = f"model = {name!r} flies an ideal reel in open loop; use model = 'elastic'"
         if mode == "closed":
@@ -440,7 +445,7 @@ def _check_errors_honoured(spec: Model, plant: Plant) -> None:
             if e[key] != 0.0:
                 raise _refuse(f"errors.{key}", e[key], f"the rigid model cannot honour it: "
                               f"{why} (use model = 'elastic')")
-    if spec.name in ("cartesian", "beads") and e["reel_lag"] != 0.0:
+    if spec.name == "cartesian" and e["reel_lag"] != 0.0:
         raise _refuse("errors.reel_lag", e["reel_lag"], f"the {spec.name} model flies an "
                       "ideal reel (use model = 'elastic')")
 
@@ -794,7 +799,7 @@ def _uses_reel(plan: FlightPlan, plant: Plant) -> bool:
     if plan.model.name == "elastic_reel":
         return True
     s = plan.scenario
-    return plan.model.name == "elastic" and not (
+    return plan.model.name in ("elastic", "beads") and not (
         s.reel.ideal and plant.reel_lag == 0.0 and s.control.tension_feedback == 0.0)
 
 
@@ -902,16 +907,20 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     plant = build_plant(s, plan.design, errors, plan.direction)
     _check_errors_honoured(plan.model, plant)
     reel = _uses_reel(plan, plant)
-    spec = elastic_reel.MODEL if reel else plan.model
+    spec = elastic_reel.MODEL if reel and plan.model.name != "beads" else plan.model
     base = model_parameters(s.orbit.rate, plant.reduced_mass, plant.axial_stiffness,
                             plan.damping, plan.grid)
     ic = plant.initial
     P = plan.design.programs
     if spec.name == "beads":
-        spec = beads.model_for(int(s.tether.segments))
+        r = s.reel
+        spec = beads.model_for(int(s.tether.segments), reel=reel)
         params = beads.bead_parameters(
             base, linear_density=s.tether.linear_density, segments=int(s.tether.segments),
-            deployer_mass=plant.mass_lower, far_mass=plant.mass_upper)
+            deployer_mass=plant.mass_lower, far_mass=plant.mass_upper,
+            reel=dict(lag=plant.reel_lag, max_speed=r.max_speed, max_accel=r.max_accel,
+                      dead_band=r.dead_band, tension_gain=s.control.tension_feedback)
+            if reel else None)
         y0 = spec.initial_state(ic, params, plan.table)
         outputs = None
     elif reel:

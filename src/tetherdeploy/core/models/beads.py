@@ -88,6 +88,19 @@ The monitor is the smallest stretch ``L_j - l_j`` over the segments (m): any seg
 going slack is an event. The tension is that of the deployer segment (at the
 deployer's end).
 
+The reel
+--------
+:func:`model_for` with ``reel=True`` adds two states after the velocities: the
+paid-out unstretched length ``l`` (m) and the reel speed (m/s) of the elastic reel
+model's servo (:func:`tetherdeploy.core.models.elastic_reel.reel_law`: lag, dead band,
+speed and acceleration limits, tension feedback on the deployer segment's elastic
+tension against the planned one, program 1 of the table), with its parameters after
+the chain's (:data:`P_REEL`). The deployer segment is then ``l - k ds`` with the
+reel's ``l`` in place of the command, and a node is inserted when that ``l`` reaches
+``(k + 3/2) ds`` (:func:`_flight_with_reel`). Numba caches this file's functions
+without seeing edits of the modules they inline (``elastic_reel``, ``elastic``,
+``reel_table``): clear ``__pycache__/beads*.nb[ic]`` after such an edit.
+
 References
 ----------
 .. [1] docs/method.md, "System and equations of motion".
@@ -106,6 +119,7 @@ from scipy.optimize import brentq
 
 from tetherdeploy.core.integrate import integrate
 from tetherdeploy.core.models.elastic import cable_tension
+from tetherdeploy.core.models.elastic_reel import reel_law, reel_parameters
 from tetherdeploy.core.models.protocol import (
     N_PARAMS,
     P_DAMPING,
@@ -146,6 +160,10 @@ P_ACTIVE = N_PARAMS + 2  #: active nodes of the leg (0: as at the first command 
 P_DEPLOYER_MASS = N_PARAMS + 3  #: deployer body at push-off with the cable on its reel, kg
 P_FAR_MASS = N_PARAMS + 4  #: far body, kg
 N_BEAD_PARAMS = N_PARAMS + 5
+#: First of the reel's entries (lag .. tension gain, as in the elastic reel model),
+#: present when the chain carries the reel's states.
+P_REEL = N_BEAD_PARAMS
+N_BEAD_REEL_PARAMS = N_BEAD_PARAMS + 5
 
 #: Linear density of the library default parameters (the conformance test), kg/m; a
 #: flight takes ``[tether] linear_density``.
@@ -192,13 +210,38 @@ def _mass(j, n, params, ds, l0):
     return 0.5 * rho * ds if j == 1 else rho * ds
 
 
+@numba.njit(cache=True, inline="always")
+def _pay_out(t, y, params, table, n, n_max, ds):
+    """Return ``(l, l', v', v_d unclipped, speed clipped, accel clipped)`` of the pay-out.
+
+    With the reel's states (``y.size = 6 n_max + 2``: paid-out length ``l``, m, and
+    reel speed, m/s, last) the reel servo of the elastic reel model, its tension
+    feedback measuring the deployer segment; otherwise the command (program 0).
+    """
+    if y.size == 6 * n_max + 2:
+        b_ = _slot(1, n, n_max)
+        v0 = 3 * n_max
+        dx = y[3 * b_] - y[0]
+        dy = y[3 * b_ + 1] - y[1]
+        dz = y[3 * b_ + 2] - y[2]
+        L = math.sqrt(dx * dx + dy * dy + dz * dz)
+        Ld = (dx * (y[v0 + 3 * b_] - y[v0]) + dy * (y[v0 + 3 * b_ + 1] - y[v0 + 1])
+              + dz * (y[v0 + 3 * b_ + 2] - y[v0 + 2])) / L
+        l = y[6 * n_max]
+        ld, vd, raw, sc, ac, _ = reel_law(t, l, y[6 * n_max + 1], l - (n - 2) * ds, L, Ld,
+                                         params, P_REEL, table)
+        return l, ld, vd, raw, sc, ac
+    l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
+    return l, ld, 0.0, ld, 0.0, 0.0
+
+
 @numba.njit(cache=True, error_model="numpy")
 def rhs(t, y, params, table, dydt):
     """Write the derivative of the chain's positions and velocities at ``t`` (s)."""
-    l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
     ds, l0, k0 = _mesh(params, table)
     n_max = y.size // 6
     n = _active(params, k0)
+    l, ld, vd, _, _, _ = _pay_out(t, y, params, table, n, n_max, ds)
     v0 = 3 * n_max
     omega = params[P_OMEGA]
     oo = omega * omega
@@ -206,6 +249,9 @@ def rhs(t, y, params, table, dydt):
     c = params[P_DAMPING]
     for i in range(6 * n_max):
         dydt[i] = 0.0
+    if y.size == 6 * n_max + 2:
+        dydt[6 * n_max] = ld
+        dydt[6 * n_max + 1] = vd
     for j in range(n):
         s = _slot(j, n, n_max)
         m = _mass(j, n, params, ds, l0)
@@ -254,10 +300,13 @@ def rhs(t, y, params, table, dydt):
 @numba.njit(cache=True, error_model="numpy")
 def monitor(t, y, params, table):
     """Return the smallest stretch ``L_j - l_j`` of the segments, m (<= 0: a slack one)."""
-    l, _, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
     ds, l0, k0 = _mesh(params, table)
     n_max = y.size // 6
     n = _active(params, k0)
+    if y.size == 6 * n_max + 2:
+        l = y[6 * n_max]
+    else:
+        l, _, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
     least = np.inf
     for j in range(n - 1):
         a_ = _slot(j, n, n_max)
@@ -270,6 +319,41 @@ def monitor(t, y, params, table):
         if stretch < least:
             least = stretch
     return least
+
+
+@numba.njit(cache=True)
+def _pay_outs(times, Y, params, table, active, out):
+    ds, _, _ = _mesh(params, table)
+    n_max = Y.shape[1] // 6
+    for k in range(times.size):
+        l, ld, _, raw, sc, ac = _pay_out(times[k], Y[k], params, table, active[k], n_max,
+                                         ds)
+        out[0, k] = l
+        out[1, k] = ld
+        out[2, k] = raw
+        out[3, k] = sc
+        out[4, k] = ac
+
+
+def pay_out(t, Y, params, table, active) -> np.ndarray:
+    """Return the pay-out at the samples: rows ``l`` (m), ``l'`` (m/s), the demanded
+    reel speed (m/s), speed and acceleration limit in force (1 or 0).
+
+    ``Y`` holds one state per sample (a single state is taken as one sample) and
+    ``active`` the active nodes of each.
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    Y = np.ascontiguousarray(np.atleast_2d(Y), dtype=float)
+    out = np.full((5, t.size), np.nan)
+    act = np.ascontiguousarray(np.broadcast_to(np.asarray(active, dtype=np.int64), t.shape))
+    _pay_outs(t, Y, np.ascontiguousarray(params, dtype=float), np.ascontiguousarray(table),
+              act, out)
+    return out
+
+
+def has_reel(y) -> bool:
+    """True when the state ``y`` (or states, one a row) carries the reel's two states."""
+    return np.shape(y)[-1] % 6 == 2
 
 
 # ---------------------------------------------------------------------------------
@@ -301,7 +385,7 @@ def chain(y, params, table, active=None):
     else:
         m[-1] = params[P_FAR_MASS]
     pos = y[:3 * n_max].reshape(n_max, 3)[slots]
-    vel = y[3 * n_max:].reshape(n_max, 3)[slots]
+    vel = y[3 * n_max:6 * n_max].reshape(n_max, 3)[slots]
     return slots, m, pos, vel
 
 
@@ -351,19 +435,18 @@ def insert_node(y, params, table, t):
     n = int(params[P_ACTIVE]) or k0 + 2
     if n >= n_max:
         raise ValueError(f"no free node slot: {n} of {n_max} active")
-    l = float(program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)[0])
+    l, l_rate = (float(x) for x in pay_out(t, y, params, table, n)[:2, 0])
     M0, c0, P0, H0 = invariants(y, params, table, n)
     new = y.copy()
     pos = new[:3 * n_max].reshape(n_max, 3)
-    vel = new[3 * n_max:].reshape(n_max, 3)
+    vel = new[3 * n_max:6 * n_max].reshape(n_max, 3)
     lam = l - (n - 2) * ds
     beyond = n_max - n + 1  # the first node beyond the deployer segment
     f = (lam - ds) / lam  # the new node leaves lam - ds on the deployer side
     slot = n_max - n
     pos[slot] = pos[0] + f * (pos[beyond] - pos[0])
     vel[slot] = _material_velocity(pos[0], vel[0], pos[beyond], vel[beyond], f, lam, ds,
-                                   float(program_at(table, 0, params[P_T_FIRST],
-                                                    params[P_H], params[P_NODES], t)[1]))
+                                   l_rate)
     p2 = params.copy()
     p2[P_ACTIVE] = n + 1
     # Rigid-body correction: translation, uniform velocity, rotation rate.
@@ -386,20 +469,28 @@ def insert_node(y, params, table, t):
 
 def bead_parameters(base: np.ndarray, *, linear_density: float = DEFAULT_DENSITY,
                     segments: int = DEFAULT_SEGMENTS, deployer_mass: float | None = None,
-                    far_mass: float | None = None, active: int = 0) -> np.ndarray:
+                    far_mass: float | None = None, active: int = 0,
+                    reel: dict | None = None) -> np.ndarray:
     """Return the bead model's ``params``: the common vector and the chain's entries.
 
     ``deployer_mass`` and ``far_mass`` (kg) default to twice the reduced mass (equal
     end bodies); ``active`` 0 takes the node count of the first command value.
+    ``reel``: the keyword arguments of
+    :func:`tetherdeploy.core.models.elastic_reel.reel_parameters` (``lag``, s,
+    ``max_speed``, m/s, ``max_accel``, m/s^2, ``dead_band``, m, ``tension_gain``,
+    (m/s)/N) for a chain paid out by the reel servo (:func:`model_for` with
+    ``reel=True``); None for the ideal reel.
     """
     m = 2.0 * float(base[P_REDUCED_MASS])
-    p = np.empty(N_BEAD_PARAMS)
+    p = np.empty(N_BEAD_PARAMS if reel is None else N_BEAD_REEL_PARAMS)
     p[:N_PARAMS] = base[:N_PARAMS]
     p[P_DENSITY] = linear_density
     p[P_SEGMENTS] = float(segments)
     p[P_ACTIVE] = float(active)
     p[P_DEPLOYER_MASS] = m if deployer_mass is None else deployer_mass
     p[P_FAR_MASS] = m if far_mass is None else far_mass
+    if reel is not None:
+        p[P_REEL:] = reel_parameters(base, **reel)[N_PARAMS:]
     return p
 
 
@@ -493,16 +584,20 @@ def initial_state(ic: InitialConditions, params=None, table=None) -> np.ndarray:
     du = np.cross(inertia / lumped * w - np.array([0.0, 0.0, omega]), u)
     dr = ic.length_rate * u + ic.length * du
     pos = y[:3 * n_max].reshape(n_max, 3)
-    vel = y[3 * n_max:].reshape(n_max, 3)
+    vel = y[3 * n_max:6 * n_max].reshape(n_max, 3)
     pos[slots] = sigma[:, None] * (ic.length * u)
     vel[slots] = sigma[:, None] * dr
+    if params.size == N_BEAD_REEL_PARAMS:  # the reel starts on the command
+        l_c, v_c, _ = program_at(np.ascontiguousarray(table), 0, params[P_T_FIRST],
+                                 params[P_H], params[P_NODES], params[P_T_FIRST])
+        y = np.concatenate([y, [l_c, v_c]])
     return y
 
 
 def _relative(Y):
     n_max = Y.shape[1] // 6
     r = Y[:, 3 * (n_max - 1):3 * n_max] - Y[:, 0:3]
-    v = Y[:, 3 * n_max + 3 * (n_max - 1):] - Y[:, 3 * n_max:3 * n_max + 3]
+    v = Y[:, 3 * n_max + 3 * (n_max - 1):6 * n_max] - Y[:, 3 * n_max:3 * n_max + 3]
     return r, v
 
 
@@ -538,12 +633,11 @@ def _deployer_tension(t, Y, params, table, active):
     """Tension of the deployer segment at the samples, N (``active`` per sample)."""
     ds, _, _ = _mesh_py(params, table)
     n_max = Y.shape[1] // 6
-    grid = params[[P_T_FIRST, P_H, P_NODES]]
-    l, ld, _ = programs_at(table, grid, 0, t) if t.size else np.zeros((3, 0))
+    l, ld = pay_out(t, Y, params, table, active)[:2] if t.size else np.zeros((2, 0))
     beyond = n_max - active + 1
     rows = np.arange(t.size)
     pos = Y[:, :3 * n_max].reshape(-1, n_max, 3)
-    vel = Y[:, 3 * n_max:].reshape(-1, n_max, 3)
+    vel = Y[:, 3 * n_max:6 * n_max].reshape(-1, n_max, 3)
     d = pos[rows, beyond] - pos[:, 0]
     u = vel[rows, beyond] - vel[:, 0]
     L = np.sqrt(np.sum(d * d, axis=1))
@@ -634,6 +728,8 @@ def integrate_flight(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
     :func:`insertion_times`; a sample at an insertion belongs to the leg before it.
     """
     t_eval = np.asarray(t_eval, dtype=float)
+    if has_reel(y0):
+        return _flight_with_reel(y0, t_eval, T_F, params, table, rtol, atol, max_steps)
     inserts = [float(s) for s in insertion_times(params, table, T_F)]
     if inserts and inserts[0] == 0.0:
         raise ValueError("the first command value already needs a node insertion")
@@ -677,17 +773,112 @@ def integrate_flight(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
     return Y, nsteps, nfev, status, n_events, t_first, active
 
 
+#: Search samples per chunk of a reel flight (where the paid-out length is checked).
+SEARCH_SAMPLES = 64
+
+
+def _flight_with_reel(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
+    """:func:`integrate_flight` for a chain paid out by the reel servo.
+
+    The insertions follow the reel's own paid-out length ``l`` (a state), not the
+    command: each leg is integrated in chunks of a quarter of a segment at the
+    command's top speed, ``l`` checked at :data:`SEARCH_SAMPLES` dense-output samples
+    of each; where it first reaches ``(k + 3/2) ds`` the crossing time is interpolated
+    linearly between the two samples (within micrometres of the ``3 ds / 2``: the cut
+    takes the actual ``lambda``) and the leg is flown again from the chunk's start to
+    it, so that the slack events and the samples are those of the chain before the
+    insertion. Restarts as in :func:`integrate_flight`, at ``T_F`` too.
+
+    Raises
+    ------
+    ValueError
+        If the reel takes cable back in until the deployer segment is shorter than a
+        quarter of a segment (nodes are never removed).
+    """
+    ds, l0, k0 = _mesh_py(params, table)
+    n_max = y0.size // 6
+    p = params.copy()
+    if not p[P_ACTIVE]:
+        p[P_ACTIVE] = k0 + 2
+    grid = params[[P_T_FIRST, P_H, P_NODES]]
+    top = float(np.max(np.abs(programs_at(
+        table, grid, 0, np.linspace(0.0, T_F, max(2, 4 * int(params[P_NODES]))))[1])))
+    chunk = 0.25 * ds / top if top > 0.0 else T_F
+    t_last = float(t_eval[-1])
+    Y = np.full((t_eval.size, y0.size), np.nan)
+    active = np.zeros(t_eval.size, dtype=int)
+    y = np.asarray(y0, dtype=float).copy()
+    t_cur = 0.0
+    nsteps = nfev = n_events = 0
+    t_first = math.nan
+    status = 0
+
+    def fly(a, b, search):
+        sel = (t_eval > a) & (t_eval <= b) if a > 0.0 else (t_eval <= b)
+        times = np.union1d(t_eval[sel], search) if search.size else t_eval[sel]
+        if not times.size or times[-1] < b:
+            times = np.append(times, b)
+        out = integrate(rhs, monitor, a, y, times, p, table, rtol, atol,
+                        max_steps=max(0, max_steps - nsteps))
+        return sel, times, out
+
+    while status == 0 and t_cur < t_last:
+        n = int(p[P_ACTIVE])
+        bound = T_F if t_cur < T_F else t_last
+        target = (n - 0.5) * ds if n < n_max else math.inf  # (k + 3/2) ds, k = n - 2
+        b = min(bound, t_cur + chunk) if n < n_max else bound
+        search = np.linspace(t_cur, b, SEARCH_SAMPLES + 1)[1:] if n < n_max else np.zeros(0)
+        sel, times, (Yl, ns, nf, status, ne, tf) = fly(t_cur, b, search)
+        nsteps += ns
+        nfev += nf
+        paid = Yl[:, 6 * n_max]
+        lam_low = np.nanmin(paid) - (n - 2) * ds
+        if lam_low < 0.25 * ds:
+            raise ValueError("the reel takes cable back in: the deployer segment falls "
+                             "below a quarter of a segment (nodes are never removed)")
+        crossing = np.flatnonzero(paid >= target) if status == 0 else np.zeros(0, int)
+        if crossing.size:  # fly again up to the interpolated crossing
+            i = int(crossing[0])
+            ta, la = (times[i - 1], paid[i - 1]) if i else (t_cur, y[6 * n_max])
+            tb, lb = times[i], paid[i]
+            b = float(ta + (tb - ta) * (target - la) / (lb - la)) if lb > la else float(tb)
+            if b > t_cur:
+                sel, times, (Yl, ns, nf, status, ne, tf) = fly(t_cur, b, np.zeros(0))
+                nsteps += ns
+                nfev += nf
+            else:
+                sel, ne = np.zeros(t_eval.size, bool), 0
+        n_events += ne
+        if math.isnan(t_first) and ne:
+            t_first = tf
+        idx = np.searchsorted(times, t_eval[sel])
+        Y[sel] = Yl[idx]
+        active[sel] = n
+        if status != 0:
+            break
+        if b > t_cur:
+            y = Yl[-1].copy()
+        t_cur = b
+        if crossing.size:
+            y, p = insert_node(y, p, table, t_cur)
+    active[active == 0] = int(p[P_ACTIVE])
+    return Y, nsteps, nfev, status, n_events, t_first, active
+
+
 def flight_outputs(t, Y, params, table, active) -> dict:
-    """Return the run's outputs: the deployer-end tension, the command, the deflection."""
+    """Return the run's outputs: the deployer-end tension, the pay-out and the command
+    (the same keys as the elastic models': ``reel_length``, m, ``tracking_error``
+    command minus paid out, m, ``reel_speed``, m/s, the limits in force), the
+    deflection."""
     grid = params[[P_T_FIRST, P_H, P_NODES]]
     command = programs_at(table, grid, 0, t) if t.size else np.zeros((3, 0))
     with np.errstate(all="ignore"):
         T = _deployer_tension(t, Y, params, table, active)
         deflection = transverse_deflection(Y, active)
-    return {"tension": T, "reel_length": command[0], "reel_command": command[0],
-            "tracking_error": np.zeros(t.size), "reel_speed": command[1],
-            "speed_saturated": np.zeros(t.size, bool),
-            "accel_saturated": np.zeros(t.size, bool),
+        paid = pay_out(t, Y, params, table, active) if t.size else np.zeros((5, 0))
+    return {"tension": T, "reel_length": paid[0], "reel_command": command[0],
+            "tracking_error": command[0] - paid[0], "reel_speed": paid[1],
+            "speed_saturated": paid[3] > 0.5, "accel_saturated": paid[4] > 0.5,
             "transverse_deflection": deflection, "active_nodes": active.astype(float)}
 
 
@@ -695,12 +886,19 @@ def flight_outputs(t, Y, params, table, active) -> dict:
 # The model
 # ---------------------------------------------------------------------------------
 @functools.cache
-def model_for(segments: int) -> Model:
-    """Return the bead model with ``segments`` segments of the final length."""
+def model_for(segments: int, reel: bool = False) -> Model:
+    """Return the bead model with ``segments`` segments of the final length.
+
+    ``reel``: the chain is paid out by the reel servo, whose paid-out length
+    ``reel_length`` (m) and speed ``reel_speed`` (m/s) are its last two states.
+    """
     n_max = int(segments) + 1
     names = tuple(f"node{i}_{a}" for i in range(n_max) for a in "xyz")
     names += tuple(f"node{i}_{a}_rate" for i in range(n_max) for a in "xyz")
     units = ("m",) * (3 * n_max) + ("m/s",) * (3 * n_max)
+    if reel:
+        names += ("reel_length", "reel_speed")
+        units += ("m", "m/s")
     return Model(
         name="beads",
         description="lumped-mass cable: beads and spring segments in the Hill frame, "
@@ -714,12 +912,13 @@ def model_for(segments: int) -> Model:
         initial_state=initial_state,
         tension=tension,
         spherical=spherical,
-        parameters=functools.partial(_segments_parameters, segments=int(segments)),
+        parameters=functools.partial(_segments_parameters, segments=int(segments),
+                                     reel=bool(reel)),
     )
 
 
-def _segments_parameters(base: np.ndarray, segments: int) -> np.ndarray:
-    return bead_parameters(base, segments=segments)
+def _segments_parameters(base: np.ndarray, segments: int, reel: bool = False) -> np.ndarray:
+    return bead_parameters(base, segments=segments, reel={} if reel else None)
 
 
 MODEL = model_for(DEFAULT_SEGMENTS)

@@ -91,6 +91,7 @@ __all__ = [
     "initial_state",
     "monitor",
     "reel_diagnostics",
+    "reel_law",
     "reel_parameters",
     "rhs",
 ]
@@ -156,8 +157,14 @@ def _dead_band(e, band):
 
 
 @numba.njit(cache=True, inline="always")
-def _reel(t, y, params, table):
-    """Return the reel's rates and what limited them.
+def reel_law(t, l, v, seg, L, Ld, params, o, table):
+    """Return the reel's rates and what limited them (the servo of the module docstring).
+
+    ``l`` (m) and ``v`` (m/s) are the reel's states; the tension feedback measures the
+    cable segment at the reel, of unstretched length ``seg = l - const`` (m) and length
+    ``L`` (m, rate ``Ld``, m/s); ``params[o:o + 5]`` are the reel's entries in the order
+    of ``P_LAG`` .. ``P_TENSION_GAIN`` (``o = P_LAG`` here; the bead model keeps them
+    after its own).
 
     Returns ``(l', v', v_d unclipped, speed clipped, accel clipped, T_s)``.
     """
@@ -166,31 +173,27 @@ def _reel(t, y, params, table):
     nn = params[P_NODES]
     lc, lcd, lcdd = program_at(table, 0, tf, h, nn, t)
     Tc, Tcd, _ = program_at(table, TENSION_COLUMN, tf, h, nn, t)
-    L = y[0]
-    Ld = y[1]
-    l = y[6]
-    v = y[7]
-    tau = params[P_LAG]
-    vmax = params[P_MAX_SPEED]
-    amax = params[P_MAX_ACCEL]
-    k = params[P_TENSION_GAIN]
+    tau = params[o]
+    vmax = params[o + 1]
+    amax = params[o + 2]
+    k = params[o + 4]
     EF = params[P_EF]
     limited_accel = amax < math.inf
     ld_now = v if limited_accel else lcd  # rate used in the demand's derivative only
     if tau >= LAG_FLOOR:
-        e, on = _dead_band(lc - l, params[P_DEAD_BAND])
+        e, on = _dead_band(lc - l, params[o + 3])
         vd = e / tau
         vd_dot = on * (lcd - ld_now) / tau
     else:
-        e, on = _dead_band(lc - tau * lcd - l, params[P_DEAD_BAND])
+        e, on = _dead_band(lc - tau * lcd - l, params[o + 3])
         vd = (lcd - tau * lcdd) + e / RESTORE
         vd_dot = lcdd + on * (lcd - tau * lcdd - ld_now) / RESTORE
     Ts = 0.0
     if k != 0.0:
-        stretch = L - l
+        stretch = L - seg
         if stretch > 0.0:
-            Ts = EF * stretch / l
-            vd_dot += k * (EF * (Ld * l - L * ld_now) / (l * l) - Tcd)
+            Ts = EF * stretch / seg
+            vd_dot += k * (EF * (Ld * seg - L * ld_now) / (seg * seg) - Tcd)
         else:
             vd_dot -= k * Tcd
         vd += k * (Ts - Tc)
@@ -215,6 +218,12 @@ def _reel(t, y, params, table):
         a = -amax
         accel_clipped = 1.0
     return v, a, raw, speed_clipped, accel_clipped, Ts
+
+
+@numba.njit(cache=True, inline="always")
+def _reel(t, y, params, table):
+    """Return the reel's rates and what limited them (:func:`reel_law` of this model)."""
+    return reel_law(t, y[6], y[7], y[6], y[0], y[1], params, P_LAG, table)
 
 
 @numba.njit(cache=True, error_model="numpy")
