@@ -25,7 +25,7 @@ from tetherdeploy.core.models import beads
 from tetherdeploy.core.models.protocol import InitialConditions, model_parameters
 from tetherdeploy.core.models.reel_table import build_table
 from tetherdeploy.errors import ScenarioError
-from tetherdeploy.simulation import dominant_frequency
+from tetherdeploy.simulation import dominant_frequency, fly, prepare_flight
 
 
 def _flight(s: Scenario, rho: float, segments: int, roll: float = 0.0,
@@ -297,3 +297,16 @@ def test_a_lagging_reel_moves_the_chain_as_it_moves_the_elastic_model(reel_runs)
     assert b["max_length_deviation"] == pytest.approx(e["max_length_deviation"], rel=2e-3)
     # The command is still the law's; the chain ends on it once the reel catches up.
     assert abs(b["final_length_error"]) < 1e-4
+
+
+def test_a_dispersed_reel_lag_is_the_reel_lag(reel_runs):
+    """``errors.reel_lag`` (Monte Carlo) flies the chain as ``reel.lag`` does."""
+    s = Scenario.default().with_overrides({"tether.linear_density": 0.01,
+                                           "tether.segments": 5})
+    plan = prepare_flight(s, model="beads", t_end=60.0)
+    run = fly(plan, {"reel_lag": 0.1})
+    assert run.reel_model and run.flown_model == "beads"
+    a, b = run.summary(), reel_runs["lag"][0].summary()
+    for key in ("reel_tracking_error", "final_length_mean", "spin_rate_mean",
+                "max_length_deviation"):
+        assert a[key] == pytest.approx(b[key], rel=1e-12, abs=1e-12), key
