@@ -13,7 +13,8 @@ What is flown follows the scenario:
   ``control.tension_feedback``: the reel model
   (:mod:`tetherdeploy.core.models.elastic_reel`) stands between the command and the
   cable. It is part of the flight, chosen here for the ``elastic`` model; an ideal reel
-  (the defaults) flies the plain ``elastic`` model.
+  (the defaults) flies the plain ``elastic`` model. The ``beads`` model carries the
+  same servo's two states on its deployer segment (``beads.model_for(..., reel=True)``).
 * ``control.mode = "closed"``: closed-loop re-planning at ``control.replan_rate`` from
   the measured state (:mod:`tetherdeploy.core.closed_loop`), with ``control.hold`` and
   the measurement noise of ``[control]``.
