@@ -310,3 +310,39 @@ def test_a_dispersed_reel_lag_is_the_reel_lag(reel_runs):
     for key in ("reel_tracking_error", "final_length_mean", "spin_rate_mean",
                 "max_length_deviation"):
         assert a[key] == pytest.approx(b[key], rel=1e-12, abs=1e-12), key
+
+
+def test_an_insertion_into_a_straight_chain_conserves_momentum():
+    """A chain whose nodes lie on one straight line (two nodes before the first
+    insertion, planar) has no inertia about that line: the rigid correction must still
+    give back momentum and angular momentum exactly (it used a linear solve that the
+    singular inertia made fail, helper report: 4-5 segments, the massless law)."""
+    s = Scenario.default().with_overrides({"orbit.mu": 0.0, "tether.linear_density": 0.05})
+    y0, p, table = _flight(s, 0.05, 4, roll=0.0, roll_rate=0.0)
+    q = p.copy()
+    n = int(round(beads.chain(y0, p, table)[1].size))
+    q[beads.P_ACTIVE] = n
+    # Straighten the chain exactly onto the line between the end bodies, spinning about
+    # the orbit normal: every node on one line, every velocity across it.
+    _, _, r, _ = beads.chain(y0, q, table)
+    y = y0.copy()
+    axis = (r[-1] - r[0]) / np.linalg.norm(r[-1] - r[0])
+    t_insert = beads.insertion_times(q, table, s.deployment.duration)[0]
+    for slot in range(y.size // 6):
+        pos = y[3 * slot:3 * slot + 3]
+        if not np.any(pos):
+            continue  # a parked slot
+        along = float(np.dot(pos, axis))
+        y[3 * slot:3 * slot + 3] = along * axis
+    nodes = y.size // 6
+    for slot in range(nodes):
+        pos = y[3 * slot:3 * slot + 3]
+        y[3 * nodes + 3 * slot:3 * nodes + 3 * slot + 3] = np.cross([0.0, 0.0, 1.0], pos)
+    before = beads.invariants(y, q, table)
+    H_scale = np.linalg.norm(before[3])
+    y2, q2 = beads.insert_node(y, q, table, t_insert)
+    after = beads.invariants(y2, q2, table)
+    assert int(q2[beads.P_ACTIVE]) == n + 1
+    assert np.all(np.isfinite(y2))
+    np.testing.assert_allclose(after[2], before[2], rtol=0, atol=1e-12)  # kg m/s
+    assert np.linalg.norm(after[3] - before[3]) < 1e-9 * H_scale  # kg m^2/s

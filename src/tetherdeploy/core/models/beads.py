@@ -462,7 +462,10 @@ def insert_node(y, params, table, t):
     rel = r - c0
     inertia = (m[:, None, None] * ((rel * rel).sum(axis=1)[:, None, None] * np.eye(3)
                                    - rel[:, :, None] * rel[:, None, :])).sum(axis=0)
-    Omega = np.linalg.solve(inertia, H0 - H)
+    # Least squares, not solve: nodes on one straight line (a planar chain of three at
+    # the first insertion) have no inertia about it, and no angular momentum about it
+    # either; the minimum-norm rotation rate is then the exact one.
+    Omega = np.linalg.lstsq(inertia, H0 - H, rcond=None)[0]
     vel[slots] += np.cross(Omega, rel)
     return new, p2
 
