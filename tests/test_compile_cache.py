@@ -173,3 +173,35 @@ def test_background_compile_can_be_switched_off(monkeypatch):
     from tetherdeploy.core.models import elastic
 
     compile_cache.wait_for_background(elastic.MODEL.rhs)  # nothing running: returns
+
+
+def test_kernels_compiled_side_by_side_never_swap_their_code(tmp_path):
+    """Process a saves its kernel's entry and is preempted before its code is written;
+    process b, which read the index before a wrote it, saves another kernel. Numba
+    numbers both data files 1, so b's key names a's code. Named after their keys, the
+    data files cannot be swapped: a's entry is lost from the index (a recompile), and no
+    key ever loads another kernel's code."""
+    from numba.core.caching import IndexDataCacheFile
+
+    from tetherdeploy.core.integrate import _KeyedDataFiles
+
+    def race(cls):
+        folder = tmp_path / cls.__name__
+        folder.mkdir()
+        a = cls(str(folder), "kernel", "stamp")
+        b = cls(str(folder), "kernel", "stamp")
+        stale = b._load_index()  # b reads the (empty) index first
+        deferred = []
+        a._save_data = lambda name, data: deferred.append((name, data))  # preempted
+        a.save(("elastic",), "elastic code")
+        b._load_index = lambda: dict(stale)
+        b.save(("cartesian",), "cartesian code")
+        del b._load_index
+        for name, data in deferred:  # a resumes and writes its code
+            IndexDataCacheFile._save_data(a, name, data)
+        return b.load(("elastic",)), b.load(("cartesian",))
+
+    assert race(IndexDataCacheFile)[1] == "elastic code"  # Numba's own: swapped
+    elastic, cartesian = race(_KeyedDataFiles)
+    assert cartesian == "cartesian code"
+    assert elastic in (None, "elastic code")  # lost from the index: recompiled

@@ -95,7 +95,7 @@ import types as pytypes
 import numba
 import numpy as np
 from numba import types
-from numba.core.caching import FunctionCache
+from numba.core.caching import FunctionCache, IndexDataCacheFile
 
 __all__ = [
     "MONITOR_SIGNATURE",
@@ -879,21 +879,51 @@ def _function_key(function):
     return (function.py_func.__module__, function.py_func.__qualname__, digest)
 
 
+class _KeyedDataFiles(IndexDataCacheFile):
+    """Numba's index and data files, with each entry's data file named after its key.
+
+    Numba numbers a new entry's data file after the entries it has just read from the
+    index. Two processes compiling different kernels under one index at once (a Monte
+    Carlo's workers, the background compile beside the command) then both take the same
+    number, and the index maps one key to the other's machine code: a wrong kernel
+    loaded without a word, or a crash. Named after the key, an entry's file only ever
+    holds that key's code; a lost index update costs a recompile, never a wrong kernel.
+    """
+
+    def save(self, key, data):
+        overloads = self._load_index()
+        name = self._data_name_pattern.replace(
+            "{number:d}", hashlib.sha256(repr(key).encode()).hexdigest()[:24])
+        self._save_data(name, data)  # the code first: the index never names a missing file
+        if overloads.get(key) != name:
+            overloads[key] = name
+            self._save_index(overloads)
+
+
 class _SpecialisedCache(FunctionCache):
     """Numba's disk cache, with the model's identity and sources added to the key.
 
     All specialised kernels share the code object of ``_specialised_template`` and so
     one index file; the extra key keeps the models apart and recompiles a kernel when the
     file of its ``rhs`` or ``monitor``, of any jitted function those can reach through
-    their modules' globals, or this file, changes.
+    their modules' globals, or this file, changes. Each entry's data file is named after
+    its key (:class:`_KeyedDataFiles`), so processes compiling side by side cannot swap
+    their kernels.
     """
 
     def __init__(self, py_func, model_key):
         super().__init__(py_func)
         self._model_key = model_key
+        old = self._cache_file
+        self._cache_file = _KeyedDataFiles(
+            cache_path=old._cache_path,
+            filename_base=old._index_name[:-len(".nbi")],
+            source_stamp=old._source_stamp)
 
     def _index_key(self, sig, codegen):
-        return (*super()._index_key(sig, codegen), self._model_key)
+        # "keyed-data": entries of caches written before the data files were named after
+        # their keys (possibly swapped by a race) are never read.
+        return (*super()._index_key(sig, codegen), self._model_key, "keyed-data")
 
 
 @functools.cache
