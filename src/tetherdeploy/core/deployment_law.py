@@ -1086,12 +1086,24 @@ def _cable_sweep(m, rho, inv_EF, l0, inv_M, inv_J0, z):
     _jdiv(L, Tb, ln, K - 2)
 
 
+@_jit_inline
+def _inertia_factor(m, rho, l0, inv_M, l):
+    """``J(l) = [m1 m2 + (m1 + m2) m_c/3 + m_c^2/12] / M`` (kg) with ``m1 = m - rho (l - l0)``,
+    ``m2 = m``, ``m_c = rho l`` (``I = L^2 J``, docs/method.md)."""
+    m1 = m - rho * (l - l0)
+    mc = rho * l
+    return (m1 * m + (m1 + m) * mc / 3.0 + mc * mc / 12.0) * inv_M
+
+
 @_jit_pass
 def _cable_solve(m, rho, inv_EF, state, first, tau, z):
     """Solve one sample's cable jets by fixed-point sweeps; return their number (-1: failed).
 
-    ``state = (l0, 1/M, 1/J0)``; with ``first`` (``t = 0``) they are solved too, from
-    ``l(0)`` (the deployer's mass is ``m`` there). The guess is the massless length jet.
+    ``state = (l0, 1/M, 1/J0)``; with ``first == 1`` (``t = 0``) they are solved too,
+    from ``l(0)`` (the deployer's mass is ``m`` there); with ``first == 2`` (a law
+    started mid-deployment, :func:`segment_law_cable`) only ``1/J0`` is, from the
+    start's ``l`` with the push-off ``l0`` and ``M`` kept. The guess is the massless
+    length jet.
     Converged when the change of ``l, l', l'', l'''`` (in ``tau^k`` units) is below
     1e-15 of ``l`` and at least ``K/2 + 2`` sweeps have carried the top orders down.
     """
@@ -1100,11 +1112,13 @@ def _cable_solve(m, rho, inv_EF, state, first, tau, z):
     for k in range(K + 1):
         lu[k] = E[k]
     for it in range(MASS_ITER):
-        if first:
+        if first == 1:
             l0 = lu[0]
             M = 2.0 * m + rho * l0
             J0 = (m * m + 2.0 * m * (rho * l0) / 3.0 + (rho * l0) ** 2 / 12.0) / M
             state[0], state[1], state[2] = l0, 1.0 / M, 1.0 / J0
+        elif first == 2:
+            state[2] = 1.0 / _inertia_factor(m, rho, state[0], state[1], lu[0])
         _cable_sweep(m, rho, inv_EF, state[0], state[1], state[2], z)
         delta = 0.0
         f = 1.0
@@ -1117,11 +1131,13 @@ def _cable_solve(m, rho, inv_EF, state, first, tau, z):
         lu[K - 1] = L[K - 1] * r
         lu[K] = L[K] * r
         if delta <= 1e-15 * abs(lu[0]) and it >= K // 2 + 2:
-            if first:
+            if first == 1:
                 l0 = lu[0]
                 M = 2.0 * m + rho * l0
                 J0 = (m * m + 2.0 * m * (rho * l0) / 3.0 + (rho * l0) ** 2 / 12.0) / M
                 state[0], state[1], state[2] = l0, 1.0 / M, 1.0 / J0
+            elif first == 2:
+                state[2] = 1.0 / _inertia_factor(m, rho, state[0], state[1], lu[0])
             _cable_sweep(m, rho, inv_EF, state[0], state[1], state[2], z)
             return it + 1
         if not delta == delta:
@@ -1181,7 +1197,7 @@ def _cable_programs(omega, L0, w0, m, rho, EF, w, z, th, state, out, r, n, start
         for k in range(8):
             th[k] = w[_TH + k, j]
         _cable_sample(omega, L0, w0r, m, rho, EF, th, sin2[j], cos2[j], ex[j], state,
-                      start and j == 0, z, out, r, j)
+                      1 if start and j == 0 else 0, z, out, r, j)
     o_pitch, o_spin, o_acc = out[_PITCH, r], out[_SPIN, r], out[_SPIN_ACC, r]
     for j in range(n):
         o_pitch[j] = w[_TH, j]
@@ -1254,7 +1270,7 @@ def _at_times_cable(params, c, t, G, out):
     x = 2.0 * th[0]
     scratch = np.empty((_MASS_ROWS, 1, 1))
     _cable_sample(omega, L0, omega + w0, m, rho, EF, th, math.sin(x), math.cos(x), 1.0, state,
-                  True, z, scratch, 0, 0)
+                  1, z, scratch, 0, 0)
     _pitch_taylor(c, t, w, n)
     _sin_cos_2theta(w, n)
     ex = w[_EXPG]
@@ -1264,6 +1280,76 @@ def _at_times_cable(params, c, t, G, out):
         o_t[j] = t[j]
         o_G[j] = G[j]
     _cable_programs(omega, L0, w0, m, rho, EF, w, z, th, state, out, 0, n, False)
+
+
+#: Rows of :func:`segment_law_cable`: those of :data:`SEGMENT_ROWS` (``tension`` at the
+#: deployer's end), then these.
+SEGMENT_CABLE_ROWS = {**SEGMENT_ROWS, "mean_tension": "N", "deployer_mass": "kg"}
+
+
+@_jit
+def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
+    """:func:`segment_law` on a cable with mass: the massive law started mid-deployment.
+
+    Fills ``out`` (10, n) with the rows of :data:`SEGMENT_CABLE_ROWS` at the local times
+    ``s`` (``s[0] >= 0``, increasing). The segment starts at ``s = 0`` with length
+    ``L0`` (m), spin rate ``w0`` (rad/s) and pitch polynomial ``c`` (8,) in ``s``; ``m``
+    (kg) is each body's mass at push-off, ``rho`` (kg/m) the cable's density, ``EF`` (N)
+    its stiffness and ``l_push`` (m) the unstretched length paid out at push-off. The
+    masses are those of the push-off bookkeeping (``m1 = m - rho (l - l_push)``,
+    ``M = 2 m + rho l_push``), so the law from ``s = 0`` is the push-off law's
+    ``I(t) = I(0) (omega + w0)/(omega + theta') exp(-2 G_g)`` with ``I(0) = L0^2 J(l(0))``
+    and ``l(0)`` the law's own (slow) paid-out length at ``L0``, solved with the jets
+    (docs/method.md, "A cable with mass"; ``_cable_solve`` mode 2).
+    """
+    n = s.size
+    if n == 0:
+        return
+    w = np.empty((_SCRATCH_ROWS, n + 1))
+    z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
+    th = np.empty(8)
+    state = np.empty(3)
+    state[0] = l_push
+    state[1] = 1.0 / (2.0 * m + rho * l_push)
+    state[2] = np.nan
+    w0r = omega + w0
+    # s = 0 first: J(l(0)) of the start
+    for k in range(8):
+        th[k] = c[k]
+    x = 2.0 * c[0]
+    scratch = np.empty((_MASS_ROWS, 1, 1))
+    _cable_sample(omega, L0, w0r, m, rho, EF, th, math.sin(x), math.cos(x), 1.0, state,
+                  2, z, scratch, 0, 0)
+    G0 = 0.0
+    if s[0] > 0.0:  # the gravity integral from s = 0, as segment_law
+        width = s[1] - s[0] if n > 1 else s[0]
+        pieces = 1
+        if width > 0.0 and s[0] > width:
+            pieces = int(math.ceil(s[0] / width))
+        acc = 0.0
+        for k in range(pieces):
+            acc += _gl_piece(c, omega, s[0] * k / pieces, s[0] * (k + 1) / pieces, xq, wq)
+        G0 = 0.75 * (omega * omega) * acc
+    _segment_gravity(omega, c, s, G0, xq, wq, w, w[_GSEG], n)
+    sin2, cos2, ex = w[_SIN2], w[_COS2], w[_EXPG]
+    lu, L, X, lX, llY, Tb, m1 = z[_ZLU], z[_ZL], z[_ZX], z[_ZLX], z[_ZLLY], z[_ZTB], z[_ZM1]
+    for j in range(n):
+        for k in range(8):
+            th[k] = w[_TH + k, j]
+        _massless_jets(omega, L0, w0r, th, sin2[j], cos2[j], ex[j], z)
+        tau = 1.0 / (2.0 * abs(omega + th[1]) + 1e-300)
+        it = _cable_solve(m, rho, 1.0 / EF, state, 0, tau, z)
+        bad = 0.0 if it > 0 else np.nan
+        out[0, j] = lu[0] + bad
+        out[1, j] = lu[1] + bad
+        out[2, j] = 2.0 * lu[2] + bad
+        out[3, j] = 6.0 * lu[3] + bad
+        for k in range(3):  # the deployer's tension T = m X + rho l X - rho l^2 Y / 2
+            out[4 + k, j] = (m * X[k] + rho * lX[k] - 0.5 * rho * llY[k]) * (
+                1.0 if k < 2 else 2.0) + bad
+        out[7, j] = L[0] + bad
+        out[8, j] = (Tb[0] - 1.0) * EF + bad
+        out[9, j] = m1[0]
 
 
 # --- Python entry points ----------------------------------------------------------------

@@ -142,12 +142,15 @@ __all__ = [
     "P_DENSITY",
     "P_DEPLOYER_MASS",
     "P_FAR_MASS",
+    "P_MESH_DS",
+    "P_MESH_L0",
     "P_SEGMENTS",
     "bead_parameters",
     "chain",
     "insert_node",
     "insertion_times",
     "integrate_flight",
+    "integrate_span",
     "invariants",
     "model_for",
     "monitor",
@@ -159,7 +162,13 @@ P_SEGMENTS = N_PARAMS + 1  #: segments of the final length (as a float)
 P_ACTIVE = N_PARAMS + 2  #: active nodes of the leg (0: as at the first command value)
 P_DEPLOYER_MASS = N_PARAMS + 3  #: deployer body at push-off with the cable on its reel, kg
 P_FAR_MASS = N_PARAMS + 4  #: far body, kg
-N_BEAD_PARAMS = N_PARAMS + 5
+#: Nominal segment length ``ds`` (m) and unstretched length paid out at push-off (m) of
+#: the mesh; 0 takes them from the table (``ds`` from its last command value over the
+#: segments, the push-off length from its first): a table of one re-planning interval
+#: (the closed loop, :mod:`tetherdeploy.core.closed_loop_beads`) has neither.
+P_MESH_DS = N_PARAMS + 5
+P_MESH_L0 = N_PARAMS + 6
+N_BEAD_PARAMS = N_PARAMS + 7
 #: First of the reel's entries (lag .. tension gain, as in the elastic reel model),
 #: present when the chain carries the reel's states.
 P_REEL = N_BEAD_PARAMS
@@ -179,8 +188,8 @@ DEFAULT_SEGMENTS = 10
 def _mesh(params, table):
     """Return ``(ds, l0, k0)``: nominal segment, first command value, its full segments."""
     last = int(params[P_NODES]) - 1
-    ds = table[last, 0] / params[P_SEGMENTS]
-    l0 = table[0, 0]
+    ds = params[P_MESH_DS] if params[P_MESH_DS] > 0.0 else table[last, 0] / params[P_SEGMENTS]
+    l0 = params[P_MESH_L0] if params[P_MESH_L0] > 0.0 else table[0, 0]
     k0 = int(math.floor(l0 / ds - 0.5))
     if k0 < 0:
         k0 = 0
@@ -361,8 +370,9 @@ def has_reel(y) -> bool:
 # ---------------------------------------------------------------------------------
 def _mesh_py(params, table):
     last = int(params[P_NODES]) - 1
-    ds = float(table[last, 0] / params[P_SEGMENTS])
-    l0 = float(table[0, 0])
+    ds = float(params[P_MESH_DS] if params[P_MESH_DS] > 0.0
+               else table[last, 0] / params[P_SEGMENTS])
+    l0 = float(params[P_MESH_L0] if params[P_MESH_L0] > 0.0 else table[0, 0])
     return ds, l0, max(0, int(math.floor(l0 / ds - 0.5)))
 
 
@@ -473,7 +483,8 @@ def insert_node(y, params, table, t):
 def bead_parameters(base: np.ndarray, *, linear_density: float = DEFAULT_DENSITY,
                     segments: int = DEFAULT_SEGMENTS, deployer_mass: float | None = None,
                     far_mass: float | None = None, active: int = 0,
-                    reel: dict | None = None) -> np.ndarray:
+                    reel: dict | None = None, segment_length: float = 0.0,
+                    initial_paid_out: float = 0.0) -> np.ndarray:
     """Return the bead model's ``params``: the common vector and the chain's entries.
 
     ``deployer_mass`` and ``far_mass`` (kg) default to twice the reduced mass (equal
@@ -482,7 +493,9 @@ def bead_parameters(base: np.ndarray, *, linear_density: float = DEFAULT_DENSITY
     :func:`tetherdeploy.core.models.elastic_reel.reel_parameters` (``lag``, s,
     ``max_speed``, m/s, ``max_accel``, m/s^2, ``dead_band``, m, ``tension_gain``,
     (m/s)/N) for a chain paid out by the reel servo (:func:`model_for` with
-    ``reel=True``); None for the ideal reel.
+    ``reel=True``); None for the ideal reel. ``segment_length`` (the mesh's ``ds``, m)
+    and ``initial_paid_out`` (the unstretched length paid out at push-off, m): 0 takes
+    them from the table flown (:data:`P_MESH_DS`).
     """
     m = 2.0 * float(base[P_REDUCED_MASS])
     p = np.empty(N_BEAD_PARAMS if reel is None else N_BEAD_REEL_PARAMS)
@@ -492,6 +505,8 @@ def bead_parameters(base: np.ndarray, *, linear_density: float = DEFAULT_DENSITY
     p[P_ACTIVE] = float(active)
     p[P_DEPLOYER_MASS] = m if deployer_mass is None else deployer_mass
     p[P_FAR_MASS] = m if far_mass is None else far_mass
+    p[P_MESH_DS] = segment_length
+    p[P_MESH_L0] = initial_paid_out
     if reel is not None:
         p[P_REEL:] = reel_parameters(base, **reel)[N_PARAMS:]
     return p
@@ -866,6 +881,97 @@ def _flight_with_reel(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
             y, p = insert_node(y, p, table, t_cur)
     active[active == 0] = int(p[P_ACTIVE])
     return Y, nsteps, nfev, status, n_events, t_first, active
+
+
+def integrate_span(y, params, table, a, b, t_eval, Y, active, rtol, atol, max_steps):
+    """Integrate the chain from ``a`` to ``b`` (s) on one table, inserting nodes on the way.
+
+    The legs of :func:`_flight_with_reel` for either pay-out (the reel's state or, ideal
+    reel, the command): chunks of a quarter of a segment at the table's top speed, the
+    paid-out length checked at :data:`SEARCH_SAMPLES` dense-output samples of each, the
+    crossing of ``(k + 3/2) ds`` interpolated linearly and the chunk flown again up to
+    it (the cut takes the actual ``lambda``). The samples of ``t_eval`` in ``(a, b]``
+    (``[0, b]`` from ``a = 0``) are written into ``Y`` and their active node counts into
+    ``active``. Used by the closed loop (:mod:`tetherdeploy.core.closed_loop_beads`), whose
+    table changes at every re-plan.
+
+    Returns
+    -------
+    (indices, (y_end, params_end, nsteps, nfev, status, n_events, t_first_event))
+        The samples written, and the state and parameters at ``b`` (``params`` itself is
+        not changed).
+
+    Raises
+    ------
+    ValueError
+        If the deployer segment falls below a quarter of a segment (nodes are never
+        removed).
+    """
+    ds, _, _ = _mesh_py(params, table)
+    n_max = y.size // 6
+    p = params.copy()
+    grid = p[[P_T_FIRST, P_H, P_NODES]]
+    top = float(np.max(np.abs(programs_at(
+        table, grid, 0, np.linspace(a, b, max(2, 4 * int(p[P_NODES]))))[1])))
+    if has_reel(y):  # the reel may run faster than the command for a while
+        top = max(top, abs(float(y[6 * n_max + 1])))
+    chunk = 0.25 * ds / top if top > 0.0 else b - a
+    y = np.asarray(y, dtype=float).copy()
+    t_cur = a
+    nsteps = nfev = n_events = status = 0
+    t_first = math.nan
+    written = []
+
+    def fly(a_, b_, search):
+        sel = (t_eval > a_) & (t_eval <= b_) if a_ > 0.0 else (t_eval <= b_)
+        times = np.union1d(t_eval[sel], search) if search.size else t_eval[sel]
+        if not times.size or times[-1] < b_:
+            times = np.append(times, b_)
+        out = integrate(rhs, monitor, a_, y, times, p, table, rtol, atol,
+                        max_steps=max(0, max_steps - nsteps))
+        return sel, times, out
+
+    while status == 0 and t_cur < b:
+        n = int(p[P_ACTIVE])
+        target = (n - 0.5) * ds if n < n_max else math.inf  # (k + 3/2) ds, k = n - 2
+        e = min(b, t_cur + chunk) if n < n_max else b
+        search = np.linspace(t_cur, e, SEARCH_SAMPLES + 1)[1:] if n < n_max else np.zeros(0)
+        sel, times, (Yl, ns, nf, status, ne, tf) = fly(t_cur, e, search)
+        nsteps += ns
+        nfev += nf
+        paid = pay_out(times, Yl, p, table, n)[0]
+        if np.nanmin(paid) - (n - 2) * ds < 0.25 * ds:
+            raise ValueError("the reel takes cable back in: the deployer segment falls "
+                             "below a quarter of a segment (nodes are never removed)")
+        crossing = np.flatnonzero(paid >= target) if status == 0 else np.zeros(0, int)
+        if crossing.size:  # fly again up to the interpolated crossing
+            i = int(crossing[0])
+            l_start = float(pay_out(t_cur, y, p, table, n)[0, 0])
+            ta, la = (times[i - 1], paid[i - 1]) if i else (t_cur, l_start)
+            tb, lb = times[i], paid[i]
+            e = float(ta + (tb - ta) * (target - la) / (lb - la)) if lb > la else float(tb)
+            if e > t_cur:
+                sel, times, (Yl, ns, nf, status, ne, tf) = fly(t_cur, e, np.zeros(0))
+                nsteps += ns
+                nfev += nf
+            else:
+                sel, ne = np.zeros(t_eval.size, bool), 0
+        n_events += ne
+        if math.isnan(t_first) and ne:
+            t_first = tf
+        idx = np.searchsorted(times, t_eval[sel])
+        Y[sel] = Yl[idx]
+        active[sel] = n
+        written.append(np.flatnonzero(sel))
+        if status != 0:
+            break
+        if e > t_cur:
+            y = Yl[-1].copy()
+        t_cur = e
+        if crossing.size:
+            y, p = insert_node(y, p, table, t_cur)
+    indices = np.concatenate(written) if written else np.zeros(0, int)
+    return indices, (y, p, nsteps, nfev, status, n_events, t_first)
 
 
 def flight_outputs(t, Y, params, table, active) -> dict:
