@@ -207,10 +207,6 @@ def test_beads_refused_without_cable_mass():
                                            "tether.segments": 2.5})
     with pytest.raises(ScenarioError, match="tether.segments"):
         simulate(s, model="beads")
-    s = Scenario.default().with_overrides({"tether.linear_density": 0.05,
-                                           "control.mode": "closed"})
-    with pytest.raises(ScenarioError, match="control.mode"):
-        simulate(s, model="beads")
     run = subprocess.run([sys.executable, "-m", "tetherdeploy", "simulate", "--model",
                           "beads"], capture_output=True, text=True)
     assert run.returncode == 2 and "tether.linear_density" in run.stderr

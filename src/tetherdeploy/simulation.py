@@ -17,7 +17,9 @@ What is flown follows the scenario:
   same servo's two states on its deployer segment (``beads.model_for(..., reel=True)``).
 * ``control.mode = "closed"``: closed-loop re-planning at ``control.replan_rate`` from
   the measured state (:mod:`tetherdeploy.core.closed_loop`), with ``control.hold`` and
-  the measurement noise of ``[control]``.
+  the measurement noise of ``[control]``. The ``beads`` model (a cable with mass)
+  re-plans with the massive law, in Python between its legs
+  (:mod:`tetherdeploy.core.closed_loop_beads`).
 
 ``law = "massless"`` flies, on a cable with mass in the ``beads`` model, the law designed
 as if the cable had none; the run is still judged against the scenario's own law.
@@ -55,6 +57,7 @@ from tetherdeploy.core.clearance import clearance_series
 from tetherdeploy.core.closed_loop import ClosedLoopReport, ReplanSettings, fly_closed_loop
 from tetherdeploy.core.closed_loop import compile_kernel as compile_closed_loop
 from tetherdeploy.core.closed_loop import replan_times as _replan_times
+from tetherdeploy.core.closed_loop_beads import fly_closed_loop_beads
 from tetherdeploy.core.integrate import STATUS_MESSAGES, compile_kernel, integrate
 from tetherdeploy.core.models import beads, cartesian, elastic, elastic_reel, rigid
 from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position
@@ -377,10 +380,6 @@ def _check_honoured(scenario: Scenario, spec: Model, mode: str, mode_given: bool
     # the models with a reel servo (the bead chain's drives its deployer segment)
     elastic_family = name in ("elastic", "elastic_reel", "beads")
     reel, control = scenario.reel, scenario.control
-    if name == "beads" and mode == "closed":
-        raise _refuse("control.mode", "closed", "model = 'beads' flies the open loop only "
-                      "(closed-loop re-planning uses the massless law); use model = "
-                      "'elastic' with a massless cable for closed-loop re-planning")
     if not elastic_family:
         other = f"model = {name!r} flies an ideal reel in open loop; use model = 'elastic'"
         if mode == "closed":
@@ -674,9 +673,14 @@ def prepare_flight(
         raise _refuse("tether.linear_density", rho, f"model = {spec.name!r} has a massless "
                       "cable; use model = 'beads' for a cable with mass, or pass "
                       "ignore_cable_mass=True to fly the massless approximation")
-    if rho > 0 and mode == "closed":
-        raise _refuse("tether.linear_density", rho, "closed-loop re-planning uses the "
-                      "massless law; expected 0 with control.mode = 'closed'")
+    if rho > 0 and mode == "closed" and spec.name != "beads":
+        raise _refuse("tether.linear_density", rho, "closed-loop re-planning of a cable "
+                      "with mass flies model = 'beads'; expected 0 with control.mode = "
+                      f"'closed' and model = {spec.name!r}")
+    if law != "cable" and mode == "closed":
+        raise _refuse("law", law, "closed-loop re-planning plans with the law of the "
+                      "scenario's cable (expected law = 'cable' with control.mode = "
+                      "'closed')")
     if spec.name == "beads":
         _check_beads(scenario)
     replan_stop = _positive_finite("replan_stop", replan_stop, "s", zero=True)
@@ -789,6 +793,11 @@ def _replan_settings(scenario: Scenario, d: Design, replan_stop: float, length_r
         initial_reel_length=float(P["reel_length"][0]), reel_lag=scenario.reel.lag,
         length_rate=length_rate, length_source=length_source,
         initial_tension=float(P["tension"][0]),
+        # the cable with mass (the bead chain's loop): its stretch is the mean tension's
+        linear_density=scenario.tether.linear_density, end_mass=m,
+        final_reel_length=float(P["reel_length"][-1]),
+        initial_mean_tension=scenario.tether.axial_stiffness * float(
+            P["length"][0] / P["reel_length"][0] - 1.0),
     )
 
 
@@ -862,8 +871,20 @@ def _check_start(spec: Model, y0: np.ndarray, params: np.ndarray, table: np.ndar
 
 def _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng):
     """Fly the deployment and the free phase, open or closed loop."""
-    if spec.name == "beads":  # in legs between node insertions (open loop only)
+    noise = None
+    if plan.mode == "closed":
+        n = plan.replan.replan_times.size
+        if any(plan.replan.noise):
+            rng = np.random.default_rng(0) if noise_rng is None else noise_rng
+            noise = rng.standard_normal((n, 4))
+        else:
+            noise = np.zeros((n, 4))
+    if spec.name == "beads":  # in legs between node insertions
         try:
+            if plan.mode == "closed":  # re-planned in Python between the legs
+                return fly_closed_loop_beads(
+                    y0, t, params, plan.table, plan.replan, noise, reel=reel,
+                    rtol=plan.rtol, atol=plan.atol, max_steps=plan.max_steps)
             Y, nsteps, nfev, status, n_events, t_first, active = beads.integrate_flight(
                 y0, t, T_F, params, plan.table, plan.rtol, plan.atol, plan.max_steps)
         except ValueError as exc:
@@ -876,12 +897,6 @@ def _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng):
         return (Y, outputs(t, Y, params, plan.table), nsteps, nfev, status, n_events,
                 t_first, None)
     cfg = plan.replan
-    n = cfg.replan_times.size
-    if any(cfg.noise):
-        rng = np.random.default_rng(0) if noise_rng is None else noise_rng
-        noise = rng.standard_normal((n, 4))
-    else:
-        noise = np.zeros((n, 4))
     return fly_closed_loop(spec.rhs, spec.monitor, y0, t, params, cfg, noise, outputs,
                            reel=reel, rtol=plan.rtol, atol=plan.atol,
                            max_steps=plan.max_steps)
@@ -922,6 +937,10 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
             reel=dict(lag=plant.reel_lag, max_speed=r.max_speed, max_accel=r.max_accel,
                       dead_band=r.dead_band, tension_gain=s.control.tension_feedback)
             if reel else None)
+        if plan.mode == "closed":  # the mesh of the design's command: each re-planned
+            # interval's table holds only that interval (beads.P_MESH_DS)
+            params[beads.P_MESH_DS], params[beads.P_MESH_L0], _ = beads._mesh_py(
+                params, plan.table)
         y0 = spec.initial_state(ic, params, plan.table)
         outputs = None
     elif reel:
@@ -940,9 +959,10 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         outputs = _elastic_outputs if spec.name == "elastic" else _command_outputs(spec)
     T_F = s.deployment.duration
     t = plan.t_eval
-    if plan.mode == "open":  # compile or load the kernel first: elapsed times the run only
-        # For the state size the integrator will get (the bead model's is its maximum,
-        # fixed for the run whatever the number of active nodes).
+    if plan.mode == "open" or spec.name == "beads":  # compile or load the kernel first:
+        # elapsed times the run only. For the state size the integrator will get (the
+        # bead model's is its maximum, fixed for the run whatever the number of active
+        # nodes); the bead chain's closed loop runs the integrator between re-plans.
         compile_kernel(spec.rhs, spec.monitor, n_states=y0.size)
     else:
         compile_closed_loop(spec.rhs, spec.monitor)

@@ -135,7 +135,13 @@ class ReplanSettings:
     length_source : {"reel", "measured"}
         Where the new plan's initial length (and spin) come from (see the module notes).
     initial_tension : float
-        Designed tension at push-off, N.
+        Designed tension at push-off, N (at the deployer's end).
+    linear_density, end_mass, final_reel_length : float
+        The cable's ``rho`` (kg/m), each body's mass at push-off (kg) and the design's
+        final unstretched length paid out (m): the massive law of the bead chain's loop
+        (:mod:`tetherdeploy.core.closed_loop_beads`; the compiled loop is massless).
+    initial_mean_tension : float
+        Designed mean tension over the cable at push-off, ``EF (L/l - 1)``, N.
     """
 
     turns: float
@@ -159,6 +165,10 @@ class ReplanSettings:
     length_rate: str = "plan"
     length_source: str = "reel"
     initial_tension: float = math.nan
+    linear_density: float = 0.0
+    end_mass: float = math.nan
+    final_reel_length: float = math.nan
+    initial_mean_tension: float = math.nan
 
     @property
     def replan_times(self) -> np.ndarray:
