@@ -160,3 +160,34 @@ def test_closed_loop_settings_the_chain_cannot_honour_are_refused():
         simulate(s, model="beads", law="massless")
     with pytest.raises(ScenarioError, match=r"tether.linear_density = 0.05 is not allowed"):
         simulate(s, model="elastic", ignore_cable_mass=True)
+
+
+def test_the_measured_length_rate_is_fed_through_the_massive_pitch_equation():
+    s = BASE.with_overrides({"control.mode": "closed", "initial_errors.spin_rate": 0.15})
+    sm = simulate(s, model="beads", t_end=60.0, length_rate="measured").summary()
+    # measured: pitch 9.7e-5 rad, length 2.0e-5 m
+    assert sm["status"] == 0 and sm["slack_events"] == 0
+    assert abs(sm["pitch_error_at_end"]) < 0.01 and abs(sm["final_length_error"]) < 3e-3
+
+
+def test_mesh_parameters_equal_to_the_table_change_nothing():
+    from tetherdeploy.core.models import beads
+    from tetherdeploy.core.models.protocol import InitialConditions, model_parameters
+    from tetherdeploy.core.models.reel_table import build_table
+
+    d = design(BASE)
+    P = d.programs
+    table, grid = build_table(d.t, [(P["reel_length"], P["reel_speed"], P["reel_accel"]),
+                                    (P["tension"], P["tension_rate"],
+                                     np.gradient(P["tension_rate"], d.t))])
+    base = model_parameters(BASE.orbit.rate, 5.0, BASE.tether.axial_stiffness, 0.0, grid)
+    p = beads.bead_parameters(base, linear_density=RHO, segments=5)
+    q = beads.bead_parameters(base, linear_density=RHO, segments=5,
+                              segment_length=float(table[-1, 0]) / 5,
+                              initial_paid_out=float(table[0, 0]))
+    ic = InitialConditions(P["length"][0], P["length_rate"][0], 0.0, P["spin_rate"][0],
+                           0.0, 0.0)
+    t = np.linspace(0.0, 50.0, 51)
+    Ya, Yb = (beads.integrate_flight(beads.initial_state(ic, x, table), t, 50.0, x, table,
+                                     1e-10, 1e-10, 10 ** 7)[0] for x in (p, q))
+    assert np.all(np.isfinite(Ya)) and np.array_equal(Ya, Yb)
