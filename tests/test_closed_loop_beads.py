@@ -160,6 +160,23 @@ def test_closed_loop_settings_the_chain_cannot_honour_are_refused():
         simulate(s, model="beads", law="massless")
     with pytest.raises(ScenarioError, match=r"tether.linear_density = 0.05 is not allowed"):
         simulate(s, model="elastic", ignore_cable_mass=True)
+    with pytest.raises(ScenarioError, match=r"length_source = 'measured' is not allowed: "
+                                            r"the bead chain"):
+        simulate(s, model="beads", length_source="measured")
+
+
+@pytest.mark.parametrize("args, key", [
+    (["--law", "massless"], "law = 'massless' is not allowed"),
+    (["--model", "elastic"], "tether.linear_density = 0.05 is not allowed"),
+])
+def test_cli_refuses_what_the_closed_loop_cannot_fly(capsys, args, key):
+    from tetherdeploy.cli import main
+
+    code = main(["simulate", "--model", "beads", "--set", "control.mode=closed",
+                 "--set", f"tether.linear_density={RHO}", *args])
+    err = capsys.readouterr().err
+    assert code == 2 and key in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_the_measured_length_rate_is_fed_through_the_massive_pitch_equation():

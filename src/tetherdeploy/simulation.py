@@ -703,6 +703,12 @@ def prepare_flight(
         if length_source not in ("reel", "measured"):
             raise ScenarioError(f"length_source = {length_source!r} is not allowed: "
                                 "expected 'reel' or 'measured'")
+        if length_source == "measured" and spec.name == "beads":
+            # Measured on 0.05 kg/m, 5 segments: the end bodies' distance carries the
+            # chain's axial motion, and the re-based plans diverge (metres by 40 s).
+            raise _refuse("length_source", length_source, "the bead chain's end-body "
+                          "distance carries its axial modes and re-basing the plans on it "
+                          "diverges; expected 'reel' with model = 'beads'")
     # The law flown is designed for law_scenario; the run is judged against the law of
     # the scenario's own cable (target), designed first: a cable it cannot supply is
     # refused before anything is flown.
