@@ -3,11 +3,16 @@
 import numpy as np
 import pytest
 
+from tetherdeploy.core import pitch_program
 from tetherdeploy.core.jets import derivatives
 from tetherdeploy.core.pitch_program import (
+    PITCH_RTOL,
     boundary_conditions,
     closed_form_coefficients,
+    closed_form_one,
+    pitch_error_clear,
     pitch_jet,
+    rounding_error,
     solve_coefficients,
     spin_zero_crossing,
 )
@@ -60,3 +65,58 @@ def test_spin_zero_crossing_found_between_samples():
     assert abs(OMEGA + spin) < 1e-9
     assert spin_zero_crossing(closed_form_coefficients(15.0, 1.0, 70.0, 50.0, OMEGA),
                               OMEGA, 50.0) is None
+
+
+def _random_laws(rng, count):
+    """Spin rates, turns, durations and orbit rates over many decades (both signs)."""
+    for i in range(count):
+        w0 = rng.choice([-1, 1]) * 10 ** rng.uniform(-3, 2)
+        wF = rng.choice([-1, 1]) * 10 ** rng.uniform(-3, 2)
+        if i % 7 == 0:  # end spins of opposite signs: the absolute spin may cross zero
+            wF = -w0 * rng.uniform(0.5, 2)
+        n = rng.choice([0.5, 1, 3, 70, 1e3, 1e5, 1e9]) * rng.uniform(0.5, 2)
+        yield w0, wF, n, 10 ** rng.uniform(0, 3), rng.choice([0.0, 1.1e-3, 0.05, 1.0])
+
+
+def test_one_design_closed_form_is_the_batch_bit_for_bit():
+    rng = np.random.default_rng(1)
+    for args in _random_laws(rng, 5000):
+        with np.errstate(all="ignore"):
+            batch = closed_form_coefficients(*args)
+        np.testing.assert_array_equal(closed_form_one(*args), batch)
+
+
+def test_pitch_error_clear_only_where_precision_holds():
+    rng = np.random.default_rng(2)
+    cleared = 0
+    for args in _random_laws(rng, 5000):
+        with np.errstate(all="ignore"):
+            c = closed_form_one(*args)
+            if not pitch_error_clear(*args, c):
+                continue
+            E0, E1 = rounding_error(*args)
+        w0, wF, n, _, om = args
+        assert np.all(np.isfinite(c)) and np.all(np.isfinite(E0))
+        assert (E0[1] + E1[1] * abs(n)) / min(abs(om + w0), abs(om + wF)) <= 0.5 * PITCH_RTOL
+        cleared += 1
+    assert cleared > 1000
+
+
+def test_spin_zero_crossing_sign_proof_agrees_with_the_roots():
+    """The Bernstein shortcut answers None only where the companion roots do too."""
+    rng = np.random.default_rng(3)
+    proven = 0
+    for w0, wF, n, T, om in _random_laws(rng, 5000):
+        with np.errstate(all="ignore"):
+            c = closed_form_coefficients(w0, wF, n, T, om)
+        if not np.all(np.isfinite(c)):
+            continue
+        d = [(j + 1) * c[j + 1] * T**j + (om if j == 0 else 0.0) for j in range(7)]
+        if not pitch_program._keeps_sign(d):
+            continue
+        proven += 1
+        scale = max(abs(x) for x in d)
+        roots = np.roots(np.array(d[::-1]) / scale)
+        real = roots[np.abs(roots.imag) <= 1e-7].real
+        assert not np.any((real >= -1e-12) & (real <= 1 + 1e-12))
+    assert proven > 200

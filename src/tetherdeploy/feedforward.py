@@ -34,6 +34,8 @@ from tetherdeploy.core.deployment_law import (
 from tetherdeploy.core.pitch_program import (
     PITCH_RTOL,
     closed_form_coefficients,
+    closed_form_one,
+    pitch_error_clear,
     rounding_error,
     spin_zero_crossing,
 )
@@ -206,8 +208,11 @@ def overflow_problem(scenario: Scenario, scalars: dict, programs: dict | None = 
                     f"overflows ({v} {unit}); expected values for which the law's numbers stay"
                     f" finite")
     programs = programs or {}
-    if programs and math.isfinite(math.fsum(float(np.sum(v)) for v in programs.values())):
-        return None  # a sum of finite numbers only (or it would be inf or NaN)
+    # A sum of finite numbers only (or it would be inf or NaN); np.add.reduce is np.sum
+    # without its Python wrapper (half the cost on a design's 2001-sample programs).
+    if programs and math.isfinite(math.fsum([float(np.add.reduce(v, axis=None))
+                                             for v in programs.values()])):
+        return None
     for k, v in programs.items():
         if not np.all(np.isfinite(v)):
             key = _culprit(scenario)
@@ -472,10 +477,18 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
         the linear-elastic cable model (:func:`cable_model_problem`).
     """
     p = law_parameters([scenario])
+    dep = scenario.deployment
+    args = (dep.initial_spin_rate, dep.final_spin_rate, dep.turns, dep.duration,
+            scenario.orbit.rate)
     with np.errstate(all="ignore"):  # one evaluation of the closed form for every check
-        coeffs = closed_form_coefficients(
-            p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega)
-    problem = precision_problems([scenario], p, coeffs)[0]
+        try:  # one design: Python floats, the same numbers as the batch's arrays
+            coeffs = closed_form_one(*args)[:, None]
+            clear = pitch_error_clear(*args, coeffs[:, 0])
+        except (OverflowError, ZeroDivisionError):  # NumPy's inf and NaN instead
+            coeffs = closed_form_coefficients(
+                p.initial_spin_rate, p.final_spin_rate, p.turns, p.duration, p.omega)
+            clear = False
+    problem = None if clear else precision_problems([scenario], p, coeffs)[0]
     if problem is not None:
         raise ScenarioError(problem)
     t_sing = spin_zero_crossing(coeffs[:, 0], scenario.orbit.rate,

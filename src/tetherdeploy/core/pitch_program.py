@@ -11,6 +11,7 @@ coefficient index on their leading axis, shape ``(8, ...)``.
 
 from __future__ import annotations
 
+import math
 from math import comb, factorial
 
 import numpy as np
@@ -161,6 +162,8 @@ def spin_zero_crossing(coeffs: np.ndarray, omega: float, duration: float) -> flo
     d[0] += omega
     if d[0] == 0.0:
         return 0.0
+    if _keeps_sign(d.tolist()):  # most laws: proven without the eigenvalues (10x cheaper)
+        return None
     scale = np.max(np.abs(d))
     roots = np.roots(d[::-1] / scale) if np.any(d[1:]) else np.array([])
     real = roots[np.abs(roots.imag) <= 1e-7].real
@@ -168,6 +171,33 @@ def spin_zero_crossing(coeffs: np.ndarray, omega: float, duration: float) -> flo
     if inside.size:
         return float(np.clip(inside[0], 0.0, 1.0) * T)
     return None
+
+
+#: Bernstein weights ``C(k, j) / C(6, j)``: the degree-6 Bernstein coefficients on
+#: ``[0, 1]`` of a polynomial are ``b_k = sum_j W[k][j] d_j`` of its power coefficients.
+_BERNSTEIN = tuple(tuple(comb(k, j) / comb(6, j) for j in range(k + 1)) for k in range(7))
+
+#: Margin of :func:`_keeps_sign`, relative to ``sum |d_j|``: far above the rounding of
+#: the Bernstein sums (1e-15) and the reach of the 1e-7 imaginary tolerance of the roots
+#: (a root within ``r`` of ``[0, 1]`` leaves ``|p| <= 6 r sum |d_j|`` there).
+_SIGN_MARGIN = 1e-5
+
+
+def _keeps_sign(d: list) -> bool:
+    """True when ``sum_j d_j tau^j`` (degree 6) is proven far from zero on ``[0, 1]``.
+
+    The polynomial lies in the hull of its Bernstein coefficients: all of them beyond
+    :data:`_SIGN_MARGIN` of ``sum |d_j|`` on one side of zero leave no root (nor a
+    near-real complex pair) that :func:`spin_zero_crossing` would report, and no
+    crossing. Only for a leading coefficient within 1e3 of the largest, where the
+    companion matrix is well conditioned; False means "not proven" (use the roots).
+    """
+    size = max(abs(x) for x in d)
+    if not (math.isfinite(size) and abs(d[6]) >= 1e-3 * size):
+        return False
+    margin = _SIGN_MARGIN * math.fsum(abs(x) for x in d)
+    b = [math.fsum(w * x for w, x in zip(row, d[:len(row)], strict=True)) for row in _BERNSTEIN]
+    return min(b) > margin or max(b) < -margin
 
 
 #: Relative accuracy the pitch program must reach: the estimated rounding error of
@@ -235,3 +265,68 @@ def rounding_error(w0, wF, turns, duration, omega) -> tuple[np.ndarray, np.ndarr
         E0 = eps * np.einsum("ki,i...->k...", _FALLING, rest) / Tk
         E1 = eps * (_FALLING @ _PER_TURN).reshape((4,) + (1,) * T.ndim) / Tk
     return E0, E1
+
+
+#: ``sum_i i!/(i-k)! x pi (70, 168, 140, 40)_i``: the per-turn sums of the estimate, rad.
+_PER_TURN_SUMS = tuple(float(x) for x in _FALLING @ _PER_TURN)
+#: :data:`_FALLING` as Python floats, and the estimate's ``2 eps``.
+_FALLING_ROWS = tuple(tuple(float(x) for x in row) for row in _FALLING)
+_EPS2 = _ROUNDING_FACTOR * float(np.finfo(float).eps)
+
+
+_POWERS = np.array([3.0, 4.0, 5.0, 6.0, 7.0])
+
+
+def closed_form_one(w0: float, wF: float, turns: float, duration: float,
+                    omega: float) -> np.ndarray:
+    """Return :func:`closed_form_coefficients` of one design, shape (8,), bit for bit.
+
+    The same formulas in Python floats (the same IEEE operations; ``om**2`` as the
+    product NumPy's square is), without the array overhead of a batch of one. The
+    powers of ``T`` come from NumPy's ``power`` (whose SIMD loop rounds differently from
+    the C library's ``pow`` that Python's ``**`` calls), all five in one call.
+    """
+    w0, wF, n, T, om = float(w0), float(wF), float(turns), float(duration), float(omega)
+    npi = n * math.pi
+    o2 = om * om
+    T3, T4, T5, T6, T7 = np.power(np.full(5, T), _POWERS).tolist()
+    return np.array([
+        0.0, w0, 0.0, -o2 * w0 / 2,
+        -(-140 * npi + 40 * w0 * T + 30 * wF * T - 4 * o2 * w0 * T3 - o2 * wF * T3) / (2 * T4),
+        -3 * (112 * npi - 30 * w0 * T - 26 * wF * T + 2 * o2 * w0 * T3 + o2 * wF * T3)
+        / (2 * T5),
+        -(-280 * npi + 72 * w0 * T + 68 * wF * T - 4 * o2 * w0 * T3 - 3 * o2 * wF * T3)
+        / (2 * T6),
+        -(80 * npi - 20 * w0 * T - 20 * wF * T + o2 * w0 * T3 + o2 * wF * T3) / (2 * T7),
+    ])
+
+
+def pitch_error_clear(w0: float, wF: float, turns: float, duration: float, omega: float,
+                      coeffs) -> bool:
+    """True when one design's pitch program is proven accurate enough, cheaply.
+
+    :func:`rounding_error`'s estimate of ``theta'`` in Python floats: everything finite
+    (coefficients and estimates) and the estimate within half of :data:`PITCH_RTOL` of
+    the smaller end spin, so that rounding of the estimate cannot change the verdict of
+    ``feedforward.precision_problems`` (False: not proven; ask it).
+    """
+    n, T = float(turns), abs(float(duration))
+    a0, aF, om = abs(float(w0)), abs(float(wF)), abs(float(omega))
+    if not all(math.isfinite(c) for c in coeffs.tolist()):
+        return False
+    o2T3 = om * om * T**3
+    rest = (0.0, a0 * T, 0.0, o2T3 * a0 / 2,
+            (40 * a0 * T + 30 * aF * T + 4 * o2T3 * a0 + o2T3 * aF) / 2,
+            3 * (30 * a0 * T + 26 * aF * T + 2 * o2T3 * a0 + o2T3 * aF) / 2,
+            (72 * a0 * T + 68 * aF * T + 4 * o2T3 * a0 + 3 * o2T3 * aF) / 2,
+            (20 * a0 * T + 20 * aF * T + o2T3 * a0 + o2T3 * aF) / 2)
+    E0, E1 = [], []
+    for k in range(4):
+        Tk = T**k
+        E0.append(_EPS2 * sum(f * r for f, r in zip(_FALLING_ROWS[k], rest, strict=True)) / Tk)
+        E1.append(_EPS2 * _PER_TURN_SUMS[k] / Tk)
+    if not all(math.isfinite(e0) and math.isfinite(e0 + e1 * n)
+               for e0, e1 in zip(E0, E1, strict=True)):
+        return False
+    spin = min(abs(float(omega) + float(w0)), abs(float(omega) + float(wF)))
+    return E0[1] + E1[1] * abs(n) <= 0.5 * PITCH_RTOL * spin
