@@ -70,7 +70,7 @@ from tetherdeploy.core.models.protocol import (
     model_parameters,
     reduced_mass,
 )
-from tetherdeploy.core.models.reel_table import build_table, programs_at
+from tetherdeploy.core.models.reel_table import build_table, gradient, program_values, programs_at
 from tetherdeploy.core.spectrum import detrended_windowed, padded_dft_magnitudes
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import Design
@@ -737,7 +737,7 @@ def prepare_flight(
     if rigid_model:
         table, grid = build_table(d.t, [command])
     else:
-        tension_accel = np.gradient(P["tension_rate"], d.t)
+        tension_accel = gradient(P["tension_rate"], d.t)  # np.gradient's numbers
         table, grid = build_table(d.t, [command,
                                         (P["tension"], P["tension_rate"], tension_accel)])
     t_eval = sample_times(scenario, d, t_end, samples,
@@ -750,7 +750,7 @@ def prepare_flight(
     J = judged.programs
     length_table, length_grid = build_table(
         judged.t, [(J["length"], J["length_rate"], J["length_accel"])])
-    design_length[dep] = programs_at(length_table, length_grid, 0, t_eval[dep])[0]
+    design_length[dep] = program_values(length_table, length_grid, 0, t_eval[dep])
     replan = _replan_settings(scenario, d, replan_stop, length_rate, length_source) \
         if mode == "closed" else None
     return FlightPlan(scenario, d, spec, mode, None if rigid_model else bool(compensate),

@@ -28,26 +28,52 @@ RUN_REDUCTIONS = (
 
 
 @numba.njit(cache=True, inline="always")
-def _mean_half_range(a, lo, hi, ok):
-    """Kahan-compensated mean and half range of ``a[lo:hi]`` where ``ok``; count."""
-    total = 0.0
-    carry = 0.0
-    high = -np.inf
-    low = np.inf
+def _kahan_add(v, total, carry):
+    """One step of a Kahan-compensated sum: the new ``(total, carry)``."""
+    y = v - carry
+    s = total + y
+    return s, (s - total) - y
+
+
+@numba.njit(cache=True, inline="always")
+def _means_half_ranges(a, b, c, lo, hi, ok, out):
+    """Kahan-compensated means and half ranges of ``a``, ``b``, ``c`` over ``[lo, hi)``
+    where ``ok``, into ``out[0:6]``; return the count.
+
+    The three sums side by side in one loop: each is a latency-bound chain of four
+    dependent additions a sample, and three independent chains fill the pipeline (each
+    sum's operations, in order, are those of its own loop: the same numbers).
+    """
+    ta = ca = tb = cb = tc = cc = 0.0
+    a_hi = b_hi = c_hi = -np.inf
+    a_lo = b_lo = c_lo = np.inf
     count = 0
     for k in range(lo, hi):
         if ok[k]:
-            v = a[k]
-            y = v - carry
-            s = total + y
-            carry = (s - total) - y
-            total = s
-            high = max(high, v)
-            low = min(low, v)
+            va = a[k]
+            vb = b[k]
+            vc = c[k]
+            ta, ca = _kahan_add(va, ta, ca)
+            tb, cb = _kahan_add(vb, tb, cb)
+            tc, cc = _kahan_add(vc, tc, cc)
+            a_hi = max(a_hi, va)
+            a_lo = min(a_lo, va)
+            b_hi = max(b_hi, vb)
+            b_lo = min(b_lo, vb)
+            c_hi = max(c_hi, vc)
+            c_lo = min(c_lo, vc)
             count += 1
     if count == 0:
-        return math.nan, math.nan, 0
-    return total / count, 0.5 * (high - low), count
+        for j in range(6):
+            out[j] = math.nan
+        return 0
+    out[0] = ta / count
+    out[1] = 0.5 * (a_hi - a_lo)
+    out[2] = tb / count
+    out[3] = 0.5 * (b_hi - b_lo)
+    out[4] = tc / count
+    out[5] = 0.5 * (c_hi - c_lo)
+    return count
 
 
 @numba.njit(cache=True)
@@ -62,9 +88,7 @@ def _reduce(t, L, spin, T, roll, clearance, design_length, duration, radius, out
             last = k
     i_free = np.searchsorted(t, duration, side="right")
     # Free phase (t > duration, finite samples): mean and half range of L, spin, T.
-    out[0], out[1], count = _mean_half_range(L, i_free, m, ok)
-    out[2], out[3], _ = _mean_half_range(spin, i_free, m, ok)
-    out[4], out[5], _ = _mean_half_range(T, i_free, m, ok)
+    count = _means_half_ranges(L, spin, T, i_free, m, ok, out)
     if count == 0:  # no free phase flown: the last finite sample
         out[0] = L[last] if last >= 0 else nan
         out[2] = spin[last] if last >= 0 else nan
