@@ -71,6 +71,7 @@ from tetherdeploy.core.models.protocol import (
     reduced_mass,
 )
 from tetherdeploy.core.models.reel_table import build_table, gradient, program_values, programs_at
+from tetherdeploy.core.run_reductions import reel_reductions
 from tetherdeploy.core.spectrum import detrended_windowed, padded_dft_magnitudes
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import Design
@@ -1272,13 +1273,21 @@ class Trajectory:
             turns=s.deployment.turns, final_length=self._target_final_length,
             slack_events=self.slack_events, first_slack_time=self.first_slack_time,
             keep_out_radius=s.spacecraft.keep_out_radius)
-        ok = np.isfinite(v["length"])
-        err = np.abs(v["tracking_error"])
-        out["reel_tracking_error"], out["reel_tracking_error_time"] = argmax_time(t, err)
-        out["max_reel_speed"] = (float(np.nanmax(np.abs(v["reel_speed"]))) if ok.any()
-                                 else math.nan)
-        out["reel_speed_saturated"] = int(np.any(v["speed_saturated"]))
-        out["reel_accel_saturated"] = int(np.any(v["accel_saturated"]))
+        reel = [np.asarray(v[k]) for k in ("tracking_error", "reel_speed", "speed_saturated",
+                                            "accel_saturated")]
+        if all(a.shape == t.shape for a in reel):  # one compiled pass
+            (out["reel_tracking_error"], out["reel_tracking_error_time"],
+             out["max_reel_speed"], out["reel_speed_saturated"],
+             out["reel_accel_saturated"]) = reel_reductions(
+                t, reel[0], reel[1], v["length"], reel[2], reel[3])
+        else:
+            ok = np.isfinite(v["length"])
+            err = np.abs(reel[0])
+            out["reel_tracking_error"], out["reel_tracking_error_time"] = argmax_time(t, err)
+            out["max_reel_speed"] = (float(np.nanmax(np.abs(reel[1]))) if ok.any()
+                                     else math.nan)
+            out["reel_speed_saturated"] = int(np.any(reel[2]))
+            out["reel_accel_saturated"] = int(np.any(reel[3]))
         rep = self.report
         out["replans"] = rep.replans if rep else 0
         out["replans_rejected"] = rep.rejected if rep else 0

@@ -16,7 +16,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["reduce_run", "RUN_REDUCTIONS"]
+__all__ = ["reduce_run", "reel_reductions", "RUN_REDUCTIONS"]
 
 #: The values of :func:`reduce_run`, in order (units of the inputs; times in s).
 RUN_REDUCTIONS = (
@@ -165,3 +165,62 @@ def reduce_run(t, length, spin_rate, tension, roll, clearance, design_length,
     out = np.empty(len(RUN_REDUCTIONS))
     _reduce(*arrays, float(duration), float(radius), out)
     return dict(zip(RUN_REDUCTIONS, out.tolist(), strict=True))
+
+
+@numba.njit(cache=True)
+def _reel(t, err, speed, L, speed_sat, accel_sat, out):
+    best = -np.inf
+    best_k = -1
+    finite = False
+    for k in range(err.size):  # the largest |error| (NaN skipped, the first of equal)
+        e = abs(err[k])
+        finite = finite or math.isfinite(e)
+        if e > best:
+            best = e
+            best_k = k
+    out[0] = best if finite else math.nan
+    out[1] = t[best_k] if finite else math.nan
+    flown = False
+    for k in range(L.size):
+        if math.isfinite(L[k]):
+            flown = True
+            break
+    top = -np.inf
+    seen = False
+    for k in range(speed.size):
+        r = abs(speed[k])
+        if r == r:  # NaN skipped
+            seen = True
+            if r > top:
+                top = r
+    out[2] = top if flown and seen else math.nan
+    out[3] = 0.0
+    out[4] = 0.0
+    for k in range(speed_sat.size):
+        if speed_sat[k]:
+            out[3] = 1.0
+            break
+    for k in range(accel_sat.size):
+        if accel_sat[k]:
+            out[4] = 1.0
+            break
+
+
+def reel_reductions(t, tracking_error, reel_speed, length, speed_saturated,
+                    accel_saturated) -> tuple[float, float, float, int, int]:
+    """Return what the reel did, in one compiled pass over the samples.
+
+    The largest ``|tracking_error|`` (m) and its time (s; NaN, NaN without a finite
+    one), the largest ``|reel_speed|`` (m/s; NaN when no sample has a finite
+    ``length``), and whether the speed and the acceleration ever saturated (0 or 1):
+    the definitions of ``argmax_time``, ``np.nanmax`` and ``np.any`` on 1-D samples.
+    """
+    out = np.empty(5)
+    _reel(np.ascontiguousarray(t, dtype=float),
+          np.ascontiguousarray(tracking_error, dtype=float),
+          np.ascontiguousarray(reel_speed, dtype=float),
+          np.ascontiguousarray(length, dtype=float),
+          np.ascontiguousarray(speed_saturated, dtype=np.bool_),
+          np.ascontiguousarray(accel_saturated, dtype=np.bool_), out)
+    r = out.tolist()
+    return r[0], r[1], r[2], int(r[3]), int(r[4])
