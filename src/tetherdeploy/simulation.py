@@ -982,7 +982,13 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
             raise _out_of_range(plan, f"the integration failed ({exc})") from None
         Y, out, nsteps, nfev, status, n_events, t_first, report = flown
         elapsed = _time.perf_counter() - begin
-        columns = {n: Y[:, i].copy() for i, n in enumerate(spec.state_names)}
+        # The open loop's integrate_legs returns a fresh state-major block: each state
+        # is a contiguous row of it, kept as is (disjoint rows, no other owner) instead
+        # of copied (700 kB less to write on the baseline).
+        rows = Y.T
+        own = plan.mode == "open" and spec.name != "beads" and rows.flags.c_contiguous
+        columns = {n: rows[i] if own else Y[:, i].copy()
+                   for i, n in enumerate(spec.state_names)}
         if spec.spherical is elastic.spherical:  # its view is its first six states
             variables = {n: columns[n] for n in SPHERICAL_UNITS}
         else:
