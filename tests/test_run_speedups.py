@@ -5,8 +5,9 @@ import warnings
 import numpy as np
 
 from tetherdeploy import Scenario, design
-from tetherdeploy.core.models.reel_table import build_table, gradient, program_values, programs_at
+from tetherdeploy.core.models.reel_table import build_table, programs_at
 from tetherdeploy.core.run_reductions import reel_reductions
+from tetherdeploy.core.sampled import gradient, program_values
 from tetherdeploy.run_metrics import argmax_time
 
 

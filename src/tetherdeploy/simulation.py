@@ -70,8 +70,9 @@ from tetherdeploy.core.models.protocol import (
     model_parameters,
     reduced_mass,
 )
-from tetherdeploy.core.models.reel_table import build_table, gradient, program_values, programs_at
+from tetherdeploy.core.models.reel_table import build_table, programs_at
 from tetherdeploy.core.run_reductions import reel_reductions
+from tetherdeploy.core.sampled import gradient, program_values
 from tetherdeploy.core.spectrum import detrended_windowed, padded_dft_magnitudes
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import Design
