@@ -44,21 +44,27 @@ def closed_form_coefficients(w0, wF, turns, duration, omega) -> np.ndarray:
     """
     w0, wF, n, T, om = np.broadcast_arrays(*map(np.asarray, (w0, wF, turns, duration, omega)))
     w0, wF, n, T, om = (np.asarray(a, dtype=float) for a in (w0, wF, n, T, om))
-    npi = n * np.pi
-    o2 = om**2
-    T3 = T**3
     c = np.zeros((8,) + w0.shape)
-    c[1] = w0
-    c[3] = -o2 * w0 / 2
-    c[4] = -(-140 * npi + 40 * w0 * T + 30 * wF * T - 4 * o2 * w0 * T3 - o2 * wF * T3) / (2 * T**4)
-    c[5] = -3 * (112 * npi - 30 * w0 * T - 26 * wF * T + 2 * o2 * w0 * T3 + o2 * wF * T3) / (
-        2 * T**5
-    )
-    c[6] = -(-280 * npi + 72 * w0 * T + 68 * wF * T - 4 * o2 * w0 * T3 - 3 * o2 * wF * T3) / (
-        2 * T**6
-    )
-    c[7] = -(80 * npi - 20 * w0 * T - 20 * wF * T + o2 * w0 * T3 + o2 * wF * T3) / (2 * T**7)
+    for i, value in enumerate(_closed_form(w0, wF, n, T, om, *(T**k for k in (3, 4, 5, 6, 7)))):
+        c[i] = value
     return c
+
+
+def _closed_form(w0, wF, n, T, om, T3, T4, T5, T6, T7) -> tuple:
+    """``c0..c7`` from the inputs and the powers ``T^3 .. T^7``: Python floats or
+    arrays alike (the same IEEE operations either way; the one formula of the law's
+    pitch coefficients, paper eq. (19) corrected)."""
+    npi = n * math.pi
+    o2 = om * om
+    return (
+        0.0, w0, 0.0, -o2 * w0 / 2,
+        -(-140 * npi + 40 * w0 * T + 30 * wF * T - 4 * o2 * w0 * T3 - o2 * wF * T3) / (2 * T4),
+        -3 * (112 * npi - 30 * w0 * T - 26 * wF * T + 2 * o2 * w0 * T3 + o2 * wF * T3)
+        / (2 * T5),
+        -(-280 * npi + 72 * w0 * T + 68 * wF * T - 4 * o2 * w0 * T3 - 3 * o2 * wF * T3)
+        / (2 * T6),
+        -(80 * npi - 20 * w0 * T - 20 * wF * T + o2 * w0 * T3 + o2 * wF * T3) / (2 * T7),
+    )
 
 
 def boundary_conditions(w0, wF, turns, omega) -> tuple[tuple, tuple]:
@@ -220,6 +226,16 @@ PITCH_RTOL = 1e-9
 _ROUNDING_FACTOR = 2.0
 
 
+def _estimate_terms(a0, aF, T, o2T3) -> tuple:
+    """``S_i = A_i T^i`` of :func:`rounding_error` without the turns' part, from
+    ``|w0|``, ``|wF|``, ``T`` and ``omega^2 T^3``: Python floats or arrays alike."""
+    return (0.0 * T, a0 * T, 0.0 * T, o2T3 * a0 / 2,
+            (40 * a0 * T + 30 * aF * T + 4 * o2T3 * a0 + o2T3 * aF) / 2,
+            3 * (30 * a0 * T + 26 * aF * T + 2 * o2T3 * a0 + o2T3 * aF) / 2,
+            (72 * a0 * T + 68 * aF * T + 4 * o2T3 * a0 + 3 * o2T3 * aF) / 2,
+            (20 * a0 * T + 20 * aF * T + o2T3 * a0 + o2T3 * aF) / 2)
+
+
 #: ``i! / (i - k)!`` (zero for ``i < k``): the ``k``-th derivative's factor of ``t^i``.
 _FALLING = np.array([[factorial(i) / factorial(i - k) if i >= k else 0.0 for i in range(8)]
                      for k in range(4)])
@@ -253,11 +269,7 @@ def rounding_error(w0, wF, turns, duration, omega) -> tuple[np.ndarray, np.ndarr
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         o2T3 = om**2 * T**3
         # S_i = A_i T^i, split into the turns' part (per turn) and the rest.
-        rest = np.stack([0 * T, w0 * T, 0 * T, o2T3 * w0 / 2,
-                         (40 * w0 * T + 30 * wF * T + 4 * o2T3 * w0 + o2T3 * wF) / 2,
-                         3 * (30 * w0 * T + 26 * wF * T + 2 * o2T3 * w0 + o2T3 * wF) / 2,
-                         (72 * w0 * T + 68 * wF * T + 4 * o2T3 * w0 + 3 * o2T3 * wF) / 2,
-                         (20 * w0 * T + 20 * wF * T + o2T3 * w0 + o2T3 * wF) / 2])
+        rest = np.stack(np.broadcast_arrays(*_estimate_terms(w0, wF, T, o2T3)))
         # sum_i i!/(i-k)! S_i / T^k for k = 0..3: a (4, 8) matrix against the S_i
         # (einsum's own loop: no threaded BLAS call for a batch of designs).
         Tk = np.stack([np.ones_like(T), T, T * T, T * T * T])
@@ -281,24 +293,15 @@ def closed_form_one(w0: float, wF: float, turns: float, duration: float,
                     omega: float) -> np.ndarray:
     """Return :func:`closed_form_coefficients` of one design, shape (8,), bit for bit.
 
-    The same formulas in Python floats (the same IEEE operations; ``om**2`` as the
-    product NumPy's square is), without the array overhead of a batch of one. The
-    powers of ``T`` come from NumPy's ``power`` (whose SIMD loop rounds differently from
-    the C library's ``pow`` that Python's ``**`` calls), all five in one call.
+    The same formula (:func:`_closed_form`) in Python floats, without the array
+    overhead of a batch of one. The powers of ``T`` come from NumPy's ``power`` (whose
+    SIMD loop rounds differently from the C library's ``pow`` that Python's ``**``
+    calls), all five in one call.
     """
-    w0, wF, n, T, om = float(w0), float(wF), float(turns), float(duration), float(omega)
-    npi = n * math.pi
-    o2 = om * om
-    T3, T4, T5, T6, T7 = np.power(np.full(5, T), _POWERS).tolist()
-    return np.array([
-        0.0, w0, 0.0, -o2 * w0 / 2,
-        -(-140 * npi + 40 * w0 * T + 30 * wF * T - 4 * o2 * w0 * T3 - o2 * wF * T3) / (2 * T4),
-        -3 * (112 * npi - 30 * w0 * T - 26 * wF * T + 2 * o2 * w0 * T3 + o2 * wF * T3)
-        / (2 * T5),
-        -(-280 * npi + 72 * w0 * T + 68 * wF * T - 4 * o2 * w0 * T3 - 3 * o2 * wF * T3)
-        / (2 * T6),
-        -(80 * npi - 20 * w0 * T - 20 * wF * T + o2 * w0 * T3 + o2 * wF * T3) / (2 * T7),
-    ])
+    T = float(duration)
+    powers = np.power(np.full(5, T), _POWERS).tolist()
+    return np.array(_closed_form(float(w0), float(wF), float(turns), T, float(omega),
+                                 *powers))
 
 
 def pitch_error_clear(w0: float, wF: float, turns: float, duration: float, omega: float,
@@ -314,12 +317,7 @@ def pitch_error_clear(w0: float, wF: float, turns: float, duration: float, omega
     a0, aF, om = abs(float(w0)), abs(float(wF)), abs(float(omega))
     if not all(math.isfinite(c) for c in coeffs.tolist()):
         return False
-    o2T3 = om * om * T**3
-    rest = (0.0, a0 * T, 0.0, o2T3 * a0 / 2,
-            (40 * a0 * T + 30 * aF * T + 4 * o2T3 * a0 + o2T3 * aF) / 2,
-            3 * (30 * a0 * T + 26 * aF * T + 2 * o2T3 * a0 + o2T3 * aF) / 2,
-            (72 * a0 * T + 68 * aF * T + 4 * o2T3 * a0 + 3 * o2T3 * aF) / 2,
-            (20 * a0 * T + 20 * aF * T + o2T3 * a0 + o2T3 * aF) / 2)
+    rest = _estimate_terms(a0, aF, T, om * om * T**3)
     E0, E1 = [], []
     for k in range(4):
         Tk = T**k
