@@ -403,6 +403,27 @@ def _gl_piece(c, omega, a, b, xq, wq):
     return half * acc
 
 
+@_jit_inline
+def _gravity_start(c, omega, s, xq, wq):
+    """``G_g(s[0])``: the gravity integral from ``s = 0`` to the first local time ``s[0]`` (s).
+
+    Gauss-Legendre (nodes ``xq``, weights ``wq``) on equal pieces no wider than the
+    first node interval (the whole of ``[0, s[0]]`` for a single sample); 0 where
+    ``s[0] = 0``.
+    """
+    if not s[0] > 0.0:
+        return 0.0
+    n = s.size
+    width = s[1] - s[0] if n > 1 else s[0]
+    pieces = 1
+    if width > 0.0 and s[0] > width:
+        pieces = int(math.ceil(s[0] / width))
+    acc = 0.0
+    for k in range(pieces):
+        acc += _gl_piece(c, omega, s[0] * k / pieces, s[0] * (k + 1) / pieces, xq, wq)
+    return 0.75 * (omega * omega) * acc
+
+
 @_jit_pass
 def _gauss_legendre(omega, c, t, w, n, xq, wq):
     """:func:`_hermite_halves_7` by Gauss-Legendre quadrature on each interval.
@@ -859,16 +880,7 @@ def segment_law(c, s, omega, L0, w0, m_star, EF, xq, wq, out):
     if n == 0:
         return
     w = np.empty((_SCRATCH_ROWS, n + 1))
-    G0 = 0.0
-    if s[0] > 0.0:
-        width = s[1] - s[0] if n > 1 else s[0]
-        pieces = 1
-        if width > 0.0 and s[0] > width:
-            pieces = int(math.ceil(s[0] / width))
-        acc = 0.0
-        for k in range(pieces):
-            acc += _gl_piece(c, omega, s[0] * k / pieces, s[0] * (k + 1) / pieces, xq, wq)
-        G0 = 0.75 * (omega * omega) * acc
+    G0 = _gravity_start(c, omega, s, xq, wq)
     _segment_gravity(omega, c, s, G0, xq, wq, w, w[_GSEG], n)
     th1, th2, th3, th4 = w[_TH + 1], w[_TH + 2], w[_TH + 3], w[_TH + 4]
     th5, th6 = w[_TH + 5], w[_TH + 6]
@@ -1320,16 +1332,7 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
     scratch = np.empty((_MASS_ROWS, 1, 1))
     _cable_sample(omega, L0, w0r, m, rho, EF, th, math.sin(x), math.cos(x), 1.0, state,
                   2, z, scratch, 0, 0)
-    G0 = 0.0
-    if s[0] > 0.0:  # the gravity integral from s = 0, as segment_law
-        width = s[1] - s[0] if n > 1 else s[0]
-        pieces = 1
-        if width > 0.0 and s[0] > width:
-            pieces = int(math.ceil(s[0] / width))
-        acc = 0.0
-        for k in range(pieces):
-            acc += _gl_piece(c, omega, s[0] * k / pieces, s[0] * (k + 1) / pieces, xq, wq)
-        G0 = 0.75 * (omega * omega) * acc
+    G0 = _gravity_start(c, omega, s, xq, wq)  # the gravity integral from s = 0
     _segment_gravity(omega, c, s, G0, xq, wq, w, w[_GSEG], n)
     sin2, cos2, ex = w[_SIN2], w[_COS2], w[_EXPG]
     lu, L, X, lX, llY, Tb, m1 = z[_ZLU], z[_ZL], z[_ZX], z[_ZLX], z[_ZLLY], z[_ZTB], z[_ZM1]
