@@ -822,46 +822,76 @@ def _flight_with_reel(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
     top = float(np.max(np.abs(programs_at(
         table, grid, 0, np.linspace(0.0, T_F, max(2, 4 * int(params[P_NODES]))))[1])))
     chunk = 0.25 * ds / top if top > 0.0 else T_F
-    t_last = float(t_eval[-1])
     Y = np.full((t_eval.size, y0.size), np.nan)
     active = np.zeros(t_eval.size, dtype=int)
-    y = np.asarray(y0, dtype=float).copy()
-    t_cur = 0.0
-    nsteps = nfev = n_events = 0
-    t_first = math.nan
-    status = 0
+    _, (_, p, nsteps, nfev, status, n_events, t_first) = _fly_chunks(
+        y0, p, table, 0.0, (T_F, float(t_eval[-1])), chunk, ds,
+        lambda t, Ys, q, n: np.atleast_2d(Ys)[:, 6 * n_max],  # the reel's own state
+        t_eval, Y, active, rtol, atol, max_steps)
+    active[active == 0] = int(p[P_ACTIVE])
+    return Y, nsteps, nfev, status, n_events, t_first, active
 
-    def fly(a, b, search):
-        sel = (t_eval > a) & (t_eval <= b) if a > 0.0 else (t_eval <= b)
+
+def _fly_chunks(y, p, table, a, stops, chunk, ds, paid_at, t_eval, Y, active,
+                rtol, atol, max_steps):
+    """Fly the chain from ``a`` (s) to ``stops[-1]`` (s), inserting nodes on the way.
+
+    The legs of :func:`_flight_with_reel` and :func:`integrate_span`: chunks of at most
+    ``chunk`` (s) that end at each of ``stops`` (a restart there), the paid-out length
+    ``paid_at(t, Y, params, n)`` (m, one value per state of ``Y``, a single state taken
+    as one sample) checked at :data:`SEARCH_SAMPLES` dense-output samples of each, the
+    crossing of ``(k + 3/2) ds`` interpolated linearly and the chunk flown again up to
+    it (the cut takes the actual ``lambda``). The samples of ``t_eval`` flown are written
+    into ``Y`` and their active node counts into ``active``; ``p`` itself is not changed.
+
+    Returns
+    -------
+    (indices, (y_end, params_end, nsteps, nfev, status, n_events, t_first_event))
+        The samples written, in order, and the state and parameters at the end.
+
+    Raises
+    ------
+    ValueError
+        If the deployer segment falls below a quarter of a segment.
+    """
+    n_max = y.size // 6
+    t_end = stops[-1]
+    y = np.asarray(y, dtype=float).copy()
+    t_cur = a
+    nsteps = nfev = n_events = status = 0
+    t_first = math.nan
+    written = []
+
+    def fly(a_, b_, search):
+        sel = (t_eval > a_) & (t_eval <= b_) if a_ > 0.0 else (t_eval <= b_)
         times = np.union1d(t_eval[sel], search) if search.size else t_eval[sel]
-        if not times.size or times[-1] < b:
-            times = np.append(times, b)
-        out = integrate(rhs, monitor, a, y, times, p, table, rtol, atol,
+        if not times.size or times[-1] < b_:
+            times = np.append(times, b_)
+        out = integrate(rhs, monitor, a_, y, times, p, table, rtol, atol,
                         max_steps=max(0, max_steps - nsteps))
         return sel, times, out
 
-    while status == 0 and t_cur < t_last:
+    while status == 0 and t_cur < t_end:
         n = int(p[P_ACTIVE])
-        bound = T_F if t_cur < T_F else t_last
+        bound = next(x for x in stops if t_cur < x)
         target = (n - 0.5) * ds if n < n_max else math.inf  # (k + 3/2) ds, k = n - 2
-        b = min(bound, t_cur + chunk) if n < n_max else bound
-        search = np.linspace(t_cur, b, SEARCH_SAMPLES + 1)[1:] if n < n_max else np.zeros(0)
-        sel, times, (Yl, ns, nf, status, ne, tf) = fly(t_cur, b, search)
+        e = min(bound, t_cur + chunk) if n < n_max else bound
+        search = np.linspace(t_cur, e, SEARCH_SAMPLES + 1)[1:] if n < n_max else np.zeros(0)
+        sel, times, (Yl, ns, nf, status, ne, tf) = fly(t_cur, e, search)
         nsteps += ns
         nfev += nf
-        paid = Yl[:, 6 * n_max]
-        lam_low = np.nanmin(paid) - (n - 2) * ds
-        if lam_low < 0.25 * ds:
+        paid = paid_at(times, Yl, p, n)
+        if np.nanmin(paid) - (n - 2) * ds < 0.25 * ds:
             raise ValueError("the reel takes cable back in: the deployer segment falls "
                              "below a quarter of a segment (nodes are never removed)")
         crossing = np.flatnonzero(paid >= target) if status == 0 else np.zeros(0, int)
         if crossing.size:  # fly again up to the interpolated crossing
             i = int(crossing[0])
-            ta, la = (times[i - 1], paid[i - 1]) if i else (t_cur, y[6 * n_max])
+            ta, la = (times[i - 1], paid[i - 1]) if i else (t_cur, paid_at(t_cur, y, p, n)[0])
             tb, lb = times[i], paid[i]
-            b = float(ta + (tb - ta) * (target - la) / (lb - la)) if lb > la else float(tb)
-            if b > t_cur:
-                sel, times, (Yl, ns, nf, status, ne, tf) = fly(t_cur, b, np.zeros(0))
+            e = float(ta + (tb - ta) * (target - la) / (lb - la)) if lb > la else float(tb)
+            if e > t_cur:
+                sel, times, (Yl, ns, nf, status, ne, tf) = fly(t_cur, e, np.zeros(0))
                 nsteps += ns
                 nfev += nf
             else:
@@ -872,15 +902,16 @@ def _flight_with_reel(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
         idx = np.searchsorted(times, t_eval[sel])
         Y[sel] = Yl[idx]
         active[sel] = n
+        written.append(np.flatnonzero(sel))
         if status != 0:
             break
-        if b > t_cur:
+        if e > t_cur:
             y = Yl[-1].copy()
-        t_cur = b
+        t_cur = e
         if crossing.size:
             y, p = insert_node(y, p, table, t_cur)
-    active[active == 0] = int(p[P_ACTIVE])
-    return Y, nsteps, nfev, status, n_events, t_first, active
+    indices = np.concatenate(written) if written else np.zeros(0, int)
+    return indices, (y, p, nsteps, nfev, status, n_events, t_first)
 
 
 def integrate_span(y, params, table, a, b, t_eval, Y, active, rtol, atol, max_steps):
@@ -916,62 +947,9 @@ def integrate_span(y, params, table, a, b, t_eval, Y, active, rtol, atol, max_st
     if has_reel(y):  # the reel may run faster than the command for a while
         top = max(top, abs(float(y[6 * n_max + 1])))
     chunk = 0.25 * ds / top if top > 0.0 else b - a
-    y = np.asarray(y, dtype=float).copy()
-    t_cur = a
-    nsteps = nfev = n_events = status = 0
-    t_first = math.nan
-    written = []
-
-    def fly(a_, b_, search):
-        sel = (t_eval > a_) & (t_eval <= b_) if a_ > 0.0 else (t_eval <= b_)
-        times = np.union1d(t_eval[sel], search) if search.size else t_eval[sel]
-        if not times.size or times[-1] < b_:
-            times = np.append(times, b_)
-        out = integrate(rhs, monitor, a_, y, times, p, table, rtol, atol,
-                        max_steps=max(0, max_steps - nsteps))
-        return sel, times, out
-
-    while status == 0 and t_cur < b:
-        n = int(p[P_ACTIVE])
-        target = (n - 0.5) * ds if n < n_max else math.inf  # (k + 3/2) ds, k = n - 2
-        e = min(b, t_cur + chunk) if n < n_max else b
-        search = np.linspace(t_cur, e, SEARCH_SAMPLES + 1)[1:] if n < n_max else np.zeros(0)
-        sel, times, (Yl, ns, nf, status, ne, tf) = fly(t_cur, e, search)
-        nsteps += ns
-        nfev += nf
-        paid = pay_out(times, Yl, p, table, n)[0]
-        if np.nanmin(paid) - (n - 2) * ds < 0.25 * ds:
-            raise ValueError("the reel takes cable back in: the deployer segment falls "
-                             "below a quarter of a segment (nodes are never removed)")
-        crossing = np.flatnonzero(paid >= target) if status == 0 else np.zeros(0, int)
-        if crossing.size:  # fly again up to the interpolated crossing
-            i = int(crossing[0])
-            l_start = float(pay_out(t_cur, y, p, table, n)[0, 0])
-            ta, la = (times[i - 1], paid[i - 1]) if i else (t_cur, l_start)
-            tb, lb = times[i], paid[i]
-            e = float(ta + (tb - ta) * (target - la) / (lb - la)) if lb > la else float(tb)
-            if e > t_cur:
-                sel, times, (Yl, ns, nf, status, ne, tf) = fly(t_cur, e, np.zeros(0))
-                nsteps += ns
-                nfev += nf
-            else:
-                sel, ne = np.zeros(t_eval.size, bool), 0
-        n_events += ne
-        if math.isnan(t_first) and ne:
-            t_first = tf
-        idx = np.searchsorted(times, t_eval[sel])
-        Y[sel] = Yl[idx]
-        active[sel] = n
-        written.append(np.flatnonzero(sel))
-        if status != 0:
-            break
-        if e > t_cur:
-            y = Yl[-1].copy()
-        t_cur = e
-        if crossing.size:
-            y, p = insert_node(y, p, table, t_cur)
-    indices = np.concatenate(written) if written else np.zeros(0, int)
-    return indices, (y, p, nsteps, nfev, status, n_events, t_first)
+    return _fly_chunks(y, p, table, a, (b,), chunk, ds,
+                       lambda t, Ys, q, n: pay_out(t, Ys, q, table, n)[0],
+                       t_eval, Y, active, rtol, atol, max_steps)
 
 
 def flight_outputs(t, Y, params, table, active) -> dict:
