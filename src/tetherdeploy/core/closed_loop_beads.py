@@ -161,6 +161,20 @@ def fly_closed_loop_beads(y0, t_eval, params, table0, cfg: ReplanSettings, noise
                           w0, m, rho, EF, l_push, _XQ, _WQ, out)
         return out
 
+    def fly_span(y, p, table, a, b):
+        """:func:`beads.integrate_span` from ``a`` to ``b`` (s) on the steps left; the
+        run's step, evaluation and event counts taken up."""
+        nonlocal nsteps, nfev, n_events, t_first
+        sel, leg = beads.integrate_span(y, p, table, a, b, t_eval, Y, active, rtol, atol,
+                                        max(0, max_steps - nsteps))
+        y_end, p_end, ns, nf, st, ne, tf = leg
+        nsteps += ns
+        nfev += nf
+        if ne and math.isnan(t_first):
+            t_first = tf
+        n_events += ne
+        return sel, y_end, p_end, st
+
     for k, t_k in enumerate(times):
         t_next = T_F if k == times.size - 1 else min(float(times[k + 1]), T_F)
         span = t_next - t_k
@@ -241,14 +255,7 @@ def fly_closed_loop_beads(y0, t_eval, params, table0, cfg: ReplanSettings, noise
         seg_params = p.copy()
         cmd = float(value[-1])
         T_dep_plan, T_bar_plan = float(prog[4, -1]), float(prog[8, -1])
-        sel, leg = beads.integrate_span(y, p, table, float(t_k), t_next, t_eval, Y, active,
-                                        rtol, atol, max(0, max_steps - nsteps))
-        y_end, p_end, ns, nf, status, ne, tf = leg
-        nsteps += ns
-        nfev += nf
-        if ne and math.isnan(t_first):
-            t_first = tf
-        n_events += ne
+        sel, y_end, p_end, status = fly_span(y, p, table, float(t_k), t_next)
         pieces.append((sel, seg_params, table))
         if reel and sel.size:  # the reel's lead over the interval: its lag
             ts, Ys = t_eval[sel], Y[sel]
@@ -262,14 +269,7 @@ def fly_closed_loop_beads(y0, t_eval, params, table0, cfg: ReplanSettings, noise
         if t_next >= T_F:
             break
     if status == 0 and t_eval[-1] > T_F:  # the free phase, on the last table
-        sel, leg = beads.integrate_span(y, p, table, T_F, float(t_eval[-1]), t_eval, Y,
-                                        active, rtol, atol, max(0, max_steps - nsteps))
-        _, _, ns, nf, status, ne, tf = leg
-        nsteps += ns
-        nfev += nf
-        if ne and math.isnan(t_first):
-            t_first = tf
-        n_events += ne
+        sel, _, _, status = fly_span(y, p, table, T_F, float(t_eval[-1]))
         pieces.append((sel, p.copy(), table))
     rep.final_spin_target = plan_wF
     rep.lag_estimate = lag
