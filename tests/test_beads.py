@@ -18,6 +18,7 @@ import sys
 
 import numpy as np
 import pytest
+from bead_setup import design_table
 
 from tetherdeploy import Scenario, design, simulate
 from tetherdeploy.core.integrate import integrate
@@ -30,12 +31,8 @@ from tetherdeploy.simulation import dominant_frequency, fly, prepare_flight
 
 def _flight(s: Scenario, rho: float, segments: int, roll: float = 0.0,
             far_mass: float = 11.0, roll_rate: float = 0.02):
-    d = design(s)
+    d, table, base = design_table(s)
     P = d.programs
-    table, grid = build_table(d.t, [(P["reel_length"], P["reel_speed"], P["reel_accel"]),
-                                    (P["tension"], P["tension_rate"],
-                                     np.gradient(P["tension_rate"], d.t))])
-    base = model_parameters(s.orbit.rate, 5.0, s.tether.axial_stiffness, 0.0, grid)
     p = beads.bead_parameters(base, linear_density=rho, segments=segments,
                               deployer_mass=10.0, far_mass=far_mass)
     ic = InitialConditions(P["length"][0], P["length_rate"][0], 0.3, P["spin_rate"][0],

@@ -188,16 +188,13 @@ def test_the_measured_length_rate_is_fed_through_the_massive_pitch_equation():
 
 
 def test_mesh_parameters_equal_to_the_table_change_nothing():
-    from tetherdeploy.core.models import beads
-    from tetherdeploy.core.models.protocol import InitialConditions, model_parameters
-    from tetherdeploy.core.models.reel_table import build_table
+    from bead_setup import design_table
 
-    d = design(BASE)
+    from tetherdeploy.core.models import beads
+    from tetherdeploy.core.models.protocol import InitialConditions
+
+    d, table, base = design_table(BASE)
     P = d.programs
-    table, grid = build_table(d.t, [(P["reel_length"], P["reel_speed"], P["reel_accel"]),
-                                    (P["tension"], P["tension_rate"],
-                                     np.gradient(P["tension_rate"], d.t))])
-    base = model_parameters(BASE.orbit.rate, 5.0, BASE.tether.axial_stiffness, 0.0, grid)
     p = beads.bead_parameters(base, linear_density=RHO, segments=5)
     q = beads.bead_parameters(base, linear_density=RHO, segments=5,
                               segment_length=float(table[-1, 0]) / 5,
