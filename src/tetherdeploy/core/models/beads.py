@@ -237,8 +237,10 @@ def _pay_out(t, y, params, table, n, n_max, ds):
         Ld = (dx * (y[v0 + 3 * b_] - y[v0]) + dy * (y[v0 + 3 * b_ + 1] - y[v0 + 1])
               + dz * (y[v0 + 3 * b_ + 2] - y[v0 + 2])) / L
         l = y[6 * n_max]
-        ld, vd, raw, sc, ac, _ = reel_law(t, l, y[6 * n_max + 1], l - (n - 2) * ds, L, Ld,
-                                         params, P_REEL, table)
+        ld, vd, raw, sc, ac, _ = reel_law(
+            t, l, y[6 * n_max + 1], l - (n - 2) * ds, L, Ld, params, params[P_REEL],
+            params[P_REEL + 1], params[P_REEL + 2], params[P_REEL + 3], params[P_REEL + 4],
+            table)
         return l, ld, vd, raw, sc, ac
     l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
     return l, ld, 0.0, ld, 0.0, 0.0

@@ -157,14 +157,15 @@ def _dead_band(e, band):
 
 
 @numba.njit(cache=True, inline="always")
-def reel_law(t, l, v, seg, L, Ld, params, o, table):
+def reel_law(t, l, v, seg, L, Ld, params, tau, vmax, amax, band, k, table):
     """Return the reel's rates and what limited them (the servo of the module docstring).
 
     ``l`` (m) and ``v`` (m/s) are the reel's states; the tension feedback measures the
     cable segment at the reel, of unstretched length ``seg = l - const`` (m) and length
-    ``L`` (m, rate ``Ld``, m/s); ``params[o:o + 5]`` are the reel's entries in the order
-    of ``P_LAG`` .. ``P_TENSION_GAIN`` (``o = P_LAG`` here; the bead model keeps them
-    after its own).
+    ``L`` (m, rate ``Ld``, m/s); ``tau`` .. ``k`` are the reel's settings (``P_LAG`` ..
+    ``P_TENSION_GAIN`` here; the bead model keeps them after its own), read by the
+    caller at constant indices: a variable offset into ``params`` cost the elastic reel
+    model 40 % of its run time.
 
     Returns ``(l', v', v_d unclipped, speed clipped, accel clipped, T_s)``.
     """
@@ -173,19 +174,15 @@ def reel_law(t, l, v, seg, L, Ld, params, o, table):
     nn = params[P_NODES]
     lc, lcd, lcdd = program_at(table, 0, tf, h, nn, t)
     Tc, Tcd, _ = program_at(table, TENSION_COLUMN, tf, h, nn, t)
-    tau = params[o]
-    vmax = params[o + 1]
-    amax = params[o + 2]
-    k = params[o + 4]
     EF = params[P_EF]
     limited_accel = amax < math.inf
     ld_now = v if limited_accel else lcd  # rate used in the demand's derivative only
     if tau >= LAG_FLOOR:
-        e, on = _dead_band(lc - l, params[o + 3])
+        e, on = _dead_band(lc - l, band)
         vd = e / tau
         vd_dot = on * (lcd - ld_now) / tau
     else:
-        e, on = _dead_band(lc - tau * lcd - l, params[o + 3])
+        e, on = _dead_band(lc - tau * lcd - l, band)
         vd = (lcd - tau * lcdd) + e / RESTORE
         vd_dot = lcdd + on * (lcd - tau * lcdd - ld_now) / RESTORE
     Ts = 0.0
@@ -223,7 +220,9 @@ def reel_law(t, l, v, seg, L, Ld, params, o, table):
 @numba.njit(cache=True, inline="always")
 def _reel(t, y, params, table):
     """Return the reel's rates and what limited them (:func:`reel_law` of this model)."""
-    return reel_law(t, y[6], y[7], y[6], y[0], y[1], params, P_LAG, table)
+    return reel_law(t, y[6], y[7], y[6], y[0], y[1], params, params[P_LAG],
+                    params[P_MAX_SPEED], params[P_MAX_ACCEL], params[P_DEAD_BAND],
+                    params[P_TENSION_GAIN], table)
 
 
 @numba.njit(cache=True, error_model="numpy")
