@@ -8,6 +8,8 @@ import subprocess
 import sys
 import types
 
+import pytest
+
 import tetherdeploy
 
 
@@ -42,6 +44,10 @@ def test_no_module_is_shadowed_by_a_function():
     import tetherdeploy.simulation as sim
 
     assert isinstance(sim, types.ModuleType) and callable(sim.simulate)
+    # design() is a function and only that: no module of that name can replace it.
+    with pytest.raises(ModuleNotFoundError, match="tetherdeploy.design"):
+        importlib.import_module("tetherdeploy.design")
+    assert isinstance(tetherdeploy.design, types.FunctionType)
 
 
 def test_import_is_light():
