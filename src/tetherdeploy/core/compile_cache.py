@@ -398,11 +398,49 @@ def _compile_model(name: str) -> None:
 
 
 def wait_for_background(rhs, timeout: float = 300.0) -> None:
-    """Wait for the child compiling the kernel of the model of ``rhs``, if one runs."""
+    """Wait for the child compiling the kernel of the model of ``rhs``, if one runs.
+
+    While it still runs, this process compiles (or loads) the small kernels of the run's
+    summary first (:func:`warm_summary`): they would be compiled after the flight anyway,
+    one after the other (about 2 s cold), and the wait is idle time.
+    """
     for name, child in list(_background.items()):
         if _model(name).rhs is rhs:
+            if child.poll() is None:
+                warm_summary()
             try:
                 child.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
                 _stop(child)
             _background.pop(name, None)
+
+
+_warmed: list = []
+
+
+def warm_summary() -> None:
+    """Compile (or load) the small kernels of a run's tabulation and summary, once.
+
+    Called through their wrappers on small inputs, which fix the argument types, so that
+    the signatures are those of a run's calls.
+    """
+    if _warmed:
+        return
+    _warmed.append(True)
+    import numpy as np
+
+    from tetherdeploy.core import clearance, run_reductions, sampled, spectrum
+    from tetherdeploy.core.models import reel_table
+
+    t = np.linspace(0.0, 1.0, 8)
+    x = np.sin(7.0 * t)
+    spectrum.detrended_windowed(t, x, x)
+    spectrum.padded_dft_magnitudes(x, np.arange(3), 64)
+    run_reductions.reduce_run(t, x, x, x, x, x, x, 0.5, 0.1)
+    flags = np.zeros(t.size, bool)
+    run_reductions.reel_reductions(t, x, x, x, flags, flags)
+    sampled.gradient(x, t)
+    table, grid = reel_table.build_table(t, [(x, x, x)])
+    reel_table.programs_at(table, grid, 0, t)
+    sampled.program_values(table, grid, 0, t)
+    clearance.clearance_series(t, x + 2.0, x, x, (0.1, 0.0, 0.0), 1e-3, 1.0, 1.0)

@@ -77,7 +77,7 @@ def _means_half_ranges(a, b, c, lo, hi, ok, out):
 
 
 @numba.njit(cache=True)
-def _reduce(t, L, spin, T, roll, clearance, design_length, duration, radius, out):
+def _reduce(t, L, spin, T, roll, clearance, design_length, i_free, radius, out):
     m = t.size
     nan = math.nan
     ok = np.empty(m, np.bool_)
@@ -86,7 +86,6 @@ def _reduce(t, L, spin, T, roll, clearance, design_length, duration, radius, out
         ok[k] = math.isfinite(L[k])
         if ok[k]:
             last = k
-    i_free = np.searchsorted(t, duration, side="right")
     # Free phase (t > duration, finite samples): mean and half range of L, spin, T.
     count = _means_half_ranges(L, spin, T, i_free, m, ok, out)
     if count == 0:  # no free phase flown: the last finite sample
@@ -163,7 +162,10 @@ def reduce_run(t, length, spin_rate, tension, roll, clearance, design_length,
     arrays = [np.ascontiguousarray(a, dtype=float)
               for a in (t, length, spin_rate, tension, roll, clearance, design_length)]
     out = np.empty(len(RUN_REDUCTIONS))
-    _reduce(*arrays, float(duration), float(radius), out)
+    # The free phase starts after the last sample at or before T_F (found here: NumPy's
+    # search costs nothing, Numba's half a second of compiling).
+    i_free = int(np.searchsorted(arrays[0], float(duration), side="right"))
+    _reduce(*arrays, i_free, float(radius), out)
     return dict(zip(RUN_REDUCTIONS, out.tolist(), strict=True))
 
 
