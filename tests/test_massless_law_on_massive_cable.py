@@ -1,17 +1,15 @@
 """The massless law flown on a cable with mass (``simulate(..., law="massless")``).
 
 The paper's baseline with 0.05 kg/m, 10 segments, flown in the bead model to 60 s
-under both laws (measured): the law of this cable ends 7.3e-6 m from its designed final
-length (15.643704 m) and 5.2e-4 rad/s from the designed spin (1 rad/s); the massless law
-ends 0.1594 m short and 0.0210 rad/s fast. Independent route for the massless law: the
-gap of the two laws' final lengths (0.15955 m, a straight cable would end there) and a
-straight rod flown on its length program (benchmarks/massless_law_on_massive_cable.py:
-+0.0204 rad/s at 100 s).
+under both laws (measured): the law of this cable ends 5.4e-6 m from its designed final
+length (15.643704 m) and 1.0e-3 rad/s from the designed spin (1 rad/s: the chain's
+lumping, falling as segments^-2, tests/test_beads.py); the massless law ends 0.1594 m
+short and 0.0194 rad/s fast. Independent route for the massless law: the gap of the two
+laws' final lengths (0.15955 m, a straight cable would end there) and a straight rod
+flown on its length program (benchmarks/massless_law_on_massive_cable.py: +0.0204 rad/s
+at 100 s).
 
-Ten segments, not five: with five the chain starts as two nodes, and the bead model
-cannot insert the first node on the massless law's program (a singular inertia matrix
-of three collinear nodes, ``core/models/beads.py``); ten are the default and share the
-compiled kernel of tests/test_beads.py.
+Ten segments: the default, sharing the compiled kernel of tests/test_beads.py.
 """
 
 from __future__ import annotations
