@@ -81,7 +81,6 @@ from tetherdeploy.hardware import Plant, build_plant, separation_unit_vector
 from tetherdeploy.run_metrics import (
     LENGTH_TOLERANCE,
     RUN_NUMBER_UNITS,
-    argmax_time,
     run_numbers,
     slack_sentence,
 )
@@ -282,13 +281,18 @@ def dominant_frequency(t: np.ndarray, signal: np.ndarray) -> float:
     return float(2.0 * np.pi * (k + shift) / (pad * dt))
 
 
+def _whole_transform_peak(x: np.ndarray, pad: int):
+    """:func:`_padded_peak` from the whole ``|rfft(x, pad)|``."""
+    spectrum = np.abs(scipy.fft.rfft(x, pad))
+    return 1 + int(np.argmax(spectrum[1:])), lambda j: float(spectrum[j])
+
+
 def _padded_peak(x: np.ndarray, pad: int):
     """Return the bin ``k >= 1`` of the largest ``|rfft(x, pad)|`` and a function giving
     any bin's magnitude."""
     top = pad // 2
     if x.size < _DIRECT_SPECTRUM:
-        spectrum = np.abs(scipy.fft.rfft(x, pad))
-        return 1 + int(np.argmax(spectrum[1:])), lambda j: float(spectrum[j])
+        return _whole_transform_peak(x, pad)
     coarse_pad = 1 << (2 * x.size - 1).bit_length()  # any length: it only names lines
     coarse = np.abs(scipy.fft.rfft(x, coarse_pad))
     inner = coarse[1:]
@@ -296,8 +300,7 @@ def _padded_peak(x: np.ndarray, pad: int):
     lines = 1 + np.flatnonzero((inner >= 0.8 * inner.max()) & (inner >= coarse[:-1])
                                & (inner >= right))
     if lines.size > 8:  # no clear line: the whole transform
-        spectrum = np.abs(scipy.fft.rfft(x, pad))
-        return 1 + int(np.argmax(spectrum[1:])), lambda j: float(spectrum[j])
+        return _whole_transform_peak(x, pad)
     ratio = pad / coarse_pad
     bins = np.unique(np.concatenate([
         np.arange(max(1, math.floor((j - 1) * ratio)), min(top, math.ceil((j + 1) * ratio))
@@ -1280,21 +1283,12 @@ class Trajectory:
             turns=s.deployment.turns, final_length=self._target_final_length,
             slack_events=self.slack_events, first_slack_time=self.first_slack_time,
             keep_out_radius=s.spacecraft.keep_out_radius)
-        reel = [np.asarray(v[k]) for k in ("tracking_error", "reel_speed", "speed_saturated",
-                                            "accel_saturated")]
-        if all(a.shape == t.shape for a in reel):  # one compiled pass
-            (out["reel_tracking_error"], out["reel_tracking_error_time"],
-             out["max_reel_speed"], out["reel_speed_saturated"],
-             out["reel_accel_saturated"]) = reel_reductions(
-                t, reel[0], reel[1], v["length"], reel[2], reel[3])
-        else:
-            ok = np.isfinite(v["length"])
-            err = np.abs(reel[0])
-            out["reel_tracking_error"], out["reel_tracking_error_time"] = argmax_time(t, err)
-            out["max_reel_speed"] = (float(np.nanmax(np.abs(reel[1]))) if ok.any()
-                                     else math.nan)
-            out["reel_speed_saturated"] = int(np.any(reel[2]))
-            out["reel_accel_saturated"] = int(np.any(reel[3]))
+        # One compiled pass (a constant given as a scalar counts at every sample).
+        reel = [np.broadcast_to(np.asarray(v[k]), t.shape)
+                for k in ("tracking_error", "reel_speed", "speed_saturated", "accel_saturated")]
+        (out["reel_tracking_error"], out["reel_tracking_error_time"], out["max_reel_speed"],
+         out["reel_speed_saturated"], out["reel_accel_saturated"]) = reel_reductions(
+            t, reel[0], reel[1], v["length"], reel[2], reel[3])
         rep = self.report
         out["replans"] = rep.replans if rep else 0
         out["replans_rejected"] = rep.rejected if rep else 0
