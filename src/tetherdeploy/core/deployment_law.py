@@ -1107,6 +1107,19 @@ def _inertia_factor(m, rho, l0, inv_M, l):
     return (m1 * m + (m1 + m) * mc / 3.0 + mc * mc / 12.0) * inv_M
 
 
+@_jit_inline
+def _start_state(m, rho, first, l, state):
+    """Update ``state = (l0, 1/M, 1/J0)`` from the current guess ``l`` of the start's
+    paid-out length (m): all three at push-off (``first == 1``), ``1/J0`` only for a
+    law started mid-deployment (``first == 2``); nothing otherwise."""
+    if first == 1:
+        M = 2.0 * m + rho * l
+        J0 = (m * m + 2.0 * m * (rho * l) / 3.0 + (rho * l) ** 2 / 12.0) / M
+        state[0], state[1], state[2] = l, 1.0 / M, 1.0 / J0
+    elif first == 2:
+        state[2] = 1.0 / _inertia_factor(m, rho, state[0], state[1], l)
+
+
 @_jit_pass
 def _cable_solve(m, rho, inv_EF, state, first, tau, z):
     """Solve one sample's cable jets by fixed-point sweeps; return their number (-1: failed).
@@ -1124,13 +1137,7 @@ def _cable_solve(m, rho, inv_EF, state, first, tau, z):
     for k in range(K + 1):
         lu[k] = E[k]
     for it in range(MASS_ITER):
-        if first == 1:
-            l0 = lu[0]
-            M = 2.0 * m + rho * l0
-            J0 = (m * m + 2.0 * m * (rho * l0) / 3.0 + (rho * l0) ** 2 / 12.0) / M
-            state[0], state[1], state[2] = l0, 1.0 / M, 1.0 / J0
-        elif first == 2:
-            state[2] = 1.0 / _inertia_factor(m, rho, state[0], state[1], lu[0])
+        _start_state(m, rho, first, lu[0], state)
         _cable_sweep(m, rho, inv_EF, state[0], state[1], state[2], z)
         delta = 0.0
         f = 1.0
@@ -1143,13 +1150,7 @@ def _cable_solve(m, rho, inv_EF, state, first, tau, z):
         lu[K - 1] = L[K - 1] * r
         lu[K] = L[K] * r
         if delta <= 1e-15 * abs(lu[0]) and it >= K // 2 + 2:
-            if first == 1:
-                l0 = lu[0]
-                M = 2.0 * m + rho * l0
-                J0 = (m * m + 2.0 * m * (rho * l0) / 3.0 + (rho * l0) ** 2 / 12.0) / M
-                state[0], state[1], state[2] = l0, 1.0 / M, 1.0 / J0
-            elif first == 2:
-                state[2] = 1.0 / _inertia_factor(m, rho, state[0], state[1], lu[0])
+            _start_state(m, rho, first, lu[0], state)
             _cable_sweep(m, rho, inv_EF, state[0], state[1], state[2], z)
             return it + 1
         if not delta == delta:
