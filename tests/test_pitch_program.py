@@ -1,5 +1,9 @@
 """Pitch program: closed form against the linear solve and the eight conditions."""
 
+import math
+from fractions import Fraction
+from math import factorial
+
 import numpy as np
 import pytest
 
@@ -20,15 +24,63 @@ from tetherdeploy.core.pitch_program import (
 OMEGA = np.sqrt(3.986004418e14 / 7.0e6**3)
 
 
+def _exact_coefficients(w0, wF, n, T, om) -> list[Fraction]:
+    """``c0..c7`` of the eight conditions in exact rational arithmetic.
+
+    The inputs are taken as the exact rationals of their floats (``pi`` as the float
+    ``math.pi``), so that the reference carries no rounding at all: ``c0..c3`` follow
+    from the start conditions and ``c4..c7`` from the four end conditions, solved by
+    Gaussian elimination over the rationals.
+    """
+    w0, wF, n, T, om = (Fraction(float(x)) for x in (w0, wF, n, T, om))
+    o2 = om * om
+    head = [Fraction(0), w0, Fraction(0), -o2 * w0 / 2]
+    want = [2 * Fraction(math.pi) * n, wF, Fraction(0), -3 * o2 * wF]
+    rows = []
+    for k in range(4):  # theta^(k)(T) = sum_i i!/(i-k)! c_i T^(i-k)
+        fall = [Fraction(factorial(i), factorial(i - k)) * T ** (i - k) if i >= k else 0
+                for i in range(8)]
+        rhs = want[k] - sum(f * c for f, c in zip(fall[:4], head, strict=True))
+        rows.append(fall[4:] + [rhs])
+    for col in range(4):
+        pivot = next(r for r in range(col, 4) if rows[r][col] != 0)
+        rows[col], rows[pivot] = rows[pivot], rows[col]
+        for r in range(4):
+            if r != col and rows[r][col] != 0:
+                f = rows[r][col] / rows[col][col]
+                rows[r] = [a - f * b for a, b in zip(rows[r], rows[col], strict=True)]
+    return head + [rows[k][4] / rows[k][k] for k in range(4)]
+
+
 @pytest.mark.parametrize("n", [45.0, 60.0, 70.0, 80.0, 90.0])
 @pytest.mark.parametrize("T", [30.0, 50.0, 80.0])
-def test_closed_form_equals_linear_solve(n, T):
-    c = closed_form_coefficients(15.0, 1.0, n, T, OMEGA)
-    start, end = boundary_conditions(15.0, 1.0, n, OMEGA)
-    c2 = solve_coefficients(start, end, T)
-    # compare the contribution of each term over [0, T] (rad)
+def test_closed_form_and_linear_solve_against_exact_coefficients(n, T):
+    """Both floating-point routes against the exact rational solution.
+
+    The bound is the conditioning of each route, not one machine's rounding. The
+    closed form sums terms that cancel: its error is bounded by
+    :func:`rounding_error`'s estimate ``E0 + E1 |n|`` of ``theta`` (about
+    ``2 eps sum |terms|``, a few 1e-12 of ``2 pi n`` here). The linear solve's error is
+    bounded by ``cond(A) eps`` times the size of the scaled right-hand side.
+    """
+    w0, wF = 15.0, 1.0
+    exact = _exact_coefficients(w0, wF, n, T, OMEGA)
     scale = T ** np.arange(8)
-    assert np.max(np.abs((c - c2) * scale)) < 1e-9
+    # each coefficient's contribution over [0, T] (rad), exactly
+    exact_terms = np.array([float(c * Fraction(T) ** i) for i, c in enumerate(exact)])
+
+    closed = closed_form_coefficients(w0, wF, n, T, OMEGA)
+    E0, E1 = rounding_error(w0, wF, n, T, OMEGA)
+    closed_bound = float(E0[0] + E1[0] * abs(n))
+    assert closed_bound < 1e-10 * 2 * np.pi * n  # the estimate itself is small
+    assert np.max(np.abs(closed * scale - exact_terms)) <= closed_bound
+
+    start, end = boundary_conditions(w0, wF, n, OMEGA)
+    solved = solve_coefficients(start, end, T)
+    rhs = np.array([abs(float(x)) * T**k for k, x in enumerate(start)]
+                   + [abs(float(x)) * T**k for k, x in enumerate(end)])
+    solve_bound = 8 * np.linalg.cond(pitch_program._A) * np.finfo(float).eps * rhs.max()
+    assert np.max(np.abs(solved * scale - exact_terms)) <= solve_bound
 
 
 @pytest.mark.parametrize("w0,wF,n,T,om", [
