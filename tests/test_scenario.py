@@ -43,15 +43,15 @@ def test_overrides_accept_strings_and_keep_frozen():
 
 
 @pytest.mark.parametrize("key,value,match", [
-    ("tether.end_mass", -1, r"tether.end_mass = -1.0 is not allowed: expected a finite number > 0"),
-    ("tether.axial_stiffness", 0, r"tether.axial_stiffness = 0.0 .* > 0"),
-    ("deployment.initial_length", -4, r"deployment.initial_length = -4.0 .* > 0 \(m\)"),
-    ("deployment.duration", "-5", r"deployment.duration = -5.0 .* > 0 \(s\)"),
+    ("tether.end_mass", -1, r"tether.end_mass = -1.0 is not allowed: expected a number >= 1e-09 \(kg\)"),
+    ("tether.axial_stiffness", 0, r"tether.axial_stiffness = 0.0 .* >= 1e-06"),
+    ("deployment.initial_length", -4, r"deployment.initial_length = -4.0 .* >= 1e-06 \(m\)"),
+    ("deployment.duration", "-5", r"deployment.duration = -5.0 .* >= 0.001 \(s\)"),
     ("deployment.turns", "abc", r"deployment.turns = 'abc' is not a number"),
     ("deployment.turns", "nan", r"deployment.turns = nan is not allowed"),
     ("orbit.mu", -1, r"orbit.mu = -1.0 .* >= 0"),
     ("limits.max_tension", -3, r"limits.max_tension"),
-    ("deployment.foo", 1, r"unknown scenario key 'deployment.foo': valid keys are tether.end_mass"),
+    ("deployment.foo", 1, r"unknown scenario key 'deployment.foo': valid keys are deployment.initial_length"),
 ])
 def test_bad_values_name_key_value_and_allowed(key, value, match):
     with pytest.raises(ScenarioError, match=match):

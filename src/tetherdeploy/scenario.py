@@ -11,7 +11,9 @@ what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
+import numbers
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -27,53 +29,161 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-#: Constraint name -> (predicate, description of what is allowed).
+#: The smallest positive normal float: a nonzero magnitude below it is subnormal (1e-320
+#: reads as a number but divides to inf) and is refused for every key.
+_NORMAL_MIN = sys.float_info.min
+#: The largest finite float.
+_FLOAT_MAX = sys.float_info.max
+#: At most this many characters of a refused value are echoed in a message.
+ECHO_LIMIT = 60
+
+#: Constraint name -> (predicate, description of what is allowed). A value passes its
+#: constraint and, where finite and nonzero, the key's magnitude bounds ``[low, high]``.
 _CHECKS = {
     "positive": (lambda v: math.isfinite(v) and v > 0, "a finite number > 0"),
     "nonnegative": (lambda v: math.isfinite(v) and v >= 0, "a finite number >= 0"),
     "real": (lambda v: math.isfinite(v), "a finite number"),
     "positive_or_inf": (lambda v: not math.isnan(v) and v > 0, "a number > 0 (inf allowed)"),
+    "count": (lambda v: math.isfinite(v) and v == int(v) and v >= 1, "an integer >= 1"),
 }
 
 
-def _param(default: float, unit: str, doc: str, check: str = "real") -> Any:
-    """Declare a numeric scenario field with its unit, meaning and allowed range."""
-    return field(default=default, metadata={"unit": unit, "doc": doc, "check": check})
+def echo(value: Any, limit: int = ECHO_LIMIT) -> str:
+    """Return ``repr(value)`` for a message, at most about `limit` characters.
+
+    A longer text is cut with an ellipsis and its length: a 20 MB value is never
+    echoed whole.
+    """
+    try:
+        text = repr(value)
+    except RecursionError:  # a value nested beyond Python's recursion limit
+        return f"<a {type(value).__name__} nested too deep to show>"
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit - 10]}...{text[-6:]} ({len(text)} characters)"
+
+
+def _allowed_text(check: str, low: float, high: float) -> str:
+    """Return, in words, what a numeric field of constraint `check` allows."""
+    if check == "count":
+        return f"an integer from {int(low)} to {int(high)}"
+    if low <= _NORMAL_MIN and high >= _FLOAT_MAX:
+        return _CHECKS[check][1]
+    if high >= _FLOAT_MAX:
+        span = f"a number >= {low:g}"
+    elif low <= _NORMAL_MIN:
+        span = f"a number > 0 and <= {high:g}"
+    else:
+        span = f"a number from {low:g} to {high:g}"
+    if check == "positive":
+        return span
+    if check == "nonnegative":
+        return f"0, or {span}"
+    if check == "positive_or_inf":
+        return f"inf, or {span}"
+    return f"0, or {span} in magnitude (either sign)"
+
+
+def _param(default: float, unit: str, doc: str, check: str = "real", *,
+           low: float = _NORMAL_MIN, high: float = _FLOAT_MAX) -> Any:
+    """Declare a numeric scenario field: unit, meaning, constraint and magnitude bounds.
+
+    Parameters
+    ----------
+    default : float
+        The default value, in `unit`.
+    unit : str
+        The SI unit (``"1"``: dimensionless).
+    doc : str
+        What the value is, a few words.
+    check : str
+        The constraint, a key of :data:`_CHECKS`.
+    low, high : float
+        The physical bounds of a finite nonzero value's magnitude, in `unit` (default:
+        any normal float; subnormal numbers are always refused).
+    """
+    return field(default=default, metadata={
+        "unit": unit, "doc": doc, "check": check, "low": low, "high": high,
+        "allowed": _allowed_text(check, low, high)})
 
 
 def _choice(default: str, choices: tuple[str, ...], doc: str) -> Any:
     """Declare a scenario field that takes one of a few words."""
-    return field(default=default, metadata={"unit": "", "doc": doc, "check": "choice",
-                                            "choices": choices})
+    return field(default=default, metadata={
+        "unit": "", "doc": doc, "check": "choice", "choices": choices,
+        "allowed": "one of " + ", ".join(repr(c) for c in choices)})
 
 
-def _distribution(default: str, unit: str, doc: str) -> Any:
-    """Declare a scenario field holding a probability distribution (see uncertainty.py)."""
-    return field(default=default, metadata={"unit": unit, "doc": doc, "check": "distribution"})
+def _distribution(default: str, unit: str, doc: str, *, nonnegative: bool = False) -> Any:
+    """Declare a scenario field holding a probability distribution (see uncertainty.py).
+
+    With `nonnegative`, a fixed value, a uniform's low end and a normal's mean must be
+    >= 0 (a negative one is refused, not folded).
+    """
+    allowed = ('a number, "normal(sigma)", "normal(mean, sigma)" or "uniform(low, high)"'
+               + (" with no negative value, low end or mean" if nonnegative else ""))
+    return field(default=default, metadata={"unit": unit, "doc": doc, "check": "distribution",
+                                            "nonnegative": nonnegative, "allowed": allowed})
+
+
+def _is_number(value: Any) -> bool:
+    """True for an int or float (NumPy's included), False for bool, text and the rest."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _refuse(key: str, value: Any, allowed: str, unit: str = "") -> ScenarioError:
+    unit = f" ({unit})" if unit and unit != "1" else ""
+    try:
+        subnormal = 0 < abs(float(value)) < _NORMAL_MIN
+    except (TypeError, ValueError, OverflowError):
+        subnormal = False
+    why = " (a subnormal number, below 2.2e-308)" if subnormal else ""
+    return ScenarioError(f"{key} = {echo(value)} is not allowed{why}: expected "
+                         f"{allowed}{unit}")
+
+
+def _validate_number(key: str, f: dataclasses.Field, value: Any) -> None:
+    """Refuse a value of a numeric field that is not a number, or out of its bounds."""
+    meta = f.metadata
+    if not _is_number(value):
+        what = "text" if isinstance(value, str) else f"a {type(value).__name__}"
+        raise ScenarioError(f"{key} = {echo(value)} is {what}, not a number: expected "
+                            f"{meta['allowed']} ({meta['unit']})")
+    try:
+        v = float(value)
+    except OverflowError:
+        raise _refuse(key, value, meta["allowed"], meta["unit"]) from None
+    predicate, _ = _CHECKS[meta["check"]]
+    in_bounds = not math.isfinite(v) or v == 0 or meta["low"] <= abs(v) <= meta["high"]
+    if not (predicate(v) and in_bounds):
+        raise _refuse(key, value, meta["allowed"], meta["unit"])
 
 
 def _validate_section(section: str, obj: Any) -> None:
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
+        key = f"{section}.{f.name}"
         kind = f.metadata["check"]
         if kind == "choice":
             if value not in f.metadata["choices"]:
                 raise ScenarioError(
-                    f"{section}.{f.name} = {value!r} is not allowed: choose one of "
+                    f"{key} = {echo(value)} is not allowed: choose one of "
                     + ", ".join(repr(c) for c in f.metadata["choices"])
                 )
             continue
         if kind == "distribution":
             from tetherdeploy.uncertainty import parse_distribution
 
-            parse_distribution(f"{section}.{f.name}", value)
+            if not isinstance(value, str) and not _is_number(value):
+                raise ScenarioError(f"{key} = {echo(value)} is not allowed: expected "
+                                    f"{f.metadata['allowed']}")
+            dist = parse_distribution(key, value)
+            if f.metadata["nonnegative"] and dist.a < 0:
+                raise ScenarioError(f"{key} = {echo(value)} is not allowed: a negative "
+                                    f"{f.metadata['doc']} is not physical; "
+                                    f"expected {f.metadata['allowed']}")
             continue
-        predicate, allowed = _CHECKS[kind]
-        if not predicate(value):
-            raise ScenarioError(
-                f"{section}.{f.name} = {value!r} is not allowed: expected {allowed}"
-                f" ({f.metadata['unit']})"
-            )
+        _validate_number(key, f, value)
 
 
 @dataclass(frozen=True)
@@ -83,24 +193,25 @@ class Tether:
     Attributes
     ----------
     end_mass : float
-        Mass of each end body, kg.
+        Mass of each end body, kg: from 1e-9 kg.
     axial_stiffness : float
-        Axial stiffness ``EF`` of the cable (Young's modulus times area), N.
+        Axial stiffness ``EF`` of the cable (Young's modulus times area), N: from 1e-6 N.
     linear_density : float
         Mass of the cable per metre of unstretched length, kg/m (0: the paper's
-        massless cable). ``end_mass`` is each body's mass at push-off; the deployer
+        massless cable; else from 1e-9 kg/m). ``end_mass`` is each body's mass at
+        push-off; the deployer
         carries the cable not yet paid out (docs/method.md, "A cable with mass").
     segments : int
         Number of segments of the final length in the bead model (``model = "beads"``),
-        an integer >= 1 (default 10).
+        an integer from 1 to 400 (default 10).
     """
 
-    end_mass: float = _param(10.0, "kg", "each end body", "positive")
-    axial_stiffness: float = _param(2.6e5, "N", "EF", "positive")
+    end_mass: float = _param(10.0, "kg", "each end body", "positive", low=1e-9)
+    axial_stiffness: float = _param(2.6e5, "N", "EF", "positive", low=1e-6)
     linear_density: float = _param(0.0, "kg/m", "cable mass per unstretched metre",
-                                   "nonnegative")
-    segments: float = _param(10, "1", "segments of the final length in the bead model",
-                             "positive")
+                                   "nonnegative", low=1e-9)
+    segments: int = _param(10, "1", "segments of the final length in the bead model",
+                           "count", low=1, high=400)
 
     def __post_init__(self) -> None:
         _validate_section("tether", self)
@@ -158,7 +269,7 @@ class Deployment:
     Attributes
     ----------
     initial_length : float
-        Distance between the bodies at push-off ``L0``, m.
+        Distance between the bodies at push-off ``L0``, m: from 1e-6 m.
     initial_spin_rate : float
         Spin rate relative to the orbital frame at push-off ``w0``, rad/s.
     final_spin_rate : float
@@ -167,16 +278,16 @@ class Deployment:
         Whole turns ``n_rot`` relative to the orbital frame during deployment (a real
         number in studies).
     duration : float
-        Deployment time ``T_F``, s.
+        Deployment time ``T_F``, s: from 1e-3 s.
     separation_speed : float
         Speed ``v0`` of the centre of mass away from the spacecraft, m/s.
     """
 
-    initial_length: float = _param(4.0, "m", "L0", "positive")
+    initial_length: float = _param(4.0, "m", "L0", "positive", low=1e-6)
     initial_spin_rate: float = _param(15.0, "rad/s", "w0, relative to the orbital frame")
     final_spin_rate: float = _param(1.0, "rad/s", "wF, relative to the orbital frame")
     turns: float = _param(70.0, "1", "n_rot, whole turns during deployment")
-    duration: float = _param(50.0, "s", "T_F", "positive")
+    duration: float = _param(50.0, "s", "T_F", "positive", low=1e-3)
     separation_speed: float = _param(0.2, "m/s", "v0 of the centre of mass", "nonnegative")
 
     def __post_init__(self) -> None:
@@ -254,12 +365,12 @@ class Spacecraft:
     ----------
     keep_out_radius : float
         Radius of the sphere around the spacecraft that the tether must leave after
-        push-off and never re-enter, m. ``min_clearance`` is the closest approach from
+        push-off and never re-enter, m: from 1e-6 m. ``min_clearance`` is the closest approach from
         the moment the tether first leaves it; coming back inside is a recontact.
     """
 
     keep_out_radius: float = _param(1.0, "m", "sphere the tether must leave and not re-enter",
-                                    "positive")
+                                    "positive", low=1e-6)
 
     def __post_init__(self) -> None:
         _validate_section("spacecraft", self)
@@ -273,7 +384,7 @@ class Reel:
     ----------
     lag : float
         Time constant of the first-order lag from commanded to paid-out length, s
-        (0: ideal reel).
+        (0: ideal reel; else from 1e-6 s).
     max_speed : float
         Largest pay-out or retrieval speed the reel can give, m/s (``inf``: no limit).
     max_accel : float
@@ -282,7 +393,8 @@ class Reel:
         Length error the reel servo ignores, m (0: none).
     """
 
-    lag: float = _param(0.0, "s", "first-order lag time constant (0: ideal)", "nonnegative")
+    lag: float = _param(0.0, "s", "first-order lag time constant (0: ideal)", "nonnegative",
+                        low=1e-6)
     max_speed: float = _param(math.inf, "m/s", "reel speed limit", "positive_or_inf")
     max_accel: float = _param(math.inf, "m/s^2", "reel acceleration limit", "positive_or_inf")
     dead_band: float = _param(0.0, "m", "length error the servo ignores", "nonnegative")
@@ -313,7 +425,9 @@ class Control:
     tension_feedback : float
         Gain of the tension error on the reel rate, (m/s)/N (0: none).
     noise_pitch, noise_spin_rate, noise_length, noise_length_rate : float
-        1-sigma measurement noise: rad, rad/s, m, m/s.
+        1-sigma measurement noise: rad, rad/s, m, m/s. In closed loop ``noise_length``
+        is at most a tenth of ``deployment.initial_length`` (the shortest length
+        measured), so that no draw short of ten sigmas measures a negative length.
     """
 
     mode: str = _choice("open", ("open", "closed"), "open or closed loop")
@@ -356,7 +470,8 @@ class Uncertainty:
     mass_mismatch : str
         ``(m1 - m2) / m``, fraction (the reduced mass is used).
     reel_lag : str
-        Reel lag time constant, s (drawn values are folded to their absolute value).
+        Reel lag time constant, s: a fixed value, a uniform's low end and a normal's mean
+        must be >= 0 (the draws of a normal are folded to their absolute value).
     sampling : str
         ``"random"``, ``"lhs"`` (Latin hypercube) or ``"sobol"``.
     """
@@ -370,7 +485,7 @@ class Uncertainty:
     separation_direction: str = _distribution("0", "rad", "push direction error")
     stiffness: str = _distribution("0", "1", "relative stiffness error")
     mass_mismatch: str = _distribution("0", "1", "(m1 - m2) / m")
-    reel_lag: str = _distribution("0", "s", "reel lag time constant")
+    reel_lag: str = _distribution("0", "s", "reel lag time constant", nonnegative=True)
     sampling: str = _choice("random", ("random", "lhs", "sobol"), "sampling method")
 
     def __post_init__(self) -> None:
@@ -402,9 +517,12 @@ def is_numeric(key: str) -> bool:
 
 
 def _parse_value(key: str, value: Any) -> Any:
-    """Return ``value`` converted to the type of ``key``'s field."""
+    """Return ``value`` converted to the type of ``key``'s field (text read as a number)."""
     if is_numeric(key):
-        return parse_number(key, value)
+        number = parse_number(key, value)
+        if _field(key).metadata["check"] == "count" and number.is_integer():
+            return int(number)
+        return number
     return str(value).strip()
 
 
@@ -418,25 +536,46 @@ def key_unit(key: str) -> str:
     return _field(key).metadata["unit"]
 
 
+def key_allowed(key: str) -> str:
+    """Return, in words, the values a ``section.key`` allows (with its bounds)."""
+    return _field(key).metadata["allowed"]
+
+
+def _suggest(word: str, candidates: list[str]) -> str:
+    """Return ``" did you mean 'x'?"`` for the closest of `candidates`, or ``""``."""
+    close = difflib.get_close_matches(word, candidates, n=1, cutoff=0.6)
+    return f" did you mean {close[0]!r}?" if close else ""
+
+
 def _split_key(key: str) -> tuple[str, str]:
-    section, _, name = key.partition(".")
+    section, _, name = str(key).partition(".")
     cls = SECTIONS.get(section)
-    if cls is None or name not in {f.name for f in dataclasses.fields(cls)}:
-        raise ScenarioError(
-            f"unknown scenario key {key!r}: valid keys are " + ", ".join(valid_keys())
-        )
-    return section, name
+    if cls is not None and name in {f.name for f in dataclasses.fields(cls)}:
+        return section, name
+    keys = valid_keys()
+    hint = _suggest(str(key), keys)
+    if not hint and name:  # the right name in the wrong section
+        same = [k for k in keys if k.partition(".")[2] == name]
+        hint = f" did you mean {same[0]!r}?" if same else ""
+    listed = [k for k in keys if k.startswith(f"{section}.")] if cls is not None else keys
+    raise ScenarioError(f"unknown scenario key {echo(str(key))}:{hint} valid keys are "
+                        + ", ".join(listed))
 
 
 def parse_number(key: str, value: Any) -> float:
-    """Return ``value`` as a float, or raise a ScenarioError naming ``key``."""
+    """Return ``value`` as a float, or raise a ScenarioError naming ``key``.
+
+    A number, or a text that reads as one (``--set`` values); a bool is refused.
+    """
     if isinstance(value, bool):
         raise ScenarioError(f"{key} = {value!r} is not a number: expected a real number")
     try:
-        if isinstance(value, (int, float)):
+        if _is_number(value):
             return float(value)
-        number = float(str(value).strip())
-        if math.isinf(number) and "inf" not in str(value).lower():  # "1e999", 400 digits
+        if not isinstance(value, str):
+            raise ValueError
+        number = float(value.strip())
+        if math.isinf(number) and "inf" not in value.lower():  # "1e999", 400 digits
             raise OverflowError
         return number
     except OverflowError:  # beyond the floats: an integer, or a text that reads as inf
@@ -452,8 +591,123 @@ def parse_number(key: str, value: Any) -> float:
         except ScenarioError:  # a CLI option rather than a scenario key
             unit = ""
         raise ScenarioError(
-            f"{key} = {value!r} is not a number: expected a real number{unit}"
+            f"{key} = {echo(value)} is not a number: expected a real number{unit}"
         ) from None
+
+
+#: Largest scenario file read, bytes (a scenario is a few kilobytes).
+MAX_TOML_BYTES = 1 << 20
+_BOM = b"\xef\xbb\xbf"
+
+
+def read_toml(path: str | Path, where: str | None = None) -> dict[str, Any]:
+    """Read a scenario TOML file into nested dicts, refusing what is not one.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    where : str, optional
+        How messages name the file (default ``--config 'PATH'``).
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    ScenarioError
+        The file is missing, a folder, not a regular file (``/dev/zero``, a pipe), larger
+        than :data:`MAX_TOML_BYTES`, unreadable, not UTF-8 (a byte-order mark is
+        accepted), not TOML, nested beyond Python's recursion limit, or holds an
+        integer of more digits than Python converts.
+    """
+    import stat
+
+    path = Path(path)
+    where = where or f"--config {echo(str(path))}"
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        raise ScenarioError(f"{where}: no such file") from None
+    except OSError as exc:
+        raise ScenarioError(f"{where} cannot be read: {_os_words(exc)}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ScenarioError(f"{where} is a folder: expected a scenario TOML file")
+    if not stat.S_ISREG(st.st_mode):
+        raise ScenarioError(f"{where} is not a regular file (a device, a pipe or a socket): "
+                            "expected a scenario TOML file")
+    if st.st_size > MAX_TOML_BYTES:
+        raise ScenarioError(f"{where} is {st.st_size} bytes: expected a scenario TOML file "
+                            f"of at most {MAX_TOML_BYTES} bytes (1 MiB)")
+    try:
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_TOML_BYTES + 1)
+    except OSError as exc:
+        raise ScenarioError(f"{where} cannot be read: {_os_words(exc)}") from None
+    if len(raw) > MAX_TOML_BYTES:  # it grew since
+        raise ScenarioError(f"{where} is larger than {MAX_TOML_BYTES} bytes: expected a "
+                            "scenario TOML file of at most 1 MiB")
+    if raw.startswith(_BOM):  # UTF-8 with a byte-order mark (some Windows editors)
+        raw = raw[len(_BOM):]
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{where} is not UTF-8 text (byte {exc.start}): expected a "
+                            "scenario TOML file") from None
+    return parse_toml(text, where)
+
+
+def parse_toml(text: str, where: str) -> dict[str, Any]:
+    """Parse scenario TOML `text`; refuse, naming `where`, what is not a scenario file."""
+    import re
+
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{where} is not valid TOML: {' '.join(str(exc).split())}") \
+            from None
+    except RecursionError:
+        raise ScenarioError(f"{where} is nested too deep (arrays or tables within one "
+                            "another beyond Python's recursion limit): expected a scenario "
+                            "TOML file, [section] then key = value") from None
+    except ValueError:  # an integer beyond Python's int-to-text digit limit (4300)
+        limit = getattr(sys, "get_int_max_str_digits", lambda: 4300)()
+        digits = re.search(rf"\d{{{limit + 1},}}", text)
+        line = f" (line {text.count(chr(10), 0, digits.start()) + 1})" if digits else ""
+        raise ScenarioError(f"{where}: an integer of more than {limit} digits{line} is not "
+                            "allowed: expected a finite number") from None
+
+
+def _os_words(exc: OSError) -> str:
+    import os
+
+    return os.strerror(exc.errno) if exc.errno else (" ".join(str(exc).split())
+                                                     or type(exc).__name__)
+
+
+def _check_toml_value(key: str, value: Any, where: str) -> None:
+    """Refuse a TOML value whose type is not that of `key` (text for a number, ...)."""
+    prefix = f"{where}: " if where else ""
+    if isinstance(value, (dict, list)):
+        kind = "a table" if isinstance(value, dict) else "an array"
+        raise ScenarioError(f"{prefix}{key} is {kind}: expected {key_allowed(key)}")
+    if not is_numeric(key):
+        return
+    if isinstance(value, int) and not isinstance(value, bool):
+        try:
+            float(value)
+        except OverflowError:
+            raise ScenarioError(f"{prefix}{key} = an integer of {len(str(abs(value)))} "
+                                "digits is not allowed: expected a finite number") from None
+        return
+    if isinstance(value, str):
+        raise ScenarioError(
+            f"{prefix}{key} = {echo(value)} is text, not a number: write it without quotes; "
+            f"expected {key_allowed(key)} ({key_unit(key)})")
+    if not _is_number(value):
+        raise ScenarioError(f"{prefix}{key} = {echo(value)} is not a number: expected "
+                            f"{key_allowed(key)} ({key_unit(key)})")
 
 
 @dataclass(frozen=True)
@@ -474,37 +728,57 @@ class Scenario:
     control: Control = field(default_factory=Control)
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
 
+    def __post_init__(self) -> None:
+        noise, shortest = self.control.noise_length, self.deployment.initial_length
+        if self.control.mode == "closed" and noise > shortest / 10:
+            raise ScenarioError(
+                f"control.noise_length = {echo(noise)} is not allowed with "
+                f"deployment.initial_length = {echo(shortest)} m in closed loop: expected at "
+                f"most a tenth of the initial length, {shortest / 10:g} m (a 1-sigma noise "
+                "beyond it measures lengths below zero)")
+
     @classmethod
     def default(cls) -> Scenario:
         """Return the paper's baseline scenario."""
         return cls()
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Mapping[str, Any]]) -> Scenario:
-        """Build a scenario from nested ``{section: {key: value}}``, defaults elsewhere."""
+    def from_dict(cls, data: Mapping[str, Mapping[str, Any]], *,
+                  where: str = "") -> Scenario:
+        """Build a scenario from nested ``{section: {key: value}}``, defaults elsewhere.
+
+        The values must have their keys' types (as in a TOML file): a number for a
+        numeric key (text such as ``"4"`` and booleans are refused), text for a word or a
+        distribution (a distribution may also be a number). `where` prefixes messages.
+        """
         flat: dict[str, Any] = {}
+        prefix = f"{where}: " if where else ""
         for section, values in data.items():
-            if section not in SECTIONS or not isinstance(values, Mapping):
-                raise ScenarioError(
-                    f"unknown scenario section {section!r}: valid sections are "
-                    + ", ".join(SECTIONS)
-                )
+            if section not in SECTIONS:
+                hint = _suggest(str(section), list(SECTIONS))
+                if not hint and not isinstance(values, Mapping):  # a key outside a section
+                    same = [k for k in valid_keys() if k.partition(".")[2] == section]
+                    hint = f" did you mean {same[0]!r}?" if same else ""
+                raise ScenarioError(f"{prefix}unknown scenario section {echo(str(section))}:"
+                                    f"{hint} valid sections are " + ", ".join(SECTIONS))
+            if not isinstance(values, Mapping):
+                raise ScenarioError(f"{prefix}{section} = {echo(values)} is not allowed: "
+                                    f"expected a section [{section}] of key = value lines")
             for name, value in values.items():
-                flat[f"{section}.{name}"] = value
+                key = f"{section}.{name}"
+                _split_key(key)
+                _check_toml_value(key, value, where)
+                flat[key] = value
         return cls.default().with_overrides(flat)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Scenario:
-        """Read a scenario TOML file; missing keys take their default values."""
-        path = Path(path)
-        try:
-            with path.open("rb") as fh:
-                data = tomllib.load(fh)
-        except FileNotFoundError:
-            raise ScenarioError(f"--config {str(path)!r}: no such file") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"--config {str(path)!r} is not valid TOML: {exc}") from None
-        return cls.from_dict(data)
+        """Read a scenario TOML file; missing keys take their default values.
+
+        The file is refused (:func:`read_toml`) when it is not a regular UTF-8 TOML file of
+        at most 1 MiB; a byte-order mark is accepted.
+        """
+        return cls.from_dict(read_toml(path))
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
         """Return a copy with ``{"section.key": value}`` replaced (values may be strings)."""
