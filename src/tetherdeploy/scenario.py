@@ -553,10 +553,15 @@ def _split_key(key: str) -> tuple[str, str]:
     if cls is not None and name in {f.name for f in dataclasses.fields(cls)}:
         return section, name
     keys = valid_keys()
-    hint = _suggest(str(key), keys)
-    if not hint and name:  # the right name in the wrong section
-        same = [k for k in keys if k.partition(".")[2] == name]
-        hint = f" did you mean {same[0]!r}?" if same else ""
+    by_name = {k.partition(".")[2]: k for k in reversed(keys)}
+    own = {f.name: f"{section}.{f.name}" for f in dataclasses.fields(cls)} if cls else {}
+    word = name if name else section  # "turns" alone: the name without its section
+    close = (difflib.get_close_matches(word, list(own), n=1, cutoff=0.6)
+             or difflib.get_close_matches(word, list(by_name), n=1, cutoff=0.75))
+    if close:
+        hint = f" did you mean {own.get(close[0], by_name.get(close[0]))!r}?"
+    else:
+        hint = "" if cls is not None else _suggest(str(key), keys)
     listed = [k for k in keys if k.startswith(f"{section}.")] if cls is not None else keys
     raise ScenarioError(f"unknown scenario key {echo(str(key))}:{hint} valid keys are "
                         + ", ".join(listed))

@@ -3,8 +3,10 @@
 Exit codes: 0 done (design feasible), 1 done but infeasible, 2 bad input (one line on
 stderr, no traceback; every argument is checked before any work), 3 an I/O or
 infrastructure failure (disk full, permissions, a locked store, workers lost: one line),
-130 interrupted. ``tetherdeploy`` alone prints the command list on stderr and exits 2;
-``tetherdeploy --version`` prints the version.
+130 interrupted by Ctrl-C, 143 by SIGTERM (one line, at any moment: see
+:mod:`tetherdeploy.cli.interrupts`). ``tetherdeploy`` alone prints the command list on
+stderr and exits 2; ``tetherdeploy --version`` prints the version. Every size option
+has a cap (:data:`tetherdeploy.cli.common.SIZE_LIMITS`), checked before any work.
 
 The subcommands (and NumPy, SciPy, Numba behind them) are imported inside :func:`main`,
 so that Ctrl-C while they load is one line and exit code 130 too.
@@ -44,7 +46,8 @@ def build_parser():
         prog="tetherdeploy",
         description="Design and verify the deployment of a rotating two-body space tether.",
         epilog="Exit codes: 0 done, 1 infeasible or missed, 2 bad input, 3 I/O or "
-        "infrastructure failure, 130 interrupted. 'tetherdeploy COMMAND --help' "
+        "infrastructure failure, 130 interrupted (143 by SIGTERM). 'tetherdeploy COMMAND "
+        "--help' "
         "describes a command.",
     )
     parser.add_argument("--version", action="version", version=f"tetherdeploy {__version__}")
@@ -52,6 +55,9 @@ def build_parser():
                                 metavar="COMMAND", title="commands")
     for module in command_modules():
         module.register(sub)
+    from tetherdeploy.cli.common import document_size_limits
+
+    document_size_limits(sub)
     return parser
 
 
@@ -69,27 +75,79 @@ def _compile_notice(args) -> None:
     notify_before_compiling(say, models=[model] if model else [])
 
 
+#: A message longer than this is cut (a value is echoed capped where it is made; this
+#: is the last guard).
+_MESSAGE_LIMIT = 2000
+
+
 def _error(command: str, message: str) -> None:
+    if len(message) > _MESSAGE_LIMIT:
+        message = f"{message[:_MESSAGE_LIMIT - 20]}... ({len(message)} characters)"
     sys.stderr.write(f"tetherdeploy {command}: error: {message}\n")
 
 
+def _one_line_warnings(command: str):
+    """Return a ``warnings.showwarning`` that writes each warning as one line."""
+    from tetherdeploy.cli.common import one_line
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        stream = file if file is not None else sys.stderr
+        try:
+            stream.write(f"tetherdeploy {command}: warning: {one_line(message)}\n")
+        except (OSError, ValueError):  # stderr closed: nothing to say it on
+            pass
+
+    return show
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; return the exit code."""
+    """Run the command line; return the exit code.
+
+    Ctrl-C and SIGTERM handlers are installed here too when the entry point has not
+    installed them (the console script and ``python -m tetherdeploy`` install them
+    first), and put back on return.
+    """
+    from tetherdeploy.cli import interrupts
+
+    previous = interrupts.install()
+    try:
+        return _main(argv)
+    finally:
+        interrupts.restore(previous)
+
+
+def _main(argv: list[str] | None) -> int:
+    import warnings
+
+    from tetherdeploy.cli import interrupts
+
     try:
         parser = build_parser()
-        from tetherdeploy.cli.common import EXIT_IO, describe_os_error, flag_message
-    except KeyboardInterrupt:
-        sys.stderr.write("tetherdeploy: interrupted while starting\n")
-        return _EXIT_INTERRUPTED
+        from tetherdeploy.cli.common import (
+            EXIT_IO,
+            check_sizes,
+            describe_os_error,
+            flag_message,
+        )
+    except KeyboardInterrupt as exc:
+        sys.stderr.write(interrupts.interrupted_line(None, exc).replace(
+            ": interrupted", ": interrupted while starting"))
+        return interrupts.exit_code(exc)
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv:  # the command list, as a usage error (argparse's exit code)
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
     args = parser.parse_args(argv)
     args.argv = argv  # for the command that resumes an interrupted study
-    _compile_notice(args)
+    interrupts.set_command(args.command)
+    shown = warnings.showwarning
+    warnings.showwarning = _one_line_warnings(args.command)
     try:
-        return args.func(args)
+        check_sizes(args)  # every size option within its cap, before any work
+        _compile_notice(args)
+        code = args.func(args)
+        # A command that caught the interrupt itself (to say what is kept) returns 130.
+        return interrupts.exit_code() if code == _EXIT_INTERRUPTED else code
     except TetherDeployError as exc:  # bad input (2), or an I/O or infrastructure fault (3)
         _error(args.command, flag_message(exc, args.command))
         return exit_code_of(exc)
@@ -103,6 +161,8 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         _error(args.command, f"I/O error: {where}{describe_os_error(exc)}")
         return EXIT_IO
-    except KeyboardInterrupt:
-        sys.stderr.write(f"tetherdeploy {args.command}: interrupted\n")
-        return _EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (interrupts.Terminated)
+        sys.stderr.write(interrupts.interrupted_line(args.command, exc))
+        return interrupts.exit_code(exc)
+    finally:
+        warnings.showwarning = shown

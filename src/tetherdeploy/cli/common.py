@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from tetherdeploy.errors import EXIT_INFRASTRUCTURE, ScenarioError
-from tetherdeploy.scenario import Scenario
+from tetherdeploy.scenario import ECHO_LIMIT, Scenario, echo, read_toml
 
 #: Exit codes of the command-line contract: done, done but infeasible (or missed),
 #: bad input, I/O or infrastructure failure, interrupted (128 + SIGINT).
@@ -50,6 +50,9 @@ __all__ = [
     "check_output_dir",
     "check_output_file",
     "check_scheduler",
+    "check_sizes",
+    "document_size_limits",
+    "probe_scheduler",
     "command_line",
     "describe_os_error",
     "flag_message",
@@ -65,7 +68,10 @@ class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line on stderr and exit code 2."""
 
     def error(self, message: str) -> None:  # noqa: D102 - argparse API
-        sys.stderr.write(f"{self.prog}: error: {one_line(message)}\n")
+        # argparse quotes the value it refuses: echo at most ~60 characters of it.
+        message = re.sub(rf"'([^']{{{ECHO_LIMIT + 1},}})'",
+                         lambda m: echo(m.group(1)), one_line(message))
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
         raise SystemExit(EXIT_BAD_INPUT)
 
 
@@ -140,38 +146,25 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _huge_integer(data: Any, prefix: str = "") -> tuple[str, int] | None:
-    """Return the first (key, value) of `data` holding an integer no float can hold."""
-    if isinstance(data, dict):
-        for k, v in data.items():
-            found = _huge_integer(v, f"{prefix}{k}.")
-            if found:
-                return found
-    elif isinstance(data, int) and not isinstance(data, bool):
-        try:
-            float(data)
-        except OverflowError:
-            return prefix.rstrip("."), data
-    return None
-
-
 def load_scenario(args: argparse.Namespace) -> Scenario:
     """Return the scenario selected by ``--config`` and ``--set``.
 
     Raises
     ------
     ScenarioError
-        The file is missing, a folder, unreadable, not UTF-8, not TOML, or holds an
-        integer too large for a float; or a ``--set`` is not ``SECTION.KEY=VALUE``, or
-        the scenario refuses a value.
+        The file is missing, a folder, not a regular file, over 1 MiB, unreadable, not
+        UTF-8, not TOML, or holds a key the scenario does not know or a value of the
+        wrong type (text where a number goes); or a ``--set`` is not
+        ``SECTION.KEY=VALUE``, or the scenario refuses a value.
     """
     scenario = _read_config(args.config) if args.config else Scenario.default()
     overrides = {}
     for item in args.set:
         key, sep, value = item.partition("=")
         if not sep:
-            raise ScenarioError(f"--set {item!r} is not allowed: expected SECTION.KEY=VALUE")
-        overrides[key.strip()] = value.strip()
+            raise ScenarioError(f"--set {echo(item)} is not allowed: expected "
+                                "SECTION.KEY=VALUE")
+        overrides[key.strip()] = value.strip()  # text: read as a number where one goes
     try:
         return scenario.with_overrides(overrides)
     except OverflowError:  # a number beyond any float
@@ -179,38 +172,10 @@ def load_scenario(args: argparse.Namespace) -> Scenario:
 
 
 def _read_config(path_text: str) -> Scenario:
-    if sys.version_info >= (3, 11):
-        import tomllib
-    else:  # pragma: no cover - Python 3.10
-        import tomli as tomllib
-
-    path = Path(path_text)
-    where = f"--config {path_text!r}"
-    if path.is_dir():
-        raise ScenarioError(f"{where} is a folder: expected a scenario TOML file")
+    where = f"--config {echo(path_text)}"
+    data = read_toml(path_text, where)
     try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise ScenarioError(f"{where}: no such file") from None
-    except OSError as exc:
-        raise ScenarioError(f"{where} cannot be read: {describe_os_error(exc)}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{where} is not UTF-8 text (byte {exc.start}): expected a "
-                            "scenario TOML file") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{where} is not valid TOML: {one_line(exc)}") from None
-    huge = _huge_integer(data)
-    if huge:
-        key, value = huge
-        digits = len(str(abs(value)))
-        raise ScenarioError(f"{where}: {key} = an integer of {digits} digits is not allowed: "
-                            "expected a finite number")
-    try:
-        return Scenario.from_dict(data)
+        return Scenario.from_dict(data, where=where)
     except OverflowError:
         raise ScenarioError(f"{where}: a value is too large: expected a finite number") \
             from None
@@ -231,6 +196,39 @@ def add_model_option(p: argparse.ArgumentParser, *, default: str | None, help: s
         help += f" ({alias} MODEL is the older spelling of --model and still works)"
     p.add_argument(*names, dest="model", choices=list(MODELS), default=default,
                    metavar="MODEL", help=help)
+
+
+# --- sizes ------------------------------------------------------------------------
+#: The largest value of each size option (its ``dest``: flag, cap), checked by
+#: :func:`check_sizes` before any work: beyond them a study would not fit in memory or
+#: in any sensible time (``range --grid 1000000000000`` asked for 7.28 TiB).
+SIZE_LIMITS: dict[str, tuple[str, int]] = {
+    "grid": ("--grid", 100_000),
+    "points": ("--points", 10_000),
+    "time_samples": ("--time-samples", 100_000),
+    "workers": ("--workers", 1024),
+    "dask_workers": ("--dask-workers", 1024),
+    "batch_size": ("--batch-size", 10_000_000),
+}
+
+
+def check_sizes(args: argparse.Namespace) -> None:
+    """Refuse a size option above its cap in :data:`SIZE_LIMITS`, before any work."""
+    for dest, (flag, cap) in SIZE_LIMITS.items():
+        value = getattr(args, dest, None)
+        if isinstance(value, int) and not isinstance(value, bool) and value > cap:
+            raise ScenarioError(f"{flag} {echo(value)} is not allowed: expected at most "
+                                f"{cap}")
+
+
+def document_size_limits(subparsers: argparse._SubParsersAction) -> None:
+    """Add "(at most N)" to the help of every size option of every subcommand."""
+    for parser in subparsers.choices.values():
+        for action in parser._actions:
+            limit = SIZE_LIMITS.get(action.dest)
+            if limit and action.option_strings and action.help and \
+                    "at most" not in action.help:
+                action.help += f" (at most {limit[1]})"
 
 
 # --- paths ------------------------------------------------------------------------
@@ -350,6 +348,78 @@ def check_scheduler(address: str | None) -> None:
         if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
             raise ScenarioError(f"--scheduler {address!r} is not allowed: expected "
                                 "tcp://HOST:PORT with a port from 1 to 65535")
+    if address.startswith("tcp://"):
+        probe_scheduler(address)
+
+
+#: Seconds a ``--scheduler`` host has to send the first bytes of a Dask handshake.
+SCHEDULER_PROBE_TIMEOUT = 5.0
+#: A Dask handshake is a few hundred bytes; a first frame beyond this is not one.
+_HANDSHAKE_MAX_BYTES = 1 << 20
+
+
+def _receive(sock, n: int) -> bytes:
+    data = b""
+    while len(data) < n:
+        chunk = sock.recv(n - len(data))
+        if not chunk:
+            break
+        data += chunk
+    return data
+
+
+def probe_scheduler(address: str, timeout: float | None = None) -> None:
+    """Check that the host at a ``tcp://`` `address` speaks Dask, before any work.
+
+    A Dask scheduler sends its handshake (one length-prefixed message) as soon as it
+    accepts a connection. A host that sends something else is refused at once, instead
+    of the client reading its bytes as a length ("Unable to allocate 3.07 EiB").
+
+    Raises
+    ------
+    ScenarioError
+        The host sent bytes that are not a Dask handshake, or closed the connection.
+    ExecutorError
+        The host accepted the connection but sent nothing within `timeout` (default
+        :data:`SCHEDULER_PROBE_TIMEOUT`). A host that refuses the connection or does not
+        answer is left to the executor, which says so (exit 3).
+    """
+    import socket
+    import struct
+
+    from tetherdeploy.errors import ExecutorError
+
+    timeout = SCHEDULER_PROBE_TIMEOUT if timeout is None else timeout
+    host, _, port = address.split("://", 1)[1].rstrip("/").rpartition(":")
+    host = host.strip("[]")
+    try:
+        sock = socket.create_connection((host, int(port)), timeout=timeout)
+    except OSError:  # refused, unreachable, unknown host: the executor reports it
+        return
+    not_dask = (f"--scheduler {address}: the host there is not a Dask scheduler (it "
+                "answered {what}); expected the address of a running `dask scheduler`")
+    with sock:
+        try:
+            header = _receive(sock, 8)
+            size = struct.unpack("Q", header)[0] if len(header) == 8 else None
+            if size is None:
+                raise ScenarioError(not_dask.format(
+                    what=f"{len(header)} bytes and closed the connection"))
+            if not 16 <= size <= _HANDSHAKE_MAX_BYTES:
+                raise ScenarioError(not_dask.format(
+                    what=f"bytes that are no Dask message: {echo(header)}"))
+            body = _receive(sock, min(size, 8 + 8 * 64))
+        except TimeoutError:
+            raise ExecutorError(f"--scheduler {address}: the host accepted the connection "
+                                f"but sent no Dask handshake within {timeout:g} s; is it a "
+                                "Dask scheduler?") from None
+        except OSError as exc:
+            raise ScenarioError(not_dask.format(
+                what=f"then failed: {describe_os_error(exc)}")) from None
+    frames = struct.unpack("Q", body[:8])[0] if len(body) >= 8 else 0
+    if not 1 <= frames <= 64 or 8 * (1 + frames) > size:
+        raise ScenarioError(not_dask.format(
+            what=f"a message that is no Dask handshake: {echo(header + body[:16])}"))
 
 
 def command_line(args: argparse.Namespace | None = None) -> str:
