@@ -691,27 +691,26 @@ def _os_words(exc: OSError) -> str:
                                                      or type(exc).__name__)
 
 
-def _check_toml_value(key: str, value: Any, where: str) -> None:
+def _check_toml_value(key: str, value: Any) -> None:
     """Refuse a TOML value whose type is not that of `key` (text for a number, ...)."""
-    prefix = f"{where}: " if where else ""
     if isinstance(value, (dict, list)):
         kind = "a table" if isinstance(value, dict) else "an array"
-        raise ScenarioError(f"{prefix}{key} is {kind}: expected {key_allowed(key)}")
+        raise ScenarioError(f"{key} is {kind}: expected {key_allowed(key)}")
     if not is_numeric(key):
         return
     if isinstance(value, int) and not isinstance(value, bool):
         try:
             float(value)
         except OverflowError:
-            raise ScenarioError(f"{prefix}{key} = an integer of {len(str(abs(value)))} "
+            raise ScenarioError(f"{key} = an integer of {len(str(abs(value)))} "
                                 "digits is not allowed: expected a finite number") from None
         return
     if isinstance(value, str):
         raise ScenarioError(
-            f"{prefix}{key} = {echo(value)} is text, not a number: write it without quotes; "
+            f"{key} = {echo(value)} is text, not a number: write it without quotes; "
             f"expected {key_allowed(key)} ({key_unit(key)})")
     if not _is_number(value):
-        raise ScenarioError(f"{prefix}{key} = {echo(value)} is not a number: expected "
+        raise ScenarioError(f"{key} = {echo(value)} is not a number: expected "
                             f"{key_allowed(key)} ({key_unit(key)})")
 
 
@@ -756,23 +755,31 @@ class Scenario:
         numeric key (text such as ``"4"`` and booleans are refused), text for a word or a
         distribution (a distribution may also be a number). `where` prefixes messages.
         """
+        try:
+            return cls._from_dict(data, where)
+        except ScenarioError as exc:  # name the file first
+            if where and not str(exc).startswith(where):
+                raise ScenarioError(f"{where}: {exc}") from None
+            raise
+
+    @classmethod
+    def _from_dict(cls, data: Mapping[str, Mapping[str, Any]], where: str) -> Scenario:
         flat: dict[str, Any] = {}
-        prefix = f"{where}: " if where else ""
         for section, values in data.items():
             if section not in SECTIONS:
                 hint = _suggest(str(section), list(SECTIONS))
                 if not hint and not isinstance(values, Mapping):  # a key outside a section
                     same = [k for k in valid_keys() if k.partition(".")[2] == section]
                     hint = f" did you mean {same[0]!r}?" if same else ""
-                raise ScenarioError(f"{prefix}unknown scenario section {echo(str(section))}:"
+                raise ScenarioError(f"unknown scenario section {echo(str(section))}:"
                                     f"{hint} valid sections are " + ", ".join(SECTIONS))
             if not isinstance(values, Mapping):
-                raise ScenarioError(f"{prefix}{section} = {echo(values)} is not allowed: "
+                raise ScenarioError(f"{section} = {echo(values)} is not allowed: "
                                     f"expected a section [{section}] of key = value lines")
             for name, value in values.items():
                 key = f"{section}.{name}"
                 _split_key(key)
-                _check_toml_value(key, value, where)
+                _check_toml_value(key, value)
                 flat[key] = value
         return cls.default().with_overrides(flat)
 

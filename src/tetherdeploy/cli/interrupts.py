@@ -36,8 +36,10 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, raised in the main thread where Ctrl-C raises ``KeyboardInterrupt``."""
 
 
-_state: dict[str, Any] = {"pid": None, "last": None, "finishing": False, "command": None,
-                          "code": 0}
+#: The process's handlers: its pid, the last signal, whether the command has returned
+#: (``finishing``), the signals that came after that (``late``), the subcommand, the code.
+_state: dict[str, Any] = {"pid": None, "last": None, "finishing": False, "late": [],
+                          "command": None, "code": 0}
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
@@ -48,10 +50,10 @@ def _handler(signum: int, frame: FrameType | None) -> None:
             raise KeyboardInterrupt
         os.kill(os.getpid(), signum)
         return
-    first = _state["last"] is None
     _state["last"] = signum
     if _state["finishing"]:  # after the command: recorded, reported by finish()
-        if not first:  # a second signal while the exit hangs: leave at once
+        _state["late"].append(signum)
+        if len(_state["late"]) > 1:  # a second signal while the exit hangs: leave now
             _report_and_exit()
         return
     if signum == signal.SIGTERM:
@@ -71,7 +73,7 @@ def install() -> dict[int, Any] | None:
             _state["pid"] == os.getpid():
         return None
     previous = {s: signal.getsignal(s) for s in _SIGNALS}
-    _state.update(pid=os.getpid(), last=None, finishing=False)
+    _state.update(pid=os.getpid(), last=None, finishing=False, late=[])
     for s in _SIGNALS:
         signal.signal(s, _handler)
     return previous
@@ -113,12 +115,13 @@ def _write(text: str) -> None:
 
 def _report_and_exit() -> NoReturn:
     code = _state["code"]
-    if _state["last"] is not None:
-        finished = code in (0, 1)
-        line = interrupted_line(_state["command"]).rstrip("\n")
-        _write(line + ("; it had finished, its output is complete\n" if finished
-                       else "\n"))
-        code = exit_code()
+    if _state["late"]:
+        signum = _state["late"][0]
+        who = f"tetherdeploy {_state['command']}" if _state["command"] else "tetherdeploy"
+        what = "terminated (SIGTERM)" if signum == signal.SIGTERM else "interrupted"
+        done = "; it had finished, its output is complete" if code in (0, 1) else ""
+        _write(f"{who}: {what} as it exited{done}\n")
+        code = EXIT_TERMINATED if signum == signal.SIGTERM else EXIT_INTERRUPTED
     os._exit(code)
 
 
