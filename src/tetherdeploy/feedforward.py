@@ -443,7 +443,9 @@ class Design:
         """Write the sampled law as CSV, one column per program, units in the header."""
         names = self._program_names()
         units = {**PROGRAM_UNITS, **CABLE_MASS_PROGRAM_UNITS}
-        with Path(path).open("w", newline="") as fh:
+        from tetherdeploy.output_files import open_for_writing
+
+        with open_for_writing(path, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["time [s]"] + [f"{n} [{units[n]}]" for n in names])
             cols = np.column_stack([self.t] + [self.programs[n] for n in names])

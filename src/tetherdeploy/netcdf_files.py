@@ -3,17 +3,21 @@
 HDF5 keeps a file it failed to write open, and flushing it again at interpreter exit
 can crash the process (a full disk ended ``simulate --out`` in a segmentation fault).
 So a dataset of modest size is encoded in memory first, and only plain bytes go to
-disk: to a temporary file beside the target, renamed into place once complete. A full
-disk or a refused write is then an ordinary ``OSError`` and the temporary file is
-removed; the target is either the whole new file or untouched.
+disk, through :mod:`tetherdeploy.output_files`: to a new temporary file beside the
+target, renamed into place once complete (a link at the target is replaced, never
+written through; the file gets the permissions of any new file, 0644 under umask
+022). A full disk or a refused write is then an ordinary ``OSError`` naming the
+target, and the temporary file is removed; the target is either the whole new file or
+untouched.
 """
 
 from __future__ import annotations
 
 import io
 import os
-import tempfile
 from pathlib import Path
+
+from tetherdeploy.output_files import write_bytes
 
 __all__ = ["encode_netcdf", "write_bytes_atomically", "write_netcdf"]
 
@@ -31,23 +35,10 @@ def write_bytes_atomically(data: bytes, path: str | os.PathLike) -> Path:
     Raises
     ------
     OSError
-        When the folder cannot be written or the disk is full; nothing is left behind.
+        When the folder cannot be written or the disk is full (``filename`` is
+        ``path``); nothing is left behind.
     """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".writing", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:  # name the file the user asked for, not the temporary one
-        Path(tmp).unlink(missing_ok=True)
-        raise OSError(exc.errno, exc.strerror, str(path)) from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_bytes(path, data)
 
 
 def write_netcdf(ds, path: str | os.PathLike) -> Path:

@@ -284,11 +284,12 @@ def figure_data(
 
 
 def _save(fig, out: Path, stem: str, formats: Sequence[str], paths: list) -> None:
+    from tetherdeploy.output_files import save_figure
     from tetherdeploy.plotting import plt
 
     for ext in formats:
         path = out / f"{stem}.{ext}"
-        fig.savefig(path, dpi=130)
+        save_figure(fig, path, dpi=130)
         paths.append(path)
     plt.close(fig)
 
@@ -390,10 +391,12 @@ def write_figures(
     res = FigureSet(comparison=data.comparison,
                     missing={r.number: r.missing for r in data.runs if r.missing})
     res.paths += draw_figures(data, out, formats, progress=progress)
-    (out / "comparison.json").write_text(json.dumps(  # strict JSON: inf, nan as "inf", "nan"
+    from tetherdeploy.output_files import write_text
+
+    write_text(out / "comparison.json", json.dumps(  # strict JSON: inf, nan as "inf", "nan"
         json.loads(json.dumps(data.comparison, default=float),
                    parse_constant=lambda c: str(float(c))), indent=2, allow_nan=False))
-    (out / "comparison.md").write_text(comparison_markdown(data.comparison))
+    write_text(out / "comparison.md", comparison_markdown(data.comparison))
     res.paths += [out / "comparison.json", out / "comparison.md"]
     return res
 

@@ -858,11 +858,12 @@ def write_report(
     out.mkdir(parents=True, exist_ok=True)
     figs = render_figures(data)
     page = out / "report.html"
-    page.write_text(render_html(data, figs), encoding="utf-8")
+    from tetherdeploy.output_files import write_bytes, write_text
+
     fig_dir = out / "report_figures"
     fig_dir.mkdir(exist_ok=True)
-    for f in figs:
-        (fig_dir / f"{f.name}.png").write_bytes(f.png)
-    (out / "report.md").write_text(render_markdown(data, figs, fig_dir.name),
-                                   encoding="utf-8")
+    for f in figs:  # the figures first: the page never points at a missing one
+        write_bytes(fig_dir / f"{f.name}.png", f.png)
+    write_text(page, render_html(data, figs))
+    write_text(out / "report.md", render_markdown(data, figs, fig_dir.name))
     return page

@@ -33,15 +33,19 @@ A sweep that writes netCDF (``evaluate_points`` is a module-level function)::
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import errno
 import hashlib
+import io
 import json
 import os
 import re
 import shutil
+import stat
 import sys
 import warnings
+import zipfile
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -57,6 +61,12 @@ from tetherdeploy.executors import (
     SerialExecutor,
     auto_batch_size,
     batches,
+)
+from tetherdeploy.output_files import (
+    TEMPORARY_SUFFIX,
+    open_for_writing,
+    remove_file,
+    temporary_path,
 )
 
 try:  # POSIX; elsewhere two runs on one store are not prevented
@@ -79,13 +89,27 @@ STATUS_OK = 0
 """Status code of an item computed without trouble."""
 
 _FORMAT = "tetherdeploy-partial"
-_VERSION = 2  # 2: a SHA-256 of every batch file in the manifest
+# 2: a SHA-256 of every batch file in the manifest; 3: every batch names its items, its
+# study's fingerprint and item count, and the manifest records the variables' schema.
+_VERSION = 3
 _MANIFEST = "manifest.json"
 _JOURNAL = "manifest.journal"  # "NAME SHA256" lines appended as batches are saved
 _JOURNAL_LINE = re.compile(r"^(items-\d+-\d+\.npz) ([0-9a-f]{64})$")
 _LOCK = "lock"
 _BATCH = re.compile(r"^items-(\d+)-(\d+)\.npz$")
-_FINAL_TMP = "final.writing"
+_FAILED = re.compile(r"^failed-\d+-\d+\.txt$")
+_FINAL_TMP = "final.writing"  # of format 2; removed when met
+#: Keys of a batch file besides its variables (``a<i>``, ``o<i>``).
+_META_KEYS = ("names", "items", "fingerprint")
+#: Largest number of items a study may have (the batch names hold 9 digits).
+_MAX_ITEMS = 10**9 - 1
+
+
+def _store_file(name: str) -> bool:
+    """Tell whether `name` is a file that the store writes into its directory."""
+    return (name in (_MANIFEST, _JOURNAL, _LOCK, _FINAL_TMP) or bool(_BATCH.match(name))
+            or bool(_FAILED.match(name))
+            or (name.startswith(".") and name.endswith((TEMPORARY_SUFFIX, ".tmp"))))
 
 
 class FingerprintMismatchError(StoreError):
@@ -170,21 +194,25 @@ def _hashable(part: Any) -> bool:
     return True
 
 
-def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> str:
+def _atomic_write(path: Path, data: bytes) -> str:
     """Write beside the target then rename: a kill leaves the old file or the new one.
 
-    Returns the SHA-256 of what was written, read back from the disk.
+    Goes through :mod:`tetherdeploy.output_files` (a new temporary file, never a link
+    followed). Returns the SHA-256 of `data`.
     """
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, mode) as f:
-            write(f)
-        digest = _sha256(tmp)
-        os.replace(tmp, path)
-        return digest
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
+    with open_for_writing(path, "wb") as f:
+        f.write(data)
+    return hashlib.sha256(data).hexdigest()
+
+
+def _open_no_follow(path: Path) -> int:
+    """Open the regular file `path` for reading, refusing a link or a special file."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0)
+                 | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NONBLOCK", 0))
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise OSError(errno.EINVAL, "not a regular file", str(path))
+    return fd
 
 
 class ResultStore:
@@ -207,6 +235,12 @@ class ResultStore:
     one study) and leaves it open on success; :meth:`finalize` writes the final file and
     removes the directory. Use the store as a context manager, or call :meth:`close`, to
     release the lock without finalizing.
+
+    The store never follows a symbolic link: a partial directory that is a link is
+    refused (``restart=True`` removes the link, not what it points to), links planted
+    in place of its files are removed, not written through, and it deletes only the
+    files it writes itself (batches, manifest, journal, lock, failure notes and its
+    temporary files).
     """
 
     def __init__(self, output: str | os.PathLike, fingerprint: str, *, restart: bool = False):
@@ -222,6 +256,7 @@ class ResultStore:
         self.n_items: int | None = None
         self._lock_file = None
         self._checksums: dict[str, str] = {}
+        self._schema: dict[str, list] | None = None
         self._wanted: dict = {}
 
     def __repr__(self) -> str:
@@ -236,10 +271,16 @@ class ResultStore:
     def open(self, n_items: int) -> None:
         """Create the partial directory, or check that the one on disk is this study's.
 
-        Batch files whose checksum is not the one in the manifest (corrupted, torn,
-        replaced, or written by a run killed before it recorded them) are discarded
-        with a warning, and computed again. Each saved batch appends its SHA-256 to
-        ``manifest.journal``; opening folds the journal into ``manifest.json``.
+        Every batch file on disk is checked before it is used, and discarded with a
+        warning (then computed again) when it does not fit: its checksum is not the
+        one in the manifest (corrupted, torn, replaced, or written by a run killed
+        before it recorded it); it cannot be read without unpickling; the items,
+        fingerprint and item count it names are not its file name's and this study's;
+        its variables' types and shapes are not the study's; it overlaps another
+        batch; or items it says are OK hold nothing but NaN. Each saved batch appends
+        its SHA-256 to ``manifest.journal``; opening folds the journal into
+        ``manifest.json``. A missing or unreadable manifest is rebuilt from the batch
+        files that name this study.
 
         Parameters
         ----------
@@ -253,44 +294,25 @@ class ResultStore:
         StoreLockedError
             Another process has the directory open.
         StoreError
-            The directory cannot be created or written (permissions, disk full), or
-            the output is a directory.
+            The directory cannot be created or written (permissions, disk full), the
+            output is a directory, or the partial directory is a link.
         """
         if self._lock_file is not None:
             if n_items != self.n_items:
                 raise ValueError(f"store open for {self.n_items} items, not {n_items}")
             return
-        if self.output.is_dir():
+        if not 0 <= n_items <= _MAX_ITEMS:
+            raise ValueError(f"n_items must be in 0..{_MAX_ITEMS}, got {n_items}")
+        if self.output.is_dir() and not self.output.is_symlink():
             raise StoreError(f"{self.output} is a directory: give the name of a file to write")
-        try:
-            self.directory.mkdir(parents=False, exist_ok=True)
-        except FileNotFoundError:
-            raise StoreError(
-                f"cannot create {self.directory}: the folder {self.output.parent} does not "
-                "exist"
-            ) from None
-        except OSError as exc:
-            raise _store_error(f"cannot create {self.directory}", exc) from None
+        self._make_directory()
         self._lock()
         try:
             self._check_manifest(n_items)
-            for path in self.directory.iterdir():
-                name = path.name
-                if name.endswith((".tmp", ".writing")) or name.startswith("failed-"):
-                    path.unlink()  # left by a killed run; failed batches are retried now
-                elif _BATCH.match(name) and _sha256(path) != self._checksums.get(name):
-                    why = "not in the manifest" if name not in self._checksums else \
-                        "its checksum does not match the manifest's"
-                    warnings.warn(f"discarding batch file {path}: {why}; it is computed "
-                                  "again", stacklevel=3)
-                    path.unlink()
-            on_disk = {p.name for p in self.directory.iterdir()}
-            for name in [name for name in self._checksums if name not in on_disk]:
-                del self._checksums[name]
+            self._check_batches(n_items)
             # Fold the journal into the manifest: one rewrite per run, not per batch.
             self._write_manifest()
-            with contextlib.suppress(FileNotFoundError):
-                (self.directory / _JOURNAL).unlink()
+            remove_file(self.directory / _JOURNAL)
             self._remove_stray_final_files()
         except OSError as exc:
             self.close()
@@ -300,23 +322,134 @@ class ResultStore:
             raise
         self.n_items = n_items
 
+    def _make_directory(self) -> None:
+        try:
+            info = os.lstat(self.directory)
+        except FileNotFoundError:
+            info = None
+        except OSError as exc:
+            raise _store_error(f"cannot use {self.directory}", exc) from None
+        try:
+            if info is not None and stat.S_ISLNK(info.st_mode):
+                if not self.restart:
+                    raise StoreError(
+                        f"{self.directory} is a symbolic link, not a folder of partial "
+                        "results this tool made: remove it, or run with restart=True, "
+                        "which removes the link (not what it points to) and starts over")
+                os.unlink(self.directory)
+                info = None
+            elif info is not None and not stat.S_ISDIR(info.st_mode):
+                raise StoreError(
+                    f"{self.directory} is a file, not a folder of partial results: "
+                    "remove it or give another output name")
+            self.directory.mkdir(parents=False, exist_ok=True)
+        except FileNotFoundError:
+            raise StoreError(
+                f"cannot create {self.directory}: the folder {self.output.parent} does not "
+                "exist"
+            ) from None
+        except OSError as exc:
+            raise _store_error(f"cannot create {self.directory}", exc) from None
+
+    def _entries(self) -> list[tuple[str, os.stat_result]]:
+        """Return ``(name, lstat)`` of every entry of the directory (links not followed)."""
+        out = []
+        with os.scandir(self.directory) as it:
+            for entry in it:
+                with contextlib.suppress(FileNotFoundError):
+                    out.append((entry.name, entry.stat(follow_symlinks=False)))
+        return out
+
+    def _discard(self, name: str, why: str) -> None:
+        warnings.warn(f"discarding batch file {self.directory / name}: {why}; it is "
+                      "computed again", stacklevel=4)
+        self._checksums.pop(name, None)
+        with contextlib.suppress(IsADirectoryError):
+            remove_file(self.directory / name)
+
+    def _check_batches(self, n_items: int) -> None:
+        """Keep the batch files that fit this study; discard the others (see open)."""
+        kept: dict[str, tuple[range, dict]] = {}
+        for name, info in self._entries():
+            if name == _LOCK or name in (_MANIFEST, _JOURNAL):
+                continue
+            if (name.startswith(".") and name.endswith((TEMPORARY_SUFFIX, ".tmp"))) or \
+                    name == _FINAL_TMP or _FAILED.match(name):
+                # Left by a killed run; failed batches are retried now.
+                with contextlib.suppress(IsADirectoryError):
+                    remove_file(self.directory / name)
+                continue
+            if not _BATCH.match(name):
+                continue  # not the store's: left alone
+            if not stat.S_ISREG(info.st_mode):
+                self._discard(name, "it is not a regular file (a link, a folder, ...)")
+                continue
+            expected = self._checksums.get(name)
+            if expected is None:
+                self._discard(name, "not in the manifest")
+                continue
+            try:
+                data = _read_no_follow(self.directory / name)
+            except OSError as exc:
+                self._discard(name, f"it cannot be read ({exc.strerror or exc})")
+                continue
+            if hashlib.sha256(data).hexdigest() != expected:
+                self._discard(name, "its checksum does not match the manifest's")
+                continue
+            why, items, arrays = _read_batch(name, data, self.fingerprint, n_items)
+            if why:
+                self._discard(name, why)
+                continue
+            kept[name] = (items, arrays)
+        # The variables' types and shapes: the manifest's, else those of most items.
+        if self._schema is None and kept:
+            weights: collections.Counter = collections.Counter()
+            for items, arrays in kept.values():
+                weights[json.dumps(_schema_of(arrays))] += len(items)
+            self._schema = json.loads(weights.most_common(1)[0][0])
+        cursor = 0
+        for name, (items, arrays) in sorted(kept.items(), key=lambda kv: kv[1][0].start):
+            why = _unlike(self._schema, arrays) if self._schema is not None else ""
+            if not why and items.start < cursor:
+                why = f"its items {items.start}..{items.stop - 1} overlap another batch's"
+            if why:
+                self._discard(name, why)
+            else:
+                cursor = items.stop
+        for name in [name for name in self._checksums if name not in kept]:
+            del self._checksums[name]
+
     def _remove_stray_final_files(self) -> None:
-        # Final files of runs killed while writing them, beside the output (format 1).
-        pattern = re.compile(rf"^\.{re.escape(self.output.name)}\.(\d+)\.writing$")
+        # Final files of runs killed while writing them, beside the output.
+        stem = re.escape(self.output.name[:96])
+        pattern = re.compile(rf"^\.{stem}\.(\d+)(\.[0-9a-f]+)?\.writing$")
         for path in self.output.parent.iterdir():
             match = pattern.match(path.name)
             if match and not _pid_alive(int(match[1])):
                 with contextlib.suppress(OSError):
-                    path.unlink()
+                    remove_file(path)
 
     def _lock(self) -> None:
-        lock_file = open(self.directory / _LOCK, "a+")  # held until close()
+        path = self.directory / _LOCK
+        flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | \
+            getattr(os, "O_CLOEXEC", 0)
+        try:
+            try:
+                fd = os.open(path, flags, 0o666)
+            except OSError as exc:
+                if exc.errno != errno.ELOOP:
+                    raise
+                os.unlink(path)  # a link planted in its place: the link goes, not its target
+                fd = os.open(path, flags | os.O_EXCL, 0o666)
+        except OSError as exc:
+            raise _store_error(f"cannot use {self.directory}", exc) from None
+        lock_file = os.fdopen(fd, "r+")  # held until close()
         if fcntl is not None:
             try:
                 fcntl.flock(lock_file, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
                 lock_file.seek(0)
-                owner = lock_file.read().strip() or "?"
+                owner = lock_file.read(32).strip() or "?"
                 lock_file.close()
                 raise StoreLockedError(
                     f"{self.directory} is in use by another run (pid {owner}); wait for it "
@@ -340,26 +473,61 @@ class ResultStore:
         path = self.directory / _MANIFEST
         wanted = self._identity(n_items)
         self._checksums = {}
+        self._schema = None
         self._wanted = wanted
         if self.restart:
             self._clear()
-        elif path.exists() or any(_BATCH.match(p.name) for p in self.directory.iterdir()):
+            return
+        batch_files = [name for name, _ in self._entries() if _BATCH.match(name)]
+        try:
+            found = json.loads(_read_no_follow(path, limit=64 * 2**20))
+            if not isinstance(found, dict):
+                raise ValueError("not an object")
+        except FileNotFoundError:
+            found = None
+        except (OSError, ValueError):
+            found = None
+        if found is None:
+            if batch_files:
+                self._rebuild_manifest(batch_files, n_items)
+            return
+        checksums = found.pop("batches", {})
+        schema = found.pop("schema", None)
+        if found == wanted and isinstance(checksums, dict):
+            self._checksums = {str(k): str(v) for k, v in checksums.items()}
+            if isinstance(schema, dict):
+                self._schema = schema
+            self._read_journal()
+            return
+        raise FingerprintMismatchError(_mismatch_message(self.directory, found, wanted))
+
+    def _rebuild_manifest(self, batch_files: list[str], n_items: int) -> None:
+        """Vouch again for the batch files that name this study (the manifest is lost)."""
+        foreign = 0
+        for name in batch_files:
             try:
-                found = json.loads(path.read_text())
-                checksums = found.pop("batches", {})
-            except (OSError, ValueError, AttributeError):
-                found, checksums = {}, {}
-            if found == wanted and isinstance(checksums, dict):
-                self._checksums = {str(k): str(v) for k, v in checksums.items()}
-                self._read_journal()
-                return
-            raise FingerprintMismatchError(_mismatch_message(self.directory, found, wanted))
-        self._write_manifest()
+                data = _read_no_follow(self.directory / name)
+            except OSError:
+                continue  # discarded by _check_batches: not in the manifest
+            why, _, _ = _read_batch(name, data, self.fingerprint, n_items)
+            if why:
+                foreign += 1
+            else:
+                self._checksums[name] = hashlib.sha256(data).hexdigest()
+        if not self._checksums and foreign:
+            raise FingerprintMismatchError(
+                f"{self.directory} has no readable {_MANIFEST} and none of its "
+                f"{len(batch_files)} batch files is of this study: run with restart=True, "
+                f"which discards them, to start over")
+        warnings.warn(
+            f"{self.directory / _MANIFEST} is missing or unreadable: rebuilt from the "
+            f"{len(self._checksums)} batch files of this study there"
+            + (f" ({foreign} others discarded)" if foreign else ""), stacklevel=4)
 
     def _read_journal(self) -> None:
         try:
-            text = (self.directory / _JOURNAL).read_text(errors="replace")
-        except FileNotFoundError:
+            text = _read_no_follow(self.directory / _JOURNAL).decode(errors="replace")
+        except OSError:
             return
         for line in text.splitlines():  # a line torn by a kill matches nothing
             match = _JOURNAL_LINE.match(line)
@@ -368,16 +536,16 @@ class ResultStore:
 
     def _write_manifest(self) -> None:
         manifest = {**self._wanted, "batches": dict(sorted(self._checksums.items()))}
-        _atomic_write(self.directory / _MANIFEST,
-                      lambda f: json.dump(manifest, f, indent=1), mode="w")
+        if self._schema is not None:
+            manifest["schema"] = self._schema
+        _atomic_write(self.directory / _MANIFEST, json.dumps(manifest, indent=1).encode())
 
     def _clear(self) -> None:
-        for path in self.directory.iterdir():
-            if path.name != _LOCK:
-                if path.is_dir():
-                    shutil.rmtree(path)
-                else:
-                    path.unlink()
+        """Delete the store's own files (never following a link); leave anything else."""
+        for name, _ in self._entries():
+            if name != _LOCK and _store_file(name):
+                with contextlib.suppress(IsADirectoryError):
+                    remove_file(self.directory / name)
 
     def close(self) -> None:
         """Release the lock; the partial results stay on disk. Idempotent."""
@@ -391,11 +559,11 @@ class ResultStore:
         return self.n_items
 
     def done(self) -> list[range]:
-        """Return the item ranges of the batches on disk, in item order."""
+        """Return the item ranges of the batches stored (and checked), in item order."""
         self._require_open()
         found = []
-        for path in self.directory.iterdir():
-            match = _BATCH.match(path.name)
+        for name in self._checksums:
+            match = _BATCH.match(name)
             if match:
                 found.append(range(int(match[1]), int(match[2])))
         return sorted(found, key=lambda r: r.start)
@@ -425,7 +593,7 @@ class ResultStore:
         arrays : mapping of str to numpy.ndarray
             Its results, items along axis 0; no object arrays.
         """
-        self._require_open()
+        n_items = self._require_open()
         names = list(arrays)
         # Names go in an array of their own: any string is then a valid variable name.
         payload: dict[str, np.ndarray] = {}
@@ -438,13 +606,24 @@ class ResultStore:
             else:
                 payload[f"a{i}"] = arr
         payload["names"] = np.array(names, dtype=str)
+        # Self-describing: a batch copied under another name, or from another study, is
+        # told apart, and a lost manifest can be rebuilt.
+        payload["items"] = np.array([items.start, items.stop, n_items], dtype=np.int64)
+        payload["fingerprint"] = np.array(self.fingerprint)
         path = self._batch_path(items)
         try:
-            digest = _atomic_write(path, lambda f: np.savez(f, **payload))
+            buffer = io.BytesIO()
+            np.savez(buffer, **payload)
+            digest = _atomic_write(path, buffer.getvalue())
             # The batch counts once its checksum is in the manifest; a kill in between
             # leaves a file that the next run discards.
             self._checksums[path.name] = digest
-            with open(self.directory / _JOURNAL, "a") as f:
+            if self._schema is None:
+                self._schema = _schema_of({k: np.asarray(v) for k, v in arrays.items()})
+            fd = os.open(self.directory / _JOURNAL,
+                         os.O_WRONLY | os.O_APPEND | os.O_CREAT
+                         | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0), 0o666)
+            with os.fdopen(fd, "a") as f:
                 f.write(f"{path.name} {digest}\n")
         except OSError as exc:
             raise _store_error(f"cannot save items {items.start}..{items.stop - 1} in "
@@ -456,7 +635,7 @@ class ResultStore:
         path = self.directory / f"failed-{items.start:09d}-{items.stop:09d}.txt"
         text = f"{failure.reason}\n\n{failure.details}"
         with contextlib.suppress(OSError):  # only a note: the batch is retried anyway
-            _atomic_write(path, lambda f: f.write(text), mode="w")
+            _atomic_write(path, text.encode("utf-8", "replace"))
 
     def parts(self) -> Iterator[tuple[range, dict[str, np.ndarray]]]:
         """Yield ``(items, arrays)`` of every batch on disk, in item order.
@@ -468,15 +647,19 @@ class ResultStore:
 
     def load(self, items: range) -> dict[str, np.ndarray]:
         """Return the arrays of the batch of `items` on disk."""
-        with np.load(self._batch_path(items), allow_pickle=False) as data:
-            names = [str(name) for name in data["names"]]
-            files = set(data.files)
-            return {name: _unragged(data[f"a{i}"], data[f"o{i}"]) if f"o{i}" in files
-                    else data[f"a{i}"] for i, name in enumerate(names)}
+        path = self._batch_path(items)
+        try:
+            data = _read_no_follow(path)
+            with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+                return _variables(npz)
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+            raise StoreError(
+                f"cannot read {path}: it changed or went away during the run "
+                f"({type(exc).__name__}); run again to resume") from None
 
     def nbytes(self) -> int:
         """Return the bytes of the batch files on disk."""
-        return sum(self._batch_path(items).stat().st_size for items in self.done())
+        return sum(os.lstat(self._batch_path(items)).st_size for items in self.done())
 
     def finalize(self, write: Callable[[Path], None] | None = None, *,
                  expected_bytes: int | None = None) -> None:
@@ -485,10 +668,11 @@ class ResultStore:
         Parameters
         ----------
         write : callable, optional
-            ``write(path)`` writes the final file to `path`, a temporary file inside the
-            partial directory that is then renamed to `output`, so a kill never leaves a
-            partial final file (nor a stray temporary one: the next run removes it with
-            the directory). Without it, `output` must already exist.
+            ``write(path)`` writes the final file to `path`, a new temporary file inside
+            the partial directory that is then renamed to `output` (a link there is
+            replaced, not written through), so a kill never leaves a partial final file
+            (nor a stray temporary one: the next run removes it with the directory).
+            Without it, `output` must already exist.
         expected_bytes : int, optional
             About how large the final file will be: when the disk has less free space,
             nothing is written and :class:`StoreError` says so.
@@ -500,7 +684,6 @@ class ResultStore:
             partial results stay, and running the study again writes it.
         """
         if write is not None:
-            tmp = self.directory / _FINAL_TMP
             try:
                 if expected_bytes is not None:
                     free = shutil.disk_usage(self.directory).free
@@ -511,21 +694,35 @@ class ResultStore:
                             f"the results are kept in {self.directory}: free some space "
                             "and run again to write it"
                         )
-                write(tmp)
-                os.replace(tmp, self.output)
+                with temporary_path(self.output, folder=self.directory) as tmp:
+                    write(tmp)
             except OSError as exc:
                 raise _store_error(f"cannot write {self.output}", exc,
                                    kept=self.directory) from None
-            finally:
-                with contextlib.suppress(OSError):
-                    tmp.unlink()
         if not self.output.exists():
             raise FileNotFoundError(
                 f"write {self.output} before finalize(): the partial results in "
                 f"{self.directory} are the only copy"
             )
         self.close()
-        shutil.rmtree(self.directory, ignore_errors=True)
+        self._remove_directory()
+
+    def _remove_directory(self) -> None:
+        """Remove the store's files and its directory; leave what the store did not write."""
+        try:
+            if stat.S_ISLNK(os.lstat(self.directory).st_mode):
+                return  # open() refuses a link; one planted since is not followed
+            for name, _ in self._entries():
+                if _store_file(name):
+                    with contextlib.suppress(IsADirectoryError):
+                        remove_file(self.directory / name)
+            os.rmdir(self.directory)
+        except FileNotFoundError:
+            pass
+        except OSError as exc:
+            if exc.errno in (errno.ENOTEMPTY, errno.EEXIST):
+                warnings.warn(f"{self.directory} is left in place: it holds files this "
+                              "tool did not write", stacklevel=3)
 
 
 def _ragged(strings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -580,12 +777,99 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+def _read_no_follow(path: Path, limit: int | None = None) -> bytes:
+    """Return the bytes of the regular file `path`; a link or a special file is refused.
+
+    Raises ``ValueError`` when the file is larger than `limit` bytes.
+    """
+    fd = _open_no_follow(path)
+    with os.fdopen(fd, "rb") as f:
+        if limit is not None and os.fstat(f.fileno()).st_size > limit:
+            raise ValueError(f"{path} is larger than {limit} bytes")
+        return f.read()
+
+
+def _variables(npz) -> dict[str, np.ndarray]:
+    """Return the variables of an opened batch file, by name, in their saved order."""
+    names = npz["names"]
+    if names.ndim != 1 or names.dtype.kind != "U":
+        raise ValueError("the names of the variables are not a list of strings")
+    files = set(npz.files)
+    return {str(name): _unragged(npz[f"a{i}"], npz[f"o{i}"]) if f"o{i}" in files
+            else npz[f"a{i}"] for i, name in enumerate(names.tolist())}
+
+
+def _schema_of(arrays: Mapping[str, np.ndarray]) -> dict[str, list]:
+    """Return the types and trailing shapes of a batch's variables (strings: any width)."""
+    return {name: ["U" if arr.dtype.kind == "U" else arr.dtype.str, list(arr.shape[1:])]
+            for name, arr in arrays.items()}
+
+
+def _unlike(schema: Mapping[str, list], arrays: Mapping[str, np.ndarray]) -> str:
+    """Return why `arrays` do not fit `schema` (empty when they do)."""
+    found = _schema_of(arrays)
+    if list(found) != list(schema):
+        return (f"its variables {sorted(found)[:8]} are not the study's "
+                f"{sorted(schema)[:8]}")
+    for name, (kind, shape) in schema.items():
+        if found[name] != [kind, list(shape)]:
+            return (f"its variable {name!r} is {found[name][0]} {tuple(found[name][1])}, "
+                    f"the study's is {kind} {tuple(shape)}")
+    return ""
+
+
+def _read_batch(name: str, data: bytes, fingerprint: str, n_items: int
+                ) -> tuple[str, range, dict[str, np.ndarray]]:
+    """Read and check a batch file's bytes: ``(why it does not fit or "", items, arrays)``.
+
+    Never unpickles: a file holding object arrays is refused unread.
+    """
+    match = _BATCH.match(name)
+    items = range(int(match[1]), int(match[2]))
+    if not 0 <= items.start < items.stop <= n_items:
+        return (f"its name gives items {items.start}..{items.stop - 1}, outside the "
+                f"study's {n_items} items"), items, {}
+    try:
+        loaded = np.load(io.BytesIO(data), allow_pickle=False)
+        if not isinstance(loaded, np.lib.npyio.NpzFile):
+            return "it is not an archive of arrays", items, {}
+        with loaded as npz:
+            if not all(key in npz.files for key in _META_KEYS):
+                return "it does not name its items and study (another format)", items, {}
+            meta_items, meta_study = npz["items"], npz["fingerprint"]
+            arrays = _variables(npz)
+    except Exception as exc:  # noqa: BLE001 - whatever a crafted file raises: discard it
+        if isinstance(exc, ValueError) and "pickle" in str(exc):
+            return "it holds pickled objects (never loaded)", items, {}
+        return f"it cannot be read as a batch ({type(exc).__name__})", items, {}
+    if meta_study.shape != () or meta_study.dtype.kind != "U" or \
+            str(meta_study) != fingerprint:
+        return "it is another study's", items, {}
+    if meta_items.dtype.kind not in "iu" or meta_items.tolist() != \
+            [items.start, items.stop, n_items]:
+        return "the items it holds are not those of its name", items, {}
+    n = len(items)
+    for var, arr in arrays.items():
+        if arr.dtype.kind not in "biufcUSMm" or arr.dtype.names is not None:
+            return f"its variable {var!r} has the type {arr.dtype}", items, {}
+        if arr.ndim == 0 or arr.shape[0] != n:
+            return (f"its variable {var!r} has the shape {arr.shape}, not {n} items "
+                    "along the first axis"), items, {}
+    status, reason = arrays.get("status"), arrays.get("reason")
+    if status is None or status.dtype.kind not in "iu" or status.ndim != 1:
+        return "it has no integer status per item", items, {}
+    if reason is None or reason.dtype.kind != "U":
+        return "it has no reason per item", items, {}
+    # An item that failed has a status; one that says OK but holds only NaN is not.
+    floats = [a.reshape(n, -1) for a in arrays.values()
+              if a.dtype.kind in "fc" and a.size]
+    if floats:
+        empty = np.logical_and.reduce([np.isnan(a).all(axis=1) for a in floats])
+        bad = np.flatnonzero(empty & (status == STATUS_OK))
+        if bad.size:
+            return (f"item {items.start + int(bad[0])} (and {bad.size - 1} more) says OK "
+                    "(status 0) and holds only NaN"), items, {}
+    return "", items, arrays
 
 
 def _mismatch_message(directory: Path, found: Mapping, wanted: Mapping) -> str:

@@ -838,18 +838,12 @@ def write_netcdf(ds, path: str | Path) -> None:
 
     The file is written beside `path` and renamed over it, so a kill leaves the old file
     or the new one, and `ds` may be read from `path` itself (a dataset that
-    :func:`sweep` returned from its file, its attributes changed).
+    :func:`sweep` returned from its file, its attributes changed). A link at `path` is
+    replaced, not written through (:mod:`tetherdeploy.output_files`).
     """
-    import os
+    from tetherdeploy.output_files import write_with
 
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.writing")
-    try:
-        ds.to_netcdf(tmp, engine="h5netcdf")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    write_with(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
 
 
 def open_sweep(path: str | Path):

@@ -17,6 +17,7 @@ from tetherdeploy.cli.common import (
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import SUMMARY_LABELS
 from tetherdeploy.netcdf_files import write_netcdf
+from tetherdeploy.output_files import save_figure, write_text
 from tetherdeploy.scenario import is_numeric, valid_keys
 
 
@@ -107,10 +108,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out.mkdir(exist_ok=True)
     print(summary_text(d))
     written = [out / n for n in ("scenario.toml", "law.csv", "law.nc", "law.png")]
-    written[0].write_text(scenario.to_toml())
+    write_text(written[0], scenario.to_toml())
     d.to_csv(written[1])
     write_netcdf(d.to_xarray(), written[2])
-    plot_law(d).savefig(written[3], dpi=120)
+    save_figure(plot_law(d), written[3], dpi=120)
     plt.close("all")
     # A cable with mass is flown as the bead chain; the massless one as the elastic cable.
     model = "beads" if scenario.tether.linear_density > 0 else "elastic"
@@ -123,8 +124,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     more = [out / n for n in ("simulation.nc", "fig12_spin_ripple.png",
                               "fig13_trajectory_3d.png")]
     write_netcdf(traj.to_xarray(), more[0])
-    plot_spin_ripple(traj).savefig(more[1], dpi=120)
-    plot_trajectory_3d(traj).savefig(more[2], dpi=120)
+    save_figure(plot_spin_ripple(traj), more[1], dpi=120)
+    save_figure(plot_trajectory_3d(traj), more[2], dpi=120)
     plt.close("all")
     print("\nWriting the report (permissible ranges of turns and duration) ...", flush=True)
     page = write_report(scenario, out, design=d, trajectory=traj, progress=True)

@@ -23,6 +23,7 @@ from tetherdeploy.cli.common import (
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import SUMMARY_LABELS
 from tetherdeploy.netcdf_files import write_netcdf
+from tetherdeploy.output_files import save_figure
 from tetherdeploy.scenario import key_unit
 
 #: Name endings of the front's figure.
@@ -182,7 +183,7 @@ def _cmd_pareto(args: argparse.Namespace) -> int:
         from tetherdeploy.plotting.pareto import plot_pareto
 
         fig = plot_pareto(ds)
-        fig.savefig(figure, dpi=120)
+        save_figure(fig, figure, dpi=120)
         plt.close(fig)
         written.append(str(figure))
     if args.json:

@@ -169,6 +169,7 @@ def scatter(data, error: str, metric: str, ax=None):
 
 def save_figures(data, directory: str | Path) -> list[Path]:
     """Write the histogram figure and the :data:`SCATTERS` as PNG; return the paths."""
+    from tetherdeploy.output_files import save_figure
     from tetherdeploy.plotting import plt
 
     directory = Path(directory)
@@ -176,7 +177,7 @@ def save_figures(data, directory: str | Path) -> list[Path]:
     written = []
     fig = histograms(data)
     path = directory / "montecarlo_histograms.png"
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     written.append(path)
     fig = plt.figure(figsize=(10.0, 7.0), layout="constrained")
@@ -187,7 +188,7 @@ def save_figures(data, directory: str | Path) -> list[Path]:
     fig.suptitle(f"Monte Carlo, {st.runs} runs (seed {st.seed}): metrics against the "
                  "sampled errors")
     path = directory / "montecarlo_scatter.png"
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     written.append(path)
     return written
