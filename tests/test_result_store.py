@@ -603,3 +603,238 @@ def test_serial_executor_and_default_give_the_same(tmp_path):
     a = run_batched(Counted(), 9, executor=SerialExecutor(), progress=False)
     b = run_batched(Counted(), 9, progress=False)
     assert all(np.array_equal(a[k], b[k]) for k in a)
+
+
+# --- crafted or damaged stores, links --------------------------------------------------
+def _batch_arrays(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path) as data:
+        return {k: data[k] for k in data.files}
+
+
+def _vouch(store: ResultStore, path: Path) -> None:
+    """Record `path`'s checksum in the manifest (and its journal), as a tamperer would."""
+    import hashlib
+    import json
+
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    manifest_path = store.directory / "manifest.json"
+    manifest = json.loads(manifest_path.read_text())
+    manifest["batches"][path.name] = digest
+    manifest_path.write_text(json.dumps(manifest))
+    with open(store.directory / "manifest.journal", "a") as f:
+        f.write(f"{path.name} {digest}\n")
+
+
+def _stored_study(tmp_path: Path, name: str, n: int = 12) -> tuple[ResultStore, dict]:
+    store = ResultStore(tmp_path / f"{name}.nc", fingerprint(name))
+    expected = run_batched(Counted(), n, store=store, batch_size=4, progress=False)
+    store.close()
+    return store, expected
+
+
+class _Plants:
+    """Unpickling this runs code: it creates the file `marker`."""
+
+    def __init__(self, marker: str):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.touch, (Path(self.marker),))
+
+
+def test_a_batch_holding_a_pickle_is_discarded_unread(tmp_path):
+    store, expected = _stored_study(tmp_path, "pickle")
+    batch = store.directory / "items-000000004-000000008.npz"
+    arrays = _batch_arrays(batch)
+    marker = tmp_path / "code-ran"
+    arrays["a0"] = np.array([_Plants(str(marker))] * 4, dtype=object)
+    np.savez(batch, **arrays)
+    _vouch(store, batch)
+    again = Counted()
+    with pytest.warns(UserWarning, match="pickled objects"):
+        result = run_batched(again, 12, store=store, batch_size=4, progress=False)
+    assert again.calls == [range(4, 8)] and not marker.exists()
+    assert np.array_equal(result["x"], expected["x"])
+
+
+@pytest.mark.parametrize("name", ["items-000000100-000000104.npz",
+                                  "items-000000010-000000014.npz",
+                                  "items-000000005-000000005.npz"])
+def test_a_batch_naming_items_beyond_the_run_is_discarded(tmp_path, name):
+    store, expected = _stored_study(tmp_path, "beyond")
+    crafted = store.directory / name
+    crafted.write_bytes((store.directory / "items-000000000-000000004.npz").read_bytes())
+    _vouch(store, crafted)
+    again = Counted()
+    with pytest.warns(UserWarning, match="outside the study's 12 items|not those of its"):
+        result = run_batched(again, 12, store=store, batch_size=4, progress=False)
+    assert again.calls == [] and not crafted.exists()
+    assert all(np.array_equal(result[k], expected[k]) for k in expected)
+
+
+def test_a_batch_of_nan_that_says_ok_is_recomputed_and_a_failed_one_kept(tmp_path):
+    store, expected = _stored_study(tmp_path, "nan")
+    batch = store.directory / "items-000000004-000000008.npz"
+    arrays = _batch_arrays(batch)
+    names = arrays["names"].tolist()
+    for i, name in enumerate(names):
+        if arrays[f"a{i}"].dtype.kind == "f":
+            arrays[f"a{i}"] = np.full_like(arrays[f"a{i}"], np.nan)
+    np.savez(batch, **arrays)
+    _vouch(store, batch)
+    again = Counted()
+    with pytest.warns(UserWarning, match="says OK .status 0. and holds only NaN"):
+        result = run_batched(again, 12, store=store, batch_size=4, progress=False)
+    assert again.calls == [range(4, 8)]
+    assert np.array_equal(result["x"], expected["x"])
+
+    # NaN of items that failed (their status says so) is a result: kept on resume.
+    def failing(items):
+        return {"x": np.full(len(items), np.nan), "status": np.full(len(items), 4)}
+
+    other = ResultStore(tmp_path / "failed.nc", fingerprint("failed points"))
+    run_batched(failing, 8, store=other, batch_size=4, progress=False)
+    other.close()
+    calls = []
+    kept = run_batched(lambda items: calls.append(items) or failing(items), 8, store=other,
+                       batch_size=4, progress=False)
+    assert calls == [] and kept["status"].tolist() == [4] * 8
+
+
+def test_an_overlapping_or_renamed_copy_is_discarded(tmp_path):
+    store, expected = _stored_study(tmp_path, "overlap")
+    # A copy of batch 4..7 renamed as 0..3, its checksum recorded: the items it names
+    # inside are not its name's.
+    source = store.directory / "items-000000004-000000008.npz"
+    renamed = store.directory / "items-000000000-000000004.npz"
+    renamed.write_bytes(source.read_bytes())
+    _vouch(store, renamed)
+    # And a self-consistent batch of items 2..5 over batches 0..3 and 4..7 (which of
+    # them holds the true items 2..5 cannot be told: all go).
+    arrays = _batch_arrays(store.directory / "items-000000008-000000012.npz")
+    arrays["items"] = np.array([2, 6, 12], dtype=np.int64)
+    overlapping = store.directory / "items-000000002-000000006.npz"
+    np.savez(overlapping, **arrays)
+    _vouch(store, overlapping)
+    again = Counted()
+    with pytest.warns(UserWarning) as warned:
+        result = run_batched(again, 12, store=store, batch_size=4, progress=False)
+    messages = " ".join(str(w.message) for w in warned)
+    assert "not those of its name" in messages and "overlap another batch" in messages
+    assert again.calls == [range(0, 4), range(4, 8)] and not overlapping.exists()
+    assert all(np.array_equal(result[k], expected[k]) for k in expected)
+
+
+def test_a_batch_of_other_types_is_discarded(tmp_path):
+    store, expected = _stored_study(tmp_path, "types")
+    batch = store.directory / "items-000000004-000000008.npz"
+    arrays = _batch_arrays(batch)
+    arrays["a0"] = arrays["a0"].astype(np.float32)  # "x"
+    np.savez(batch, **arrays)
+    _vouch(store, batch)
+    again = Counted()
+    with pytest.warns(UserWarning, match="'x' is <f4"):
+        result = run_batched(again, 12, store=store, batch_size=4, progress=False)
+    assert again.calls == [range(4, 8)] and result["x"].dtype == np.float64
+    assert np.array_equal(result["x"], expected["x"])
+
+
+@pytest.mark.parametrize("damage", ["garbage", "deleted", "empty", "a list"])
+def test_a_lost_manifest_is_rebuilt_from_the_batches(tmp_path, damage):
+    store, expected = _stored_study(tmp_path, "manifest")
+    manifest = store.directory / "manifest.json"
+    if damage == "deleted":
+        manifest.unlink()
+    else:
+        manifest.write_text({"garbage": "{\x00not json", "empty": "",
+                              "a list": "[1, 2]"}[damage])
+    again = Counted()
+    with pytest.warns(UserWarning, match="missing or unreadable: rebuilt from the 3 batch"):
+        result = run_batched(again, 12, store=store, batch_size=4, progress=False)
+    assert again.calls == []
+    assert all(np.array_equal(result[k], expected[k]) for k in expected)
+    store.close()
+    third = Counted()  # and the rebuilt manifest is trusted next time, silently
+    import warnings as _warnings
+
+    with _warnings.catch_warnings():
+        _warnings.simplefilter("error")
+        run_batched(third, 12, store=store, batch_size=4, progress=False)
+    assert third.calls == []
+
+
+def test_a_lost_manifest_with_another_studys_batches_says_restart(tmp_path):
+    store, _ = _stored_study(tmp_path, "mine")
+    (store.directory / "manifest.json").unlink()
+    other = ResultStore(store.output, fingerprint("another"))
+    with pytest.raises(FingerprintMismatchError,
+                       match="none of its 3 batch files is of this study: run with "
+                             "restart=True, which discards them"):
+        run_batched(Counted(), 12, store=other, batch_size=4, progress=False)
+    again = Counted()
+    run_batched(again, 12, store=ResultStore(store.output, fingerprint("another"),
+                                             restart=True), batch_size=4, progress=False)
+    assert len(again.calls) == 3
+
+
+def test_restart_with_the_partial_folder_a_link_deletes_nothing_outside(tmp_path):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    for name in ("thesis.tex", "manifest.json", "items-000000000-000000004.npz", "lock"):
+        (elsewhere / name).write_text(f"keep {name}")
+    out = tmp_path / "run" / "study.nc"
+    out.parent.mkdir()
+    partial = out.with_name("study.nc.partial")
+    partial.symlink_to(elsewhere, target_is_directory=True)
+    from tetherdeploy.errors import StoreError
+
+    with pytest.raises(StoreError, match="is a symbolic link.*restart=True, which removes "
+                                         "the link"):
+        run_batched(Counted(), 8, store=ResultStore(out, "f"), progress=False)
+    store = ResultStore(out, "f", restart=True)
+    run_batched(Counted(), 8, store=store, batch_size=4, progress=False)
+    assert not partial.is_symlink() and partial.is_dir()
+    store.finalize(lambda path: Path(path).write_text("final"))
+    assert out.read_text() == "final" and not partial.exists()
+    for name in ("thesis.tex", "manifest.json", "items-000000000-000000004.npz", "lock"):
+        assert (elsewhere / name).read_text() == f"keep {name}"
+
+
+def test_links_planted_in_the_partial_folder_are_never_followed(tmp_path):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    victims = {name: outside / name for name in ("lock", "journal", "batch", "final")}
+    for name, path in victims.items():
+        path.write_text(f"keep {name}")
+    store, expected = _stored_study(tmp_path, "planted")
+    run_batched(Counted(), 12, store=store, batch_size=4, progress=False)  # folds the journal
+    store.close()
+    d = store.directory
+    (d / "lock").unlink()
+    (d / "lock").symlink_to(victims["lock"])
+    (d / "manifest.journal").symlink_to(victims["journal"])
+    (d / "items-000000004-000000008.npz").unlink()
+    (d / "items-000000004-000000008.npz").symlink_to(victims["batch"])
+    store.output.symlink_to(victims["final"])
+    again = Counted()
+    with pytest.warns(UserWarning, match="not a regular file"):
+        result = run_batched(again, 12, store=store, batch_size=4, progress=False)
+    assert again.calls == [range(4, 8)]
+    assert all(np.array_equal(result[k], expected[k]) for k in expected)
+    store.finalize(lambda path: Path(path).write_text("final"))
+    assert not store.output.is_symlink() and store.output.read_text() == "final"
+    for name, path in victims.items():
+        assert path.read_text() == f"keep {name}", name
+
+
+def test_restart_and_finalize_delete_only_the_stores_files(tmp_path):
+    store, _ = _stored_study(tmp_path, "foreign")
+    notes = store.directory / "my-notes.txt"
+    notes.write_text("keep")
+    store = ResultStore(store.output, fingerprint("foreign"), restart=True)
+    again = Counted()
+    run_batched(again, 12, store=store, batch_size=4, progress=False)
+    assert len(again.calls) == 3 and notes.read_text() == "keep"
+    with pytest.warns(UserWarning, match="holds files this tool did not write"):
+        store.finalize(lambda path: Path(path).write_text("final"))
+    assert sorted(p.name for p in store.directory.iterdir()) == ["my-notes.txt"]

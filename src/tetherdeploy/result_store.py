@@ -407,17 +407,34 @@ class ResultStore:
             for items, arrays in kept.values():
                 weights[json.dumps(_schema_of(arrays))] += len(items)
             self._schema = json.loads(weights.most_common(1)[0][0])
-        cursor = 0
-        for name, (items, arrays) in sorted(kept.items(), key=lambda kv: kv[1][0].start):
+        for name, (_, arrays) in list(kept.items()):
             why = _unlike(self._schema, arrays) if self._schema is not None else ""
-            if not why and items.start < cursor:
-                why = f"its items {items.start}..{items.stop - 1} overlap another batch's"
             if why:
+                del kept[name]
                 self._discard(name, why)
-            else:
-                cursor = items.stop
+        # Batches that overlap: a run never writes them, and which one holds the true
+        # items cannot be told; all of them go, and their items are computed again.
+        group: list[tuple[str, range]] = []
+        group_stop = 0
+        for name, items in sorted(((n, v[0]) for n, v in kept.items()),
+                                  key=lambda nv: (nv[1].start, nv[1].stop)):
+            if group and items.start >= group_stop:
+                self._discard_overlapping(group, kept)
+                group = []
+            group.append((name, items))
+            group_stop = max(group_stop, items.stop) if len(group) > 1 else items.stop
+        self._discard_overlapping(group, kept)
         for name in [name for name in self._checksums if name not in kept]:
             del self._checksums[name]
+
+    def _discard_overlapping(self, group: list[tuple[str, range]], kept: dict) -> None:
+        if len(group) < 2:
+            return
+        span = f"{group[0][1].start}..{max(items.stop for _, items in group) - 1}"
+        for name, items in group:
+            del kept[name]
+            self._discard(name, f"its items {items.start}..{items.stop - 1} overlap "
+                          f"another batch's (items {span})")
 
     def _remove_stray_final_files(self) -> None:
         # Final files of runs killed while writing them, beside the output.
