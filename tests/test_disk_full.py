@@ -6,6 +6,8 @@ ENOSPC cases of tests/test_result_store.py and tests/test_cli_contract.py run an
 
 from __future__ import annotations
 
+import errno
+import os
 import shutil
 import subprocess
 import sys
@@ -60,30 +62,127 @@ def test_simulate_into_a_full_disk_ends_with_one_line_and_exit_3(small_disk: Pat
     assert len(lines) == 1 and "Traceback" not in done.stderr
 
 
-def test_a_failed_write_names_the_target_and_leaves_nothing(tmp_path, monkeypatch):
-    import errno
-    import os
+class HalfWritten:
+    """A file whose disk fills up halfway through the first write."""
 
+    def __init__(self, fh):
+        self.fh = fh
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.fh.close()
+
+    def __getattr__(self, name):
+        return getattr(self.fh, name)
+
+    def write(self, data):
+        self.fh.write(data[: len(data) // 2])
+        self.fh.flush()
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+def fill_the_disk_at(monkeypatch, victim: str) -> None:
+    """Make the disk full while the file named `victim` is written (any folder).
+
+    The writers' low-level writes: Python's (through ``open`` in output_files) stop
+    halfway with ENOSPC; a writer that takes a path (HDF5) fails at ``fsync``.
+    """
+    from tetherdeploy import output_files
+
+    if not os.path.isdir("/proc/self/fd"):
+        pytest.skip("needs /proc/self/fd to tell the files apart")
+
+    def is_victim(fd: int) -> bool:
+        name = os.path.basename(os.readlink(f"/proc/self/fd/{fd}"))
+        return name.startswith(f".{victim}.") and name.endswith(".writing")
+
+    real_open, real_fsync = open, os.fsync
+
+    def fake_open(fd, mode="r", *args, **kwargs):
+        fh = real_open(fd, mode, *args, **kwargs)
+        return HalfWritten(fh) if isinstance(fd, int) and is_victim(fd) else fh
+
+    def fake_fsync(fd):
+        if is_victim(fd):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real_fsync(fd)
+
+    monkeypatch.setattr(output_files, "open", fake_open, raising=False)
+    monkeypatch.setattr(os, "fsync", fake_fsync)
+
+
+def no_temporaries(folder: Path) -> bool:
+    return not [p for p in folder.rglob("*") if p.name.endswith((".writing", ".tmp"))]
+
+
+def test_a_failed_write_names_the_target_and_leaves_nothing(tmp_path, monkeypatch):
     from tetherdeploy import netcdf_files
 
-    real = os.fdopen
-
-    class Full:
-        def __init__(self, fd, mode):
-            self.fh = real(fd, mode)
-
-        def __enter__(self):
-            return self
-
-        def __exit__(self, *exc):
-            self.fh.close()
-
-        def write(self, data):
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "a temporary file")
-
-    monkeypatch.setattr(netcdf_files.os, "fdopen", Full)
+    fill_the_disk_at(monkeypatch, "out.nc")
     target = tmp_path / "out.nc"
     with pytest.raises(OSError, match="No space left on device") as info:
-        netcdf_files.write_bytes_atomically(b"netCDF", target)
+        netcdf_files.write_bytes_atomically(b"netCDF" * 100, target)
     assert info.value.filename == str(target)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("victim", ["scenario.toml", "law.csv", "law.nc", "law.png"])
+def test_run_into_a_full_disk_keeps_the_old_file_whole_and_names_it(
+        tmp_path, monkeypatch, capsys, victim):
+    from tetherdeploy.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    old = out / victim
+    old.write_bytes(b"the previous run's file")
+    fill_the_disk_at(monkeypatch, victim)
+    code = main(["run", "--out", str(out)])
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.strip().splitlines() if ": compiling " not in ln]
+    assert code == 3 and len(lines) == 1 and "Traceback" not in err, err
+    assert f"I/O error: {old}: No space left on device" in lines[0]
+    assert old.read_bytes() == b"the previous run's file"
+    assert no_temporaries(out)
+
+
+@pytest.mark.parametrize("victim", ["report.html", "report.md", "design_law.png"])
+def test_the_report_into_a_full_disk_is_whole_or_absent(tmp_path, monkeypatch, victim):
+    from types import SimpleNamespace
+
+    from tetherdeploy import report
+
+    figs = [SimpleNamespace(name="design_law", png=b"\x89PNG" + b"x" * 1000)]
+    monkeypatch.setattr(report, "report_data", lambda *a, **k: None)
+    monkeypatch.setattr(report, "render_figures", lambda data: figs)
+    monkeypatch.setattr(report, "render_html",
+                        lambda data, figs: "<html>" + "x" * 10_000 + "</html>")
+    monkeypatch.setattr(report, "render_markdown", lambda data, figs, d: "# report\n")
+    fill_the_disk_at(monkeypatch, victim)
+    with pytest.raises(OSError, match="No space left on device") as info:
+        report.write_report(None, tmp_path)
+    assert Path(info.value.filename).name == victim
+    page = tmp_path / "report.html"
+    assert not page.exists() or page.read_text().endswith("</html>")
+    assert not (tmp_path / victim).exists() and not list(tmp_path.rglob(victim))
+    assert no_temporaries(tmp_path)
+
+
+def test_a_sweep_into_a_full_disk_names_its_file_and_keeps_the_results(
+        tmp_path, monkeypatch, capsys):
+    from tetherdeploy.cli import main
+
+    out = tmp_path / "s.nc"
+    fill_the_disk_at(monkeypatch, "s.nc")
+    argv = ["sweep", "--param", "deployment.turns=60,70", "--serial", "--quiet",
+            "--out", str(out)]
+    code = main(argv)
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.strip().splitlines() if ": compiling " not in ln]
+    assert code == 3 and len(lines) == 1 and "Traceback" not in err, err
+    assert str(out) in lines[0] and "disk is full" in lines[0]
+    assert not out.exists() and no_temporaries(tmp_path)
+    monkeypatch.undo()
+    assert main(argv) == 0 and out.exists()
+    assert not out.with_name("s.nc.partial").exists()

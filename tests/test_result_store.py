@@ -676,8 +676,7 @@ def test_a_batch_of_nan_that_says_ok_is_recomputed_and_a_failed_one_kept(tmp_pat
     store, expected = _stored_study(tmp_path, "nan")
     batch = store.directory / "items-000000004-000000008.npz"
     arrays = _batch_arrays(batch)
-    names = arrays["names"].tolist()
-    for i, name in enumerate(names):
+    for i in range(len(arrays["names"])):
         if arrays[f"a{i}"].dtype.kind == "f":
             arrays[f"a{i}"] = np.full_like(arrays[f"a{i}"], np.nan)
     np.savez(batch, **arrays)
@@ -739,7 +738,8 @@ def test_a_batch_of_other_types_is_discarded(tmp_path):
     assert np.array_equal(result["x"], expected["x"])
 
 
-@pytest.mark.parametrize("damage", ["garbage", "deleted", "empty", "a list"])
+@pytest.mark.parametrize("damage", ["garbage", "deleted", "empty", "a list", "foreign",
+                                    "bad batches", "deep"])
 def test_a_lost_manifest_is_rebuilt_from_the_batches(tmp_path, damage):
     store, expected = _stored_study(tmp_path, "manifest")
     manifest = store.directory / "manifest.json"
@@ -747,7 +747,10 @@ def test_a_lost_manifest_is_rebuilt_from_the_batches(tmp_path, damage):
         manifest.unlink()
     else:
         manifest.write_text({"garbage": "{\x00not json", "empty": "",
-                              "a list": "[1, 2]"}[damage])
+                              "a list": "[1, 2]", "foreign": '{"format": "x"}',
+                              "bad batches": '{"format": "tetherdeploy-partial", '
+                                             '"batches": [1]}',
+                              "deep": "[" * 100_000}[damage])
     again = Counted()
     with pytest.warns(UserWarning, match="missing or unreadable: rebuilt from the 3 batch"):
         result = run_batched(again, 12, store=store, batch_size=4, progress=False)

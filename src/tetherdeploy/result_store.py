@@ -498,21 +498,18 @@ class ResultStore:
         batch_files = [name for name, _ in self._entries() if _BATCH.match(name)]
         try:
             found = json.loads(_read_no_follow(path, limit=64 * 2**20))
-            if not isinstance(found, dict):
-                raise ValueError("not an object")
-        except FileNotFoundError:
+        except (OSError, ValueError, RecursionError):  # missing, a link, garbage
             found = None
-        except (OSError, ValueError):
-            found = None
-        if found is None:
+        if not isinstance(found, dict) or found.get("format") != _FORMAT or \
+                not isinstance(found.get("batches", {}), dict):
             if batch_files:
                 self._rebuild_manifest(batch_files, n_items)
             return
         checksums = found.pop("batches", {})
         schema = found.pop("schema", None)
-        if found == wanted and isinstance(checksums, dict):
+        if found == wanted:
             self._checksums = {str(k): str(v) for k, v in checksums.items()}
-            if isinstance(schema, dict):
+            if _valid_schema(schema):
                 self._schema = schema
             self._read_journal()
             return
@@ -820,6 +817,14 @@ def _schema_of(arrays: Mapping[str, np.ndarray]) -> dict[str, list]:
     """Return the types and trailing shapes of a batch's variables (strings: any width)."""
     return {name: ["U" if arr.dtype.kind == "U" else arr.dtype.str, list(arr.shape[1:])]
             for name, arr in arrays.items()}
+
+
+def _valid_schema(schema: Any) -> bool:
+    """Tell whether a manifest's ``schema`` entry is one that :func:`_schema_of` wrote."""
+    return isinstance(schema, dict) and all(
+        isinstance(v, list) and len(v) == 2 and isinstance(v[0], str)
+        and isinstance(v[1], list) and all(isinstance(n, int) for n in v[1])
+        for v in schema.values())
 
 
 def _unlike(schema: Mapping[str, list], arrays: Mapping[str, np.ndarray]) -> str:
