@@ -5,8 +5,14 @@ batch function on an executor (:mod:`tetherdeploy.executors`), and returns the r
 assembled in item order. Given a :class:`ResultStore`, every finished batch is written
 at once to ``OUTPUT.partial/`` (one ``.npz`` per batch, written to a temporary file and
 renamed, so a kill never leaves a half-written batch, and its SHA-256 recorded in the
-manifest: a batch file that does not match is discarded and computed again); started
-again with the same
+manifest: a batch file that does not match is discarded and computed again; so is one
+that does not fit the study: items outside it or not those of its name, another
+study's fingerprint, other variables, types or shapes, items overlapping another
+batch, pickled objects (never loaded), or items whose status says OK that hold only
+NaN). A missing or unreadable manifest is rebuilt from the batch files, each of which
+names its items and its study. No link is ever followed: a partial directory that is
+a link is refused (``restart=True`` removes the link, not what it points to), and only
+the store's own files are deleted. Started again with the same
 inputs after Ctrl-C, a killed worker or a killed process, it loads what is done,
 computes only the rest, and returns exactly what an uninterrupted run returns. The
 caller writes the final file through :meth:`ResultStore.finalize` (to a temporary file
