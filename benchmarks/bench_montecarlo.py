@@ -114,7 +114,7 @@ def main() -> None:
         print(f"{n} {mode}-loop runs on {args.workers} workers: {wall:.2f} s, "
               f"{n / wall:.1f} runs/s, {wall / floor:.2f} x the baseline floor "
               f"({floor:.2f} s); failed to fly {fails['integration_failed']}, "
-              f"slack in {fails['slack']}")
+              f"slack in {fails['went_slack']}")
 
 
 if __name__ == "__main__":

@@ -20,6 +20,13 @@ bits. Every loop asked for (``"open"``, ``"closed"``) flies the same samples.
 The result holds, per loop and run, the summary of :data:`RUN_SUMMARY_UNITS` (the
 ``simulate --json`` keys plus what the reel and re-planning did), a status and a reason,
 and the sampled errors beside them (``error_<key>``).
+
+The verdict of a study is :meth:`MonteCarloResult.runs_within_limits`: the fraction of
+runs that were flown to the end and pass every check of :data:`LIMIT_CHECKS` (every
+``[limits]`` constraint a run can break, and the tolerances by which
+:func:`~tetherdeploy.simulate` says a run misses the design). Every run flies the
+elastic model, whose cable is massless: a study of a cable with mass
+(``tether.linear_density > 0``) is refused (fly it with ``simulate --model beads``).
 """
 
 from __future__ import annotations
@@ -43,8 +50,10 @@ from tetherdeploy.result_store import ResultStore, fingerprint, run_batched
 from tetherdeploy.scenario import Scenario
 from tetherdeploy.simulation import (
     LENGTH_TOLERANCE,
+    PITCH_TOLERANCE,
     REPLAN_STOP,
     RUN_SUMMARY_UNITS,
+    SPIN_RATE_TOLERANCE,
     FlightPlan,
     fly,
     prepare_flight,
@@ -52,7 +61,9 @@ from tetherdeploy.simulation import (
 from tetherdeploy.uncertainty import SAMPLE_BYTES_PER_RUN, check_runs_and_seed, sample
 
 __all__ = [
+    "CABLE_MODEL",
     "COMPARED",
+    "LIMIT_CHECKS",
     "identical_runs_warning",
     "NOISE_STREAM",
     "RUN_KEYS",
@@ -91,6 +102,64 @@ COMPARED = (
     ("reel_tracking_error", "p99", "reel tracking error"),
     ("max_reel_speed", "p99", "reel speed"),
 )
+
+
+#: The checks of a run, by the name of the count of runs that fail it: what failing it
+#: means. A run is *within limits* when it was flown to the end and fails none of them
+#: (NaN fails). ``[limits].retrieval_tolerance`` is not among them: it bounds the law,
+#: the same for every run (``design`` checks it).
+LIMIT_CHECKS = {
+    "over_max_tension": "the tension went above limits.max_tension",
+    "under_min_tension": "the tension went below limits.min_tension",
+    "over_max_strain": "the strain max_tension / EF (the run's EF) went above "
+                       "limits.max_strain",
+    "over_max_reel_speed": "the reel speed went above limits.max_reel_speed",
+    "went_slack": "the cable went slack",
+    "recontact": "the tether came back within spacecraft.keep_out_radius",
+    "never_left_keep_out": "the tether never left spacecraft.keep_out_radius",
+    "reel_speed_saturated": "the reel ran at its speed limit reel.max_speed",
+    "reel_accel_saturated": "the reel ran at its acceleration limit reel.max_accel",
+    "replans_rejected": "re-planning refused a plan (the reel speed limit)",
+    "missed_final_length": f"the final length missed the design by more than "
+                           f"{LENGTH_TOLERANCE * 1e3:g} mm",
+    "oscillates_after_deployment": f"the length oscillates by more than "
+                                   f"{LENGTH_TOLERANCE * 1e3:g} mm after deployment",
+    "left_design_during_deployment": f"open loop: the length left the design by more "
+                                     f"than {LENGTH_TOLERANCE * 1e3:g} mm during deployment",
+    "missed_final_spin": f"the spin rate after deployment missed its target (wF open loop,"
+                         f" the re-planned one closed loop) by more than "
+                         f"{SPIN_RATE_TOLERANCE:g} rad/s",
+    "missed_alignment": f"closed loop: the pitch at T_F missed 2 pi n by more than "
+                        f"{PITCH_TOLERANCE:g} rad",
+}
+
+#: What the runs of a study fly (every study: the elastic model's massless cable).
+CABLE_MODEL = ("massless cable (the elastic model, tether.linear_density = 0): the "
+               "massless approximation is flown; montecarlo refuses a cable with mass")
+
+#: The counts of :meth:`MonteCarloResult.statistics` (``failures``) in words.
+COUNT_LABELS = {
+    "integration_failed": "integration failed",
+    "invalid": "impossible hardware",
+    "batch_failed": "batch failed",
+    "over_max_tension": "over limits.max_tension",
+    "under_min_tension": "under limits.min_tension",
+    "over_max_strain": "over limits.max_strain",
+    "over_max_reel_speed": "over limits.max_reel_speed",
+    "went_slack": "went slack",
+    "recontact": "recontact",
+    "never_left_keep_out": "never left the keep-out radius",
+    "reel_speed_saturated": "reel speed saturated",
+    "reel_accel_saturated": "reel acceleration saturated",
+    "replans_rejected": "plans refused",
+    "missed_final_length": f"missed the final length (> {LENGTH_TOLERANCE * 1e3:g} mm)",
+    "oscillates_after_deployment": f"oscillates after deployment "
+                                   f"(> {LENGTH_TOLERANCE * 1e3:g} mm)",
+    "left_design_during_deployment": f"left the design length during deployment "
+                                     f"(> {LENGTH_TOLERANCE * 1e3:g} mm)",
+    "missed_final_spin": f"missed the spin (> {SPIN_RATE_TOLERANCE:g} rad/s)",
+    "missed_alignment": f"missed the alignment (> {PITCH_TOLERANCE:g} rad)",
+}
 
 
 def _modes(scenario: Scenario, closed_loop: bool | None, compare: bool) -> tuple[str, ...]:
@@ -231,13 +300,14 @@ class MonteCarloResult:
     def statistics(self) -> dict[str, dict[str, dict[str, float]]]:
         """Return ``{loop: {metric: {mean, std, p1, p50, p99, n}}}`` over the good runs.
 
-        Also ``{loop: {"failures": {...}}}``: counts of runs that failed to fly
-        (``integration_failed``, ``invalid``), went slack, came back within the keep-out
-        radius (``recontact``), saturated the reel, had a plan
-        refused, snapped the cable (above ``limits.max_tension``), or missed the final
-        length or left an oscillation beyond 1 mm.
+        Also ``{loop: {"failures": {...}}}``: ``runs``; ``within_limits``, the runs
+        flown to the end that pass every check of :data:`LIMIT_CHECKS`;
+        ``not_flown``, the runs that were not (``integration_failed``: the integrator
+        stopped, ``invalid``: impossible hardware, ``batch_failed``: the batch raised);
+        and, over the runs flown, the count failing each check of
+        :data:`LIMIT_CHECKS` (``over_max_tension``, ``went_slack``,
+        ``missed_final_length``, ...).
         """
-        s = self.scenario
         out: dict[str, Any] = {}
         for mode in self.modes:
             r = self.loop(mode)
@@ -255,23 +325,113 @@ class MonteCarloResult:
                     stats[k] = {"mean": math.nan, "std": math.nan, "p1": math.nan,
                                 "p50": math.nan, "p99": math.nan, "n": 0}
             ls = r["loop_status"]
-            with np.errstate(invalid="ignore"):
-                stats["failures"] = {
-                    "runs": int(self.runs),
-                    "integration_failed": int(np.count_nonzero(ls == Status.INTEGRATION_FAILED)),
-                    "invalid": int(np.count_nonzero(ls == Status.INVALID)),
-                    "slack": int(np.count_nonzero(r["slack_events"] > 0)),
-                    "recontact": int(np.count_nonzero(r["recontact"] > 0)),
-                    "reel_speed_saturated": int(np.count_nonzero(r["reel_speed_saturated"] > 0)),
-                    "reel_accel_saturated": int(np.count_nonzero(r["reel_accel_saturated"] > 0)),
-                    "replans_rejected": int(np.count_nonzero(r["replans_rejected"] > 0)),
-                    "snapped": int(np.count_nonzero(r["max_tension"] > s.limits.max_tension)),
-                    "final_length_miss": int(np.count_nonzero(
-                        np.abs(r["final_length_error"]) > LENGTH_TOLERANCE)),
-                    "oscillation_above_1mm": int(np.count_nonzero(
-                        r["final_length_amplitude"] > LENGTH_TOLERANCE)),
-                }
+            checks = self.limit_checks(mode)
+            stats["failures"] = {
+                "runs": int(self.runs),
+                "within_limits": int(np.count_nonzero(self.within_limits(mode))),
+                "not_flown": int(np.count_nonzero(ls != 0)),
+                "integration_failed": int(np.count_nonzero(ls == Status.INTEGRATION_FAILED)),
+                "invalid": int(np.count_nonzero(ls == Status.INVALID)),
+                "batch_failed": int(np.count_nonzero(ls == Status.ERROR)),
+                **{k: int(np.count_nonzero(v & ok)) for k, v in checks.items()},
+            }
             out[mode] = stats
+        return out
+
+    def limit_checks(self, mode: str) -> dict[str, np.ndarray]:
+        """Return, per check of :data:`LIMIT_CHECKS`, the mask of runs of ``mode`` failing it.
+
+        A value that is NaN fails (a run not flown fails every check: combine with
+        :meth:`ok`). The strain is ``max_tension / EF`` with the run's own ``EF``
+        (``tether.axial_stiffness`` times one plus the sampled stiffness error).
+        """
+        s = self.scenario
+        r = self.loop(mode)
+        lim = s.limits
+
+        def above(x, bound):  # NaN fails
+            return ~(np.asarray(x, dtype=float) <= bound)
+
+        ef = s.tether.axial_stiffness * (1.0 + np.asarray(self.errors["stiffness"], float))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            strain = r["max_tension"] / ef
+        closed = mode == "closed"
+        target = r["final_spin_target"] if closed else self.design_final_spin_rate
+        checks = {
+            "over_max_tension": above(r["max_tension"], lim.max_tension),
+            "under_min_tension": above(-r["min_tension"], -lim.min_tension),
+            "over_max_strain": above(strain, lim.max_strain),
+            "over_max_reel_speed": above(r["max_reel_speed"], lim.max_reel_speed),
+            "went_slack": above(r["slack_events"], 0),
+            "recontact": above(r["recontact"], 0),
+            "never_left_keep_out": ~np.isfinite(r["keep_out_exit_time"]),
+            "reel_speed_saturated": above(r["reel_speed_saturated"], 0),
+            "reel_accel_saturated": above(r["reel_accel_saturated"], 0),
+            "replans_rejected": above(r["replans_rejected"], 0),
+            "missed_final_length": above(np.abs(r["final_length_error"]), LENGTH_TOLERANCE),
+            "oscillates_after_deployment": above(r["final_length_amplitude"],
+                                                 LENGTH_TOLERANCE),
+            "left_design_during_deployment": (
+                np.zeros(self.runs, dtype=bool) if closed
+                else above(r["max_length_deviation"], LENGTH_TOLERANCE)),
+            "missed_final_spin": above(np.abs(r["spin_rate_mean"] - target),
+                                       SPIN_RATE_TOLERANCE),
+            "missed_alignment": (above(np.abs(r["pitch_error_at_end"]), PITCH_TOLERANCE)
+                                 if closed else np.zeros(self.runs, dtype=bool)),
+        }
+        assert tuple(checks) == tuple(LIMIT_CHECKS)
+        return checks
+
+    def within_limits(self, mode: str) -> np.ndarray:
+        """Mask of the runs of ``mode`` flown to the end that pass every check."""
+        ok = self.ok(mode).copy()
+        for failed in self.limit_checks(mode).values():
+            ok &= ~failed
+        return ok
+
+    def runs_within_limits(self, mode: str | None = None) -> float:
+        """Return the fraction of runs within limits (:meth:`within_limits`), 0 to 1.
+
+        Parameters
+        ----------
+        mode : str, optional
+            One loop; default the smallest fraction over the loops flown (with
+            ``compare`` both loops must reach a required fraction).
+        """
+        if mode is not None:
+            return float(np.count_nonzero(self.within_limits(mode))) / self.runs
+        return min(self.runs_within_limits(m) for m in self.modes)
+
+    def limit_lines(self) -> dict[str, list[tuple[float, str]]]:
+        """Return the limit and tolerance of each histogram metric: ``{key: [(x, label)]}``.
+
+        ``x`` in the metric's SI unit; the lines a histogram of it draws (only finite
+        limits; the alignment tolerance only when the closed loop was flown).
+        """
+        s = self.scenario
+        lim = s.limits
+        tol_mm = f"{LENGTH_TOLERANCE * 1e3:g} mm"
+        out: dict[str, list[tuple[float, str]]] = {
+            "final_length_error": [(-LENGTH_TOLERANCE, f"-{tol_mm}"),
+                                   (LENGTH_TOLERANCE, f"+{tol_mm}")],
+            "final_length_amplitude": [(LENGTH_TOLERANCE, f"tolerance {tol_mm}")],
+            "spin_rate_mean": [
+                (self.design_final_spin_rate - SPIN_RATE_TOLERANCE,
+                 f"wF - {SPIN_RATE_TOLERANCE:g}"),
+                (self.design_final_spin_rate + SPIN_RATE_TOLERANCE,
+                 f"wF + {SPIN_RATE_TOLERANCE:g}")],
+            "min_tension": [(lim.min_tension, "limits.min_tension")],
+            "min_clearance": [(s.spacecraft.keep_out_radius, "keep_out_radius")],
+        }
+        if "open" in self.modes:
+            out["max_length_deviation"] = [(LENGTH_TOLERANCE, f"tolerance {tol_mm} (open)")]
+        if "closed" in self.modes:
+            out["pitch_error_at_end"] = [(-PITCH_TOLERANCE, "closed-loop tolerance"),
+                                         (PITCH_TOLERANCE, "closed-loop tolerance")]
+        if math.isfinite(lim.max_tension):
+            out["max_tension"] = [(lim.max_tension, "limits.max_tension")]
+        if math.isfinite(lim.max_reel_speed):
+            out["max_reel_speed"] = [(lim.max_reel_speed, "limits.max_reel_speed")]
         return out
 
     def tail(self, mode: str, key: str, kind: str) -> float:
@@ -304,6 +464,13 @@ class MonteCarloResult:
                 "units": unit, "distribution": getattr(self.scenario.uncertainty, k)})
         data["status"] = ("run", self.status.astype(np.int32))
         data["reason"] = ("run", self.reason.astype(str))
+        data["within_limits"] = (
+            ("loop", "run"), np.array([self.within_limits(m) for m in self.modes], np.int8),
+            {"units": "1", "long_name": "1 where the run was flown to the end and passes "
+             "every limit and tolerance (tetherdeploy.montecarlo.LIMIT_CHECKS), else 0"})
+        for key, lines in self.limit_lines().items():  # what the histograms draw
+            data[key][2]["limit_values"] = np.array([x for x, _ in lines], dtype=float)
+            data[key][2]["limit_labels"] = "|".join(label for _, label in lines)
         ds = xr.Dataset(data, coords={"loop": ("loop", list(self.modes)),
                                       "run": ("run", np.arange(self.runs))})
         ds.attrs.update({
@@ -313,17 +480,28 @@ class MonteCarloResult:
             "design_final_spin_rate": self.design_final_spin_rate,
             "elapsed": float(self.elapsed),
             "scenario": self.scenario.to_toml(),
+            "runs_within_limits": self.runs_within_limits(),
+            "cable_model": CABLE_MODEL,
         })
         for k, v in self.settings.items():
             ds.attrs[k] = v
         return ds
+
+    def verdict_line(self, mode: str) -> str:
+        """Return one line: the runs of ``mode`` within limits and why the others are not."""
+        f = self.statistics()[mode]["failures"]
+        why = [f"{COUNT_LABELS[k]} {v}" for k, v in f.items() if k in COUNT_LABELS and v]
+        return (f"runs within limits: {f['within_limits']} of {f['runs']} "
+                f"({100.0 * f['within_limits'] / f['runs']:.1f} %)"
+                + ("; outside: " + ", ".join(why) if why else ""))
 
     def summary_text(self) -> str:
         """Return the statistics and (with two loops) the comparison as text tables."""
         stats = self.statistics()
         lines = [f"Monte Carlo: {self.runs} runs, seed {self.seed}, sampling "
                  f"{self.scenario.uncertainty.sampling}, loops {', '.join(self.modes)}, "
-                 f"{self.elapsed:.1f} s"]
+                 f"{self.elapsed:.1f} s",
+                 f"cable: {CABLE_MODEL}"]
         for mode in self.modes:
             lines.append(f"\n{mode} loop: mean, std, 1st, 50th, 99th percentile (SI units)")
             for k in RUN_KEYS:
@@ -331,8 +509,7 @@ class MonteCarloResult:
                 st = stats[mode][k]
                 lines.append(f"  {k:<26} {st['mean']:>12.5g} {st['std']:>11.4g} "
                              f"{st['p1']:>11.5g} {st['p50']:>11.5g} {st['p99']:>11.5g}  {unit}")
-            lines.append("  failures: " + ", ".join(
-                f"{k} {v}" for k, v in stats[mode]["failures"].items()))
+            lines.append("  " + self.verdict_line(mode))
         if len(self.modes) > 1:
             lines.append("")
             lines.append(comparison_table(self))
@@ -363,9 +540,11 @@ def comparison_table(result: MonteCarloResult, columns: Sequence[tuple[str, Mont
                 "p99": "99th pct", "p1": "1st pct"}[kind]
         values = [f"{r.tail(m, key, kind):.4g}" for _, r, m in columns]
         rows.append([label, stat, *values, RUN_SUMMARY_UNITS[key]])
-    counts = [("runs that went slack", "slack"),
+    counts = [("runs within limits", "within_limits"),
+              ("runs over limits.max_tension", "over_max_tension"),
+              ("runs that went slack", "went_slack"),
               ("runs whose tether came back within the keep-out radius", "recontact"),
-              ("runs that failed to fly", "integration_failed")]
+              ("runs that failed to fly", "not_flown")]
     for label, k in counts:
         rows.append([label, "count", *[str(r.statistics()[m]["failures"][k])
                                        for _, r, m in columns], ""])
@@ -440,6 +619,12 @@ def monte_carlo(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ScenarioError(f"seed = {seed!r} is not allowed: expected an integer >= 0")
     runs, seed = int(runs), int(seed)
+    rho = scenario.tether.linear_density
+    if rho > 0:
+        raise ScenarioError(
+            f"tether.linear_density = {rho:g} is not allowed in a Monte Carlo study: its "
+            "runs fly the elastic model, whose cable is massless; expected 0 (fly the "
+            "cable with mass with simulate --model beads)")
     # Up front: the draws, two loops' per-run results and their gathered copy.
     check_runs_and_seed(runs, seed, SAMPLE_BYTES_PER_RUN
                         + 2 * (8 * (2 * len(RUN_KEYS) + len(ERROR_KEYS)) + 4 * 3 + 8))

@@ -1,12 +1,15 @@
 """Subcommand ``montecarlo``: dispersed runs of the design, open and closed loop.
 
-Exit codes: 0 every run was flown, 1 some runs could not be flown (integration
-failure or impossible hardware: the table counts them), 2 bad input.
+Exit codes: 0 every run was flown (and, with ``--require P``, at least the fraction
+``P`` of the runs is within limits), 1 some runs could not be flown (integration
+failure or impossible hardware: the table counts them) or ``runs_within_limits`` is
+below ``--require``, 2 bad input.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import warnings
 from pathlib import Path
@@ -44,7 +47,21 @@ def _positive_int(name: str, text: str) -> int:
     return value
 
 
+def _fraction(name: str, text: str) -> float:
+    """Return ``text`` as a number from 0 to 1, or refuse it naming ``name``."""
+    shown = text if len(text) <= 40 else text[:40] + "..."
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not 0.0 <= value <= 1.0:
+        raise ScenarioError(f"{name} {shown!r} is not allowed: expected a fraction of the "
+                            "runs from 0 to 1 (e.g. 0.95)")
+    return value
+
+
 def _cmd_montecarlo(args: argparse.Namespace) -> int:
+    require = None if args.require is None else _fraction("--require", args.require)
     runs = _positive_int("--runs", args.runs)
     if runs < 1:
         raise ScenarioError(f"--runs {args.runs!r} is not allowed: expected an integer >= 1")
@@ -89,14 +106,25 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
 
         written += [str(p) for p in save_figures(result, figures)]
     stats = result.statistics()
-    failed = sum(stats[m]["failures"]["integration_failed"] + stats[m]["failures"]["invalid"]
-                 for m in result.modes)
+    from tetherdeploy.montecarlo import CABLE_MODEL
+
+    failed = sum(stats[m]["failures"]["not_flown"] for m in result.modes)
+    fraction = result.runs_within_limits()
     if args.json:
         print_json({"runs": runs, "seed": seed, "loops": list(result.modes),
-                    "elapsed": result.elapsed, "statistics": stats, "written": written})
+                    "elapsed": result.elapsed, "runs_within_limits": fraction,
+                    "runs_within_limits_by_loop": {m: result.runs_within_limits(m)
+                                                   for m in result.modes},
+                    "require": require, "cable_model": CABLE_MODEL,
+                    "statistics": stats, "written": written})
     else:
         print(result.summary_text())
         print("wrote " + ", ".join(written))
+    if require is not None and fraction < require:
+        loops = "" if len(result.modes) == 1 else " (the worse loop)"
+        sys.stderr.write(f"tetherdeploy montecarlo: runs_within_limits {fraction:.4g}"
+                         f"{loops} is below --require {require:g}\n")
+        return EXIT_INFEASIBLE
     return EXIT_INFEASIBLE if failed else EXIT_OK
 
 
@@ -128,6 +156,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="no re-planning in the last S seconds of the deployment (default 1)")
     add_scenario_options(p)
     add_executor_options(p)
+    p.add_argument("--require", metavar="P", default=None,
+                   help="exit 1 when the fraction of runs within every limit and tolerance "
+                   "(runs_within_limits) is below P, 0 to 1")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_montecarlo)

@@ -7,7 +7,10 @@ run for run) and returns the figure; :func:`save_figures` writes the standard se
 PNG. Histograms and scatter plots show a quantity in the same unit, from
 :data:`METRICS` and :data:`ERRORS` (they cover every sampled error and every metric the
 standard figures draw; any other key is shown by name, with the unit its dataset
-records). The module imports nothing of the simulation: it reads the study's arrays.
+records). The histograms draw, as dashed vertical lines with their name, the limit or
+tolerance of each metric that has one (``MonteCarloResult.limit_lines()``, recorded in a
+study file as the ``limit_values`` and ``limit_labels`` attributes of each metric). The
+module imports nothing of the simulation: it reads the study's arrays.
 """
 
 from __future__ import annotations
@@ -85,6 +88,7 @@ class _Study:
     metrics: dict   # mode -> key -> ndarray (runs,)
     ok: dict        # mode -> bool ndarray (runs,)
     units: dict     # key (metric or error) -> unit recorded with the data, where known
+    limits: dict    # metric -> [(x in SI units, label)]: the lines its histogram draws
 
 
 def _study(data) -> _Study:
@@ -92,7 +96,8 @@ def _study(data) -> _Study:
         return _Study(runs=int(data.runs), seed=int(data.seed), modes=tuple(data.modes),
                       errors=dict(data.errors),
                       metrics={m: data.loop(m) for m in data.modes},
-                      ok={m: data.ok(m) for m in data.modes}, units={})
+                      ok={m: data.ok(m) for m in data.modes}, units={},
+                      limits=data.limit_lines())
     modes = tuple(str(m) for m in data["loop"].values)
     metrics, ok = {}, {}
     for j, m in enumerate(modes):
@@ -103,9 +108,38 @@ def _study(data) -> _Study:
               if k.startswith("error_")}
     units = {k.removeprefix("error_"): str(data[k].attrs["units"]) for k in data.data_vars
              if "units" in data[k].attrs}
+    limits = {}
+    for k in data.data_vars:
+        attrs = data[k].attrs
+        if "limit_values" in attrs:
+            values = np.atleast_1d(np.asarray(attrs["limit_values"], dtype=float))
+            labels = str(attrs.get("limit_labels", "")).split("|")
+            labels += [""] * (values.size - len(labels))
+            limits[k] = list(zip(values.tolist(), labels, strict=False))
     return _Study(runs=int(data.attrs.get("runs", data.sizes["run"])),
                   seed=int(data.attrs.get("seed", -1)), modes=modes, errors=errors,
-                  metrics=metrics, ok=ok, units=units)
+                  metrics=metrics, ok=ok, units=units, limits=limits)
+
+
+def _draw_limits(ax, lines, scale: float) -> None:
+    """Draw each limit as a dashed vertical line, its name written along it."""
+    for x, label in lines:
+        if not np.isfinite(x):
+            continue
+        ax.axvline(x * scale, color="0.25", ls="--", lw=0.9)
+        ax.annotate(label, xy=(x * scale, 1.0), xycoords=("data", "axes fraction"),
+                    xytext=(-2, -3), textcoords="offset points", rotation=90,
+                    ha="right", va="top", fontsize="x-small", color="0.25")
+
+
+def _few_ticks(axis) -> None:
+    """At most 4 ticks, a common offset written once: labels that never run together."""
+    from matplotlib.ticker import MaxNLocator, ScalarFormatter
+
+    axis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
+    formatter = ScalarFormatter(useOffset=True)
+    formatter.set_powerlimits((-3, 4))
+    axis.set_major_formatter(formatter)
 
 
 def histograms(data, keys=HISTOGRAMS, fig=None):
@@ -136,6 +170,8 @@ def histograms(data, keys=HISTOGRAMS, fig=None):
             bins = 10
         for mode, d in values.items():
             ax.hist(d[np.isfinite(d)], bins=bins, histtype="step", label=f"{mode} loop")
+        _draw_limits(ax, st.limits.get(key, ()), scale)
+        _few_ticks(ax.xaxis)
         ax.set_xlabel(_axis_label(label, unit))
         ax.set_ylabel("runs")
     for ax in list(axes.flat)[n:]:
