@@ -354,3 +354,118 @@ def test_a_scheduler_lost_in_mid_run_ends_the_sweep_in_seconds_with_one_line(tmp
                 proc.kill()
             if proc is not None:
                 proc.wait(timeout=30)
+
+
+# --- every study that takes --scheduler, on a real cluster ------------------------------
+def _commands_taking_scheduler() -> list[str]:
+    from tetherdeploy.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    return sorted(name for name, p in sub.choices.items()
+                  if "--scheduler" in p._option_string_actions)
+
+
+#: Per study: its arguments (tiny sizes; OUT is the output) and the output compared.
+STUDIES = {
+    "montecarlo": (["--runs", "3", "--seed", "7", "--reference", "--batch-size", "1",
+                    "--out", "OUT/mc.nc", "--quiet"], "mc.nc"),
+    "sweep": (["--param", "deployment.turns=55,62.5,70", "--batch-size", "1",
+               "--out", "OUT/sweep.nc", "--quiet"], "sweep.nc"),
+    "figures": (["--out", "OUT", "--format", "png", "--model", "rigid", "--quiet"],
+                "comparison.json"),
+}
+
+
+def test_every_study_that_takes_a_scheduler_is_tested_on_a_cluster():
+    assert _commands_taking_scheduler() == sorted(STUDIES)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """A real local cluster, two worker processes of one thread, on 127.0.0.1 only."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0") as c:
+        yield c
+
+
+def _run_study(command: str, out: Path, executor: list[str]) -> Path:
+    from tetherdeploy.cli import main
+
+    out.mkdir(parents=True, exist_ok=True)
+    args, name = STUDIES[command]
+    argv = [command, *[a.replace("OUT", str(out)) for a in args], *executor]
+    assert main(argv) == 0, argv
+    return out / name
+
+
+def _assert_same_output(a: Path, b: Path) -> None:
+    """The same numbers bit for bit (the executors' determinism); timings aside."""
+    if a.suffix == ".json":
+        assert a.read_text() == b.read_text()
+        return
+    import xarray as xr
+
+    with xr.open_dataset(a, engine="h5netcdf") as x, xr.open_dataset(b, engine="h5netcdf") as y:
+        assert sorted(x.data_vars) == sorted(y.data_vars)
+        assert x.sizes == y.sizes
+        for k in x.data_vars:
+            np.testing.assert_array_equal(x[k].values, y[k].values, err_msg=k)
+        for k in set(x.attrs) - {"elapsed"}:
+            assert str(x.attrs[k]) == str(y.attrs[k]), k
+
+
+def test_a_dataset_is_encoded_in_memory_while_a_cluster_client_is_open(cluster):
+    """xarray takes its write lock from the active Dask scheduler: under a distributed
+    client a ``distributed.Lock`` named after the target, which for an in-memory buffer
+    the scheduler does not know ("Semaphore or Lock '<_io.BytesIO ...>' not known")."""
+    import io
+
+    import xarray as xr
+    from distributed import Client
+
+    from tetherdeploy.netcdf_files import encode_netcdf
+
+    ds = xr.Dataset({"x": ("run", np.arange(5.0))}, attrs={"runs": 5})
+    with Client(cluster.scheduler_address, timeout=30):
+        data = encode_netcdf(ds)
+    with xr.open_dataset(io.BytesIO(data), engine="h5netcdf") as back:
+        np.testing.assert_array_equal(back["x"].values, ds["x"].values)
+
+
+@pytest.fixture
+def no_drawing(monkeypatch):
+    """figures: the data of every figure computed (the sweeps on the executor), none drawn.
+
+    The executor runs only the sweeps; drawing 23 files takes a minute and is the same
+    code in this process whichever executor ran them.
+    """
+    import tetherdeploy.paper_figures as pf
+
+    monkeypatch.setattr(pf, "draw_figures", lambda data, out, formats, progress=False: [])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", sorted(STUDIES))
+def test_a_study_on_a_real_cluster_writes_the_serial_result(command, cluster, tmp_path,
+                                                            no_drawing):
+    """``--scheduler`` on a real cluster: the file is written and equals the serial one.
+
+    Monte Carlo on Dask computed every batch and then wrote no file (xarray took a
+    cluster-wide lock named after the in-memory buffer the dataset is encoded into).
+    """
+    on_dask = _run_study(command, tmp_path / "dask",
+                         ["--scheduler", cluster.scheduler_address])
+    serial = _run_study(command, tmp_path / "serial", ["--serial"])
+    assert on_dask.is_file() and not Path(str(on_dask) + ".partial").exists()
+    _assert_same_output(on_dask, serial)
+
+
+@pytest.mark.slow
+def test_montecarlo_on_a_local_cluster_of_its_own_writes_its_file(tmp_path):
+    """``--dask-workers 2`` starts a cluster for the study: the file is written."""
+    on_dask = _run_study("montecarlo", tmp_path / "dask", ["--dask-workers", "2"])
+    serial = _run_study("montecarlo", tmp_path / "serial", ["--serial"])
+    _assert_same_output(on_dask, serial)
