@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
 
 from tetherdeploy import Scenario, design, design_batch, optimize, pareto
 from tetherdeploy.cli import main
-from tetherdeploy.errors import ScenarioError
+from tetherdeploy.errors import ScenarioError, SingularLawError, TargetOutOfReachError
+from tetherdeploy.inverse_design import EDGE_STEPS, LINE_POINTS, target_reach
 from tetherdeploy.optimization import best_designs
 
 BASE = Scenario.default()
@@ -189,9 +191,80 @@ def test_empty_box_says_what_excludes_it():
 
 
 def test_target_not_reachable_in_the_box():
-    r = optimize(BASE, "max_tension", {"deployment.initial_length": (2.0, 3.0)},
+    with pytest.raises(TargetOutOfReachError, match="no design of the box reaches "
+                       "final_length = 16 m"):
+        optimize(BASE, "max_tension", {"deployment.initial_length": (2.0, 3.0)},
                  targets={"final_length": 16.0})
-    assert not r.feasible and "final_length" in r.reason
+
+
+# --- an impossible ask, answered at once with the physics ---------------------------
+ASK = BASE.with_overrides({"deployment.initial_length": 1.0,
+                           "deployment.final_spin_rate": 0.3})
+
+
+def _needed_spin(message: str) -> float:
+    return float(re.search(r"needs deployment.initial_spin_rate near ([0-9.e+]+) rad/s",
+                           message).group(1))
+
+
+def test_out_of_reach_is_refused_before_the_grid_with_the_angular_momentum():
+    """1 m to 40 m at 0.3 rad/s over three parameters: a few designs, the physics."""
+    vary = {"deployment.initial_spin_rate": (5.0, 30.0), "deployment.turns": (30.0, 120.0),
+            "deployment.duration": (30.0, 120.0)}
+    with pytest.raises(TargetOutOfReachError) as err:
+        optimize(ASK, "max_reel_speed", vary, targets={"final_length": 40.0})
+    e, r = err.value, err.value.reach
+    assert e.exit_code == 1 and "\n" not in str(e)
+    assert r.designs < 14**3 / 10  # not the grid: a tenth of it at most
+    # The ends: w0 at the box's ends (L_F grows with w0), where the designs say.
+    assert r.high_at["deployment.initial_spin_rate"] == 30.0
+    assert r.low_at["deployment.initial_spin_rate"] == 5.0
+    high = design(ASK.with_overrides(r.high_at)).scalars["final_length"]
+    assert r.high == high
+    assert "the upper end at the box edge deployment.initial_spin_rate = 30 rad/s" in str(e)
+    # What 40 m needs: K = m* L^2 (omega + w) constant gives w0 = (omega + wF)(40/L0)^2
+    # - omega; the design's gravity-gradient factor moves it by well under 1 %.
+    om = ASK.orbit.rate
+    closed = (om + 0.3) * 40.0**2 - om
+    assert abs(_needed_spin(str(e)) - closed) < 0.01 * closed
+
+
+def test_a_bracket_that_ends_where_the_spin_reverses_says_so():
+    vary = {"deployment.initial_spin_rate": (5.0, 300.0)}
+    with pytest.raises(TargetOutOfReachError) as err:
+        optimize(ASK, "max_reel_speed", vary, targets={"final_length": 40.0})
+    r = err.value.reach
+    edge = r.high_at["deployment.initial_spin_rate"]
+    assert "beyond which the spin reverses" in r.high_end
+    design(ASK.with_overrides({"deployment.initial_spin_rate": edge}))  # still a design
+    step = 2 * 295.0 / (LINE_POINTS - 1) / 2**EDGE_STEPS  # two bisection steps beyond
+    with pytest.raises(SingularLawError):
+        design(ASK.with_overrides({"deployment.initial_spin_rate": edge + step}))
+
+
+def test_a_reachable_target_is_not_refused():
+    r = target_reach(BASE, "final_length", {"deployment.initial_length": (2.0, 8.0)}, 16.0)
+    assert r.reaches(16.0) and r.high >= 16.0
+    grid = design_batch([BASE.with_overrides({"deployment.initial_length": x})
+                         for x in np.linspace(2.0, 8.0, 7)], programs=False)
+    full = target_reach(BASE, "final_length", {"deployment.initial_length": (2.0, 8.0)})
+    assert full.low == grid["final_length"].min() and full.high == grid["final_length"].max()
+
+
+def test_cli_optimize_and_pareto_refuse_in_one_line_exit_1(tmp_path, capsys):
+    box = ["--vary", "deployment.initial_spin_rate=5:30", "--target", "final_length=40",
+           "--set", "deployment.initial_length=1", "--set", "deployment.final_spin_rate=0.3"]
+    assert main(["optimize", "--minimize", "max_reel_speed", *box]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "no design of the box reaches final_length = 40 m" in err
+    assert _needed_spin(err) > 400
+    out = tmp_path / "front.nc"
+    assert main(["pareto", "--objectives", "deployment.initial_spin_rate,max_reel_speed",
+                 "--out", str(out), *box]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "needs deployment.initial_spin_rate near" in err
+    assert not out.exists()
 
 
 @pytest.mark.parametrize(("args", "words"), [

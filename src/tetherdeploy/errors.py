@@ -6,6 +6,9 @@ and a reason string per sample instead, and keeps going.
 
 Two families of errors, told apart by :attr:`TetherDeployError.exit_code`:
 
+* **out of reach** (exit code :data:`EXIT_OUT_OF_REACH`, 1):
+  :class:`TargetOutOfReachError`, a target that no design of the searched box reaches
+  (the inputs are fine, the ask is impossible: the answer is the physics);
 * **bad input** (exit code :data:`EXIT_BAD_INPUT`, 2): :class:`ScenarioError`,
   :class:`SingularLawError`, :class:`SolveError`, and a partial store that belongs to
   another study (``FingerprintMismatchError``: run with ``restart=True``);
@@ -25,6 +28,7 @@ import enum
 __all__ = [
     "EXIT_BAD_INPUT",
     "EXIT_INFRASTRUCTURE",
+    "EXIT_OUT_OF_REACH",
     "ExecutorError",
     "InfrastructureError",
     "ScenarioError",
@@ -32,6 +36,7 @@ __all__ = [
     "SolveError",
     "Status",
     "StoreError",
+    "TargetOutOfReachError",
     "TetherDeployError",
     "exit_code_of",
     "integration_status",
@@ -39,6 +44,8 @@ __all__ = [
 
 #: Exit code of bad input: a key, a value, a path or a combination the tool refuses.
 EXIT_BAD_INPUT = 2
+#: Exit code of a target out of reach: the ask is impossible, as an infeasible design.
+EXIT_OUT_OF_REACH = 1
 #: Exit code of an I/O or infrastructure failure: disk full, permissions, a locked or
 #: unreadable store, workers that died or cannot be reached. The inputs were fine;
 #: re-running after fixing the cause resumes from the partial store.
@@ -67,6 +74,23 @@ class SingularLawError(TetherDeployError):
 
 class SolveError(TetherDeployError):
     """An inverse-design or root-finding problem has no solution in the given bounds."""
+
+
+class TargetOutOfReachError(SolveError):
+    """No design of the searched box reaches a target (exit code 1, as infeasible).
+
+    Attributes
+    ----------
+    reach : object
+        The :class:`~tetherdeploy.inverse_design.TargetReach` found (the interval the
+        target reaches and why each end ends), or None.
+    """
+
+    exit_code = EXIT_OUT_OF_REACH
+
+    def __init__(self, message: str, reach: object = None):
+        super().__init__(message)
+        self.reach = reach
 
 
 class InfrastructureError(TetherDeployError, RuntimeError):

@@ -43,6 +43,7 @@ from scipy.optimize import minimize
 from tetherdeploy.core.feasibility import CONSTRAINTS
 from tetherdeploy.errors import ScenarioError, Status
 from tetherdeploy.feedforward import SUMMARY_LABELS, SUMMARY_UNITS, Design, design, design_batch
+from tetherdeploy.inverse_design import check_targets_reach
 from tetherdeploy.scenario import Scenario, is_numeric, key_unit, parse_number
 
 __all__ = [
@@ -761,11 +762,16 @@ def optimize(scenario: Scenario, objective: str, vary, sense: str = "min",
     ScenarioError
         Bad input: an unknown key, bounds not increasing or not finite, an objective
         that is not a number, more than four parameters (one line naming it).
+    TargetOutOfReachError
+        A target that no design of the box reaches, found first by line searches
+        (:func:`~tetherdeploy.inverse_design.target_reach`, a few dozen designs, before
+        the grid): the message names the interval reached, why its ends end, and what
+        a final length needs by angular momentum (exit code 1 on the command line).
     """
     sign = _check_sense(sense)
-    keys, _, _ = _check_vary(scenario, vary)
+    keys, lo, hi = _check_vary(scenario, vary)
     objective = _check_objective(objective, keys)
-    _check_targets(targets)
+    _reach_first(scenario, keys, lo, hi, _check_targets(targets))
     scan = _scan(scenario, vary, targets, grid)
     obj = _objective_scale(scan, objective, sign)
     unreachable = _unreachable(scan)
@@ -776,6 +782,13 @@ def optimize(scenario: Scenario, objective: str, vary, sense: str = "min",
     starts = _starts(scan.prob, scan.out, scan.shape, score)
     u, p = _best(scan, obj, starts)
     return _result(scan, objective, sign, u, p)
+
+
+def _reach_first(scenario: Scenario, keys, lo, hi, targets: dict) -> None:
+    """Refuse a target out of reach of the box before the grid (a few dozen designs)."""
+    if targets:
+        check_targets_reach(scenario, {k: (float(a), float(b)) for k, a, b in
+                                       zip(keys, lo, hi, strict=True)}, targets)
 
 
 def _unreachable(scan: _Scan) -> str:
@@ -860,6 +873,11 @@ def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
         ``binding_first`` (the first of them, ``"none"`` where none); its attributes
         name the objectives, their senses and the scenario. Empty (no point) when no
         point of the box is feasible; ``attrs["reason"]`` says why.
+
+    Raises
+    ------
+    TargetOutOfReachError
+        A target out of reach of the box, before any other work (as :func:`optimize`).
     """
     import xarray as xr
 
@@ -869,7 +887,7 @@ def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
     if len(objectives) != 2:
         raise ScenarioError(f"objectives {','.join(map(str, objectives))!r} are not "
                             "allowed: expected two, e.g. deployment.duration,max_reel_speed")
-    keys, _, _ = _check_vary(scenario, vary)
+    keys, lo, hi = _check_vary(scenario, vary)
     (ka, sa), (kb, sb) = (_parse_objective(o) for o in objectives)
     ka = _check_objective(ka, keys, "objective")
     kb = _check_objective(kb, keys, "objective")
@@ -878,7 +896,7 @@ def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
                             "different keys")
     if int(points) < 2:
         raise ScenarioError(f"points = {points!r} is not allowed: expected an integer >= 2")
-    _check_targets(targets)
+    _reach_first(scenario, keys, lo, hi, _check_targets(targets))
     scan = _scan(scenario, vary, targets, grid)
     prob, out = scan.prob, scan.out
     objA, objB = _objective_scale(scan, ka, sa), _objective_scale(scan, kb, sb)
