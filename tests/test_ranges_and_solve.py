@@ -1,5 +1,7 @@
 """Permissible ranges (edges by root finding) and inverse design (to 1e-9 m)."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -95,3 +97,64 @@ def test_readme_band_of_turns_and_durations():
     assert (round(lo, 2), round(hi, 2)) == (55.08, 73.62)
     (a, b), = permissible_ranges(BASE, "deployment.duration", 30, 80, grid=51).intervals
     assert (round(a, 2), round(b, 2)) == (47.54, 63.55)
+
+
+# --- solve: bounds on the command line, and an impossible ask answered with the physics
+ASK = BASE.with_overrides({"deployment.initial_length": 1.0,
+                           "deployment.final_spin_rate": 0.3})
+
+
+def test_solve_out_of_reach_says_where_the_spin_reverses_and_what_momentum_needs():
+    import re
+
+    from tetherdeploy.errors import SingularLawError, TargetOutOfReachError
+
+    with pytest.raises(TargetOutOfReachError) as err:
+        solve_for(ASK, "deployment.initial_spin_rate", "final_length", 40.0)
+    text = str(err.value)
+    assert err.value.exit_code == 1 and "\n" not in text
+    # The upper end: the first design beyond it is singular (the spin reverses there).
+    beyond = float(re.search(r"beyond the upper end, at ([0-9.e+-]+) rad/s, the spin "
+                             r"reverses", text).group(1))
+    with pytest.raises(SingularLawError):
+        design(ASK.with_overrides({"deployment.initial_spin_rate": beyond}))
+    # K = m* L^2 (omega + w) constant: w0 = (omega + wF) (L_F / L0)^2 - omega.
+    om = ASK.orbit.rate
+    closed = (om + 0.3) * 40.0**2 - om
+    need = float(re.search(r"needs deployment.initial_spin_rate near ([0-9.e+]+) rad/s",
+                           text).group(1))
+    assert abs(need - closed) < 0.01 * closed
+
+
+def test_solve_from_to_on_the_command_line(capsys):
+    from tetherdeploy.cli import main
+
+    argv = ["solve", "--target", "final_length=16", "--for", "deployment.initial_length"]
+    assert main([*argv, "--from", "1", "--to", "10", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    r = solve_for(BASE, "deployment.initial_length", "final_length", 16.0, bounds=(1, 10))
+    assert got["value"] == r.value
+    # Bounds that exclude the answer (4.13 m) are searched, not the scenario's bracket.
+    assert main([*argv, "--from", "5", "--to", "6"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "in [5, 6]" in err and "reaches only" in err
+
+
+@pytest.mark.parametrize(("bounds", "words"), [
+    (["--from", "10", "--to", "1"], "--from = 10, --to = 1 is not allowed"),
+    (["--from", "3", "--to", "3"], "lower < upper"),
+    (["--from", "1", "--to", "inf"], "expected finite bounds"),
+    (["--from", "nan", "--to", "3"], "expected finite bounds"),
+    (["--from", "abc", "--to", "3"], "--from = 'abc' is not a number"),
+    (["--from", "-1", "--to", "3"], "--from = -1 is not allowed for deployment.initial_length"),
+    (["--from", "1", "--to", "1e400"], "--to"),
+    (["--from", "1"], "--from alone is not allowed"),
+    (["--to", "1"], "--to alone is not allowed"),
+])
+def test_solve_bad_bounds_are_one_line_exit_2(bounds, words, capsys):
+    from tetherdeploy.cli import main
+
+    assert main(["solve", "--target", "final_length=16", "--for",
+                 "deployment.initial_length", *bounds]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and words in err and "Traceback" not in err

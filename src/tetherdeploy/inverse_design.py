@@ -70,8 +70,11 @@ def _check_bounds(key: str, bounds) -> tuple[float, float]:
     except (TypeError, ValueError):
         raise ScenarioError(f"bounds = {str(bounds)[:60]!r} is not allowed: expected "
                             "(lower, upper)") from None
-    lo = parse_number(f"lower bound of {key}", lower)
-    hi = parse_number(f"upper bound of {key}", upper)
+    try:
+        lo = parse_number("lower", lower)
+        hi = parse_number("upper", upper)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{exc} (a bound of {key})") from None
     unit = key_unit(key)
     if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
         raise ScenarioError(f"lower = {lo:g}, upper = {hi:g} is not allowed for {key}: "
@@ -195,8 +198,9 @@ def solve_for(
     ScenarioError
         Bad input: an unknown target, a value that is no number, bounds that are not
         finite and increasing or not allowed values of ``key``.
-    SolveError
-        When no value in the searched interval reaches the target: the message gives
+    TargetOutOfReachError
+        A :class:`SolveError` (exit code 1 on the command line): no value in the
+        searched interval reaches the target. The message gives
         the interval reached, why each end of the search ends (the spin reverses
         beyond it, a refused design, the bounds) and, for ``final_length``, what the
         target needs by angular momentum (:func:`momentum_needs`).
@@ -283,7 +287,7 @@ def solve_for(
         if target == "final_length" and inside:
             xc, yc = min(inside, key=lambda t: abs(t[1] - want))
             physics = momentum_needs(scenario.with_overrides({key: xc}), want, [key], yc)
-        raise SolveError(
+        raise TargetOutOfReachError(
             f"no value of {key} in [{a:.6g}, {b:.6g}] gives {target} = {want:g} {unit}:"
             f" over that interval it reaches only {min(reached):.6g} to {max(reached):.6g}"
             f" {unit} ({len(reached)} designs tried"

@@ -95,7 +95,8 @@ FLAGS: dict[str, dict[str, str]] = {
     "report": {"model": "--model"},
     "range": {"grid": "--grid", "lower": "--from", "upper": "--to",
               "parameter": "PARAM"},
-    "solve": {"target": "--target", "parameter": "--for"},
+    "solve": {"target": "--target", "parameter": "--for", "lower": "--from",
+              "upper": "--to"},
     "design": {}, "scenario": {}, "run": {},
 }
 

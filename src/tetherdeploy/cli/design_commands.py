@@ -82,7 +82,13 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     if not sep:
         raise ScenarioError(f"--target {args.target!r} is not allowed: expected NAME=VALUE")
     check_numeric_key("--for", args.parameter)
-    r = solve_for(load_scenario(args), args.parameter, name.strip(), value.strip())
+    if (args.lower is None) != (args.upper is None):
+        given = "--from" if args.lower is not None else "--to"
+        raise ScenarioError(f"{given} alone is not allowed: give --from and --to together "
+                            "(the search interval of --for), or neither")
+    bounds = None if args.lower is None else (args.lower, args.upper)
+    r = solve_for(load_scenario(args), args.parameter, name.strip(), value.strip(),
+                  bounds=bounds)
     d = design(r.scenario)
     if args.json:
         print_json(r.to_dict())
@@ -157,6 +163,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--target", required=True, help="NAME=VALUE, e.g. final_length=16")
     p.add_argument("--for", dest="parameter", required=True,
                    help="scenario key to solve for, e.g. deployment.initial_length")
+    p.add_argument("--from", dest="lower", default=None, metavar="LO",
+                   help="lower bound of the search, in the unit of --for (with --to; "
+                   "default: a bracket grown from the scenario's value)")
+    p.add_argument("--to", dest="upper", default=None, metavar="HI",
+                   help="upper bound of the search (with --from)")
     add_scenario_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_solve)
