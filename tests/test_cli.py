@@ -109,3 +109,63 @@ def test_run_writes_csv_netcdf_and_figure(capsys, tmp_path):
     assert abs(float(ds["length"][-1]) - ds.attrs["final_length"]) < 1e-12
     header = (out_dir / "law.csv").read_text().splitlines()[0]
     assert header.startswith("time [s],pitch [rad]")
+
+
+# --- messages name command-line options, never Python syntax ------------------------
+MASSIVE = ["--set", "tether.linear_density=0.001"]
+
+
+def test_a_massive_cable_in_a_massless_model_advises_the_option(capsys, tmp_path):
+    code, _, err = run(capsys, "simulate", *MASSIVE)
+    assert code == 2 and err.count("\n") == 1
+    assert "(--ignore-cable-mass)" in err and "ignore_cable_mass" not in err
+    # A command without the option names the one that has it.
+    code, _, err = run(capsys, "montecarlo", "--runs", "2", "--seed", "1", "--out",
+                       str(tmp_path / "mc.nc"), *MASSIVE)
+    assert code == 2 and "`tetherdeploy simulate --ignore-cable-mass`" in err
+    assert "ignore_cable_mass" not in err
+
+
+def test_simulate_ignore_cable_mass_flies_the_massless_approximation(capsys):
+    code, out, _ = run(capsys, "simulate", "--ignore-cable-mass", "--json", *MASSIVE)
+    notes = json.loads(out)["notes"]
+    assert code in (0, 1)
+    assert any("is ignored" in n and "(--ignore-cable-mass)" in n for n in notes)
+    assert not any("ignore_cable_mass" in n for n in notes)
+
+
+class _Stop(Exception):
+    pass
+
+
+def _capture_simulate(monkeypatch, where):
+    seen = {}
+
+    def fake(scenario, **kwargs):
+        seen.update(kwargs)
+        raise _Stop
+
+    monkeypatch.setattr(where, "simulate", fake)
+    return seen
+
+
+def test_report_and_run_pass_ignore_cable_mass_to_the_simulation(monkeypatch, tmp_path,
+                                                                   capsys):
+    import tetherdeploy
+    import tetherdeploy.simulation
+
+    seen = _capture_simulate(monkeypatch, tetherdeploy.simulation)
+    with pytest.raises(_Stop):
+        main(["report", "--model", "elastic", "--ignore-cable-mass", "--out",
+              str(tmp_path / "r"), *MASSIVE])
+    assert seen["ignore_cable_mass"] is True and seen["model"] == "elastic"
+    code, _, err = run(capsys, "report", "--ignore-cable-mass", "--out", str(tmp_path / "r"))
+    assert code == 2 and "--ignore-cable-mass alone is not allowed" in err
+    seen = _capture_simulate(monkeypatch, tetherdeploy)
+    with pytest.raises(_Stop):
+        main(["run", "--ignore-cable-mass", "--out", str(tmp_path / "o"), *MASSIVE])
+    assert seen["ignore_cable_mass"] is True and seen["model"] == "elastic"
+    seen.clear()
+    with pytest.raises(_Stop):
+        main(["run", "--out", str(tmp_path / "o2"), *MASSIVE])
+    assert seen["ignore_cable_mass"] is False and seen["model"] == "beads"

@@ -435,7 +435,8 @@ def test_figures_render_headless(runs):
         ("elastic", {}, {"errors": {"roll": math.nan}}, r"errors.roll = nan is not allowed"),
         ("elastic", {}, {"seed": -1}, r"seed = -1 is not allowed"),
         ("elastic", {"tether.linear_density": 0.01}, {}, r"tether.linear_density = 0.01 is "
-         r"not allowed: model = 'elastic' has a massless cable; use model = 'beads'"),
+         r"not allowed: model = 'elastic' has a massless cable; fly a cable with mass in "
+         r"model = 'beads', or ignore its mass \(--ignore-cable-mass\)"),
         ("cartesian", {"tether.linear_density": 0.01}, {}, r"tether.linear_density = 0.01"),
         ("elastic", {"control.mode": "closed", "control.replan_rate": 1e308}, {},
          r"control.replan_rate = 1e\+308 is not allowed: it would re-plan more than 1e\+06"),

@@ -676,8 +676,8 @@ def prepare_flight(
     _check_law(law, rho, spec)
     if rho > 0 and spec.name != "beads" and not ignore_cable_mass:
         raise _refuse("tether.linear_density", rho, f"model = {spec.name!r} has a massless "
-                      "cable; use model = 'beads' for a cable with mass, or pass "
-                      "ignore_cable_mass=True to fly the massless approximation")
+                      "cable; fly a cable with mass in model = 'beads', or ignore its mass "
+                      "(--ignore-cable-mass) to fly the massless approximation")
     if rho > 0 and mode == "closed" and spec.name != "beads":
         raise _refuse("tether.linear_density", rho, "closed-loop re-planning of a cable "
                       "with mass flies model = 'beads'; expected 0 with control.mode = "
@@ -1006,7 +1006,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     if plan.cable_mass_ignored:
         notes.append(f"the cable's mass (tether.linear_density = "
                      f"{s.tether.linear_density:g} kg/m) is ignored: model = "
-                     f"{plan.model.name!r} flies a massless cable (ignore_cable_mass=True)")
+                     f"{plan.model.name!r} flies a massless cable (--ignore-cable-mass)")
     if plan.target is not None:
         notes.append(
             f"flown: the massless law (designed as if tether.linear_density were 0, final "

@@ -45,6 +45,7 @@ __all__ = [
     "MAX_SEED",
     "NETCDF_SUFFIXES",
     "OneLineParser",
+    "add_ignore_cable_mass_option",
     "add_model_option",
     "add_scenario_options",
     "check_output_dir",
@@ -83,15 +84,18 @@ def one_line(text: str) -> str:
 #: (``restart=True``) is replaced verbatim.
 _EXECUTOR_FLAGS = {"scheduler": "--scheduler", "workers": "--workers",
                    "dask_workers": "--dask-workers", "batch_size": "--batch-size"}
+#: The commands without ``--ignore-cable-mass`` name the one that has it.
+_NO_IGNORE_MASS = {"(--ignore-cable-mass)": "(`tetherdeploy simulate --ignore-cable-mass`)"}
 FLAGS: dict[str, dict[str, str]] = {
     "simulate": {"compensate = False": "--no-compensate", "t_end": "--t-end",
                  "model": "--model", "seed": "--seed", "law": "--law"},
     "sweep": {"restart=True": "--restart", "model": "--model",
-              "time_samples": "--time-samples", **_EXECUTOR_FLAGS},
+              "time_samples": "--time-samples", **_EXECUTOR_FLAGS, **_NO_IGNORE_MASS},
     # replan_stop keeps its name: the message names the closed loop's parameter.
     "montecarlo": {"restart=True": "--restart", "t_end": "--t-end", "runs": "--runs",
-                   "seed": "--seed", **_EXECUTOR_FLAGS},
-    "figures": {"model": "--model", "formats": "--format", **_EXECUTOR_FLAGS},
+                   "seed": "--seed", **_EXECUTOR_FLAGS, **_NO_IGNORE_MASS},
+    "figures": {"model": "--model", "formats": "--format", **_EXECUTOR_FLAGS,
+                **_NO_IGNORE_MASS},
     "report": {"model": "--model"},
     "range": {"grid": "--grid", "lower": "--from", "upper": "--to",
               "parameter": "PARAM"},
@@ -232,6 +236,14 @@ def add_model_option(p: argparse.ArgumentParser, *, default: str | None, help: s
         help += f" ({alias} MODEL is the older spelling of --model and still works)"
     p.add_argument(*names, dest="model", choices=list(MODELS), default=default,
                    metavar="MODEL", help=help)
+
+
+def add_ignore_cable_mass_option(p: argparse.ArgumentParser, what: str = "") -> None:
+    """Add ``--ignore-cable-mass`` (the Python API's ``ignore_cable_mass``)."""
+    p.add_argument("--ignore-cable-mass", action="store_true",
+                   help="fly a cable with mass (tether.linear_density > 0) in a massless "
+                   "model anyway, to see what the massless approximation costs (a note says "
+                   "so); refused without it" + what)
 
 
 # --- paths ------------------------------------------------------------------------

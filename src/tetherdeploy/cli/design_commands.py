@@ -8,6 +8,7 @@ from tetherdeploy import SUMMARY_UNITS, design, permissible_ranges, solve_for
 from tetherdeploy.cli.common import (
     EXIT_INFEASIBLE,
     EXIT_OK,
+    add_ignore_cable_mass_option,
     add_scenario_options,
     check_output_dir,
     load_scenario,
@@ -118,12 +119,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     write_netcdf(d.to_xarray(), written[2])
     plot_law(d).savefig(written[3], dpi=120)
     plt.close("all")
-    # A cable with mass is flown as the bead chain; the massless one as the elastic cable.
-    model = "beads" if scenario.tether.linear_density > 0 else "elastic"
-    cable = "bead-chain" if model == "beads" else "elastic"
+    # A cable with mass is flown as the bead chain (as the elastic cable, its mass
+    # ignored, with --ignore-cable-mass); the massless one as the elastic cable.
+    massive = scenario.tether.linear_density > 0
+    model = "beads" if massive and not args.ignore_cable_mass else "elastic"
+    cable = "bead-chain" if model == "beads" else (
+        "elastic, its mass ignored" if massive else "elastic")
     print(f"\nSimulating the design ({cable} cable, {2 * scenario.deployment.duration:g} s)"
           " ...", flush=True)
-    traj = simulate(scenario, model=model, design=d, samples="fine")
+    traj = simulate(scenario, model=model, design=d, samples="fine",
+                    ignore_cable_mass=bool(args.ignore_cable_mass))
     s = traj.summary()
     print(simulation_text(traj, s))
     more = [out / n for n in ("simulation.nc", "fig12_spin_ripple.png",
@@ -178,4 +183,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_scenario_options(p)
     p.add_argument("--out", default="tetherdeploy-out", metavar="DIR",
                    help="output folder (default ./tetherdeploy-out)")
+    add_ignore_cable_mass_option(p, "; by default a cable with mass flies the bead model")
     p.set_defaults(func=_cmd_run)

@@ -16,6 +16,7 @@ from tetherdeploy.cli.common import (
     EXIT_OK,
     MAX_SEED,
     NETCDF_SUFFIXES,
+    add_ignore_cable_mass_option,
     add_model_option,
     add_scenario_options,
     check_output_file,
@@ -103,7 +104,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     # library's parameter names become flags in main() (common.flag_message).
     traj = simulate(scenario, model=args.model, t_end=args.t_end,
                     compensate=not args.no_compensate, seed=args.seed, law=args.law,
-                    samples="fine" if args.out else None)
+                    samples="fine" if args.out else None,
+                    ignore_cable_mass=args.ignore_cable_mass)
     summary = traj.summary()
     if args.out:
         write_netcdf(traj.to_xarray(), args.out)
@@ -133,6 +135,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "or massless (designed as if tether.linear_density were 0, flown on "
                    "the real cable with --model beads; judged against the cable's own "
                    "law)")
+    add_ignore_cable_mass_option(p)
     p.add_argument("--t-end", metavar="S", default=None,
                    help="end of the run, s, >= deployment.duration (default twice it)")
     p.add_argument("--seed", type=int, default=0,

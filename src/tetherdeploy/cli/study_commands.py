@@ -12,6 +12,7 @@ from tetherdeploy.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     NETCDF_SUFFIXES,
+    add_ignore_cable_mass_option,
     add_model_option,
     add_scenario_options,
     check_output_dir,
@@ -155,10 +156,13 @@ def _cmd_report(args: argparse.Namespace) -> int:
     scenario = load_scenario(args)
     d = design(scenario)
     traj = None
+    if args.ignore_cable_mass and not args.model:
+        raise ScenarioError("--ignore-cable-mass alone is not allowed: it applies to the "
+                            "simulation, so give --model MODEL with it")
     if args.model:
         from tetherdeploy.simulation import simulate
 
-        traj = simulate(scenario, model=args.model)
+        traj = simulate(scenario, model=args.model, ignore_cable_mass=args.ignore_cable_mass)
     page = write_report(scenario, args.out, design=d, trajectory=traj,
                         progress=not args.quiet)
     print(f"wrote {page} and {page.with_suffix('.md')}")
@@ -206,6 +210,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="output folder (default ./tetherdeploy-report)")
     add_model_option(p, default=None, alias="--simulate",
                      help="add a simulation with MODEL (spin ripple, trajectory)")
+    add_ignore_cable_mass_option(p, " (with --model)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_scenario_options(p)
     p.set_defaults(func=_cmd_report)
