@@ -1,7 +1,9 @@
 """Subcommands ``optimize`` and ``pareto``: the best design in a box, and trade-off fronts.
 
 Exit codes: 0 a feasible optimum (a non-empty front) was found, 1 no point of the box
-is feasible (the message says which constraint excludes most of it), 2 bad input.
+is feasible (the message says which constraint excludes most of it) or a ``--target`` is
+out of reach of the box (one line, before any grid: the interval the target reaches, why
+its ends end, what a final length needs by angular momentum), 2 bad input.
 """
 
 from __future__ import annotations
@@ -215,8 +217,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "optimize", help="the best feasible design over a box of one to four parameters",
         description="Minimise or maximise a design key (or a varied parameter) over a box "
         "of one to four scenario keys, within every [limits] constraint: a grid finds the "
-        "basins, SLSQP refines on the constraint margins to 1e-6 of each span. Exit 0 "
-        "feasible optimum, 1 nothing feasible in the box, 2 bad input.")
+        "basins, SLSQP refines on the constraint margins to 1e-6 of each span. A --target "
+        "out of reach of the box is refused first, in one line. Exit 0 feasible optimum, "
+        "1 nothing feasible in the box or a target out of reach, 2 bad input.")
     x = p.add_mutually_exclusive_group(required=True)
     x.add_argument("--minimize", metavar="KEY", help="the key to minimise, e.g. max_reel_speed")
     x.add_argument("--maximize", metavar="KEY", help="the key to maximise")
