@@ -11,7 +11,7 @@ import pytest
 from tetherdeploy import Scenario, design, design_batch, optimize, pareto
 from tetherdeploy.cli import main
 from tetherdeploy.errors import ScenarioError, SingularLawError, TargetOutOfReachError
-from tetherdeploy.inverse_design import EDGE_STEPS, LINE_POINTS, target_reach
+from tetherdeploy.inverse_design import EDGE_STEPS, LINE_POINTS, REFUSE_MARGIN, target_reach
 from tetherdeploy.optimization import best_designs
 
 BASE = Scenario.default()
@@ -249,6 +249,19 @@ def test_a_reachable_target_is_not_refused():
                          for x in np.linspace(2.0, 8.0, 7)], programs=False)
     full = target_reach(BASE, "final_length", {"deployment.initial_length": (2.0, 8.0)})
     assert full.low == grid["final_length"].min() and full.high == grid["final_length"].max()
+
+
+def test_a_target_just_beyond_the_lines_is_left_to_the_grid():
+    """Within REFUSE_MARGIN of the interval the grid decides (the lines may stop short)."""
+    vary = {"deployment.initial_length": (2.0, 3.0)}
+    reach = target_reach(BASE, "final_length", vary)
+    want = reach.high + 0.5 * REFUSE_MARGIN * (reach.high - reach.low)
+    r = optimize(BASE, "max_tension", vary, targets={"final_length": want})
+    assert not r.feasible and "over the grid" in r.reason
+    # The grid's answer names what the target needs too: L_F is proportional to L0.
+    need = float(re.search(r"needs deployment.initial_length near ([0-9.]+) m",
+                           r.reason).group(1))
+    assert abs(need - 3.0 * want / reach.high) < 1e-3 * need
 
 
 def test_cli_optimize_and_pareto_refuse_in_one_line_exit_1(tmp_path, capsys):

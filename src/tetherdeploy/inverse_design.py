@@ -315,6 +315,11 @@ def solve_for(
 #: included), and the bisection steps that locate an edge of the valid designs.
 LINE_POINTS, EDGE_STEPS = 9, 10
 
+#: A target is refused at once only when it lies beyond the interval found by more
+#: than this fraction of the interval's width: nearer, the line searches (which may
+#: stop short of an end along a curved edge) leave the answer to the optimiser's grid.
+REFUSE_MARGIN = 0.05
+
 #: Most sweeps over the coordinates per end of the interval.
 _SWEEPS = 4
 
@@ -353,11 +358,17 @@ class TargetReach:
     high_gap: float = 0.0
     designs: int = 0
 
-    def reaches(self, value: float) -> bool:
-        """Return whether ``value`` lies within the interval (to its resolution)."""
+    def reaches(self, value: float, margin: float = 0.0) -> bool:
+        """Return whether ``value`` lies within the interval (to its resolution).
+
+        ``margin`` widens each end by that fraction of the interval's width (an end
+        not searched, NaN, reaches everything).
+        """
         v = float(value)
         tol = 1e-9 * max(1.0, abs(v))
-        return not (v > self.high + self.high_gap + tol or v < self.low - self.low_gap - tol)
+        width = self.high - self.low if math.isfinite(self.high - self.low) else 0.0
+        return not (v > self.high + self.high_gap + margin * width + tol
+                    or v < self.low - self.low_gap - margin * width - tol)
 
 
 class _Probe:
@@ -436,8 +447,10 @@ def _extreme(probe: _Probe, lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, sign
                 other = 2 * i - nb
                 if 0 <= other < len(xs) and ok[other] and f[other] > f[i]:
                     continue  # the target grows away from this edge
-                good, bad, edge, line_gap = xs[i], xs[nb], res[nb][1:], 0.0
+                good, bad, edge = xs[i], xs[nb], res[nb][1:]
                 v_max, f_max, f_good = xs[i], f[i], f[i]
+                # The target's slope toward the edge, for what the last step leaves open.
+                prev = (xs[other], f[other]) if 0 <= other < len(xs) and ok[other] else None
                 for _ in range(EDGE_STEPS):
                     mid = 0.5 * (good + bad)
                     p = x.copy()
@@ -445,12 +458,15 @@ def _extreme(probe: _Probe, lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, sign
                     tm, st, reason = probe([p])[0]
                     if math.isfinite(tm):
                         seen_f.append(sign * tm)
-                        line_gap = abs(sign * tm - f_good)
+                        prev = (good, f_good)
                         good, f_good = mid, sign * tm
                         if f_good > f_max:
                             v_max, f_max = mid, f_good
                     else:
                         bad, edge = mid, (st, reason)
+                line_gap = 0.0
+                if prev is not None and prev[0] != good:
+                    line_gap = abs((f_good - prev[1]) / (good - prev[0])) * abs(bad - good)
                 v_best, f_best = v_max, f_max
                 gap = max(gap, line_gap)
                 edge_why = (f"{key} = {good:.6g}{_unit_note(key)}, beyond which "
@@ -493,8 +509,8 @@ def target_reach(scenario: Scenario, target: str, vary: Mapping, value: float | 
     vary : mapping of str to (float, float)
         The varied keys and their bounds (as :func:`~tetherdeploy.optimize` takes them).
     value : float, optional
-        A wanted value: only the end toward it is searched (the other is NaN) unless
-        the value is out of reach, when both are.
+        A wanted value: only the end toward it is searched (the other is NaN) when the
+        scenario's point designs and that end reaches the value; otherwise both are.
 
     Returns
     -------
@@ -518,7 +534,7 @@ def target_reach(scenario: Scenario, target: str, vary: Mapping, value: float | 
     for sign in order:
         found[sign] = _extreme(probe, lo, hi, x0, sign)
         v, _, _, g = found[sign]
-        if value is not None and math.isfinite(v) and \
+        if value is not None and math.isfinite(t0) and math.isfinite(v) and \
                 sign * (v - float(value)) >= -g - 1e-9 * max(1.0, abs(float(value))):
             break  # the wanted value lies between the start and this end: reachable
     nan = (math.nan, x0, "", 0.0)
@@ -560,7 +576,9 @@ def check_targets_reach(scenario: Scenario, vary: Mapping, targets: Mapping,
                         where: str = "the box") -> list[TargetReach]:
     """Raise :class:`~tetherdeploy.errors.TargetOutOfReachError` for a target out of reach.
 
-    Each target's interval over the box (:func:`target_reach`), before any other work.
+    Each target's interval over the box (:func:`target_reach`), before any other work;
+    refused when the target lies beyond it by more than :data:`REFUSE_MARGIN` of its
+    width (a target nearer to it is left to the caller's own search).
 
     Returns
     -------
@@ -570,9 +588,7 @@ def check_targets_reach(scenario: Scenario, vary: Mapping, targets: Mapping,
     out = []
     for name, v in targets.items():
         r = target_reach(scenario, name, vary, v)
-        if not r.reaches(v):
-            if math.isnan(r.low) or math.isnan(r.high):  # the other end too, for the message
-                r = target_reach(scenario, name, vary)
+        if not r.reaches(v, REFUSE_MARGIN):  # both ends are searched then
             raise TargetOutOfReachError(out_of_reach_message(scenario, r, v, where), r)
         out.append(r)
     return out

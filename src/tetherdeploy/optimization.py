@@ -43,7 +43,7 @@ from scipy.optimize import minimize
 from tetherdeploy.core.feasibility import CONSTRAINTS
 from tetherdeploy.errors import ScenarioError, Status
 from tetherdeploy.feedforward import SUMMARY_LABELS, SUMMARY_UNITS, Design, design, design_batch
-from tetherdeploy.inverse_design import check_targets_reach
+from tetherdeploy.inverse_design import check_targets_reach, momentum_needs
 from tetherdeploy.scenario import Scenario, is_numeric, key_unit, parse_number
 
 __all__ = [
@@ -799,9 +799,16 @@ def _unreachable(scan: _Scan) -> str:
         r = out[k][ok] - v
         r = r[np.isfinite(r)]
         if r.size and (np.all(r > 0) or np.all(r < 0)):
-            return (f"no point of the box reaches {k} = {v:g} {SUMMARY_UNITS[k]}: it ranges "
+            text = (f"no point of the box reaches {k} = {v:g} {SUMMARY_UNITS[k]}: it ranges "
                     f"from {v + r.min():.6g} to {v + r.max():.6g} {SUMMARY_UNITS[k]} over "
                     "the grid")
+            if k == "final_length":  # what it needs, from the grid point nearest to it
+                i = np.flatnonzero(ok)[np.nanargmin(np.abs(out[k][ok] - v))]
+                at = dict(zip(scan.prob.keys, map(float, out["x"][i]), strict=True))
+                physics = momentum_needs(scan.prob.scenario.with_overrides(at), v,
+                                         scan.prob.keys, float(out[k][i]))
+                text += f"; {physics}" if physics else ""
+            return text
     return ""
 
 
