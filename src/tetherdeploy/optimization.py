@@ -43,6 +43,7 @@ from scipy.optimize import minimize
 from tetherdeploy.core.feasibility import CONSTRAINTS
 from tetherdeploy.errors import ScenarioError, Status
 from tetherdeploy.feedforward import SUMMARY_LABELS, SUMMARY_UNITS, Design, design, design_batch
+from tetherdeploy.inverse_design import check_targets_reach, momentum_needs
 from tetherdeploy.scenario import Scenario, is_numeric, key_unit, parse_number
 
 __all__ = [
@@ -761,11 +762,16 @@ def optimize(scenario: Scenario, objective: str, vary, sense: str = "min",
     ScenarioError
         Bad input: an unknown key, bounds not increasing or not finite, an objective
         that is not a number, more than four parameters (one line naming it).
+    TargetOutOfReachError
+        A target that no design of the box reaches, found first by line searches
+        (:func:`~tetherdeploy.inverse_design.target_reach`, a few dozen designs, before
+        the grid): the message names the interval reached, why its ends end, and what
+        a final length needs by angular momentum (exit code 1 on the command line).
     """
     sign = _check_sense(sense)
-    keys, _, _ = _check_vary(scenario, vary)
+    keys, lo, hi = _check_vary(scenario, vary)
     objective = _check_objective(objective, keys)
-    _check_targets(targets)
+    _reach_first(scenario, keys, lo, hi, _check_targets(targets))
     scan = _scan(scenario, vary, targets, grid)
     obj = _objective_scale(scan, objective, sign)
     unreachable = _unreachable(scan)
@@ -778,6 +784,13 @@ def optimize(scenario: Scenario, objective: str, vary, sense: str = "min",
     return _result(scan, objective, sign, u, p)
 
 
+def _reach_first(scenario: Scenario, keys, lo, hi, targets: dict) -> None:
+    """Refuse a target out of reach of the box before the grid (a few dozen designs)."""
+    if targets:
+        check_targets_reach(scenario, {k: (float(a), float(b)) for k, a, b in
+                                       zip(keys, lo, hi, strict=True)}, targets)
+
+
 def _unreachable(scan: _Scan) -> str:
     """Return why a target is out of reach of the box (no grid point on either side)."""
     out = scan.out
@@ -786,9 +799,16 @@ def _unreachable(scan: _Scan) -> str:
         r = out[k][ok] - v
         r = r[np.isfinite(r)]
         if r.size and (np.all(r > 0) or np.all(r < 0)):
-            return (f"no point of the box reaches {k} = {v:g} {SUMMARY_UNITS[k]}: it ranges "
+            text = (f"no point of the box reaches {k} = {v:g} {SUMMARY_UNITS[k]}: it ranges "
                     f"from {v + r.min():.6g} to {v + r.max():.6g} {SUMMARY_UNITS[k]} over "
                     "the grid")
+            if k == "final_length":  # what it needs, from the grid point nearest to it
+                i = np.flatnonzero(ok)[np.nanargmin(np.abs(out[k][ok] - v))]
+                at = dict(zip(scan.prob.keys, map(float, out["x"][i]), strict=True))
+                physics = momentum_needs(scan.prob.scenario.with_overrides(at), v,
+                                         scan.prob.keys, float(out[k][i]))
+                text += f"; {physics}" if physics else ""
+            return text
     return ""
 
 
@@ -860,6 +880,11 @@ def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
         ``binding_first`` (the first of them, ``"none"`` where none); its attributes
         name the objectives, their senses and the scenario. Empty (no point) when no
         point of the box is feasible; ``attrs["reason"]`` says why.
+
+    Raises
+    ------
+    TargetOutOfReachError
+        A target out of reach of the box, before any other work (as :func:`optimize`).
     """
     import xarray as xr
 
@@ -869,7 +894,7 @@ def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
     if len(objectives) != 2:
         raise ScenarioError(f"objectives {','.join(map(str, objectives))!r} are not "
                             "allowed: expected two, e.g. deployment.duration,max_reel_speed")
-    keys, _, _ = _check_vary(scenario, vary)
+    keys, lo, hi = _check_vary(scenario, vary)
     (ka, sa), (kb, sb) = (_parse_objective(o) for o in objectives)
     ka = _check_objective(ka, keys, "objective")
     kb = _check_objective(kb, keys, "objective")
@@ -878,7 +903,7 @@ def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
                             "different keys")
     if int(points) < 2:
         raise ScenarioError(f"points = {points!r} is not allowed: expected an integer >= 2")
-    _check_targets(targets)
+    _reach_first(scenario, keys, lo, hi, _check_targets(targets))
     scan = _scan(scenario, vary, targets, grid)
     prob, out = scan.prob, scan.out
     objA, objB = _objective_scale(scan, ka, sa), _objective_scale(scan, kb, sb)

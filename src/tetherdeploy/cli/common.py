@@ -45,6 +45,7 @@ __all__ = [
     "MAX_SEED",
     "NETCDF_SUFFIXES",
     "OneLineParser",
+    "add_ignore_cable_mass_option",
     "add_model_option",
     "add_scenario_options",
     "check_output_dir",
@@ -89,19 +90,23 @@ def one_line(text: str) -> str:
 #: (``restart=True``) is replaced verbatim.
 _EXECUTOR_FLAGS = {"scheduler": "--scheduler", "workers": "--workers",
                    "dask_workers": "--dask-workers", "batch_size": "--batch-size"}
+#: The commands without ``--ignore-cable-mass`` name the one that has it.
+_NO_IGNORE_MASS = {"(--ignore-cable-mass)": "(`tetherdeploy simulate --ignore-cable-mass`)"}
 FLAGS: dict[str, dict[str, str]] = {
     "simulate": {"compensate = False": "--no-compensate", "t_end": "--t-end",
                  "model": "--model", "seed": "--seed", "law": "--law"},
     "sweep": {"restart=True": "--restart", "model": "--model",
-              "time_samples": "--time-samples", **_EXECUTOR_FLAGS},
+              "time_samples": "--time-samples", **_EXECUTOR_FLAGS, **_NO_IGNORE_MASS},
     # replan_stop keeps its name: the message names the closed loop's parameter.
     "montecarlo": {"restart=True": "--restart", "t_end": "--t-end", "runs": "--runs",
-                   "seed": "--seed", **_EXECUTOR_FLAGS},
-    "figures": {"model": "--model", "formats": "--format", **_EXECUTOR_FLAGS},
+                   "seed": "--seed", **_EXECUTOR_FLAGS, **_NO_IGNORE_MASS},
+    "figures": {"model": "--model", "formats": "--format", **_EXECUTOR_FLAGS,
+                **_NO_IGNORE_MASS},
     "report": {"model": "--model"},
     "range": {"grid": "--grid", "lower": "--from", "upper": "--to",
               "parameter": "PARAM"},
-    "solve": {"target": "--target", "parameter": "--for"},
+    "solve": {"target": "--target", "parameter": "--for", "lower": "--from",
+              "upper": "--to"},
     "design": {}, "scenario": {}, "run": {},
 }
 
@@ -229,6 +234,14 @@ def document_size_limits(subparsers: argparse._SubParsersAction) -> None:
             if limit and action.option_strings and action.help and \
                     "at most" not in action.help:
                 action.help += f" (at most {limit[1]})"
+
+
+def add_ignore_cable_mass_option(p: argparse.ArgumentParser, what: str = "") -> None:
+    """Add ``--ignore-cable-mass`` (the Python API's ``ignore_cable_mass``)."""
+    p.add_argument("--ignore-cable-mass", action="store_true",
+                   help="fly a cable with mass (tether.linear_density > 0) in a massless "
+                   "model anyway, to see what the massless approximation costs (a note says "
+                   "so); refused without it" + what)
 
 
 # --- paths ------------------------------------------------------------------------

@@ -8,6 +8,7 @@ from tetherdeploy import SUMMARY_UNITS, design, permissible_ranges, solve_for
 from tetherdeploy.cli.common import (
     EXIT_INFEASIBLE,
     EXIT_OK,
+    add_ignore_cable_mass_option,
     add_scenario_options,
     check_output_dir,
     load_scenario,
@@ -83,7 +84,13 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     if not sep:
         raise ScenarioError(f"--target {args.target!r} is not allowed: expected NAME=VALUE")
     check_numeric_key("--for", args.parameter)
-    r = solve_for(load_scenario(args), args.parameter, name.strip(), value.strip())
+    if (args.lower is None) != (args.upper is None):
+        given = "--from" if args.lower is not None else "--to"
+        raise ScenarioError(f"{given} alone is not allowed: give --from and --to together "
+                            "(the search interval of --for), or neither")
+    bounds = None if args.lower is None else (args.lower, args.upper)
+    r = solve_for(load_scenario(args), args.parameter, name.strip(), value.strip(),
+                  bounds=bounds)
     d = design(r.scenario)
     if args.json:
         print_json(r.to_dict())
@@ -113,12 +120,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     write_netcdf(d.to_xarray(), written[2])
     save_figure(plot_law(d), written[3], dpi=120)
     plt.close("all")
-    # A cable with mass is flown as the bead chain; the massless one as the elastic cable.
-    model = "beads" if scenario.tether.linear_density > 0 else "elastic"
-    cable = "bead-chain" if model == "beads" else "elastic"
+    # A cable with mass is flown as the bead chain (as the elastic cable, its mass
+    # ignored, with --ignore-cable-mass); the massless one as the elastic cable.
+    massive = scenario.tether.linear_density > 0
+    model = "beads" if massive and not args.ignore_cable_mass else "elastic"
+    cable = "bead-chain" if model == "beads" else (
+        "elastic, its mass ignored" if massive else "elastic")
     print(f"\nSimulating the design ({cable} cable, {2 * scenario.deployment.duration:g} s)"
           " ...", flush=True)
-    traj = simulate(scenario, model=model, design=d, samples="fine")
+    traj = simulate(scenario, model=model, design=d, samples="fine",
+                    ignore_cable_mass=bool(args.ignore_cable_mass))
     s = traj.summary()
     print(simulation_text(traj, s))
     more = [out / n for n in ("simulation.nc", "fig12_spin_ripple.png",
@@ -158,6 +169,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--target", required=True, help="NAME=VALUE, e.g. final_length=16")
     p.add_argument("--for", dest="parameter", required=True,
                    help="scenario key to solve for, e.g. deployment.initial_length")
+    p.add_argument("--from", dest="lower", default=None, metavar="LO",
+                   help="lower bound of the search, in the unit of --for (with --to; "
+                   "default: a bracket grown from the scenario's value)")
+    p.add_argument("--to", dest="upper", default=None, metavar="HI",
+                   help="upper bound of the search (with --from)")
     add_scenario_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_solve)
@@ -168,4 +184,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_scenario_options(p)
     p.add_argument("--out", default="tetherdeploy-out", metavar="DIR",
                    help="output folder (default ./tetherdeploy-out)")
+    add_ignore_cable_mass_option(p, "; by default a cable with mass flies the bead model")
     p.set_defaults(func=_cmd_run)
