@@ -39,6 +39,7 @@ from tetherdeploy.errors import ScenarioError, Status, TetherDeployError
 from tetherdeploy.executors import Executor, auto_batch_size, item_rngs
 from tetherdeploy.hardware import ERROR_KEYS, build_plant
 from tetherdeploy.netcdf_files import encode_netcdf, write_bytes_atomically
+from tetherdeploy.progress import ProgressCallback
 from tetherdeploy.result_store import ResultStore, fingerprint, run_batched
 from tetherdeploy.scenario import Scenario
 from tetherdeploy.simulation import (
@@ -389,7 +390,7 @@ def monte_carlo(
     output: str | Path | None = None,
     restart: bool = False,
     batch_size: int | None = None,
-    progress: bool = False,
+    progress: ProgressCallback | bool | None = None,
     t_end: float | None = None,
     samples: int | None = None,
     replan_stop: float = REPLAN_STOP,
@@ -419,8 +420,10 @@ def monte_carlo(
         Discard partial results of a previous, interrupted study.
     batch_size : int, optional
         Runs per batch (default: several batches per worker).
-    progress : bool
-        Show a progress bar on stderr.
+    progress : callable or bool, optional
+        Called with a :class:`~tetherdeploy.progress.ProgressUpdate` (stage
+        ``"montecarlo"``, runs done) at the start and as each batch finishes; True: the
+        command line's :class:`~tetherdeploy.progress.ProgressReporter`. Default none.
     t_end, samples, replan_stop, rtol, atol
         Passed to :func:`tetherdeploy.simulation.prepare_flight`.
 
@@ -466,8 +469,8 @@ def monte_carlo(
     item_seconds = max(_RUN_SECONDS[m] for m in modes) * len(modes)
     size = batch_size or auto_batch_size(runs, workers, item_seconds=item_seconds)
     arrays = run_batched(fn, runs, executor=executor, store=store, batch_size=size,
-                         progress=progress, desc="montecarlo", on_batch_error="fill",
-                         failed_status=int(Status.ERROR))
+                         progress=progress, desc="montecarlo", unit="run",
+                         on_batch_error="fill", failed_status=int(Status.ERROR))
     results = {}
     for k in [*RUN_KEYS, "loop_status"]:
         a = np.asarray(arrays[k])

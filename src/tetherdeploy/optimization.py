@@ -43,6 +43,7 @@ from scipy.optimize import minimize
 from tetherdeploy.core.feasibility import CONSTRAINTS
 from tetherdeploy.errors import ScenarioError, Status
 from tetherdeploy.feedforward import SUMMARY_LABELS, SUMMARY_UNITS, Design, design, design_batch
+from tetherdeploy.progress import ProgressCallback, ProgressStage, progress_callback
 from tetherdeploy.scenario import Scenario, is_numeric, key_unit, parse_number
 
 __all__ = [
@@ -300,6 +301,7 @@ class _Problem:
         self.n = len(keys)
         self.targets = targets
         self.evaluations = 0
+        self.on_evaluate: Any = None  # called (no argument) as designs are evaluated
         self._cache: dict[bytes, dict] = {}
         self._stencils: dict[bytes, tuple] = {}
         self.active: tuple[str, ...] = _INEQUALITIES
@@ -326,6 +328,8 @@ class _Problem:
                 continue
             where.append(i)
         self.evaluations += m
+        if self.on_evaluate is not None:
+            self.on_evaluate()
         if not scenarios:
             return out
         try:
@@ -655,11 +659,14 @@ class _Scan:
     U: np.ndarray
 
 
-def _scan(scenario, vary, targets, grid: int | None = None) -> _Scan:
+def _scan(scenario, vary, targets, grid: int | None = None, progress=None,
+          stage: str = "optimize: grid") -> _Scan:
     keys, lo, hi = _check_vary(scenario, vary)
     prob = _Problem(scenario, keys, lo, hi, _check_targets(targets))
     U, shape = _grid(prob.n, grid)
+    bar = ProgressStage(progress, stage, len(U), "design")  # one call: 0, then all
     out = prob.evaluate(U)
+    bar.report(len(U))
     # Constraints that are infinite wherever a design exists take no part.
     prob.active = tuple(
         c for c in _INEQUALITIES
@@ -683,14 +690,16 @@ def _objective_scale(scan: _Scan, key: str, sign: int) -> _Objective:
 
 
 def _best(scan: _Scan, obj: _Objective, starts: list, bound: _Bound | None = None,
-          extra: Sequence[np.ndarray] = ()) -> tuple[np.ndarray | None, dict | None]:
+          extra: Sequence[np.ndarray] = (), progress=None,
+          ) -> tuple[np.ndarray | None, dict | None]:
     """Refine from every start; return the best feasible point (or the closest one).
 
     ``starts`` are ``(index, f, delta)`` of :func:`_starts`, best first. Each is first
     refined within two grid cells of itself (its basin), then, if it ends on that
     local box, over the whole box. A start is skipped when even ``f - delta`` (its
     grid value less the largest change of the objective to a neighbour) is worse than
-    the best optimum found: no design of its cells can beat that.
+    the best optimum found: no design of its cells can beat that. `progress` gets
+    the starts done (stage ``"optimize: refine"``) and the designs evaluated.
     """
     prob = scan.prob
     ref = _Refiner(prob, obj, bound)
@@ -699,7 +708,13 @@ def _best(scan: _Scan, obj: _Objective, starts: list, bound: _Bound | None = Non
     cell = 2.0 / (scan.shape[0] - 1)
     todo = [(u, -np.inf, 0.0, False) for u in extra]
     todo += [(scan.U[i], f, d, True) for i, f, d in starts]
-    for u0, f0, delta, local in todo:
+    bar = ProgressStage(progress, "optimize: refine", len(todo), "start",
+                        note=f"{prob.evaluations} designs evaluated")
+    hook = prob.on_evaluate
+    if bar.callback is not None:
+        prob.on_evaluate = lambda: bar.report(note=f"{prob.evaluations} designs evaluated")
+    for started, (u0, f0, delta, local) in enumerate(todo):
+        bar.report(started)
         if f0 - delta > best_f + 1e-12 * obj.scale:
             continue
         if local:
@@ -724,6 +739,8 @@ def _best(scan: _Scan, obj: _Objective, starts: list, bound: _Bound | None = Non
                                          for k, v in prob.targets.items())
             if m > near_m:
                 near_u, near_p, near_m = u, p, m
+    bar.report(len(todo))
+    prob.on_evaluate = hook
     if best_u is not None:
         return best_u, best_p
     return near_u, near_p
@@ -732,7 +749,8 @@ def _best(scan: _Scan, obj: _Objective, starts: list, bound: _Bound | None = Non
 # --- optimize ---------------------------------------------------------------------
 def optimize(scenario: Scenario, objective: str, vary, sense: str = "min",
              targets: Mapping[str, float] | None = None, *,
-             grid: int | None = None) -> OptimizeResult:
+             grid: int | None = None,
+             progress: ProgressCallback | bool | None = None) -> OptimizeResult:
     """Find the best feasible design over a box of one to four parameters.
 
     Parameters
@@ -750,6 +768,11 @@ def optimize(scenario: Scenario, objective: str, vary, sense: str = "min",
         1e-9 relative.
     grid : int, optional
         Grid values per dimension of the global scan (default :data:`GRID_POINTS`).
+    progress : callable or bool, optional
+        Called with a :class:`~tetherdeploy.progress.ProgressUpdate`: the designs of
+        the grid (stage ``"optimize: grid"``), then the refinements done of those
+        started (``"optimize: refine"``, with the designs evaluated); True: the command
+        line's :class:`~tetherdeploy.progress.ProgressReporter`. Default none.
 
     Returns
     -------
@@ -766,7 +789,8 @@ def optimize(scenario: Scenario, objective: str, vary, sense: str = "min",
     keys, _, _ = _check_vary(scenario, vary)
     objective = _check_objective(objective, keys)
     _check_targets(targets)
-    scan = _scan(scenario, vary, targets, grid)
+    progress = progress_callback(progress)  # one reporter for all stages
+    scan = _scan(scenario, vary, targets, grid, progress)
     obj = _objective_scale(scan, objective, sign)
     unreachable = _unreachable(scan)
     if unreachable:
@@ -774,7 +798,7 @@ def optimize(scenario: Scenario, objective: str, vary, sense: str = "min",
                               [], {}, scan.prob.evaluations, None, {}, {}, unreachable)
     score = sign * np.asarray(scan.prob.value(scan.out, objective), float)
     starts = _starts(scan.prob, scan.out, scan.shape, score)
-    u, p = _best(scan, obj, starts)
+    u, p = _best(scan, obj, starts, progress=progress)
     return _result(scan, objective, sign, u, p)
 
 
@@ -833,7 +857,8 @@ def _parse_objective(text: str) -> tuple[str, int]:
 
 
 def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
-           points: int = 200, grid: int | None = None):
+           points: int = 200, grid: int | None = None,
+           progress: ProgressCallback | bool | None = None):
     """Return the non-dominated feasible designs of two objectives over a box.
 
     Parameters
@@ -850,6 +875,12 @@ def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
         Levels of the second objective between the two ends of the front (>= 2).
     grid : int, optional
         Grid values per dimension of the global scan.
+    progress : callable or bool, optional
+        Called with a :class:`~tetherdeploy.progress.ProgressUpdate`: the designs of
+        the grid (stage ``"pareto: grid"``), then the points of the front done of
+        `points` (``"pareto: front"``, its two ends first, with the designs
+        evaluated); True: the command line's
+        :class:`~tetherdeploy.progress.ProgressReporter`. Default none.
 
     Returns
     -------
@@ -879,8 +910,13 @@ def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
     if int(points) < 2:
         raise ScenarioError(f"points = {points!r} is not allowed: expected an integer >= 2")
     _check_targets(targets)
-    scan = _scan(scenario, vary, targets, grid)
+    progress = progress_callback(progress)  # one reporter for all stages
+    scan = _scan(scenario, vary, targets, grid, progress, "pareto: grid")
     prob, out = scan.prob, scan.out
+    bar = ProgressStage(progress, "pareto: front", int(points), "point",
+                        note=f"{prob.evaluations} designs evaluated")
+    if bar.callback is not None:
+        prob.on_evaluate = lambda: bar.report(note=f"{prob.evaluations} designs evaluated")
     objA, objB = _objective_scale(scan, ka, sa), _objective_scale(scan, kb, sb)
     fa = sa * np.asarray(prob.value(out, ka), float)
     fb = sb * np.asarray(prob.value(out, kb), float)
@@ -899,6 +935,7 @@ def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
         if u2 is not None and prob.feasible(p2):
             u, p = u2, p2
         ends.append((u, p))
+        bar.advance()
     if len(ends) < 2:
         reason = _exclusion(out)
     else:
@@ -933,7 +970,10 @@ def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
                 if good:
                     rows.append((u, p))
                     u_prev, u_prev2 = u, u_prev
+                bar.advance()
             rows.append((u_hi, p_hi))
+    bar.report(int(points))
+    prob.on_evaluate = None
     # Keep the non-dominated points, ordered by the second objective.
     if rows:
         A = np.array([objA.sign * float(prob.value(p, ka)) for _, p in rows])

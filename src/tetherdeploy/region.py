@@ -110,7 +110,7 @@ def region_map(
     executor=None,
     out=None,
     restart: bool = False,
-    progress: bool = True,
+    progress: Any = None,
 ) -> Any:
     """Map the permissible region of ``scenario`` over two parameters.
 
@@ -127,8 +127,8 @@ def region_map(
         netCDF file; the computation is resumable as for a sweep.
     restart : bool
         Discard partial results of another study at ``out``.
-    progress : bool
-        Progress bar for runs over a second.
+    progress : callable or bool, optional
+        As for :func:`tetherdeploy.sweeps.sweep` (stage ``"region"``); default none.
 
     Returns
     -------

@@ -40,14 +40,12 @@ import json
 import os
 import re
 import shutil
-import sys
 import warnings
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from tetherdeploy.errors import EXIT_BAD_INPUT, ExecutorError, StoreError
 from tetherdeploy.executors import (
@@ -58,6 +56,7 @@ from tetherdeploy.executors import (
     auto_batch_size,
     batches,
 )
+from tetherdeploy.progress import ProgressCallback, ProgressStage
 
 try:  # POSIX; elsewhere two runs on one store are not prevented
     import fcntl
@@ -777,8 +776,9 @@ def run_batched(
     executor: Executor | None = None,
     store: ResultStore | None = None,
     batch_size: int | None = None,
-    progress: bool = True,
+    progress: ProgressCallback | bool | None = None,
     desc: str = "",
+    unit: str = "item",
     on_batch_error: str = "raise",
     failed_status: int = 5,
     gather: bool = True,
@@ -808,10 +808,15 @@ def run_batched(
         Items per batch; default :func:`~tetherdeploy.executors.auto_batch_size` for
         the executor's workers. It does not change the results, and may differ between
         an interrupted run and its resumption.
-    progress : bool, optional
-        Show a progress bar on stderr for runs longer than a second.
+    progress : callable or bool, optional
+        Called with a :class:`~tetherdeploy.progress.ProgressUpdate` (stage `desc`,
+        items done of `n_items`) at the start and as each batch finishes; True: the
+        command line's :class:`~tetherdeploy.progress.ProgressReporter` on stderr.
+        Default none.
     desc : str, optional
-        Label of the progress bar.
+        Name of the stage reported to `progress`.
+    unit : str, optional
+        What an item is, for `progress` (``"point"``, ``"run"``).
     on_batch_error : {"raise", "fill"}, optional
         What to do, once every other batch is finished, about batches that raised:
         raise :class:`BatchFailedError` (finished batches stay in the store and a
@@ -860,16 +865,10 @@ def run_batched(
     else:
         runs = [range(n_items)] if n_items else []
     todo = [b for run in runs for b in batches(len(run), size, start=run.start)]
-    bar = tqdm(
-        total=n_items,
-        initial=n_items - sum(len(b) for b in todo),
-        desc=desc or None,
-        unit="item",
-        file=sys.stderr,
-        disable=not progress,
-        delay=1.0,  # short runs stay quiet
-        dynamic_ncols=True,
-    )
+    # Reported at once (0 done, or what a resumed study already has): the first batch
+    # may take long (a model compiled in every worker).
+    bar = ProgressStage(progress, desc or "batches", n_items, unit,
+                        initial=n_items - sum(len(b) for b in todo))
     try:
         with contextlib.closing(executor.map(fn, todo)) as results:
             for index, result in results:
@@ -884,7 +883,7 @@ def run_batched(
                         store.save(items, arrays)
                     else:
                         parts.append((items, arrays))
-                bar.update(len(items))
+                bar.advance(len(items))
         if store is not None and gather:
             # Read back what was written, so a resumed run and a straight one share a path.
             parts = list(store.parts())
@@ -892,8 +891,6 @@ def run_batched(
         if store is not None:
             store.close()
         raise
-    finally:
-        bar.close()
     if failures:
         failures.sort(key=lambda f: f[0].start)
         lost = any(failure.infrastructure for _, failure in failures)

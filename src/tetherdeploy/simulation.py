@@ -78,6 +78,7 @@ from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import Design
 from tetherdeploy.feedforward import design as _design
 from tetherdeploy.hardware import Plant, build_plant, separation_unit_vector
+from tetherdeploy.progress import ProgressCallback, ProgressStage
 from tetherdeploy.run_metrics import (
     LENGTH_TOLERANCE,
     RUN_NUMBER_UNITS,
@@ -880,8 +881,9 @@ def _check_start(spec: Model, y0: np.ndarray, params: np.ndarray, table: np.ndar
         raise _out_of_range(plan, "the push-off state or its rates are not finite")
 
 
-def _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng):
-    """Fly the deployment and the free phase, open or closed loop."""
+def _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng, on_time=None):
+    """Fly the deployment and the free phase, open or closed loop (``on_time(t)``: the
+    bead model's progress, s simulated, after each of its legs)."""
     noise = None
     if plan.mode == "closed":
         n = plan.replan.replan_times.size
@@ -895,9 +897,11 @@ def _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng):
             if plan.mode == "closed":  # re-planned in Python between the legs
                 return fly_closed_loop_beads(
                     y0, t, params, plan.table, plan.replan, noise, reel=reel,
-                    rtol=plan.rtol, atol=plan.atol, max_steps=plan.max_steps)
+                    rtol=plan.rtol, atol=plan.atol, max_steps=plan.max_steps,
+                    on_time=on_time)
             Y, nsteps, nfev, status, n_events, t_first, active = beads.integrate_flight(
-                y0, t, T_F, params, plan.table, plan.rtol, plan.atol, plan.max_steps)
+                y0, t, T_F, params, plan.table, plan.rtol, plan.atol, plan.max_steps,
+                on_time)
         except ValueError as exc:
             raise _out_of_range(plan, f"the bead model cannot fly it ({exc})") from None
         return (Y, beads.flight_outputs(t, Y, params, plan.table, active), nsteps, nfev,
@@ -914,7 +918,8 @@ def _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng):
 
 
 def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
-        noise_rng: np.random.Generator | None = None) -> Trajectory:
+        noise_rng: np.random.Generator | None = None,
+        progress: ProgressCallback | bool | None = None) -> Trajectory:
     """Fly one run of ``plan`` on the plant with the dispersed ``errors``.
 
     Parameters
@@ -925,6 +930,8 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         Dispersed errors, keys and units of :data:`tetherdeploy.hardware.ERROR_KEYS`.
     noise_rng : numpy.random.Generator, optional
         Source of the closed loop's measurement noise (default seed 0).
+    progress : callable or bool, optional
+        As for :func:`simulate`.
 
     Returns
     -------
@@ -970,6 +977,9 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         outputs = _elastic_outputs if spec.name == "elastic" else _command_outputs(spec)
     T_F = s.deployment.duration
     t = plan.t_eval
+    # From the start: compiling a model takes long on its first use.
+    bar = ProgressStage(progress, f"simulate ({plan.model.name} model)", float(t[-1]), "s",
+                        note="loading or compiling the model")
     if plan.mode == "open" or spec.name == "beads":  # compile or load the kernel first:
         # elapsed times the run only. For the state size the integrator will get (the
         # bead model's is its maximum, fixed for the run whatever the number of active
@@ -978,10 +988,13 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     else:
         compile_closed_loop(spec.rhs, spec.monitor)
     _check_start(spec, y0, params, plan.table, plan)
+    bar.report(note="")
+    on_time = None if bar.callback is None else (lambda t_now: bar.report(float(t_now)))
     begin = _time.perf_counter()
     with np.errstate(all="ignore"):
         try:
-            flown = _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng)
+            flown = _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng,
+                               on_time)
         except (ZeroDivisionError, OverflowError) as exc:
             raise _out_of_range(plan, f"the integration failed ({exc})") from None
         Y, out, nsteps, nfev, status, n_events, t_first, report = flown
@@ -1002,6 +1015,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         variables["clearance"] = clearance_series(
             t, variables["length"], variables["pitch"], variables["roll"],
             plant.separation_velocity, s.orbit.rate, plant.mass_lower, plant.mass_upper)
+    bar.report(float(t[-1]))
     notes = []
     if plan.cable_mass_ignored:
         notes.append(f"the cable's mass (tether.linear_density = "
@@ -1572,6 +1586,7 @@ def simulate(
     length_source: str = "reel",
     ignore_cable_mass: bool = False,
     law: str = "cable",
+    progress: ProgressCallback | bool | None = None,
 ) -> Trajectory:
     """Simulate the deployment of ``scenario`` under its designed reel program.
 
@@ -1639,6 +1654,13 @@ def simulate(
         and ``deployment.final_spin_rate``; a note says which law was flown. Refused
         on a massless cable and in the massless models (it would change nothing). A
         given ``design`` must then be one of the massless scenario.
+    progress : callable or bool, optional
+        Called with a :class:`~tetherdeploy.progress.ProgressUpdate` of the simulated
+        time, s, over ``[0, t_end]`` (stage ``"simulate (MODEL model)"``): at the start
+        (while the model is compiled on its first use), after each leg of the ``beads``
+        model (between node insertions; the free phase is one leg) and at the end;
+        True: the command line's :class:`~tetherdeploy.progress.ProgressReporter`.
+        Default none.
 
     Returns
     -------
@@ -1670,4 +1692,4 @@ def simulate(
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ScenarioError(f"seed = {seed!r} is not allowed: expected an integer >= 0")
         rng = np.random.default_rng(int(seed))
-    return fly(plan, errors, noise_rng=rng)
+    return fly(plan, errors, noise_rng=rng, progress=progress)

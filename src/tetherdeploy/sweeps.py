@@ -27,6 +27,7 @@ from tetherdeploy.core.deployment_law import PROGRAM_UNITS
 from tetherdeploy.core.feasibility import CONSTRAINTS, SLACK_UNITS
 from tetherdeploy.errors import ScenarioError, Status, TetherDeployError
 from tetherdeploy.feedforward import SUMMARY_UNITS, design_batch
+from tetherdeploy.progress import ProgressCallback
 from tetherdeploy.scenario import Scenario, is_numeric, key_unit, parse_number, valid_keys
 from tetherdeploy.uncertainty import check_memory
 
@@ -481,7 +482,7 @@ def sweep(
     time_samples: int | None = DEFAULT_TIME_SAMPLES,
     programs: bool = True,
     samples: int | None = None,
-    progress: bool = True,
+    progress: ProgressCallback | bool | None = None,
     desc: str = "sweep",
 ):
     """Design (and optionally simulate) every point of a parameter grid.
@@ -518,10 +519,12 @@ def sweep(
         Samples of every program over ``[0, T_F]`` (default: the largest number
         :func:`design` would use at any point of the grid). With stored programs,
         ``samples - 1`` must be a multiple of ``time_samples - 1``.
-    progress : bool
-        Show a progress bar on stderr for runs longer than a second.
+    progress : callable or bool, optional
+        Called with a :class:`~tetherdeploy.progress.ProgressUpdate` (stage `desc`,
+        points done) at the start and as each batch finishes; True: the command
+        line's :class:`~tetherdeploy.progress.ProgressReporter` on stderr. Default none.
     desc : str
-        Label of the progress bar.
+        Name of the stage reported to `progress`.
 
     Returns
     -------
@@ -579,7 +582,7 @@ def sweep(
         batch_size = auto_batch_size(g.size, workers, max_size=max_batch_points(
             samples, (samples - 1) // stride + 1 if programs else None))
     common = dict(executor=executor, batch_size=batch_size, progress=progress, desc=desc,
-                  on_batch_error="fill", failed_status=int(Status.ERROR))
+                  unit="point", on_batch_error="fill", failed_status=int(Status.ERROR))
     if store is None:
         arrays = run_batched(fn, g.size, **common)
         return to_dataset(scenario, g, arrays, samples=samples, programs=programs,

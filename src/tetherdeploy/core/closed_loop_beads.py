@@ -91,7 +91,7 @@ def _line(y, n_max):
 
 def fly_closed_loop_beads(y0, t_eval, params, table0, cfg: ReplanSettings, noise, *,
                           reel: bool, rtol: float, atol: float,
-                          max_steps: int = 10_000_000):
+                          max_steps: int = 10_000_000, on_time=None):
     """Fly the bead chain under closed-loop re-planning, then the free phase.
 
     Parameters
@@ -111,6 +111,8 @@ def fly_closed_loop_beads(y0, t_eval, params, table0, cfg: ReplanSettings, noise
         Standard normal draws, scaled here by ``cfg.noise``.
     reel : bool
         The chain carries the reel servo's states.
+    on_time : callable, optional
+        ``on_time(t)`` gets the time reached, s, as the run goes (a progress report).
 
     Returns
     -------
@@ -166,7 +168,7 @@ def fly_closed_loop_beads(y0, t_eval, params, table0, cfg: ReplanSettings, noise
         run's step, evaluation and event counts taken up."""
         nonlocal nsteps, nfev, n_events, t_first
         sel, leg = beads.integrate_span(y, p, table, a, b, t_eval, Y, active, rtol, atol,
-                                        max(0, max_steps - nsteps))
+                                        max(0, max_steps - nsteps), on_time)
         y_end, p_end, ns, nf, st, ne, tf = leg
         nsteps += ns
         nfev += nf

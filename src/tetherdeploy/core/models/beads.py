@@ -739,17 +739,20 @@ def insertion_times(params, table, T_F: float) -> np.ndarray:
     return np.array(times)
 
 
-def integrate_flight(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
+def integrate_flight(y0, t_eval, T_F, params, table, rtol, atol, max_steps, on_time=None):
     """Integrate the chain over ``t_eval`` in legs: between insertions and at ``T_F``.
 
     Returns ``(Y, nsteps, nfev, status, n_events, t_first_event, active)`` as
     :func:`tetherdeploy.core.integrate.integrate`, with ``active`` the number of
     active nodes at each sample. The insertion times are those of
     :func:`insertion_times`; a sample at an insertion belongs to the leg before it.
+    ``on_time(t)``, if given, is called with the time reached (s) after each leg (a
+    progress report; it does not change the run).
     """
     t_eval = np.asarray(t_eval, dtype=float)
     if has_reel(y0):
-        return _flight_with_reel(y0, t_eval, T_F, params, table, rtol, atol, max_steps)
+        return _flight_with_reel(y0, t_eval, T_F, params, table, rtol, atol, max_steps,
+                                 on_time)
     inserts = [float(s) for s in insertion_times(params, table, T_F)]
     if inserts and inserts[0] == 0.0:
         raise ValueError("the first command value already needs a node insertion")
@@ -784,6 +787,8 @@ def integrate_flight(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
         k = int(np.count_nonzero(sel))
         Y[sel] = Yl[:k]
         active[sel] = int(p[P_ACTIVE])
+        if on_time is not None:
+            on_time(b)
         if status != 0:
             break
         y = Yl[-1].copy()
@@ -797,7 +802,7 @@ def integrate_flight(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
 SEARCH_SAMPLES = 64
 
 
-def _flight_with_reel(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
+def _flight_with_reel(y0, t_eval, T_F, params, table, rtol, atol, max_steps, on_time=None):
     """:func:`integrate_flight` for a chain paid out by the reel servo.
 
     The insertions follow the reel's own paid-out length ``l`` (a state), not the
@@ -829,13 +834,13 @@ def _flight_with_reel(y0, t_eval, T_F, params, table, rtol, atol, max_steps):
     _, (_, p, nsteps, nfev, status, n_events, t_first) = _fly_chunks(
         y0, p, table, 0.0, (T_F, float(t_eval[-1])), chunk, ds,
         lambda t, Ys, q, n: np.atleast_2d(Ys)[:, 6 * n_max],  # the reel's own state
-        t_eval, Y, active, rtol, atol, max_steps)
+        t_eval, Y, active, rtol, atol, max_steps, on_time)
     active[active == 0] = int(p[P_ACTIVE])
     return Y, nsteps, nfev, status, n_events, t_first, active
 
 
 def _fly_chunks(y, p, table, a, stops, chunk, ds, paid_at, t_eval, Y, active,
-                rtol, atol, max_steps):
+                rtol, atol, max_steps, on_time=None):
     """Fly the chain from ``a`` (s) to ``stops[-1]`` (s), inserting nodes on the way.
 
     The legs of :func:`_flight_with_reel` and :func:`integrate_span`: chunks of at most
@@ -845,6 +850,7 @@ def _fly_chunks(y, p, table, a, stops, chunk, ds, paid_at, t_eval, Y, active,
     crossing of ``(k + 3/2) ds`` interpolated linearly and the chunk flown again up to
     it (the cut takes the actual ``lambda``). The samples of ``t_eval`` flown are written
     into ``Y`` and their active node counts into ``active``; ``p`` itself is not changed.
+    ``on_time(t)``, if given, gets the time reached (s) after each chunk.
 
     Returns
     -------
@@ -910,13 +916,16 @@ def _fly_chunks(y, p, table, a, stops, chunk, ds, paid_at, t_eval, Y, active,
         if e > t_cur:
             y = Yl[-1].copy()
         t_cur = e
+        if on_time is not None:
+            on_time(t_cur)
         if crossing.size:
             y, p = insert_node(y, p, table, t_cur)
     indices = np.concatenate(written) if written else np.zeros(0, int)
     return indices, (y, p, nsteps, nfev, status, n_events, t_first)
 
 
-def integrate_span(y, params, table, a, b, t_eval, Y, active, rtol, atol, max_steps):
+def integrate_span(y, params, table, a, b, t_eval, Y, active, rtol, atol, max_steps,
+                   on_time=None):
     """Integrate the chain from ``a`` to ``b`` (s) on one table, inserting nodes on the way.
 
     The legs of :func:`_flight_with_reel` for either pay-out (the reel's state or, ideal
@@ -926,7 +935,8 @@ def integrate_span(y, params, table, a, b, t_eval, Y, active, rtol, atol, max_st
     it (the cut takes the actual ``lambda``). The samples of ``t_eval`` in ``(a, b]``
     (``[0, b]`` from ``a = 0``) are written into ``Y`` and their active node counts into
     ``active``. Used by the closed loop (:mod:`tetherdeploy.core.closed_loop_beads`), whose
-    table changes at every re-plan.
+    table changes at every re-plan. ``on_time(t)``, if given, gets the time reached (s)
+    after each chunk.
 
     Returns
     -------
@@ -951,7 +961,7 @@ def integrate_span(y, params, table, a, b, t_eval, Y, active, rtol, atol, max_st
     chunk = 0.25 * ds / top if top > 0.0 else b - a
     return _fly_chunks(y, p, table, a, (b,), chunk, ds,
                        lambda t, Ys, q, n: pay_out(t, Ys, q, table, n)[0],
-                       t_eval, Y, active, rtol, atol, max_steps)
+                       t_eval, Y, active, rtol, atol, max_steps, on_time)
 
 
 def flight_outputs(t, Y, params, table, active) -> dict:
