@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from tetherdeploy.progress import ProgressCallback, ProgressStage, progress_callback
 from tetherdeploy.scenario import Scenario
 
 #: Figs. 2-8: paper figure number -> (program name, axis label with unit).
@@ -227,7 +228,7 @@ def figure_data(
     model: str = "elastic",
     turns: Sequence[float] = TURNS,
     r0: Sequence[float] = R0,
-    progress: bool = False,
+    progress: ProgressCallback | bool | None = None,
 ) -> PaperFigureData:
     """Compute the data of Figs. 2-13: the sweeps, the designs, the solve, the runs.
 
@@ -242,40 +243,37 @@ def figure_data(
     ScenarioError
         When ``model`` is not a dynamics model.
     """
-    from tqdm.auto import tqdm
-
     from tetherdeploy.feedforward import design
     from tetherdeploy.inverse_design import solve_for
     from tetherdeploy.permissible import permissible_ranges
 
     _check_model(model)
     scenario = scenario or Scenario.default()
-    with tqdm(total=6, desc="figures' data", unit="step", delay=1.0,
-              disable=not progress) as bar:
-        band = permissible_ranges(scenario, "deployment.turns", min(turns), max(turns))
-        turns_ds = turns_study(scenario, turns, executor=executor)
-        bar.update()
-        r0_ds = r0_study(scenario, r0, executor=executor)
-        bar.update()
-        fine = design(scenario, samples=20001)
-        torque = gravity_torque(fine)
-        bar.update()
-        solved = solve_for(scenario, "deployment.initial_length", "final_length", 16.0)
-        comparison = _comparison(scenario, band, r0_ds, fine, solved)
-        bar.update()
-        runs = []
-        # Fig. 12: the paper's baseline after deployment; Fig. 13: the 16 m deployment.
-        for number, scn, stem, what in (
-            (12, scenario, "fig12_spin_ripple", "spin rate after deployment"),
-            (13, solved.scenario, "fig13_trajectory_3d",
-             f"trajectory of the upper body, L0 = {solved.value:.4f} m for L_F = 16 m"),
-        ):
-            traj, why = simulation_for_figures(scn, model=model)
-            summary = traj.summary() if traj is not None else None
-            runs.append(SimulatedRun(number, stem, what, scn, traj, summary, why))
-            if summary is not None:
-                comparison[f"fig{number}_simulation"] = _simulation_comparison(summary)
-            bar.update()
+    bar = ProgressStage(progress, "figures' data", 6, "step")
+    band = permissible_ranges(scenario, "deployment.turns", min(turns), max(turns))
+    turns_ds = turns_study(scenario, turns, executor=executor)
+    bar.advance()
+    r0_ds = r0_study(scenario, r0, executor=executor)
+    bar.advance()
+    fine = design(scenario, samples=20001)
+    torque = gravity_torque(fine)
+    bar.advance()
+    solved = solve_for(scenario, "deployment.initial_length", "final_length", 16.0)
+    comparison = _comparison(scenario, band, r0_ds, fine, solved)
+    bar.advance()
+    runs = []
+    # Fig. 12: the paper's baseline after deployment; Fig. 13: the 16 m deployment.
+    for number, scn, stem, what in (
+        (12, scenario, "fig12_spin_ripple", "spin rate after deployment"),
+        (13, solved.scenario, "fig13_trajectory_3d",
+         f"trajectory of the upper body, L0 = {solved.value:.4f} m for L_F = 16 m"),
+    ):
+        traj, why = simulation_for_figures(scn, model=model)
+        summary = traj.summary() if traj is not None else None
+        runs.append(SimulatedRun(number, stem, what, scn, traj, summary, why))
+        if summary is not None:
+            comparison[f"fig{number}_simulation"] = _simulation_comparison(summary)
+        bar.advance()
     comparison["missing_figures"] = {str(r.number): r.missing for r in runs if r.missing}
     comparison["paper"] = {k: list(v) if isinstance(v, tuple) else v for k, v in PAPER.items()}
     return PaperFigureData(scenario=scenario, turns=turns_ds, band=band, r0=r0_ds,
@@ -294,21 +292,20 @@ def _save(fig, out: Path, stem: str, formats: Sequence[str], paths: list) -> Non
 
 
 def draw_figures(data: PaperFigureData, out_dir: str | Path,
-                 formats: Sequence[str] = ("png", "pdf"), *, progress: bool = False
-                 ) -> list[Path]:
+                 formats: Sequence[str] = ("png", "pdf"), *,
+                 progress: ProgressCallback | bool | None = None) -> list[Path]:
     """Draw every figure of ``data`` into ``out_dir``; return the files written.
 
-    Computes nothing: :mod:`tetherdeploy.plotting.paper` draws the data as it is.
+    Computes nothing: :mod:`tetherdeploy.plotting.paper` draws the data as it is;
+    `progress` gets the figures drawn (stage ``"figures"``).
     """
-    from tqdm.auto import tqdm
-
     from tetherdeploy.plotting import paper as draw
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []
-    bar = tqdm(total=len(TURNS_FIGURES) + len(R0_FIGURES) + 1 + len(data.runs),
-               desc="figures", unit="fig", delay=1.0, disable=not progress)
+    bar = ProgressStage(progress, "figures", len(TURNS_FIGURES) + len(R0_FIGURES) + 1
+                        + len(data.runs), "figure")
     for number, (program, label) in TURNS_FIGURES.items():
         stem = f"fig{number:02d}_{program}"
         _save(draw.plot_turns_surface(data.turns, program, label=label, number=number), out,
@@ -316,16 +313,16 @@ def draw_figures(data: PaperFigureData, out_dir: str | Path,
         _save(draw.plot_turns_map(data.turns, program, band=data.band.intervals,
                                   paper_band=PAPER["turns_band"], label=label, number=number),
               out, stem + "_map", formats, paths)
-        bar.update()
+        bar.advance()
     for number, (program, _) in R0_FIGURES.items():
         stem = f"fig{number:02d}_r0_{program}"
         _save(draw.plot_r0_programs(data.r0, program, number=number), out, stem, formats,
               paths)
         _save(draw.plot_r0_surface(data.r0, program, number=number), out, stem + "_surface",
               formats, paths)
-        bar.update()
+        bar.advance()
     _save(draw.plot_gravity_torque(data.torque), out, "fig11_gravity_torque", formats, paths)
-    bar.update()
+    bar.advance()
     for run in data.runs:
         if run.trajectory is not None:
             if run.number == 12:
@@ -334,8 +331,7 @@ def draw_figures(data: PaperFigureData, out_dir: str | Path,
             else:
                 fig = draw.plot_path_figure(run.trajectory, number=run.number, what=run.what)
             _save(fig, out, run.stem, formats, paths)
-        bar.update()
-    bar.close()
+        bar.advance()
     return paths
 
 
@@ -348,7 +344,7 @@ def write_figures(
     model: str = "elastic",
     turns: Sequence[float] = TURNS,
     r0: Sequence[float] = R0,
-    progress: bool = True,
+    progress: ProgressCallback | bool | None = None,
 ) -> FigureSet:
     """Write Figs. 2-13 of the paper and ``comparison.json`` / ``comparison.md``.
 
@@ -372,8 +368,11 @@ def write_figures(
         Turns of Figs. 2-8 (default the paper's 45 to 90, step 1).
     r0 : sequence of float
         Initial half-lengths of Figs. 9-10, m (default 2.0 to 2.9, step 0.1).
-    progress : bool
-        Progress bar on stderr for runs over a second.
+    progress : callable or bool, optional
+        Called with a :class:`~tetherdeploy.progress.ProgressUpdate` of the steps of
+        the data (stage ``"figures' data"``) and of the figures drawn (``"figures"``);
+        True: the command line's :class:`~tetherdeploy.progress.ProgressReporter`.
+        Default none.
 
     Returns
     -------
@@ -384,6 +383,7 @@ def write_figures(
     ScenarioError
         When ``model`` is not a dynamics model (the message names ``model``).
     """
+    progress = progress_callback(progress)
     data = figure_data(scenario, executor=executor, model=model, turns=turns, r0=r0,
                        progress=progress)
     out = Path(out_dir)

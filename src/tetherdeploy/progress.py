@@ -162,6 +162,14 @@ def _clock(seconds: float) -> str:
     return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
 
 
+def _unit_words(u: ProgressUpdate) -> str:
+    """Return the unit as counted: ``" points"``, ``" point"`` for one, ``" s"``; or ""."""
+    if not u.unit:
+        return ""
+    one = (u.total if u.total is not None else u.done) == 1
+    return f" {u.unit}" if u.unit == "s" or one else f" {u.unit}s"
+
+
 def _amount(value: float, unit: str) -> str:
     """Return a count as an integer, or simulated seconds with one decimal."""
     if float(value).is_integer() and unit != "s":
@@ -174,7 +182,8 @@ class ProgressReporter:
 
     Call it with each update (it is a :data:`ProgressCallback`). On a terminal it keeps
     one bar (tqdm) for the current stage, redrawn every `refresh` seconds while it is
-    open as a context manager, and cleared when the stage ends or another starts. On
+    open as a context manager, and cleared when the stage is complete, another starts
+    or the reporter is closed. On
     a stream that is not a terminal it writes one line when a stage starts and then one
     each time the stage passes another `step` of its total (and at its end), e.g.::
 
@@ -290,9 +299,7 @@ class ProgressReporter:
         return max(float(whole) - float(update.done), 0.0) * self.elapsed() / done
 
     def _text(self, u: ProgressUpdate) -> str:
-        unit = f" {u.unit}" if u.unit else ""
-        if u.unit and u.unit != "s" and (u.total if u.total is not None else u.done) != 1:
-            unit += "s"
+        unit = _unit_words(u)
         if u.total is not None:
             head = f"{_amount(u.done, u.unit)}/{_amount(u.total, u.unit)}{unit}"
             frac = u.fraction
@@ -330,16 +337,11 @@ class ProgressReporter:
     def _draw(self, u: ProgressUpdate) -> None:
         from tqdm.std import tqdm
 
-        if self._bar is None:
-            count = "{n:.1f}/{total:.1f}" if u.unit == "s" else "{n_fmt}/{total_fmt}"
-            self._bar = tqdm(
-                total=u.total, initial=u.done, desc=u.stage, unit=f" {u.unit}".rstrip(),
-                file=self.stream, leave=False, dynamic_ncols=True, mininterval=0.0,
-                miniters=0,
-                bar_format=("{l_bar}{bar}| " + count + "{unit} [{elapsed}<{remaining}"
-                            "{postfix}]" if u.total is not None else None))
-        bar = self._bar
-        bar.n = u.done
+        if u.total is not None and u.done >= u.total:  # complete: cleared, not redrawn
+            if self._bar is not None:
+                self._bar.close()
+                self._bar = None
+            return
         extra = []
         if u.note:
             extra.append(u.note)
@@ -347,6 +349,16 @@ class ProgressReporter:
             left = self.left(u)
             if left is not None:
                 extra.append(f"at most {_clock(left)} left")
+        if self._bar is None:
+            count = "{n:.1f}/{total:.1f}" if u.unit == "s" else "{n_fmt}/{total_fmt}"
+            self._bar = tqdm(
+                total=u.total, initial=u.done, desc=u.stage, unit=_unit_words(u),
+                file=self.stream, leave=False, dynamic_ncols=True, mininterval=0.0,
+                miniters=0, postfix=", ".join(extra) or None,
+                bar_format=("{l_bar}{bar}| " + count + "{unit} [{elapsed}<{remaining}"
+                            "{postfix}]" if u.total is not None else None))
+        bar = self._bar
+        bar.n = u.done
         bar.set_postfix_str(", ".join(extra), refresh=False)
         bar.refresh()
 

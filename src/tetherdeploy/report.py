@@ -32,6 +32,7 @@ import numpy as np
 
 from tetherdeploy.feedforward import SUMMARY_LABELS, SUMMARY_UNITS, Design
 from tetherdeploy.feedforward import design as _design
+from tetherdeploy.progress import ProgressCallback, ProgressStage, progress_callback
 from tetherdeploy.scenario import SECTIONS as SCENARIO_SECTIONS
 from tetherdeploy.scenario import Scenario, key_unit
 
@@ -547,11 +548,14 @@ def report_data(
     *,
     executor=None,
     title: str | None = None,
-    progress: bool = False,
+    progress: ProgressCallback | bool | None = None,
+    _steps: int = 4,
 ) -> ReportData:
     """Compute everything the report of one design says.
 
-    Parameters are those of :func:`write_report` (without ``out_dir``).
+    Parameters are those of :func:`write_report` (without ``out_dir``); `progress`
+    gets the four steps of stage ``"report"`` (of ``_steps`` in all: the writer's
+    own two follow).
 
     Returns
     -------
@@ -562,8 +566,6 @@ def report_data(
     SingularLawError
         When the law of ``scenario`` is singular.
     """
-    from tqdm.auto import tqdm
-
     import tetherdeploy
     from tetherdeploy.core.feasibility import CONSTRAINTS
     from tetherdeploy.feedforward import design_batch
@@ -571,23 +573,23 @@ def report_data(
 
     d = design if design is not None else _design(scenario)
     s = d.scenario
-    with tqdm(total=4, desc="report", unit="step", delay=1.0, disable=not progress) as bar:
-        batch = design_batch([s], samples=len(d.t), programs=False)
-        margin, binding = float(batch["margin"][0]), CONSTRAINTS[batch["binding"][0]]
-        ranges = _ranges(s)
-        bar.update()
-        scans = {key: margins(s, {key: r.values}, executor=executor)
-                 for key, r in ranges.items()}
-        (kx, (ax0, ax1)), (ky, (ay0, ay1)) = list(RANGE_KEYS.items())[:2]
-        vx, vy = s.get(kx), s.get(ky)
-        region = region_map(s, (kx, np.linspace(ax0 * vx, ax1 * vx, 31)),
-                            (ky, np.linspace(ay0 * vy, ay1 * vy, 21)), executor=executor,
-                            progress=False)
-        bar.update()
-        simulation = trajectory.summary() if trajectory is not None else None
-        bar.update()
-        best = _best_designs(s)
-        bar.update()
+    bar = ProgressStage(progress, "report", _steps, "step")
+    batch = design_batch([s], samples=len(d.t), programs=False)
+    margin, binding = float(batch["margin"][0]), CONSTRAINTS[batch["binding"][0]]
+    ranges = _ranges(s)
+    bar.advance()
+    scans = {key: margins(s, {key: r.values}, executor=executor)
+             for key, r in ranges.items()}
+    (kx, (ax0, ax1)), (ky, (ay0, ay1)) = list(RANGE_KEYS.items())[:2]
+    vx, vy = s.get(kx), s.get(ky)
+    region = region_map(s, (kx, np.linspace(ax0 * vx, ax1 * vx, 31)),
+                        (ky, np.linspace(ay0 * vy, ay1 * vy, 21)), executor=executor,
+                        progress=False)
+    bar.advance()
+    simulation = trajectory.summary() if trajectory is not None else None
+    bar.advance()
+    best = _best_designs(s)
+    bar.advance()
     dep = s.deployment
     title = title or (f"Deployment report: {dep.turns:g} turns in {dep.duration:g} s, "
                       f"L0 = {dep.initial_length:g} m")
@@ -819,7 +821,7 @@ def write_report(
     *,
     executor=None,
     title: str | None = None,
-    progress: bool = False,
+    progress: ProgressCallback | bool | None = None,
 ) -> Path:
     """Write ``report.html`` (self-contained) and ``report.md`` for one design.
 
@@ -839,8 +841,11 @@ def write_report(
     executor : Executor, optional
         For the region map and margin scans; default serial.
     title : str, optional
-    progress : bool
-        Show a progress bar on stderr (for runs over a second).
+    progress : callable or bool, optional
+        Called with a :class:`~tetherdeploy.progress.ProgressUpdate` of the six steps
+        of stage ``"report"`` (the data's four, the figures, the files), the first at
+        once; True: the command line's :class:`~tetherdeploy.progress.ProgressReporter`.
+        Default none.
 
     Returns
     -------
@@ -852,11 +857,14 @@ def write_report(
     SingularLawError
         When the law of ``scenario`` is singular.
     """
+    progress = progress_callback(progress)
     data = report_data(scenario, design, trajectory, executor=executor, title=title,
-                       progress=progress)
+                       progress=progress, _steps=6)
+    bar = ProgressStage(progress, "report", 6, "step", initial=4)  # the same stage, on
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figs = render_figures(data)
+    bar.advance()
     page = out / "report.html"
     page.write_text(render_html(data, figs), encoding="utf-8")
     fig_dir = out / "report_figures"
@@ -865,4 +873,5 @@ def write_report(
         (fig_dir / f"{f.name}.png").write_bytes(f.png)
     (out / "report.md").write_text(render_markdown(data, figs, fig_dir.name),
                                    encoding="utf-8")
+    bar.advance()
     return page

@@ -233,6 +233,25 @@ def add_model_option(p: argparse.ArgumentParser, *, default: str | None, help: s
                    metavar="MODEL", help=help)
 
 
+# --- progress ---------------------------------------------------------------------
+def add_quiet_option(p: argparse.ArgumentParser) -> None:
+    """Add ``--quiet``: no progress on stderr."""
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress on stderr (a bar on a terminal, a line every 10 %% "
+                   "otherwise)")
+
+
+def progress_reporter(args: argparse.Namespace):
+    """Return the command's :class:`~tetherdeploy.progress.ProgressReporter` on stderr.
+
+    Silent with ``--quiet``. Use it as a context manager around one long call, so that
+    its bar is cleared before the command prints.
+    """
+    from tetherdeploy.progress import ProgressReporter
+
+    return ProgressReporter(enabled=not getattr(args, "quiet", False))
+
+
 # --- paths ------------------------------------------------------------------------
 def describe_os_error(exc: OSError) -> str:
     """Return an OS error in words, one line: ``No space left on device``."""

@@ -8,10 +8,12 @@ from tetherdeploy import SUMMARY_UNITS, design, permissible_ranges, solve_for
 from tetherdeploy.cli.common import (
     EXIT_INFEASIBLE,
     EXIT_OK,
+    add_quiet_option,
     add_scenario_options,
     check_output_dir,
     load_scenario,
     print_json,
+    progress_reporter,
     table,
 )
 from tetherdeploy.errors import ScenarioError
@@ -117,7 +119,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     cable = "bead-chain" if model == "beads" else "elastic"
     print(f"\nSimulating the design ({cable} cable, {2 * scenario.deployment.duration:g} s)"
           " ...", flush=True)
-    traj = simulate(scenario, model=model, design=d, samples="fine")
+    with progress_reporter(args) as progress:
+        traj = simulate(scenario, model=model, design=d, samples="fine", progress=progress)
     s = traj.summary()
     print(simulation_text(traj, s))
     more = [out / n for n in ("simulation.nc", "fig12_spin_ripple.png",
@@ -127,7 +130,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     plot_trajectory_3d(traj).savefig(more[2], dpi=120)
     plt.close("all")
     print("\nWriting the report (permissible ranges of turns and duration) ...", flush=True)
-    page = write_report(scenario, out, design=d, trajectory=traj, progress=True)
+    with progress_reporter(args) as progress:
+        page = write_report(scenario, out, design=d, trajectory=traj, progress=progress)
     written += more + [page, page.with_suffix(".md")]
     print("\nwrote " + ", ".join(str(p) for p in written))
     return EXIT_OK if d.feasible and s["follows_design"] else EXIT_INFEASIBLE
@@ -167,4 +171,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_scenario_options(p)
     p.add_argument("--out", default="tetherdeploy-out", metavar="DIR",
                    help="output folder (default ./tetherdeploy-out)")
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_run)

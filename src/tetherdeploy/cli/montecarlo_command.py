@@ -18,12 +18,14 @@ from tetherdeploy.cli.common import (
     EXIT_OK,
     MAX_SEED,
     NETCDF_SUFFIXES,
+    add_quiet_option,
     add_scenario_options,
     check_output_dir,
     check_output_file,
     command_line,
     load_scenario,
     print_json,
+    progress_reporter,
 )
 from tetherdeploy.cli.study_commands import (
     add_executor_options,
@@ -67,12 +69,13 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     figures = Path(args.figures) if args.figures else None
     executor = make_executor_from(args)
     try:
-        with executor, warnings.catch_warnings(record=True) as caught:
+        with executor, warnings.catch_warnings(record=True) as caught, \
+                progress_reporter(args) as progress:
             warnings.simplefilter("always", UserWarning)
             result = monte_carlo(
                 scenario, runs, seed, closed_loop=True if args.closed_loop else None,
                 compare=args.compare, executor=executor, output=args.out,
-                restart=args.restart, batch_size=args.batch_size, progress=not args.quiet,
+                restart=args.restart, batch_size=args.batch_size, progress=progress,
                 **options)
         for w in caught:  # one line each, as every message of the tool
             sys.stderr.write(f"tetherdeploy montecarlo: warning: {w.message}\n")
@@ -129,5 +132,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_scenario_options(p)
     add_executor_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_montecarlo)

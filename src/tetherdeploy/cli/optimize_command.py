@@ -14,10 +14,12 @@ from tetherdeploy.cli.common import (
     EXIT_INFEASIBLE,
     EXIT_OK,
     NETCDF_SUFFIXES,
+    add_quiet_option,
     add_scenario_options,
     check_output_file,
     load_scenario,
     print_json,
+    progress_reporter,
     table,
 )
 from tetherdeploy.errors import ScenarioError
@@ -130,7 +132,8 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     targets = parse_targets(args.target)
     scenario = load_scenario(args)
     try:
-        r = optimize(scenario, objective, vary, sense, targets)
+        with progress_reporter(args) as progress:
+            r = optimize(scenario, objective, vary, sense, targets, progress=progress)
     except ScenarioError as exc:
         raise ScenarioError(_flags(exc, flag)) from None
     if args.json:
@@ -172,7 +175,9 @@ def _cmd_pareto(args: argparse.Namespace) -> int:
     scenario = load_scenario(args)
     objectives = [o.strip() for o in args.objectives.split(",")]
     try:
-        ds = pareto(scenario, objectives, vary, targets, points=args.points)
+        with progress_reporter(args) as progress:
+            ds = pareto(scenario, objectives, vary, targets, points=args.points,
+                        progress=progress)
     except ScenarioError as exc:
         raise ScenarioError(_flags(exc, "--objectives")) from None
     write_netcdf(ds, out)
@@ -207,6 +212,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    "(repeatable), e.g. --target final_length=16")
     add_scenario_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_quiet_option(p)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

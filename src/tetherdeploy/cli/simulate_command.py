@@ -17,10 +17,12 @@ from tetherdeploy.cli.common import (
     MAX_SEED,
     NETCDF_SUFFIXES,
     add_model_option,
+    add_quiet_option,
     add_scenario_options,
     check_output_file,
     load_scenario,
     print_json,
+    progress_reporter,
     table,
 )
 from tetherdeploy.errors import ScenarioError
@@ -101,9 +103,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args)
     # A file is for plots: it gets the fine samples (the summary needs fewer). The
     # library's parameter names become flags in main() (common.flag_message).
-    traj = simulate(scenario, model=args.model, t_end=args.t_end,
-                    compensate=not args.no_compensate, seed=args.seed, law=args.law,
-                    samples="fine" if args.out else None)
+    with progress_reporter(args) as progress:
+        traj = simulate(scenario, model=args.model, t_end=args.t_end,
+                        compensate=not args.no_compensate, seed=args.seed, law=args.law,
+                        samples="fine" if args.out else None, progress=progress)
     summary = traj.summary()
     if args.out:
         write_netcdf(traj.to_xarray(), args.out)
@@ -140,4 +143,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_scenario_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", metavar="FILE.nc", help="write the trajectory as netCDF")
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_simulate)

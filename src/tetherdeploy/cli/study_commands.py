@@ -13,6 +13,7 @@ from tetherdeploy.cli.common import (
     EXIT_OK,
     NETCDF_SUFFIXES,
     add_model_option,
+    add_quiet_option,
     add_scenario_options,
     check_output_dir,
     check_output_file,
@@ -20,6 +21,7 @@ from tetherdeploy.cli.common import (
     command_line,
     describe_os_error,
     load_scenario,
+    progress_reporter,
 )
 from tetherdeploy.errors import ExecutorError, ScenarioError
 
@@ -93,10 +95,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     executor = make_executor_from(args)
     try:
-        ds = sweep(scenario, grid, simulate=args.model, executor=executor, out=out,
-                   restart=args.restart, batch_size=args.batch_size,
-                   time_samples=time_samples, programs=not args.no_programs,
-                   progress=not args.quiet)
+        with progress_reporter(args) as progress:
+            ds = sweep(scenario, grid, simulate=args.model, executor=executor, out=out,
+                       restart=args.restart, batch_size=args.batch_size,
+                       time_samples=time_samples, programs=not args.no_programs,
+                       progress=progress)
     except KeyboardInterrupt:
         partial = out.with_name(out.name + ".partial")
         sys.stderr.write(
@@ -133,8 +136,9 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     # The figures' sweeps are small (56 points): serial unless an executor is asked for.
     executor = make_executor_from(args) if chosen else None
     try:
-        res = write_figures(args.out, scenario, executor=executor, model=args.model,
-                            formats=tuple(args.format), progress=not args.quiet)
+        with progress_reporter(args) as progress:
+            res = write_figures(args.out, scenario, executor=executor, model=args.model,
+                                formats=tuple(args.format), progress=progress)
     finally:
         if executor is not None:
             executor.close()
@@ -155,12 +159,13 @@ def _cmd_report(args: argparse.Namespace) -> int:
     scenario = load_scenario(args)
     d = design(scenario)
     traj = None
-    if args.model:
-        from tetherdeploy.simulation import simulate
+    with progress_reporter(args) as progress:
+        if args.model:
+            from tetherdeploy.simulation import simulate
 
-        traj = simulate(scenario, model=args.model)
-    page = write_report(scenario, args.out, design=d, trajectory=traj,
-                        progress=not args.quiet)
+            traj = simulate(scenario, model=args.model, progress=progress)
+        page = write_report(scenario, args.out, design=d, trajectory=traj,
+                            progress=progress)
     print(f"wrote {page} and {page.with_suffix('.md')}")
     return EXIT_OK if d.feasible else EXIT_INFEASIBLE
 
@@ -184,7 +189,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="samples kept of each program (default 201; 0: all computed)")
     p.add_argument("--no-programs", action="store_true",
                    help="store only the per-point diagnostics")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet_option(p)
     add_scenario_options(p)
     add_executor_options(p)
     p.set_defaults(func=_cmd_sweep)
@@ -196,7 +201,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                      "elastic)")
     p.add_argument("--format", action="append", default=None, metavar="EXT",
                    help="file type, repeatable (default png and pdf)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet_option(p)
     add_scenario_options(p)
     add_executor_options(p, default="serial")
     p.set_defaults(func=_cmd_figures_defaults)
@@ -206,7 +211,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="output folder (default ./tetherdeploy-report)")
     add_model_option(p, default=None, alias="--simulate",
                      help="add a simulation with MODEL (spin ripple, trajectory)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet_option(p)
     add_scenario_options(p)
     p.set_defaults(func=_cmd_report)
 
