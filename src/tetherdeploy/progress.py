@@ -221,6 +221,7 @@ class ProgressReporter:
         self._last: ProgressUpdate | None = None
         self._start = 0.0  # clock at the start of the stage
         self._initial = 0.0  # done at the start of the stage
+        self._rate_start = 0.0  # clock when the stage's work began (the last 0 done)
         self._bucket = -1  # last step written (lines)
         self._line_time = 0.0
         self._written: ProgressUpdate | None = None  # last update written as a line
@@ -255,6 +256,8 @@ class ProgressReporter:
                 self._initial = float(update.done)
                 self._bucket = -1
                 self._line_time = -math.inf
+            if update.done <= self._initial:  # nothing done yet (a model compiling...):
+                self._rate_start = self._clock()  # the rate counts from the work's start
             self._last = update
             if self.interactive:
                 self._draw(update)
@@ -289,14 +292,16 @@ class ProgressReporter:
     def left(self, update: ProgressUpdate) -> float | None:
         """Return the estimated seconds left of `update`'s stage (None: not known yet).
 
-        From the mean rate since the stage started (work done before it, as in a
-        resumed study, not counted); against the budget where the total is unknown.
+        From the mean rate since the stage's work began (its last report of nothing
+        done: a model compiled first is not counted, nor is work done before the stage,
+        as in a resumed study); against the budget where the total is unknown.
         """
         whole = update.total if update.total is not None else update.budget
         done = float(update.done) - self._initial
         if whole is None or done <= 0:
             return None
-        return max(float(whole) - float(update.done), 0.0) * self.elapsed() / done
+        spent = self._clock() - self._rate_start
+        return max(float(whole) - float(update.done), 0.0) * spent / done
 
     def _text(self, u: ProgressUpdate) -> str:
         unit = _unit_words(u)
@@ -334,6 +339,15 @@ class ProgressReporter:
         self.stream.flush()
 
     # --- the bar (a terminal) -------------------------------------------------------
+    def _postfix(self, u: ProgressUpdate) -> str:
+        """Return what follows the bar's elapsed time: the note, the time left."""
+        extra = [u.note] if u.note else []
+        left = self.left(u)
+        if left is not None:
+            extra.append(("at most " if u.total is None else "about ") + _clock(left)
+                         + " left")
+        return ", ".join(extra)
+
     def _draw(self, u: ProgressUpdate) -> None:
         from tqdm.std import tqdm
 
@@ -342,31 +356,28 @@ class ProgressReporter:
                 self._bar.close()
                 self._bar = None
             return
-        extra = []
-        if u.note:
-            extra.append(u.note)
-        if u.total is None and u.budget is not None:
-            left = self.left(u)
-            if left is not None:
-                extra.append(f"at most {_clock(left)} left")
         if self._bar is None:
             count = "{n:.1f}/{total:.1f}" if u.unit == "s" else "{n_fmt}/{total_fmt}"
+            # The time left is this reporter's (from the work's start), not tqdm's.
             self._bar = tqdm(
                 total=u.total, initial=u.done, desc=u.stage, unit=_unit_words(u),
                 file=self.stream, leave=False, dynamic_ncols=True, mininterval=0.0,
-                miniters=0, postfix=", ".join(extra) or None,
-                bar_format=("{l_bar}{bar}| " + count + "{unit} [{elapsed}<{remaining}"
-                            "{postfix}]" if u.total is not None else None))
-        bar = self._bar
-        bar.n = u.done
-        bar.set_postfix_str(", ".join(extra), refresh=False)
-        bar.refresh()
+                miniters=0, postfix=self._postfix(u) or None,
+                bar_format=("{l_bar}{bar}| " + count + "{unit} [{elapsed}{postfix}]"
+                            if u.total is not None else
+                            "{desc}: {n_fmt}{unit} [{elapsed}{postfix}]"))
+        self._bar.n = u.done
+        self._redraw_now()
+
+    def _redraw_now(self) -> None:
+        if self._bar is not None and self._last is not None:
+            self._bar.set_postfix_str(self._postfix(self._last), refresh=False)
+            self._bar.refresh()
 
     def _redraw(self) -> None:
         while not self._stop.wait(self.refresh):
             with self._lock:
-                if self._bar is not None:
-                    self._bar.refresh()
+                self._redraw_now()
 
     def _finish(self) -> None:
         """End the current stage: clear its bar, or write its last line."""
