@@ -241,7 +241,10 @@ def test_cli_report_piped_once_and_quiet(capsys, tmp_path):
     code, _, err = run(capsys, "report", "--out", str(tmp_path / "r"))
     assert code == 0
     assert "\r" not in err
-    assert percentages(err, "report") == [0, 17, 33, 50, 67, 83, 100]  # each step once
+    steps = percentages(err, "report")
+    assert steps[0] == 0 and steps[-1] == 100 and len(steps) <= 11
+    assert len({p // 10 for p in steps}) == len(steps)  # a line per tenth, at most
+    assert err.count("report: 8/8 steps (100 %)") == 1  # the end once, not twice
     code, _, err = run(capsys, "report", "--out", str(tmp_path / "q"), "--quiet")
     assert code == 0 and err == ""
 
@@ -254,8 +257,8 @@ def test_cli_run_bead_model_piped_and_quiet(capsys, tmp_path):
     assert "\r" not in err
     sim = percentages(err, "simulate (beads model)")
     assert sim[0] == 0 and sim[-1] == 100 and len(sim) == len(set(sim))
-    assert percentages(err, "report")[-1] == 100
-    assert err.count("report: 6/6 steps (100 %)") == 1  # the end once, not twice
+    assert err.splitlines()[0].startswith("run: the design and its files: 0/5 steps")
+    assert err.count("report: 8/8 steps (100 %)") == 1  # the end once, not twice
     code2, _, err = run(capsys, "run", "--out", str(tmp_path / "b"), *sets, "--quiet")
     assert code2 == code and err == ""
 

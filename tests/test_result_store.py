@@ -542,17 +542,17 @@ def test_unwritable_outputs_are_refused_before_any_work(tmp_path):
     assert fn.calls == []
 
 
-def test_progress_bar_only_for_runs_over_a_second(capsys):
-    def slow(items):
-        time.sleep(0.3)
+def test_progress_only_when_asked_and_from_the_start(capsys):
+    def quick(items):
         return {"i": np.asarray(items)}
 
-    run_batched(slow, 1, desc="quick")
-    assert "quick" not in capsys.readouterr().err
-    run_batched(slow, 4, batch_size=1, desc="sweep")
-    assert "sweep" in capsys.readouterr().err
-    run_batched(slow, 4, batch_size=1, desc="silent", progress=False)
-    assert "silent" not in capsys.readouterr().err
+    run_batched(quick, 4, batch_size=1, desc="default")  # the library prints nothing
+    run_batched(quick, 4, batch_size=1, desc="silent", progress=False)
+    assert capsys.readouterr().err == ""
+    run_batched(quick, 4, batch_size=1, desc="sweep", progress=True)  # the CLI's lines
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0].startswith("sweep: 0/4 items (0 %)")
+    assert lines[-1].startswith("sweep: 4/4 items (100 %)") and len(lines) == 5
 
 
 @dataclasses.dataclass(frozen=True)

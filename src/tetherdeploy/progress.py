@@ -24,11 +24,12 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import IO, Any
 
@@ -152,6 +153,26 @@ class ProgressStage:
     def advance(self, amount: float = 1) -> None:
         """Report `amount` more work done."""
         self.report(self.done + amount)
+
+    @contextlib.contextmanager
+    def part(self, amount: float = 1) -> Iterator[ProgressCallback | None]:
+        """Give the next `amount` of this stage to an inner computation.
+
+        Yields the callback to pass it (None without one): each of its updates with a
+        known fraction moves this stage by that fraction of `amount`; on exit the stage
+        is `amount` further.
+        """
+        base = self.done
+        if self.callback is None:
+            yield None
+        else:
+            def inner(update: ProgressUpdate) -> None:
+                fraction = update.fraction
+                if fraction is not None:
+                    self.report(base + amount * fraction)
+
+            yield inner
+        self.report(base + amount)
 
 
 def _clock(seconds: float) -> str:

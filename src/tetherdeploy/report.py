@@ -48,6 +48,10 @@ LABELS = SUMMARY_LABELS
 #: factors of the design's value.
 RANGE_KEYS = {"deployment.turns": (0.5, 1.5), "deployment.duration": (0.5, 1.5)}
 
+#: Steps of the report's data in its progress: a range and a margin scan of each key of
+#: :data:`RANGE_KEYS`, the region map, the simulation summary with the best designs.
+DATA_STEPS = 2 * len(RANGE_KEYS) + 2
+
 #: Scenario sections every design report uses; a simulation uses :data:`FLIGHT_SECTIONS`
 #: too. Any other section is shown only when it differs from the defaults.
 DESIGN_SECTIONS = ("tether", "orbit", "deployment", "limits")
@@ -358,14 +362,17 @@ def _unit_words(key: str, unit: str) -> str:
     return unit
 
 
-def _ranges(scenario: Scenario) -> dict:
-    """Return the permissible interval(s) of each key of :data:`RANGE_KEYS` around it."""
+def _ranges(scenario: Scenario, done=None) -> dict:
+    """Return the permissible interval(s) of each key of :data:`RANGE_KEYS` around it
+    (``done()``, if given, called after each)."""
     from tetherdeploy.permissible import permissible_ranges
 
     out = {}
     for key, (lo, hi) in RANGE_KEYS.items():
         v = scenario.get(key)
         out[key] = permissible_ranges(scenario, key, lo * v, hi * v, grid=101)
+        if done is not None:
+            done()
     return out
 
 
@@ -549,13 +556,14 @@ def report_data(
     executor=None,
     title: str | None = None,
     progress: ProgressCallback | bool | None = None,
-    _steps: int = 4,
+    _steps: int | None = None,
 ) -> ReportData:
     """Compute everything the report of one design says.
 
     Parameters are those of :func:`write_report` (without ``out_dir``); `progress`
-    gets the four steps of stage ``"report"`` (of ``_steps`` in all: the writer's
-    own two follow).
+    gets the steps of stage ``"report"``: each range and margin scan of
+    :data:`RANGE_KEYS`, the region map (by its points), the simulation's summary with
+    the best designs (of ``_steps`` in all, where the writer's own two follow).
 
     Returns
     -------
@@ -573,21 +581,21 @@ def report_data(
 
     d = design if design is not None else _design(scenario)
     s = d.scenario
-    bar = ProgressStage(progress, "report", _steps, "step")
+    bar = ProgressStage(progress, "report", _steps or DATA_STEPS, "step")
     batch = design_batch([s], samples=len(d.t), programs=False)
     margin, binding = float(batch["margin"][0]), CONSTRAINTS[batch["binding"][0]]
-    ranges = _ranges(s)
-    bar.advance()
-    scans = {key: margins(s, {key: r.values}, executor=executor)
-             for key, r in ranges.items()}
+    ranges = _ranges(s, bar.advance)
+    scans = {}
+    for key, r in ranges.items():
+        scans[key] = margins(s, {key: r.values}, executor=executor)
+        bar.advance()
     (kx, (ax0, ax1)), (ky, (ay0, ay1)) = list(RANGE_KEYS.items())[:2]
     vx, vy = s.get(kx), s.get(ky)
-    region = region_map(s, (kx, np.linspace(ax0 * vx, ax1 * vx, 31)),
-                        (ky, np.linspace(ay0 * vy, ay1 * vy, 21)), executor=executor,
-                        progress=False)
-    bar.advance()
+    with bar.part() as inner:
+        region = region_map(s, (kx, np.linspace(ax0 * vx, ax1 * vx, 31)),
+                            (ky, np.linspace(ay0 * vy, ay1 * vy, 21)), executor=executor,
+                            progress=inner)
     simulation = trajectory.summary() if trajectory is not None else None
-    bar.advance()
     best = _best_designs(s)
     bar.advance()
     dep = s.deployment
@@ -842,9 +850,9 @@ def write_report(
         For the region map and margin scans; default serial.
     title : str, optional
     progress : callable or bool, optional
-        Called with a :class:`~tetherdeploy.progress.ProgressUpdate` of the six steps
-        of stage ``"report"`` (the data's four, the figures, the files), the first at
-        once; True: the command line's :class:`~tetherdeploy.progress.ProgressReporter`.
+        Called with a :class:`~tetherdeploy.progress.ProgressUpdate` of the steps of
+        stage ``"report"`` (the data's :data:`DATA_STEPS`, the figures, the files), the
+        first at once; True: the command line's :class:`~tetherdeploy.progress.ProgressReporter`.
         Default none.
 
     Returns
@@ -859,8 +867,8 @@ def write_report(
     """
     progress = progress_callback(progress)
     data = report_data(scenario, design, trajectory, executor=executor, title=title,
-                       progress=progress, _steps=6)
-    bar = ProgressStage(progress, "report", 6, "step", initial=4)  # the same stage, on
+                       progress=progress, _steps=DATA_STEPS + 2)
+    bar = ProgressStage(progress, "report", DATA_STEPS + 2, "step", initial=DATA_STEPS)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figs = render_figures(data)

@@ -99,36 +99,50 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     out = check_output_dir("--out", args.out)
     scenario = load_scenario(args)
-    import matplotlib.pyplot as plt
+    from tetherdeploy.progress import ProgressStage
 
-    from tetherdeploy import simulate, write_report
-    from tetherdeploy.cli.simulate_command import summary_text as simulation_text
-    from tetherdeploy.plotting import plot_law, plot_spin_ripple, plot_trajectory_3d
-
-    d = design(scenario)
-    out.mkdir(exist_ok=True)
-    print(summary_text(d))
     written = [out / n for n in ("scenario.toml", "law.csv", "law.nc", "law.png")]
-    written[0].write_text(scenario.to_toml())
-    d.to_csv(written[1])
-    write_netcdf(d.to_xarray(), written[2])
-    plot_law(d).savefig(written[3], dpi=120)
-    plt.close("all")
+    with progress_reporter(args) as progress:
+        steps = ProgressStage(progress, "run: the design and its files", 5, "step")
+        import matplotlib.pyplot as plt
+
+        from tetherdeploy import simulate, write_report
+        from tetherdeploy.cli.simulate_command import summary_text as simulation_text
+        from tetherdeploy.plotting import plot_law, plot_spin_ripple, plot_trajectory_3d
+
+        d = design(scenario)
+        steps.advance()
+        out.mkdir(exist_ok=True)
+        written[0].write_text(scenario.to_toml())
+        steps.advance()
+        d.to_csv(written[1])
+        steps.advance()
+        write_netcdf(d.to_xarray(), written[2])
+        steps.advance()
+        plot_law(d).savefig(written[3], dpi=120)
+        plt.close("all")
+        steps.advance()
+    print(summary_text(d))
     # A cable with mass is flown as the bead chain; the massless one as the elastic cable.
     model = "beads" if scenario.tether.linear_density > 0 else "elastic"
     cable = "bead-chain" if model == "beads" else "elastic"
     print(f"\nSimulating the design ({cable} cable, {2 * scenario.deployment.duration:g} s)"
           " ...", flush=True)
-    with progress_reporter(args) as progress:
-        traj = simulate(scenario, model=model, design=d, samples="fine", progress=progress)
-    s = traj.summary()
-    print(simulation_text(traj, s))
     more = [out / n for n in ("simulation.nc", "fig12_spin_ripple.png",
                               "fig13_trajectory_3d.png")]
-    write_netcdf(traj.to_xarray(), more[0])
-    plot_spin_ripple(traj).savefig(more[1], dpi=120)
-    plot_trajectory_3d(traj).savefig(more[2], dpi=120)
-    plt.close("all")
+    with progress_reporter(args) as progress:
+        traj = simulate(scenario, model=model, design=d, samples="fine", progress=progress)
+        steps = ProgressStage(progress, "run: the simulation's files", 4, "step")
+        s = traj.summary()
+        steps.advance()
+        write_netcdf(traj.to_xarray(), more[0])
+        steps.advance()
+        plot_spin_ripple(traj).savefig(more[1], dpi=120)
+        steps.advance()
+        plot_trajectory_3d(traj).savefig(more[2], dpi=120)
+        plt.close("all")
+        steps.advance()
+    print(simulation_text(traj, s))
     print("\nWriting the report (permissible ranges of turns and duration) ...", flush=True)
     with progress_reporter(args) as progress:
         page = write_report(scenario, out, design=d, trajectory=traj, progress=progress)
