@@ -32,6 +32,7 @@ import numpy as np
 
 from tetherdeploy.feedforward import SUMMARY_LABELS, SUMMARY_UNITS, Design
 from tetherdeploy.feedforward import design as _design
+from tetherdeploy.progress import ProgressCallback, ProgressStage, progress_callback
 from tetherdeploy.scenario import SECTIONS as SCENARIO_SECTIONS
 from tetherdeploy.scenario import Scenario, key_unit
 
@@ -46,6 +47,10 @@ LABELS = SUMMARY_LABELS
 #: Parameters whose permissible range the report gives, with the scan window as
 #: factors of the design's value.
 RANGE_KEYS = {"deployment.turns": (0.5, 1.5), "deployment.duration": (0.5, 1.5)}
+
+#: Steps of the report's data in its progress: a range and a margin scan of each key of
+#: :data:`RANGE_KEYS`, the region map, the simulation summary with the best designs.
+DATA_STEPS = 2 * len(RANGE_KEYS) + 2
 
 #: Scenario sections every design report uses; a simulation uses :data:`FLIGHT_SECTIONS`
 #: too. Any other section is shown only when it differs from the defaults.
@@ -357,14 +362,17 @@ def _unit_words(key: str, unit: str) -> str:
     return unit
 
 
-def _ranges(scenario: Scenario) -> dict:
-    """Return the permissible interval(s) of each key of :data:`RANGE_KEYS` around it."""
+def _ranges(scenario: Scenario, done=None) -> dict:
+    """Return the permissible interval(s) of each key of :data:`RANGE_KEYS` around it
+    (``done()``, if given, called after each)."""
     from tetherdeploy.permissible import permissible_ranges
 
     out = {}
     for key, (lo, hi) in RANGE_KEYS.items():
         v = scenario.get(key)
         out[key] = permissible_ranges(scenario, key, lo * v, hi * v, grid=101)
+        if done is not None:
+            done()
     return out
 
 
@@ -547,11 +555,15 @@ def report_data(
     *,
     executor=None,
     title: str | None = None,
-    progress: bool = False,
+    progress: ProgressCallback | bool | None = None,
+    _steps: int | None = None,
 ) -> ReportData:
     """Compute everything the report of one design says.
 
-    Parameters are those of :func:`write_report` (without ``out_dir``).
+    Parameters are those of :func:`write_report` (without ``out_dir``); `progress`
+    gets the steps of stage ``"report"``: each range and margin scan of
+    :data:`RANGE_KEYS`, the region map (by its points), the simulation's summary with
+    the best designs (of ``_steps`` in all, where the writer's own two follow).
 
     Returns
     -------
@@ -562,8 +574,6 @@ def report_data(
     SingularLawError
         When the law of ``scenario`` is singular.
     """
-    from tqdm.auto import tqdm
-
     import tetherdeploy
     from tetherdeploy.core.feasibility import CONSTRAINTS
     from tetherdeploy.feedforward import design_batch
@@ -571,23 +581,23 @@ def report_data(
 
     d = design if design is not None else _design(scenario)
     s = d.scenario
-    with tqdm(total=4, desc="report", unit="step", delay=1.0, disable=not progress) as bar:
-        batch = design_batch([s], samples=len(d.t), programs=False)
-        margin, binding = float(batch["margin"][0]), CONSTRAINTS[batch["binding"][0]]
-        ranges = _ranges(s)
-        bar.update()
-        scans = {key: margins(s, {key: r.values}, executor=executor)
-                 for key, r in ranges.items()}
-        (kx, (ax0, ax1)), (ky, (ay0, ay1)) = list(RANGE_KEYS.items())[:2]
-        vx, vy = s.get(kx), s.get(ky)
+    bar = ProgressStage(progress, "report", _steps or DATA_STEPS, "step")
+    batch = design_batch([s], samples=len(d.t), programs=False)
+    margin, binding = float(batch["margin"][0]), CONSTRAINTS[batch["binding"][0]]
+    ranges = _ranges(s, bar.advance)
+    scans = {}
+    for key, r in ranges.items():
+        scans[key] = margins(s, {key: r.values}, executor=executor)
+        bar.advance()
+    (kx, (ax0, ax1)), (ky, (ay0, ay1)) = list(RANGE_KEYS.items())[:2]
+    vx, vy = s.get(kx), s.get(ky)
+    with bar.part() as inner:
         region = region_map(s, (kx, np.linspace(ax0 * vx, ax1 * vx, 31)),
                             (ky, np.linspace(ay0 * vy, ay1 * vy, 21)), executor=executor,
-                            progress=False)
-        bar.update()
-        simulation = trajectory.summary() if trajectory is not None else None
-        bar.update()
-        best = _best_designs(s)
-        bar.update()
+                            progress=inner)
+    simulation = trajectory.summary() if trajectory is not None else None
+    best = _best_designs(s)
+    bar.advance()
     dep = s.deployment
     title = title or (f"Deployment report: {dep.turns:g} turns in {dep.duration:g} s, "
                       f"L0 = {dep.initial_length:g} m")
@@ -819,7 +829,7 @@ def write_report(
     *,
     executor=None,
     title: str | None = None,
-    progress: bool = False,
+    progress: ProgressCallback | bool | None = None,
 ) -> Path:
     """Write ``report.html`` (self-contained) and ``report.md`` for one design.
 
@@ -839,8 +849,11 @@ def write_report(
     executor : Executor, optional
         For the region map and margin scans; default serial.
     title : str, optional
-    progress : bool
-        Show a progress bar on stderr (for runs over a second).
+    progress : callable or bool, optional
+        Called with a :class:`~tetherdeploy.progress.ProgressUpdate` of the steps of
+        stage ``"report"`` (the data's :data:`DATA_STEPS`, the figures, the files), the
+        first at once; True: the command line's :class:`~tetherdeploy.progress.ProgressReporter`.
+        Default none.
 
     Returns
     -------
@@ -852,11 +865,14 @@ def write_report(
     SingularLawError
         When the law of ``scenario`` is singular.
     """
+    progress = progress_callback(progress)
     data = report_data(scenario, design, trajectory, executor=executor, title=title,
-                       progress=progress)
+                       progress=progress, _steps=DATA_STEPS + 2)
+    bar = ProgressStage(progress, "report", DATA_STEPS + 2, "step", initial=DATA_STEPS)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figs = render_figures(data)
+    bar.advance()
     page = out / "report.html"
     from tetherdeploy.output_files import write_bytes, write_text
 
@@ -866,4 +882,5 @@ def write_report(
         write_bytes(fig_dir / f"{f.name}.png", f.png)
     write_text(page, render_html(data, figs))
     write_text(out / "report.md", render_markdown(data, figs, fig_dir.name))
+    bar.advance()
     return page

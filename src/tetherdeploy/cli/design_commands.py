@@ -9,10 +9,12 @@ from tetherdeploy.cli.common import (
     EXIT_INFEASIBLE,
     EXIT_OK,
     add_ignore_cable_mass_option,
+    add_quiet_option,
     add_scenario_options,
     check_output_dir,
     load_scenario,
     print_json,
+    progress_reporter,
     table,
 )
 from tetherdeploy.errors import ScenarioError
@@ -105,21 +107,30 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     out = check_output_dir("--out", args.out)
     scenario = load_scenario(args)
-    import matplotlib.pyplot as plt
+    from tetherdeploy.progress import ProgressStage
 
-    from tetherdeploy import simulate, write_report
-    from tetherdeploy.cli.simulate_command import summary_text as simulation_text
-    from tetherdeploy.plotting import plot_law, plot_spin_ripple, plot_trajectory_3d
-
-    d = design(scenario)
-    out.mkdir(exist_ok=True)
-    print(summary_text(d))
     written = [out / n for n in ("scenario.toml", "law.csv", "law.nc", "law.png")]
-    write_text(written[0], scenario.to_toml())
-    d.to_csv(written[1])
-    write_netcdf(d.to_xarray(), written[2])
-    save_figure(plot_law(d), written[3], dpi=120)
-    plt.close("all")
+    with progress_reporter(args) as progress:
+        steps = ProgressStage(progress, "run: the design and its files", 5, "step")
+        import matplotlib.pyplot as plt
+
+        from tetherdeploy import simulate, write_report
+        from tetherdeploy.cli.simulate_command import summary_text as simulation_text
+        from tetherdeploy.plotting import plot_law, plot_spin_ripple, plot_trajectory_3d
+
+        d = design(scenario)
+        steps.advance()
+        out.mkdir(exist_ok=True)
+        write_text(written[0], scenario.to_toml())
+        steps.advance()
+        d.to_csv(written[1])
+        steps.advance()
+        write_netcdf(d.to_xarray(), written[2])
+        steps.advance()
+        save_figure(plot_law(d), written[3], dpi=120)
+        plt.close("all")
+        steps.advance()
+    print(summary_text(d))
     # A cable with mass is flown as the bead chain (as the elastic cable, its mass
     # ignored, with --ignore-cable-mass); the massless one as the elastic cable.
     massive = scenario.tether.linear_density > 0
@@ -128,18 +139,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
         "elastic, its mass ignored" if massive else "elastic")
     print(f"\nSimulating the design ({cable} cable, {2 * scenario.deployment.duration:g} s)"
           " ...", flush=True)
-    traj = simulate(scenario, model=model, design=d, samples="fine",
-                    ignore_cable_mass=bool(args.ignore_cable_mass))
-    s = traj.summary()
-    print(simulation_text(traj, s))
     more = [out / n for n in ("simulation.nc", "fig12_spin_ripple.png",
                               "fig13_trajectory_3d.png")]
-    write_netcdf(traj.to_xarray(), more[0])
-    save_figure(plot_spin_ripple(traj), more[1], dpi=120)
-    save_figure(plot_trajectory_3d(traj), more[2], dpi=120)
-    plt.close("all")
+    with progress_reporter(args) as progress:
+        traj = simulate(scenario, model=model, design=d, samples="fine",
+                        ignore_cable_mass=bool(args.ignore_cable_mass), progress=progress)
+        steps = ProgressStage(progress, "run: the simulation's files", 4, "step")
+        s = traj.summary()
+        steps.advance()
+        write_netcdf(traj.to_xarray(), more[0])
+        steps.advance()
+        save_figure(plot_spin_ripple(traj), more[1], dpi=120)
+        steps.advance()
+        save_figure(plot_trajectory_3d(traj), more[2], dpi=120)
+        plt.close("all")
+        steps.advance()
+    print(simulation_text(traj, s))
     print("\nWriting the report (permissible ranges of turns and duration) ...", flush=True)
-    page = write_report(scenario, out, design=d, trajectory=traj, progress=True)
+    with progress_reporter(args) as progress:
+        page = write_report(scenario, out, design=d, trajectory=traj, progress=progress)
     written += more + [page, page.with_suffix(".md")]
     print("\nwrote " + ", ".join(str(p) for p in written))
     return EXIT_OK if d.feasible and s["follows_design"] else EXIT_INFEASIBLE
@@ -185,4 +203,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="tetherdeploy-out", metavar="DIR",
                    help="output folder (default ./tetherdeploy-out)")
     add_ignore_cable_mass_option(p, "; by default a cable with mass flies the bead model")
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_run)

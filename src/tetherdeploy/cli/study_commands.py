@@ -14,6 +14,7 @@ from tetherdeploy.cli.common import (
     NETCDF_SUFFIXES,
     add_ignore_cable_mass_option,
     add_model_option,
+    add_quiet_option,
     add_scenario_options,
     check_output_dir,
     check_output_file,
@@ -21,6 +22,7 @@ from tetherdeploy.cli.common import (
     command_line,
     describe_os_error,
     load_scenario,
+    progress_reporter,
 )
 from tetherdeploy.errors import ExecutorError, ScenarioError
 
@@ -94,10 +96,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     executor = make_executor_from(args)
     try:
-        ds = sweep(scenario, grid, simulate=args.model, executor=executor, out=out,
-                   restart=args.restart, batch_size=args.batch_size,
-                   time_samples=time_samples, programs=not args.no_programs,
-                   progress=not args.quiet)
+        with progress_reporter(args) as progress:
+            ds = sweep(scenario, grid, simulate=args.model, executor=executor, out=out,
+                       restart=args.restart, batch_size=args.batch_size,
+                       time_samples=time_samples, programs=not args.no_programs,
+                       progress=progress)
     except KeyboardInterrupt:
         partial = out.with_name(out.name + ".partial")
         sys.stderr.write(
@@ -134,8 +137,9 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     # The figures' sweeps are small (56 points): serial unless an executor is asked for.
     executor = make_executor_from(args) if chosen else None
     try:
-        res = write_figures(args.out, scenario, executor=executor, model=args.model,
-                            formats=tuple(args.format), progress=not args.quiet)
+        with progress_reporter(args) as progress:
+            res = write_figures(args.out, scenario, executor=executor, model=args.model,
+                                formats=tuple(args.format), progress=progress)
     finally:
         if executor is not None:
             executor.close()
@@ -159,12 +163,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if args.ignore_cable_mass and not args.model:
         raise ScenarioError("--ignore-cable-mass alone is not allowed: it applies to the "
                             "simulation, so give --model MODEL with it")
-    if args.model:
-        from tetherdeploy.simulation import simulate
+    with progress_reporter(args) as progress:
+        if args.model:
+            from tetherdeploy.simulation import simulate
 
-        traj = simulate(scenario, model=args.model, ignore_cable_mass=args.ignore_cable_mass)
-    page = write_report(scenario, args.out, design=d, trajectory=traj,
-                        progress=not args.quiet)
+            traj = simulate(scenario, model=args.model,
+                            ignore_cable_mass=args.ignore_cable_mass, progress=progress)
+        page = write_report(scenario, args.out, design=d, trajectory=traj,
+                            progress=progress)
     print(f"wrote {page} and {page.with_suffix('.md')}")
     return EXIT_OK if d.feasible else EXIT_INFEASIBLE
 
@@ -188,7 +194,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="samples kept of each program (default 201; 0: all computed)")
     p.add_argument("--no-programs", action="store_true",
                    help="store only the per-point diagnostics")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet_option(p)
     add_scenario_options(p)
     add_executor_options(p)
     p.set_defaults(func=_cmd_sweep)
@@ -200,7 +206,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                      "elastic)")
     p.add_argument("--format", action="append", default=None, metavar="EXT",
                    help="file type, repeatable (default png and pdf)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet_option(p)
     add_scenario_options(p)
     add_executor_options(p, default="serial")
     p.set_defaults(func=_cmd_figures_defaults)
@@ -211,7 +217,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_model_option(p, default=None, alias="--simulate",
                      help="add a simulation with MODEL (spin ripple, trajectory)")
     add_ignore_cable_mass_option(p, " (with --model)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet_option(p)
     add_scenario_options(p)
     p.set_defaults(func=_cmd_report)
 
