@@ -7,6 +7,7 @@ draws.
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -306,3 +307,200 @@ def test_margins_dataset_feeds_the_1d_figure(scan, no_computing):
     retrieval = next(line for line in ax.get_lines() if line.get_label() == "retrieval")
     assert np.array_equal(retrieval.get_ydata(), scan["margin_retrieval"].values,
                           equal_nan=True)
+
+
+# What a reader sees: one unit style, legends off the data, equal 3-D axes, the limits
+
+
+#: A unit at the end of a label in another style than " [unit]" (", mm", "(m)", " m").
+_OTHER_UNIT_STYLE = re.compile(
+    r"(,|\(|\s)\s*(mm|m|ms|s|N|kg|rad|rad/s|m/s|%|J|Hz)\)?$")
+
+
+def _labels(fig) -> list[str]:
+    out = []
+    for ax in fig.axes:
+        out += [ax.get_xlabel(), ax.get_ylabel()]
+        if ax.name == "3d":
+            out.append(ax.get_zlabel())
+    return [s for s in out if s]
+
+
+def _check_unit_style(fig) -> int:
+    """Every axis label ends with ``[unit]`` or is unitless (no bracket, no unit in
+    another style); returns how many labels were checked."""
+    labels = _labels(fig)
+    for s in labels:
+        if re.search(r"\[[^\]]+\]$", s):
+            assert s.count("[") == 1, s  # one unit, at the end
+            continue
+        assert "[" not in s and "]" not in s, s
+        assert not _OTHER_UNIT_STYLE.search(s), s
+    return len(labels)
+
+
+def _fake_bead_run():
+    """A trajectory-like object with the fields plot_cable_shape reads (3 nodes)."""
+    from types import SimpleNamespace
+
+    t = np.linspace(0.0, 10.0, 11)
+    n = 3
+    states = {}
+    for j in range(n):
+        for a, v in zip("xyz", (float(j), 0.01 * j * (2 - j), 0.002 * j), strict=True):
+            states[f"{a}{j}"] = np.full_like(t, v)
+    for j in range(n):
+        for a in "xyz":
+            states[f"v{a}{j}"] = np.zeros_like(t)
+    scenario = BASE.with_overrides({"tether.linear_density": 0.01, "tether.segments": 2})
+    return SimpleNamespace(states=states, time=t, scenario=scenario,
+                           variables={"active_nodes": np.full(t.size, n)})
+
+
+def _pareto_dataset() -> xr.Dataset:
+    a = np.linspace(10.0, 20.0, 5)
+    return xr.Dataset(
+        {"final_length": ("point", a, {"long_name": "final length", "units": "m"}),
+         "max_reel_speed": ("point", 0.1 * a, {"long_name": "peak reel speed",
+                                               "units": "m/s"}),
+         "deployment.turns": ("point", np.linspace(50, 80, 5)),
+         "binding_first": ("point", ["none", "none", "retrieval", "retrieval", "none"])},
+        attrs={"objectives": "final_length,max_reel_speed", "senses": "max,min",
+               "varied": "deployment.turns", "bounds": "deployment.turns=50:80"})
+
+
+def test_every_axis_label_in_one_unit_style(law, run, region, scan, paper, no_computing):
+    from tetherdeploy.plotting import (
+        histograms,
+        plot_law,
+        plot_margins_1d,
+        plot_region,
+        plot_spin_ripple,
+        plot_trajectory_3d,
+        scatter,
+    )
+    from tetherdeploy.plotting import paper as draw
+    from tetherdeploy.plotting.beads import plot_cable_shape
+    from tetherdeploy.plotting.pareto import plot_pareto
+
+    traj, summary = run
+    figures = [
+        plot_law(law), plot_margins_1d(scan, "deployment.turns", mark=70.0),
+        plot_region(region, mark=(70.0, 50.0)), plot_spin_ripple(traj, summary=summary),
+        plot_trajectory_3d(traj), histograms(_study()),
+        scatter(_study(), "reel_lag", "final_length_error"), plot_pareto(_pareto_dataset()),
+        plot_cable_shape(_fake_bead_run(), times=[0.0, 10.0]),
+        draw.plot_turns_surface(paper.turns, "length"),
+        draw.plot_turns_map(paper.turns, "length_rate"),
+        draw.plot_r0_programs(paper.r0, "length"), draw.plot_r0_surface(paper.r0, "length"),
+        draw.plot_gravity_torque(paper.torque),
+    ]
+    checked = [_check_unit_style(f) for f in figures]
+    assert all(n >= 1 for n in checked), checked
+    # the unit moved out of the old styles
+    shape = figures[8]
+    assert shape.axes[0].get_ylabel() == "in-plane deflection [mm]"
+    assert figures[7].axes[0].get_xlabel() == "final length (maximised) [m]"
+
+
+def test_unit_style_check_catches_the_other_styles():
+    from tetherdeploy.plotting import plt
+
+    for bad in ("in-plane deflection, mm", "length (m)", "time t [s] (maximised)",
+                "tension T [N] [kN]"):
+        fig = plt.figure()
+        fig.add_subplot().set_ylabel(bad)
+        with pytest.raises(AssertionError):
+            _check_unit_style(fig)
+
+
+def test_margins_legend_outside_the_data(scan, no_computing):
+    from tetherdeploy.plotting import plot_margins_1d
+
+    fig = plot_margins_1d(scan, "deployment.turns", mark=70.0)
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    renderer = fig.canvas.get_renderer()
+    box, leg = ax.get_window_extent(renderer), ax.get_legend().get_window_extent(renderer)
+    assert leg.x0 >= box.x1  # right of the axes: on no curve
+    assert not box.overlaps(leg)
+    assert leg.x1 <= fig.bbox.x1 + 1  # and on the figure
+
+
+def test_trajectory_3d_axes_equal(run, no_computing):
+    from tetherdeploy.plotting import plot_trajectory_3d
+
+    traj, _ = run
+    fig = plot_trajectory_3d(traj)
+    ax = fig.axes[0]
+    spans = np.array([np.diff(ax.get_xlim3d())[0], np.diff(ax.get_ylim3d())[0],
+                      np.diff(ax.get_zlim3d())[0]])
+    box = np.asarray(ax.get_box_aspect(), dtype=float)
+    # one metre as long on every axis: the box in the ratio of the spans
+    assert np.allclose(box / box.max(), spans / spans.max(), rtol=1e-9)
+    x, y, z = ax.get_lines()[0].get_data_3d()
+    for (lo, hi), d in zip((ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()), (x, y, z),
+                           strict=True):
+        assert lo <= np.nanmin(d) and np.nanmax(d) <= hi  # the path inside
+    # x and y spans alike for a spiral about the centre of mass (not stretched apart)
+    assert 0.5 < spans[0] / spans[1] < 2.0
+
+
+def test_equal_spans_keep_a_visible_depth():
+    from tetherdeploy.plotting.dynamics import equal_spans
+
+    (x0, x1), (y0, y1), (z0, z1) = equal_spans([-2.0, 2.0], [-1.0, 1.0], [0.0, 0.0])
+    assert x1 - x0 == pytest.approx(4.4) and y1 - y0 == pytest.approx(2.2)
+    assert z1 - z0 == pytest.approx(0.05 * 4.4) and z0 == pytest.approx(-(z1))
+
+
+def test_law_figure_draws_the_limits(law):
+    from tetherdeploy.plotting import plot_law
+
+    # limits near the curves are drawn as labelled lines at their values
+    s = BASE.with_overrides({"limits.max_tension": 4600.0, "limits.max_reel_speed": 1.0,
+                             "limits.min_tension": 20.0})
+    fig = plot_law(design(s))
+    rate, tension = fig.axes[1], fig.axes[3]
+
+    def lines(ax):
+        return {line.get_label(): line.get_ydata() for line in ax.get_lines()}
+
+    drawn = lines(tension)
+    assert np.all(np.asarray(drawn["limits.max_tension = 4600 N"]) == 4600.0)
+    assert np.all(np.asarray(drawn["limits.min_tension = 20 N"]) == 20.0)
+    assert np.all(np.asarray(lines(rate)["limits.max_reel_speed = 1 m/s"]) == 1.0)
+    lo, hi = tension.get_ylim()
+    assert lo < 20.0 and 4600.0 < hi  # on the axis
+    legend = [t.get_text() for t in tension.get_legend().get_texts()]
+    assert "limits.max_tension = 4600 N" in legend
+    # the strain limit, T = 0.05 EF = 13000 N, far above 4500 N: named, off the axis
+    assert "strain limit 5 % (T = 13000 N), above the axis" in legend
+    assert hi < 13000.0
+    # no limit set: no line
+    fig = plot_law(law)
+    assert not [k for k in lines(fig.axes[3]) if k.startswith("limits.")]
+    assert not [k for k in lines(fig.axes[1]) if k.startswith("limits.")]
+
+
+def test_region_labels_the_feasible_band_feasible(region, no_computing):
+    from tetherdeploy.plotting import plot_region
+    from tetherdeploy.plotting.region import FEASIBLE_WORDS
+
+    fig = plot_region(region, mark=(70.0, 50.0))
+    ax = fig.axes[0]
+    words = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert words[0] == FEASIBLE_WORDS
+    label, = [t for t in ax.texts if t.get_text() == "feasible"]
+    x, y = label.xy
+    assert bool(region["feasible"].sel({"deployment.turns": x, "deployment.duration": y},
+                                       method="nearest"))
+    # the star's own cell is coloured as feasible, not as the limit nearest to it
+    from matplotlib.colors import to_rgba
+
+    from tetherdeploy.plotting.region import FEASIBLE_COLOUR
+
+    rgba = ax.get_images()[0].get_array()
+    xs, ys = region["deployment.turns"].values, region["deployment.duration"].values
+    i, j = int(np.argmin(abs(ys - 50.0))), int(np.argmin(abs(xs - 70.0)))
+    assert np.allclose(rgba[i, j, :3], to_rgba(FEASIBLE_COLOUR)[:3])

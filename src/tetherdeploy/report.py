@@ -68,6 +68,7 @@ SIMULATION_LABELS = {
     "spin_ripple_frequency": "spin-ripple frequency",
     "pitch_error_at_end": "pitch error at T_F (against 2 pi n)",
     "max_roll": "largest roll",
+    "max_transverse_deflection": "largest transverse deflection of the cable (bead chain)",
     "tension_mean": "tension (mean after deployment)",
     "tension_ripple": "tension ripple after deployment",
     "min_tension": "minimum tension",
@@ -87,6 +88,9 @@ SIMULATION_LABELS = {
     "first_rejected_time": "first refused re-plan at",
     "final_spin_target": "final spin the last plan aimed at",
 }
+
+#: Units of the simulation keys that the simulation's unit tables do not list.
+_EXTRA_UNITS = {"max_transverse_deflection": "m"}
 
 #: What a NaN means for a simulation key (an event that did not happen).
 _NEVER = {"first_slack_time": "never", "first_rejected_time": "never",
@@ -129,28 +133,35 @@ class ReportFigureData:
 
 @dataclass(frozen=True)
 class Quantity:
-    """A labelled number: ``label``, ``value`` in ``unit``, shown with ``fmt``; ``note``
-    (for example the time of a peak) follows it in words."""
+    """A labelled number: ``label``, ``value`` (SI) shown as ``value * scale`` in ``unit``
+    with ``fmt``; ``note`` (for example the time of a peak) follows it in words;
+    ``limit`` is the :class:`LimitRow` of the constraint on it, if any."""
 
     label: str
     value: float
     unit: str
     fmt: str = ".6g"
     note: str = ""
+    scale: float = 1.0
+    limit: LimitRow | None = None
 
     def text(self) -> str:
         """Return the value with its unit (``"inf"`` as "no limit", NaN as "none")."""
-        v = self.value
-        if isinstance(v, bool):
-            return "yes" if v else "no"
-        if isinstance(v, str):
-            return v
-        if isinstance(v, float) and math.isnan(v):
-            return "none"
-        if isinstance(v, float) and math.isinf(v):
-            return "no limit" if v > 0 else "-inf"
-        unit = "" if self.unit in ("", "1") else f" {self.unit}"
-        return f"{format(v, self.fmt)}{unit}"
+        return _number_text(self.value, self.unit, self.fmt, self.scale)
+
+
+def _number_text(v, unit: str, fmt: str = ".6g", scale: float = 1.0) -> str:
+    """Return ``v * scale`` with ``unit`` (``inf`` as "no limit", NaN as "none")."""
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, str):
+        return v
+    if isinstance(v, float) and math.isnan(v):
+        return "none"
+    if isinstance(v, float) and math.isinf(v):
+        return "no limit" if v > 0 else "-inf"
+    u = "" if unit in ("", "1") else f" {unit}"
+    return f"{format(v * scale if scale != 1.0 else v, fmt)}{u}"
 
 
 @dataclass(frozen=True)
@@ -187,11 +198,34 @@ class Edge:
         return f"{self.edge:.4g}{sp} ({self.constraint.replace('_', ' ')}), {away}"
 
 
+#: How a constraint's numbers are shown, where not in their SI unit: (unit, scale, fmt).
+#: The strain is shown in per cent everywhere in the report (value, limit and slack).
+SHOWN_UNITS = {"max_strain": ("%", 100.0, ".4g")}
+
+
+def relative_slack(value: float, limit: float, slack: float) -> float:
+    """Return the slack as a fraction of the larger of ``|value|`` and ``|limit|``.
+
+    Dimensionless, in ``[-1, 1]``, and comparable between constraints: it is the
+    relative difference between the design's value and its limit (0.019 for 490.6 N
+    against 500 N; 1 for a lower limit of 0, which the value would have to lose all of
+    itself to reach). ``inf`` where the limit is ``inf`` (none), 0 where both are 0,
+    NaN where the slack is NaN.
+    """
+    if math.isnan(slack):
+        return math.nan
+    if math.isinf(limit):
+        return math.inf
+    scale = max(abs(value), abs(limit))
+    return 0.0 if scale == 0.0 else slack / scale
+
+
 @dataclass(frozen=True)
 class LimitRow:
     """One constraint against its limit: the design's value, the limit, the slack
-    (limit minus value, in ``unit``), the normalised margin (dimensionless) and whether
-    it holds."""
+    (limit minus value, in ``unit``), the relative slack (:func:`relative_slack`,
+    dimensionless, what "tightest" compares), the normalised margin (dimensionless,
+    the root finding's) and whether it holds."""
 
     constraint: str
     label: str
@@ -202,6 +236,55 @@ class LimitRow:
     margin: float
     holds: bool
     normalisation: str
+    relative: float = math.nan
+
+    def _shown(self) -> tuple[str, float, str]:
+        return SHOWN_UNITS.get(self.constraint, (self.unit, 1.0, ".6g"))
+
+    def value_text(self) -> str:
+        """Return the design's value with its unit (the strain in per cent)."""
+        return _number_text(self.value, *self._swap())
+
+    def limit_text(self) -> str:
+        """Return the limit with its unit, or "no limit"."""
+        return _number_text(self.limit, *self._swap())
+
+    def slack_text(self) -> str:
+        """Return the slack (limit minus value) with its unit; empty without a limit."""
+        return "" if math.isinf(self.limit) else _number_text(self.slack, *self._swap())
+
+    def relative_text(self) -> str:
+        """Return the relative slack in per cent; empty without a limit."""
+        if math.isinf(self.limit) or math.isnan(self.relative):
+            return ""
+        return f"{100.0 * self.relative:.3g} %"
+
+    def _swap(self) -> tuple[str, str, float]:
+        unit, scale, fmt = self._shown()
+        return unit, fmt, scale
+
+
+def tightest_limit(rows) -> LimitRow | None:
+    """Return the :class:`LimitRow` with the smallest relative slack (the tightest
+    limit, or the most violated), among the constraints that have a limit; None if none.
+
+    Relative slacks (:func:`relative_slack`) compare across constraints; the normalised
+    margins do not (their scales differ: the minimum tension's is ``|T(0)|``).
+    """
+    finite = [r for r in rows if math.isfinite(r.limit) and not math.isnan(r.relative)]
+    return min(finite, key=lambda r: r.relative) if finite else None
+
+
+def tightest_words(row: LimitRow | None) -> str:
+    """Return the tightest limit in words, e.g. ``maximum tension: 490.6 N against the
+    limit 500 N, slack 9.4 N (1.88 %)``."""
+    if row is None:
+        return "no limit is set"
+    held = "slack" if row.holds else "over the limit by"
+    amount = row.slack_text() if row.holds else _number_text(-row.slack, *row._swap())
+    rel = f"{100.0 * abs(row.relative):.3g} %"
+    return (f"{row.label}: {row.value_text()} against the limit {row.limit_text()}, "
+            f"{held} {amount} (relative slack {'' if row.holds else '-'}{rel})")
 
 
 @dataclass(frozen=True)
@@ -243,7 +326,8 @@ class ReportData:
         The overall normalised margin (>= 0 feasible, dimensionless; not comparable
         between constraints, so the report names the nearest edges instead).
     binding : str
-        The constraint with the smallest normalised margin.
+        The constraint with the smallest normalised margin (the root finding's; not
+        what the report calls the tightest limit).
     feasibility : str
         The verdict in words, with the nearest permissible edges.
     key_numbers : tuple of Quantity
@@ -251,7 +335,7 @@ class ReportData:
     nearest_edges : tuple of Edge
         Per key of :data:`RANGE_KEYS`, the permissible edge nearest to the design.
     limits : tuple of LimitRow
-        Each constraint with its slack in its own unit.
+        Each constraint with its slack in its own unit and its relative slack.
     ranges : dict of str to RangeResult
         The permissible range of each key of :data:`RANGE_KEYS` around the design.
     scenario_sections : tuple of ScenarioSection
@@ -267,6 +351,9 @@ class ReportData:
     best_designs : tuple of BestDesign
         The best designs within the scenario's limits
         (:func:`tetherdeploy.optimization.best_designs`).
+    tightest : str
+        The constraint of the tightest limit: the smallest relative slack among the
+        constraints with a limit (:func:`tightest_limit`); empty when none has one.
     """
 
     scenario: Scenario
@@ -290,6 +377,7 @@ class ReportData:
     simulation_words: str
     figures: ReportFigureData
     best_designs: tuple = ()
+    tightest: str = ""
 
 
 @dataclass(frozen=True)
@@ -384,17 +472,23 @@ def nearest_edges(ranges: dict, scenario: Scenario) -> tuple:
     return tuple(out)
 
 
-def feasibility_words(d: Design, edges: tuple = ()) -> str:
-    """Return the feasibility of ``d`` as sentences, naming the nearest permissible edges.
+def feasibility_words(d: Design, edges: tuple = (), tightest: LimitRow | None = None) -> str:
+    """Return the feasibility of ``d`` as sentences, naming the tightest limit and the
+    nearest permissible edges.
 
-    ``edges`` are :class:`Edge` objects (:func:`nearest_edges`); the nearest edge in
-    parameter space is what "closest limit" means (normalised margins of different
-    constraints are not comparable).
+    ``tightest`` is the :class:`LimitRow` of :func:`tightest_limit` (the smallest
+    relative slack: the limit the design is closest to, in the limits' own terms);
+    ``edges`` are :class:`Edge` objects (:func:`nearest_edges`), the nearest edge in
+    parameter space of each key of :data:`RANGE_KEYS` (which constraint ends the
+    permissible range there, and how far the parameter may move).
     """
     found = [e for e in edges if e.edge is not None]
+    tight = ""
+    if tightest is not None:
+        tight = f" The tightest limit is the {tightest_words(tightest)}."
     if d.feasible:
         text = ("Feasible: the reel only pays out cable, the cable stays taut and within "
-                "its limits over the whole deployment.")
+                "its limits over the whole deployment." + tight)
         if found:
             word = "edge is" if len(found) == 1 else "edges are"
             text += f" The nearest permissible {word} " + "; ".join(e.text() for e in found) + "."
@@ -422,16 +516,29 @@ def _limit_rows(d: Design, batch: dict) -> tuple:
     rows = []
     for c, unit in SLACK_UNITS.items():
         slack = float(batch[f"slack_{c}"][0])
+        value, limit = float(values[c]), float(limits[c])
         rows.append(LimitRow(c, CONSTRAINT_LABELS.get(c, c.replace("_", " ")),
-                             float(values[c]), float(limits[c]), slack, unit,
+                             value, limit, slack, unit,
                              float(batch[f"margin_{c}"][0]), bool(slack >= 0),
-                             NORMALISATION[c]))
+                             NORMALISATION[c], relative_slack(value, limit, slack)))
     return tuple(rows)
 
 
-def _key_numbers(d: Design, simulation: dict | None) -> tuple:
+def limit_rows(d: Design) -> tuple:
+    """Return each constraint of ``d`` against its limit (:class:`LimitRow`), in the
+    order of :data:`~tetherdeploy.core.feasibility.SLACK_UNITS`; the tightest is
+    :func:`tightest_limit` of them."""
+    from tetherdeploy.feedforward import design_batch
+
+    return _limit_rows(d, design_batch([d.scenario], samples=len(d.t), programs=False))
+
+
+def _key_numbers(d: Design, simulation: dict | None, limits: tuple = ()) -> tuple:
+    """The key numbers: each limited one with its :class:`LimitRow` (limit, slack in its
+    own unit, relative slack), then the tightest limit in words."""
     sc = d.scalars
     s = d.scenario
+    row = {r.constraint: r for r in limits}
     q = [Quantity("final length L_F (designed)", float(sc["final_length"]), "m")]
     if simulation is not None:
         q.append(Quantity("final length (simulated, mean after deployment)",
@@ -442,16 +549,28 @@ def _key_numbers(d: Design, simulation: dict | None) -> tuple:
         q.append(Quantity("final spin rate (simulated, mean after deployment)",
                           float(simulation["spin_rate_mean"]), "rad/s"))
     q.append(Quantity("peak tension", float(sc["max_tension"]), "N",
-                      note=f"at t = {sc['max_tension_time']:.2f} s"))
+                      note=f"at t = {sc['max_tension_time']:.2f} s",
+                      limit=row.get("max_tension")))
     q.append(Quantity("minimum tension", float(sc["min_tension"]), "N",
-                      note=f"at t = {sc['min_tension_time']:.2f} s"))
+                      note=f"at t = {sc['min_tension_time']:.2f} s",
+                      limit=row.get("min_tension")))
     q.append(Quantity("peak reel speed", float(sc["max_reel_speed"]), "m/s",
-                      note=f"at t = {sc['max_reel_speed_time']:.2f} s"))
-    q.append(Quantity("largest strain T/EF", float(sc["max_strain"]), "1", ".3%",
-                      note=f"at t = {sc['max_tension_time']:.2f} s (limits.max_strain = "
-                           f"{s.limits.max_strain:g})"))
+                      note=f"at t = {sc['max_reel_speed_time']:.2f} s",
+                      limit=row.get("reel_speed")))
+    unit, scale, fmt = SHOWN_UNITS["max_strain"]
+    q.append(Quantity("largest strain T/EF", float(sc["max_strain"]), unit, fmt,
+                      note=f"at t = {sc['max_tension_time']:.2f} s", scale=scale,
+                      limit=row.get("max_strain")))
+    q.append(Quantity("cable the reel must retrieve", float(sc["retrieval_length"]), "m",
+                      note="limits.retrieval_tolerance", limit=row.get("retrieval")))
     q.append(Quantity("largest elongation", float(sc["max_elongation"]), "m",
                       note=f"at t = {sc['max_elongation_time']:.2f} s"))
+    if limits:
+        tight = tightest_limit(limits)
+        q.append(Quantity("tightest limit (smallest relative slack)",
+                          tight.label if tight is not None else "none", "",
+                          note=tightest_words(tight) if tight is not None else
+                          "no limit is set"))
     return tuple(q)
 
 
@@ -482,12 +601,17 @@ def _scenario_sections(s: Scenario, flown: bool) -> tuple[tuple, tuple]:
     return tuple(shown), tuple(omitted)
 
 
-def _simulation_rows(simulation: dict | None) -> tuple:
+def _simulation_rows(simulation: dict | None, scenario: Scenario | None = None) -> tuple:
+    """The simulation's numbers, labelled, with units; with the scenario (its turns),
+    the alignment error at ``T_F`` too (:func:`~tetherdeploy.run_metrics.alignment_error`),
+    and for the bead chain its largest transverse deflection."""
     if not simulation:
         return ()
+    from tetherdeploy.run_metrics import alignment_error
     from tetherdeploy.simulation import REEL_SUMMARY_UNITS, SIMULATION_SUMMARY_UNITS
 
-    units = {**SIMULATION_SUMMARY_UNITS, **REEL_SUMMARY_UNITS}
+    units = {**SIMULATION_SUMMARY_UNITS, **REEL_SUMMARY_UNITS, **_EXTRA_UNITS}
+    loop = "closed loop" if simulation.get("mode") == "closed" else "open loop"
     rows = []
     for k, label in SIMULATION_LABELS.items():
         if k not in simulation:
@@ -497,6 +621,11 @@ def _simulation_rows(simulation: dict | None) -> tuple:
             v = _NEVER[k]
         fmt = "d" if isinstance(v, int) and not isinstance(v, bool) else ".6g"
         rows.append(Quantity(label, v, units.get(k, ""), fmt))
+        if k == "pitch_error_at_end" and scenario is not None:
+            rows.append(Quantity(
+                f"alignment error at T_F ({loop}): the tether's angle from the local "
+                "vertical", alignment_error(float(v), scenario.deployment.turns), "rad",
+                ".3g"))
     return tuple(rows)
 
 
@@ -592,21 +721,23 @@ def report_data(
     title = title or (f"Deployment report: {dep.turns:g} turns in {dep.duration:g} s, "
                       f"L0 = {dep.initial_length:g} m")
     edges = nearest_edges(ranges, s)
+    rows = _limit_rows(d, batch)
+    tight = tightest_limit(rows)
     sections, omitted = _scenario_sections(s, simulation is not None)
     return ReportData(
         scenario=s, title=title, date=_dt.date.today().isoformat(),
         version=str(tetherdeploy.__version__),
         summary={k: float(d.scalars[k]) for k in SUMMARY_UNITS},
         feasible=bool(d.feasible), violations=tuple(d.violations), margin=margin,
-        binding=binding, feasibility=feasibility_words(d, edges),
-        key_numbers=_key_numbers(d, simulation), nearest_edges=edges,
-        limits=_limit_rows(d, batch), ranges=ranges, scenario_sections=sections,
+        binding=binding, feasibility=feasibility_words(d, edges, tight),
+        key_numbers=_key_numbers(d, simulation, rows), nearest_edges=edges,
+        limits=rows, ranges=ranges, scenario_sections=sections,
         omitted_sections=omitted, simulation=simulation,
-        simulation_rows=_simulation_rows(simulation),
+        simulation_rows=_simulation_rows(simulation, s),
         simulation_words=_simulation_words(simulation, trajectory),
         figures=ReportFigureData(design=d, margins=scans, region=region, mark=(vx, vy),
                                  trajectory=trajectory),
-        best_designs=best)
+        best_designs=best, tightest=tight.constraint if tight is not None else "")
 
 
 def render_figures(data: ReportData) -> list[ReportFigure]:
@@ -644,19 +775,45 @@ def render_figures(data: ReportData) -> list[ReportFigure]:
 
 
 def _design_rows(data: ReportData) -> list[tuple[str, str, str]]:
-    return [(LABELS[k], Quantity(LABELS[k], data.summary[k], SUMMARY_UNITS[k]).text(), k)
-            for k in SUMMARY_UNITS]
+    def shown(k):
+        if k in SHOWN_UNITS:
+            unit, scale, fmt = SHOWN_UNITS[k]
+            return Quantity(LABELS[k], data.summary[k], unit, fmt, scale=scale).text()
+        return Quantity(LABELS[k], data.summary[k], SUMMARY_UNITS[k]).text()
+
+    return [(LABELS[k], shown(k), k) for k in SUMMARY_UNITS]
 
 
-def _limit_cells(r: LimitRow) -> tuple[str, str, str, str, str, str]:
-    def q(v):
-        return Quantity("", v, r.unit, ".6g").text()
-
+def _key_cells(q: Quantity) -> tuple[str, str, str, str, str, str]:
+    """The key-number row: label, value, limit, slack, relative slack, note."""
+    r = q.limit
+    if r is None:
+        return (q.label, q.text(), "", "", "", q.note)
     if math.isinf(r.limit):
-        return (r.label, q(r.value), "no limit", "no limit", "no limit", "yes")
-    return (r.label, q(r.value), q(r.limit), q(r.slack), f"{r.margin:.3g}",
-            "yes" if r.holds else "NO")
+        return (q.label, q.text(), "no limit", "", "", q.note)
+    return (q.label, q.text(), r.limit_text(), r.slack_text(), r.relative_text(), q.note)
 
+
+def _limit_cells(r: LimitRow, tightest: str = "") -> tuple[str, ...]:
+    """The limits-table row: constraint, design, limit, slack, relative slack, normalised
+    margin, holds (the tightest marked)."""
+    label = r.label + (" (tightest)" if r.constraint == tightest else "")
+    if math.isinf(r.limit):
+        return (label, r.value_text(), "no limit", "no limit", "", "no limit", "yes")
+    return (label, r.value_text(), r.limit_text(), r.slack_text(), r.relative_text(),
+            f"{r.margin:.3g}", "yes" if r.holds else "NO")
+
+
+#: What the limits table's columns mean, under it.
+_LIMITS_NOTE = (
+    "The slack is the limit minus the design's value, in the constraint's own unit (the "
+    "strain in per cent). The relative slack is the slack as a fraction of the larger of "
+    "the value and the limit: it compares across constraints, and the smallest is the "
+    "tightest limit. A lower limit of 0 (the minimum tension) or a design that reels "
+    "nothing back has a relative slack of 100 %: the value would have to change by all "
+    "of itself; how far the design's parameters may move is the nearest permissible edge, "
+    "in the verdict. The normalised margins are the root finding's, dimensionless and not "
+    "comparable between constraints")
 
 _CSS = """
 body{font-family:system-ui,sans-serif;max-width:980px;margin:2em auto;padding:0 1em;
@@ -671,7 +828,8 @@ td.num{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
 .verdict.ok{background:#e9f6ec;border:1px solid #1a7f37}
 .verdict.bad{background:#fdecea;border:1px solid #b42318}
 .verdict strong{font-size:1.1em}.ok strong{color:#1a7f37}.bad strong{color:#b42318}
-tr.changed td{background:#fff8e1}td.no{color:#b42318;font-weight:600}
+tr.changed td{background:#fff8e1}tr.tightest td{background:#fff3e0;font-weight:600}
+td.no{color:#b42318;font-weight:600}
 .note{color:#555;font-size:.9em}
 figure{margin:1.2em 0}figure img{max-width:100%}figcaption{font-size:.9em;color:#555}
 """
@@ -691,12 +849,16 @@ def render_html(data: ReportData, figures: list[ReportFigure]) -> str:
              f"<div class='verdict {cls}'><strong>{e(head.upper())}</strong>: {e(rest)}</div>"]
     if data.simulation_words:
         parts.append(f"<p>{e(data.simulation_words)}</p>")
-    parts.append("<table><tr><th>key number</th><th>value</th><th></th></tr>")
-    parts += [f"<tr><td>{e(q.label)}</td><td class='num'>{e(q.text())}</td>"
-              f"<td>{e(q.note)}</td></tr>" for q in data.key_numbers]
+    parts.append("<table><tr><th>key number</th><th>value</th><th>limit</th><th>slack</th>"
+                 "<th>relative slack</th><th></th></tr>")
+    for q in data.key_numbers:
+        c = _key_cells(q)
+        parts.append(f"<tr><td>{e(c[0])}</td>"
+                     + "".join(f"<td class='num'>{e(x)}</td>" for x in c[1:5])
+                     + f"<td>{e(c[5])}</td></tr>")
     for edge in data.nearest_edges:
         parts.append(f"<tr><td>nearest permissible edge of <code>{e(edge.key)}</code></td>"
-                     f"<td colspan='2'>{e(edge.short())}</td></tr>")
+                     f"<td colspan='5'>{e(edge.short())}</td></tr>")
     parts.append("</table>")
     parts.append("<h2 id='figures'>Figures</h2>")
     for f in figures:
@@ -729,18 +891,17 @@ def render_html(data: ReportData, figures: list[ReportFigure]) -> str:
     parts.append("</table>")
     parts.append("<h2 id='limits'>Limits and margins</h2><table><tr><th>constraint</th>"
                  "<th>design</th><th>limit</th><th>slack (limit minus value)</th>"
-                 "<th>normalised margin</th><th>holds</th></tr>")
+                 "<th>relative slack</th><th>normalised margin</th><th>holds</th></tr>")
     for r in data.limits:
-        cells = _limit_cells(r)
+        cells = _limit_cells(r, data.tightest)
         no = " no" if cells[-1] == "NO" else ""
-        parts.append(f"<tr><td>{e(cells[0])}</td>"
-                     + "".join(f"<td class='num'>{e(c)}</td>" for c in cells[1:5])
-                     + f"<td class='num{no}'>{e(cells[5])}</td></tr>")
-    parts.append("</table><p class='note'>The slack is in the constraint's own unit. The "
-                 "normalised margins are dimensionless and not comparable between "
-                 "constraints (" + "; ".join(e(f"{r.label}: {r.normalisation}")
-                                             for r in data.limits)
-                 + "); the nearest edges in parameter space are in the verdict.</p>")
+        tr = " class='tightest'" if r.constraint == data.tightest else ""
+        parts.append(f"<tr{tr}><td>{e(cells[0])}</td>"
+                     + "".join(f"<td class='num'>{e(c)}</td>" for c in cells[1:6])
+                     + f"<td class='num{no}'>{e(cells[6])}</td></tr>")
+    parts.append("</table><p class='note'>" + e(_LIMITS_NOTE) + " ("
+                 + "; ".join(e(f"{r.label}: {r.normalisation}") for r in data.limits)
+                 + ").</p>")
     parts.append("<h2 id='ranges'>Permissible ranges</h2><ul>")
     parts += [f"<li>{e(line)}</li>" for line in _ranges_words(data.ranges, s)]
     parts.append("</ul>")
@@ -766,9 +927,10 @@ def render_markdown(data: ReportData, figures: list[ReportFigure], fig_dir: str)
              "## Verdict", "", f"**{data.feasibility}**", ""]
     if data.simulation_words:
         lines += [data.simulation_words, ""]
-    lines += ["| key number | value | |", "| --- | ---: | --- |"]
-    lines += [f"| {q.label} | {q.text()} | {q.note} |" for q in data.key_numbers]
-    lines += [f"| nearest permissible edge of `{edge.key}` | {edge.short()} | |"
+    lines += ["| key number | value | limit | slack | relative slack | |",
+              "| --- | ---: | ---: | ---: | ---: | --- |"]
+    lines += ["| " + " | ".join(_key_cells(q)) + " |" for q in data.key_numbers]
+    lines += [f"| nearest permissible edge of `{edge.key}` | {edge.short()} | | | | |"
               for edge in data.nearest_edges]
     lines += ["", "## Figures", ""]
     for f in figures:
@@ -792,14 +954,13 @@ def render_markdown(data: ReportData, figures: list[ReportFigure], fig_dir: str)
               "| --- | ---: | --- |"]
     lines += [f"| {a} | {v} | `{k}` |" for a, v, k in _design_rows(data)]
     lines += ["", "## Limits and margins", "",
-              "| constraint | design | limit | slack (limit minus value) | normalised margin "
-              "| holds |", "| --- | ---: | ---: | ---: | ---: | --- |"]
-    lines += ["| " + " | ".join(_limit_cells(r)) + " |" for r in data.limits]
-    lines += ["", "The slack is in the constraint's own unit. The normalised margins are "
-              "dimensionless and not comparable between constraints ("
+              "| constraint | design | limit | slack (limit minus value) | relative slack "
+              "| normalised margin | holds |",
+              "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
+    lines += ["| " + " | ".join(_limit_cells(r, data.tightest)) + " |" for r in data.limits]
+    lines += ["", _LIMITS_NOTE + " ("
               + "; ".join(f"{r.label}: `{r.normalisation}`" for r in data.limits)
-              + "); the nearest edges in parameter space are in the verdict.", "",
-              "## Permissible ranges", ""]
+              + ").", "", "## Permissible ranges", ""]
     lines += [f"- {line}" for line in _ranges_words(data.ranges, s)]
     lines += ["", "## Best designs within these limits", ""]
     lines += [f"- {b.text()}" for b in data.best_designs]

@@ -18,6 +18,7 @@ from tetherdeploy.core.run_reductions import reduce_run
 __all__ = [
     "LENGTH_TOLERANCE",
     "RUN_NUMBER_UNITS",
+    "alignment_error",
     "argmax_time",
     "half_range",
     "run_numbers",
@@ -134,3 +135,22 @@ def slack_sentence(out: dict) -> str:
     """Return the sentence of a run whose cable went slack (``out`` from :func:`run_numbers`)."""
     return (f"the cable went slack {out['slack_events']} time(s), first at "
             f"t = {out['first_slack_time']:.4f} s")
+
+
+def alignment_error(pitch_error_at_end: float, turns: float) -> float:
+    """Return the tether's angle from the local vertical at ``T_F``, rad.
+
+    The pitch is the in-plane angle of the line from the local vertical, so at ``T_F``
+    the line is ``theta(T_F) = pitch_error_at_end + 2 pi n`` from it; a line has no
+    head, so the angle is taken modulo ``pi``, in ``[-pi/2, pi/2)`` (a design that ends
+    with the other body up is aligned too). NaN stays NaN.
+
+    Parameters
+    ----------
+    pitch_error_at_end : float
+        ``theta(T_F) - 2 pi n``, rad (:func:`run_numbers`).
+    turns : float
+        ``n``, the designed turns.
+    """
+    theta = float(pitch_error_at_end) + 2.0 * math.pi * float(turns)
+    return (theta + 0.5 * math.pi) % math.pi - 0.5 * math.pi

@@ -56,9 +56,9 @@ def plot_cable_shape(traj, times=None, fig=None):
         line, = ax1.plot(nodes[:, 0], 1e3 * nodes[:, 1], marker="o", ms=3,
                          label=f"t = {t:.1f} s ({len(nodes)} nodes)")
         ax2.plot(nodes[:, 0], 1e3 * nodes[:, 2], marker="o", ms=3, color=line.get_color())
-    ax1.set_ylabel("in-plane deflection, mm")
-    ax2.set_ylabel("out-of-plane deflection, mm")
-    ax2.set_xlabel("distance along the line from the deployer, m")
+    ax1.set_ylabel("in-plane deflection [mm]")
+    ax2.set_ylabel("out-of-plane deflection [mm]")
+    ax2.set_xlabel("distance along the line from the deployer [m]")
     ax1.legend(fontsize=8)
     s = traj.scenario
     ax1.set_title(f"Bead cable in the spinning frame: {int(s.tether.segments)} segments, "

@@ -13,7 +13,7 @@ import numpy as np
 
 from tetherdeploy.plotting._style import caption, new_axes
 
-__all__ = ["plot_spin_ripple", "plot_trajectory_3d"]
+__all__ = ["equal_spans", "plot_spin_ripple", "plot_trajectory_3d", "set_equal_aspect_3d"]
 
 
 def plot_spin_ripple(traj, ax=None, *, summary=None):
@@ -75,13 +75,42 @@ def _upper_body(traj, sel):
     return tuple(0.5 * v[a][sel] for a in "xyz")  # equal end masses
 
 
+def equal_spans(x, y, z, *, floor: float = 0.05) -> tuple:
+    """Return the axis limits ``((x0, x1), (y0, y1), (z0, z1))`` of a 3-D path, m.
+
+    Each span covers its data (5 % padding), centred on it; a span thinner than
+    ``floor`` times the largest one (an almost planar path) is widened to that, so the
+    box keeps a visible depth. With a box aspect equal to the spans
+    (:func:`set_equal_aspect_3d`) one metre is as long on every axis.
+    """
+    data = [np.asarray(a, dtype=float) for a in (x, y, z)]
+    lo = [float(np.nanmin(a)) if np.any(np.isfinite(a)) else -0.5 for a in data]
+    hi = [float(np.nanmax(a)) if np.any(np.isfinite(a)) else 0.5 for a in data]
+    spans = [1.1 * (b - a) for a, b in zip(lo, hi, strict=True)]
+    top = max(max(spans), 1e-9)
+    spans = [max(sp, floor * top) for sp in spans]
+    return tuple(((a + b) / 2 - sp / 2, (a + b) / 2 + sp / 2)
+                 for a, b, sp in zip(lo, hi, spans, strict=True))
+
+
+def set_equal_aspect_3d(ax, x, y, z) -> None:
+    """Give a 3-D axes equal scales: limits from :func:`equal_spans`, box aspect equal
+    to those spans (one metre as long along x, y and z)."""
+    (x0, x1), (y0, y1), (z0, z1) = equal_spans(x, y, z)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_zlim(z0, z1)
+    ax.set_box_aspect((x1 - x0, y1 - y0, z1 - z0))
+
+
 def plot_trajectory_3d(traj, ax=None, *, free_phase: bool = False):
     """Plot the path of the upper end body in the orbital frame, as in the paper's Fig. 13.
 
     The body that is up (along the local vertical x) at push-off, relative to the
     tether's centre of mass: the spiral it winds while the reel pays out; the lower
     body's path is the same turned by pi. Axes x local vertical, y along the velocity,
-    z orbit normal, m.
+    z orbit normal, m, drawn to equal scale (:func:`set_equal_aspect_3d`; an almost
+    planar path keeps a depth of 5 % of its width).
 
     Parameters
     ----------
@@ -110,9 +139,7 @@ def plot_trajectory_3d(traj, ax=None, *, free_phase: bool = False):
     ax.set_xlabel("x, local vertical [m]")
     ax.set_ylabel("y, along track [m]")
     ax.set_zlabel("z, orbit normal [m]")
-    reach = float(np.nanmax(np.abs(np.concatenate([x, y])))) if x.size else 1.0
-    depth = float(np.nanmax(np.abs(z))) if z.size else 0.0
-    ax.set_zlim(-max(depth, 0.05 * reach), max(depth, 0.05 * reach))
+    set_equal_aspect_3d(ax, x, y, z)
     L_end = float(traj.length[sel][-1]) if x.size else math.nan
     ax.set_title(
         f"Upper body relative to the centre of mass ({traj.model} model); "

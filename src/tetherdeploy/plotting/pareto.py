@@ -29,12 +29,14 @@ _BOUND_COLOURS = ("#17becf", "#bcbd22", "#e377c2", "#7f7f7f", "#393b79", "#63793
 
 
 def _axis_label(ds, key: str, sense: str) -> str:
+    """Return ``name (maximised) [unit]``: the unit always last, in brackets."""
     if key in ds and "long_name" in ds[key].attrs:
-        unit = ds[key].attrs.get("units", "")
-        text = f"{ds[key].attrs['long_name']} [{unit}]" if unit else ds[key].attrs["long_name"]
+        name, unit = ds[key].attrs["long_name"], ds[key].attrs.get("units", "")
     else:
-        text = key_label(key)
-    return text + (" (maximised)" if sense == "max" else "")
+        name, _, unit = key_label(key).partition(" [")
+        unit = unit.removesuffix("]")
+    name += " (maximised)" if sense == "max" else ""
+    return f"{name} [{unit}]" if unit and unit != "1" else name
 
 
 def _category_colours(cats: list[str]) -> dict:

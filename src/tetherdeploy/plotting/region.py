@@ -13,8 +13,8 @@ from tetherdeploy.core.feasibility import CONSTRAINTS
 from tetherdeploy.plotting._style import key_label, new_axes, set_symlog_ticks
 from tetherdeploy.region import CONSTRAINT_WORDS
 
-__all__ = ["CONSTRAINT_COLOURS", "NO_MARGIN_STYLE", "no_margin_masks", "plot_margins_1d",
-           "plot_region"]
+__all__ = ["CONSTRAINT_COLOURS", "FEASIBLE_COLOUR", "FEASIBLE_WORDS", "NO_MARGIN_STYLE",
+           "no_margin_masks", "plot_margins_1d", "plot_region"]
 
 #: Colour of each binding constraint in region figures.
 CONSTRAINT_COLOURS = {
@@ -25,6 +25,10 @@ CONSTRAINT_COLOURS = {
     "max_strain": "#8c564b",
     "singular": "#7f7f7f",
 }
+
+#: Colour of the feasible cells of a region map, and their legend words.
+FEASIBLE_COLOUR = "#2ca02c"
+FEASIBLE_WORDS = "feasible: every limit holds"
 
 #: Linear half-width of the symmetric-log margin scales (margins are dimensionless).
 MARGIN_LINTHRESH = 1e-2
@@ -99,8 +103,33 @@ def _no_margin_handles(present: list[str]):
             for k in present]
 
 
+def _label_spot(xv, yv, mask, mark) -> tuple[float, float] | None:
+    """Return where to write "feasible": the feasible cell deepest inside the band
+    (farthest, in grid steps, from any cell outside it), away from the design's star."""
+    if not np.any(mask):
+        return None
+    iy, ix = np.nonzero(mask)
+    oy, ox = np.nonzero(~mask)
+    if oy.size:
+        depth = np.min(np.hypot(iy[:, None] - oy[None, :], ix[:, None] - ox[None, :]), axis=1)
+    else:
+        depth = np.minimum.reduce([iy + 1, ix + 1, len(yv) - iy, len(xv) - ix]).astype(float)
+    if mark is not None and len(xv) > 1 and len(yv) > 1:
+        # distance from the star in grid steps: keep two steps clear of it
+        sx = (mark[0] - xv[0]) / (xv[1] - xv[0])
+        sy = (mark[1] - yv[0]) / (yv[1] - yv[0])
+        clear = np.hypot(ix - sx, iy - sy) >= 2.5
+        if np.any(clear):
+            depth = np.where(clear, depth, -1.0)
+    k = int(np.argmax(depth))
+    return float(xv[ix[k]]), float(yv[iy[k]])
+
+
 def plot_region(ds, fig=None, *, mark: tuple[float, float] | None = None, caption: str = ""):
-    """Draw a region map: binding constraint (left) and overall margin (right).
+    """Draw a region map: the feasible band (left) and the overall margin (right).
+
+    The left panel colours the feasible cells as feasible (and writes "feasible" in the
+    band), and each infeasible cell in the colour of the limit broken there.
 
     Points with no margin (a singular law; a refused or failed point) are hatched grey
     in both panels, with a legend entry, never coloured as a margin.
@@ -134,26 +163,36 @@ def plot_region(ds, fig=None, *, mark: tuple[float, float] | None = None, captio
     binding = ds["binding"].values.astype(str)
     masks = no_margin_masks(ds)
     none = masks["singular"] | masks["no_design"]
-    # Binding constraint: its colour, lighter where it still holds.
+    # Feasible cells: one colour, labelled feasible. Infeasible cells: the colour of the
+    # constraint that binds there (the limit broken), in the words of that limit.
     rgba = np.ones(binding.shape + (4,))
     for name, colour in CONSTRAINT_COLOURS.items():
         if name != "singular":
-            rgba[(binding == name) & ~none] = mcolors.to_rgba(colour)
-    rgba[feasible, 3] = 0.35
-    rgba[none | (binding == "")] = (1, 1, 1, 1)
+            rgba[(binding == name) & ~none & ~feasible] = mcolors.to_rgba(colour, 0.8)
+    rgba[feasible & ~none] = mcolors.to_rgba(FEASIBLE_COLOUR, 0.45)
+    rgba[none | ((binding == "") & ~feasible)] = (1, 1, 1, 1)
     ax_b.imshow(rgba, origin="lower", aspect="auto", interpolation="nearest",
                 extent=_extent(xv, yv))
-    present = [c for c in CONSTRAINTS[:-1] if np.any((binding == c) & ~none)]
+    present = [c for c in CONSTRAINTS[:-1] if np.any((binding == c) & ~none & ~feasible)]
     drawn = []
     for ax in (ax_b, ax_m):
         drawn = [k for k, mk in masks.items()
                  if _hatch_cells(ax, xv, yv, mk, NO_MARGIN_STYLE[k])]
-    handles = [Patch(color=CONSTRAINT_COLOURS[c], label=CONSTRAINT_WORDS[c]) for c in present]
+    handles = []
+    if np.any(feasible & ~none):
+        handles.append(Patch(color=FEASIBLE_COLOUR, alpha=0.45, label=FEASIBLE_WORDS))
+    handles += [Patch(color=CONSTRAINT_COLOURS[c], alpha=0.8, label=CONSTRAINT_WORDS[c])
+                for c in present]
     handles += _no_margin_handles(drawn)
     ax_b.legend(handles=handles, fontsize=7, loc="upper center", ncol=2,
-                bbox_to_anchor=(0.5, -0.14), title="binding constraint (pale: it holds)",
+                bbox_to_anchor=(0.5, -0.14), title="feasible, or the limit broken there",
                 title_fontsize=7, frameon=False)
-    ax_b.set_title("binding constraint", fontsize=10)
+    spot = _label_spot(xv, yv, feasible & ~none, mark)
+    if spot is not None:
+        ax_b.annotate("feasible", spot, ha="center", va="center", fontsize=9,
+                      fontweight="bold", color="#0b5d1e",
+                      bbox={"fc": "w", "ec": "#0b5d1e", "alpha": 0.8, "pad": 2.0})
+    ax_b.set_title("feasible band and the limit broken outside it", fontsize=10)
     margin = ds["margin"].values
     finite = np.where(np.isfinite(margin) & ~none, margin, np.nan)
     lim = float(np.nanmax(np.abs(finite))) if np.any(np.isfinite(finite)) else 1.0
@@ -200,6 +239,8 @@ def _runs(mask) -> list[tuple[int, int]]:
 def plot_margins_1d(ds, key: str, ax=None, *, mark: float | None = None, caption: str = ""):
     """Draw each constraint's normalised margin along one parameter, feasible spans shaded.
 
+    The legend stands outside the axes, to their right, off the curves.
+
     Singular points (and points that are no design) have no margin: their spans are
     hatched grey, with a legend entry.
 
@@ -219,7 +260,7 @@ def plot_margins_1d(ds, key: str, ax=None, *, mark: float | None = None, caption
     -------
     matplotlib.figure.Figure
     """
-    fig, ax, _ = new_axes(ax, size=(7, 4))
+    fig, ax, _ = new_axes(ax, size=(9, 4))
     x = ds[key].values
     top = 0.0
     for c in CONSTRAINTS[:-1]:
@@ -244,7 +285,8 @@ def plot_margins_1d(ds, key: str, ax=None, *, mark: float | None = None, caption
         ax.axvline(mark, color="k", ls="--", lw=1, label="this design")
     ax.set_xlabel(key_label(key))
     ax.set_ylabel("normalised margin (dimensionless, >= 0 holds)")
-    ax.legend(fontsize=7, loc="best")
+    # Outside the axes, right of them: never on the curves.
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     ax.set_title(f"Constraint margins along {key}" + (f"\n{caption}" if caption else ""),
                  fontsize=9)
     return fig
