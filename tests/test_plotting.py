@@ -38,7 +38,16 @@ def _boom(*args, **kwargs):
 
 @pytest.fixture
 def no_computing(monkeypatch):
-    """Make every computation raise while the test draws."""
+    """Make every computation raise while the test draws.
+
+    Every module is imported before any is patched: one imported while another's
+    function is patched (``tetherdeploy.sweeps`` binds ``design_batch`` at import) would
+    keep the patch for good.
+    """
+    import importlib
+
+    for target in COMPUTATIONS:
+        importlib.import_module(target.rpartition(".")[0])
     for target in COMPUTATIONS:
         monkeypatch.setattr(target, _boom)
     yield monkeypatch
@@ -477,9 +486,10 @@ def test_law_figure_draws_the_limits(law):
     # the strain limit, T = 0.05 EF = 13000 N, far above 4500 N: named, off the axis
     assert "strain limit 5 % (T = 13000 N), above the axis" in legend
     assert hi < 13000.0
-    # no limit set: no line
+    # the defaults: no tension or reel speed limit (inf), no line; the cable stays taut
     fig = plot_law(law)
-    assert not [k for k in lines(fig.axes[3]) if k.startswith("limits.")]
+    assert [k for k in lines(fig.axes[3]) if k.startswith("limits.")] == [
+        "limits.min_tension = 0 N"]
     assert not [k for k in lines(fig.axes[1]) if k.startswith("limits.")]
 
 
