@@ -481,10 +481,11 @@ def test_law_figure_draws_the_limits(law):
     assert np.all(np.asarray(lines(rate)["limits.max_reel_speed = 1 m/s"]) == 1.0)
     lo, hi = tension.get_ylim()
     assert lo < 20.0 and 4600.0 < hi  # on the axis
-    legend = [t.get_text() for t in tension.get_legend().get_texts()]
-    assert "limits.max_tension = 4600 N" in legend
+    words = [t.get_text() for t in tension.texts]  # each line labelled on the panel
+    assert "limits.max_tension = 4600 N" in words and "limits.min_tension = 20 N" in words
+    assert "limits.max_reel_speed = 1 m/s" in [t.get_text() for t in rate.texts]
     # the strain limit, T = 0.05 EF = 13000 N, far above 4500 N: named, off the axis
-    assert "strain limit 5 % (T = 13000 N), above the axis" in legend
+    assert tension.get_title(loc="right") == "strain limit 5 % (T = 13000 N), above the axis"
     assert hi < 13000.0
     # the defaults: no tension or reel speed limit (inf), no line; the cable stays taut
     fig = plot_law(law)

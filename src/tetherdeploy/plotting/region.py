@@ -110,10 +110,11 @@ def _label_spot(xv, yv, mask, mark) -> tuple[float, float] | None:
         return None
     iy, ix = np.nonzero(mask)
     oy, ox = np.nonzero(~mask)
+    # in grid steps, from the nearest cell outside the band or the map's edge
+    depth = np.minimum.reduce([iy + 1, ix + 1, len(yv) - iy, len(xv) - ix]).astype(float)
     if oy.size:
-        depth = np.min(np.hypot(iy[:, None] - oy[None, :], ix[:, None] - ox[None, :]), axis=1)
-    else:
-        depth = np.minimum.reduce([iy + 1, ix + 1, len(yv) - iy, len(xv) - ix]).astype(float)
+        depth = np.minimum(depth, np.min(np.hypot(iy[:, None] - oy[None, :],
+                                                  ix[:, None] - ox[None, :]), axis=1))
     if mark is not None and len(xv) > 1 and len(yv) > 1:
         # distance from the star in grid steps: keep two steps clear of it
         sx = (mark[0] - xv[0]) / (xv[1] - xv[0])
