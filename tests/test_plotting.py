@@ -460,7 +460,7 @@ def test_equal_spans_keep_a_visible_depth():
 
     (x0, x1), (y0, y1), (z0, z1) = equal_spans([-2.0, 2.0], [-1.0, 1.0], [0.0, 0.0])
     assert x1 - x0 == pytest.approx(4.4) and y1 - y0 == pytest.approx(2.2)
-    assert z1 - z0 == pytest.approx(0.05 * 4.4) and z0 == pytest.approx(-(z1))
+    assert z1 - z0 == pytest.approx(0.15 * 4.4) and z0 == pytest.approx(-(z1))
 
 
 def test_law_figure_draws_the_limits(law):

@@ -75,12 +75,12 @@ def _upper_body(traj, sel):
     return tuple(0.5 * v[a][sel] for a in "xyz")  # equal end masses
 
 
-def equal_spans(x, y, z, *, floor: float = 0.05) -> tuple:
+def equal_spans(x, y, z, *, floor: float = 0.15) -> tuple:
     """Return the axis limits ``((x0, x1), (y0, y1), (z0, z1))`` of a 3-D path, m.
 
     Each span covers its data (5 % padding), centred on it; a span thinner than
     ``floor`` times the largest one (an almost planar path) is widened to that, so the
-    box keeps a visible depth. With a box aspect equal to the spans
+    box keeps a visible depth (room for its tick labels). With a box aspect equal to the spans
     (:func:`set_equal_aspect_3d`) one metre is as long on every axis.
     """
     data = [np.asarray(a, dtype=float) for a in (x, y, z)]
@@ -96,11 +96,17 @@ def equal_spans(x, y, z, *, floor: float = 0.05) -> tuple:
 def set_equal_aspect_3d(ax, x, y, z) -> None:
     """Give a 3-D axes equal scales: limits from :func:`equal_spans`, box aspect equal
     to those spans (one metre as long along x, y and z)."""
+    from matplotlib.ticker import MaxNLocator
+
     (x0, x1), (y0, y1), (z0, z1) = equal_spans(x, y, z)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_zlim(z0, z1)
-    ax.set_box_aspect((x1 - x0, y1 - y0, z1 - z0))
+    spans = (x1 - x0, y1 - y0, z1 - z0)
+    ax.set_box_aspect(spans)
+    for axis, span in zip((ax.xaxis, ax.yaxis, ax.zaxis), spans, strict=True):
+        if span < 0.5 * max(spans):  # a thin side: few ticks, so that they stay apart
+            axis.set_major_locator(MaxNLocator(nbins=max(2, round(8 * span / max(spans)))))
 
 
 def plot_trajectory_3d(traj, ax=None, *, free_phase: bool = False):
@@ -110,7 +116,7 @@ def plot_trajectory_3d(traj, ax=None, *, free_phase: bool = False):
     tether's centre of mass: the spiral it winds while the reel pays out; the lower
     body's path is the same turned by pi. Axes x local vertical, y along the velocity,
     z orbit normal, m, drawn to equal scale (:func:`set_equal_aspect_3d`; an almost
-    planar path keeps a depth of 5 % of its width).
+    planar path keeps a depth of 15 % of its width).
 
     Parameters
     ----------
