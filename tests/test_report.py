@@ -72,11 +72,13 @@ def test_page_opens_with_the_verdict_and_key_numbers(report):
     # the limits in their own units
     assert "77.588 N" in text[text.index("Limits and margins"):]
     # each limit with its slack in its own unit and its relative slack, the strain in %
-    for words in ("minimum tension 77.588 N 0 N 77.588 N 100 %",
+    for words in ("minimum tension 77.588 N 0 N 77.59 N 100 % at t = 50.00 s "
+                  "(limits.min_tension)",
                   "peak tension 4500.65 N no limit",
                   "largest strain T/EF 1.731 % 5 % 3.269 % 65.4 %",
                   "cable the reel must retrieve 0 m 0.001 m 0.001 m 100 %",
-                  "tightest limit (smallest relative slack) cable strain T/EF",
+                  "tightest limit (smallest relative slack) cable strain T/EF: 1.731 % "
+                  "against the limit 5 %, slack 3.269 % (relative slack 65.4 %)",
                   "The tightest limit is the cable strain T/EF: 1.731 % against the limit 5 %"):
         assert words in verdict, words
     assert "(limits.max_strain = 0.05)" not in verdict  # no second unit on the strain row
@@ -139,7 +141,7 @@ def test_report_with_a_simulation(tmp_path):
     sim = text[text.index("Simulated with the rigid model"):]
     assert "final length (mean after deployment) 15.4842 m" in sim
     assert "first slack at never" in sim and "The flight follows the design" in sim
-    assert "alignment error at T_F (open loop): the tether's angle from the local " in sim
+    assert "alignment error at T_F (open loop): angle of the tether from the local " in sim
     # labels and units, never raw keys or the integrator's message
     for raw in ("final_length_mean", "spin_rate_ripple", "nfev", "t_eval", "flown_model"):
         assert raw not in sim, raw
@@ -212,9 +214,9 @@ def test_report_names_the_tightest_limit_and_the_slacks(tension_bound, peak, tmp
     text = _text(page.read_text(encoding="utf-8"))
     verdict = text[: text.index("Figures")]
     limit = tension_bound.limits.max_tension
-    slack = f"{limit - peak:.6g} N"
+    slack = f"{limit - peak:.4g} N"
     assert f"peak tension 4500.65 N {limit:.6g} N {slack}" in verdict  # limit, slack
-    assert "tightest limit (smallest relative slack) maximum tension" in verdict
+    assert "tightest limit (smallest relative slack) maximum tension: 4500.65 N" in verdict
     assert "The tightest limit is the maximum tension" in verdict
     assert "largest strain T/EF 1.731 % 5 % 3.269 %" in verdict  # one unit
     limits = text[text.index("Limits and margins"):text.index("Permissible ranges")]

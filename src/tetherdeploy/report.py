@@ -96,6 +96,15 @@ _EXTRA_UNITS = {"max_transverse_deflection": "m"}
 _NEVER = {"first_slack_time": "never", "first_rejected_time": "never",
           "keep_out_exit_time": "never"}
 
+#: The ``[limits]`` key of each constraint.
+LIMIT_KEYS = {
+    "retrieval": "limits.retrieval_tolerance",
+    "min_tension": "limits.min_tension",
+    "max_tension": "limits.max_tension",
+    "reel_speed": "limits.max_reel_speed",
+    "max_strain": "limits.max_strain",
+}
+
 #: Readable constraint names.
 CONSTRAINT_LABELS = {
     "retrieval": "cable reeled back in",
@@ -250,8 +259,12 @@ class LimitRow:
         return _number_text(self.limit, *self._swap())
 
     def slack_text(self) -> str:
-        """Return the slack (limit minus value) with its unit; empty without a limit."""
-        return "" if math.isinf(self.limit) else _number_text(self.slack, *self._swap())
+        """Return the slack (limit minus value) with its unit, to 4 digits; empty
+        without a limit."""
+        if math.isinf(self.limit):
+            return ""
+        unit, _, scale = self._swap()
+        return _number_text(self.slack, unit, ".4g", scale)
 
     def relative_text(self) -> str:
         """Return the relative slack in per cent; empty without a limit."""
@@ -281,7 +294,8 @@ def tightest_words(row: LimitRow | None) -> str:
     if row is None:
         return "no limit is set"
     held = "slack" if row.holds else "over the limit by"
-    amount = row.slack_text() if row.holds else _number_text(-row.slack, *row._swap())
+    unit, _, scale = row._swap()
+    amount = row.slack_text() if row.holds else _number_text(-row.slack, unit, ".4g", scale)
     rel = f"{100.0 * abs(row.relative):.3g} %"
     return (f"{row.label}: {row.value_text()} against the limit {row.limit_text()}, "
             f"{held} {amount} (relative slack {'' if row.holds else '-'}{rel})")
@@ -548,29 +562,30 @@ def _key_numbers(d: Design, simulation: dict | None, limits: tuple = ()) -> tupl
     if simulation is not None:
         q.append(Quantity("final spin rate (simulated, mean after deployment)",
                           float(simulation["spin_rate_mean"]), "rad/s"))
+    def when(c: str, at: str = "") -> str:
+        return f"{at} ({LIMIT_KEYS[c]})" if at else f"({LIMIT_KEYS[c]})"
+
     q.append(Quantity("peak tension", float(sc["max_tension"]), "N",
-                      note=f"at t = {sc['max_tension_time']:.2f} s",
+                      note=when("max_tension", f"at t = {sc['max_tension_time']:.2f} s"),
                       limit=row.get("max_tension")))
     q.append(Quantity("minimum tension", float(sc["min_tension"]), "N",
-                      note=f"at t = {sc['min_tension_time']:.2f} s",
+                      note=when("min_tension", f"at t = {sc['min_tension_time']:.2f} s"),
                       limit=row.get("min_tension")))
     q.append(Quantity("peak reel speed", float(sc["max_reel_speed"]), "m/s",
-                      note=f"at t = {sc['max_reel_speed_time']:.2f} s",
+                      note=when("reel_speed", f"at t = {sc['max_reel_speed_time']:.2f} s"),
                       limit=row.get("reel_speed")))
     unit, scale, fmt = SHOWN_UNITS["max_strain"]
     q.append(Quantity("largest strain T/EF", float(sc["max_strain"]), unit, fmt,
-                      note=f"at t = {sc['max_tension_time']:.2f} s", scale=scale,
-                      limit=row.get("max_strain")))
+                      note=when("max_strain", f"at t = {sc['max_tension_time']:.2f} s"),
+                      scale=scale, limit=row.get("max_strain")))
     q.append(Quantity("cable the reel must retrieve", float(sc["retrieval_length"]), "m",
-                      note="limits.retrieval_tolerance", limit=row.get("retrieval")))
+                      note=when("retrieval"), limit=row.get("retrieval")))
     q.append(Quantity("largest elongation", float(sc["max_elongation"]), "m",
                       note=f"at t = {sc['max_elongation_time']:.2f} s"))
     if limits:
         tight = tightest_limit(limits)
         q.append(Quantity("tightest limit (smallest relative slack)",
-                          tight.label if tight is not None else "none", "",
-                          note=tightest_words(tight) if tight is not None else
-                          "no limit is set"))
+                          tightest_words(tight), ""))
     return tuple(q)
 
 
@@ -623,7 +638,7 @@ def _simulation_rows(simulation: dict | None, scenario: Scenario | None = None) 
         rows.append(Quantity(label, v, units.get(k, ""), fmt))
         if k == "pitch_error_at_end" and scenario is not None:
             rows.append(Quantity(
-                f"alignment error at T_F ({loop}): the tether's angle from the local "
+                f"alignment error at T_F ({loop}): angle of the tether from the local "
                 "vertical", alignment_error(float(v), scenario.deployment.turns), "rad",
                 ".3g"))
     return tuple(rows)
@@ -853,6 +868,9 @@ def render_html(data: ReportData, figures: list[ReportFigure]) -> str:
                  "<th>relative slack</th><th></th></tr>")
     for q in data.key_numbers:
         c = _key_cells(q)
+        if isinstance(q.value, str):  # words, not a number: across the row
+            parts.append(f"<tr><td>{e(c[0])}</td><td colspan='5'>{e(c[1])}</td></tr>")
+            continue
         parts.append(f"<tr><td>{e(c[0])}</td>"
                      + "".join(f"<td class='num'>{e(x)}</td>" for x in c[1:5])
                      + f"<td>{e(c[5])}</td></tr>")
