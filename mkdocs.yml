@@ -13,6 +13,9 @@ theme:
   palette:
     scheme: default
 
+extra_css:
+  - stylesheets/extra.css
+
 # Not pages: the generators, and the notes that wait to be folded into the site.
 exclude_docs: |
   *.py

@@ -38,7 +38,7 @@ def _generator():
 
 @cache
 def _parsers() -> dict[str, argparse.ArgumentParser]:
-    os.environ["COLUMNS"] = "88"  # argparse wraps at the terminal width
+    os.environ["COLUMNS"] = "80"  # argparse wraps at the terminal width
     from tetherdeploy.cli import build_parser
 
     parser = build_parser()
