@@ -69,10 +69,12 @@ def _free_side(t: np.ndarray, data: np.ndarray, value: float) -> str:
 
 
 def _draw_limits(ax, lines: list[tuple[float, str, str]], t: np.ndarray,
-                 data: np.ndarray, compare: np.ndarray | None = None) -> None:
+                 data: np.ndarray, compare: np.ndarray | None = None,
+                 side: str | None = None) -> None:
     """Draw each limit as a horizontal line labelled on the line, at the end of the
     panel where the curve is farther from it; a limit far off the data is named in the
-    panel's title ("above the axis") and not drawn, so that the curve keeps its scale."""
+    panel's title ("above the axis") and not drawn, so that the curve keeps its scale.
+    ``side`` ("left" or "right") puts every label at that end (away from a legend)."""
     both = data if compare is None else np.concatenate([data, compare])
     lo, hi = float(np.nanmin(both)), float(np.nanmax(both))
     span = max(hi - lo, abs(hi), 1e-12)
@@ -83,12 +85,12 @@ def _draw_limits(ax, lines: list[tuple[float, str, str]], t: np.ndarray,
         if lo - _OFF_SCALE * span <= value <= hi + _OFF_SCALE * span:
             ax.axhline(value, color=colour, label=label, **LIMIT_STYLE)
             bottom, top = min(bottom, value - 0.08 * span), max(top, value + 0.08 * span)
-            side = _free_side(t, data, value)
+            end = side or _free_side(t, data, value)
             above = value >= 0.5 * (lo + hi)
-            ax.annotate(label, (0.0 if side == "left" else 1.0, value),
+            ax.annotate(label, (0.0 if end == "left" else 1.0, value),
                         xycoords=("axes fraction", "data"),
-                        xytext=(4 if side == "left" else -4, -3 if above else 3),
-                        textcoords="offset points", ha=side,
+                        xytext=(4 if end == "left" else -4, -3 if above else 3),
+                        textcoords="offset points", ha=end,
                         va="top" if above else "bottom", fontsize=7, color=colour,
                         bbox={"fc": "w", "ec": "none", "alpha": 0.8, "pad": 0.5})
         else:
@@ -140,7 +142,7 @@ def plot_law(design, fig=None):
     limits = law_limits(design.scenario)
     _draw_limits(axes[0, 1], limits["length_rate"], t,
                  speed if speed is not None else programs["length_rate"],
-                 programs["length_rate"])
+                 programs["length_rate"], side="right")  # the legend is at the left
     _draw_limits(axes[1, 1], limits["tension"], t, programs["tension"])
     axes[0, 0].legend(loc="upper left", fontsize=8)
     curves = [h for h in axes[0, 1].get_lines() if not h.get_label().startswith(
