@@ -107,8 +107,6 @@ _FAILED = re.compile(r"^failed-\d+-\d+\.txt$")
 _FINAL_TMP = "final.writing"  # of format 2; removed when met
 #: Keys of a batch file besides its variables (``a<i>``, ``o<i>``).
 _META_KEYS = ("names", "items", "fingerprint")
-#: Largest number of items a study may have (the batch names hold 9 digits).
-_MAX_ITEMS = 10**9 - 1
 
 
 def _store_file(name: str) -> bool:
@@ -307,8 +305,6 @@ class ResultStore:
             if n_items != self.n_items:
                 raise ValueError(f"store open for {self.n_items} items, not {n_items}")
             return
-        if not 0 <= n_items <= _MAX_ITEMS:
-            raise ValueError(f"n_items must be in 0..{_MAX_ITEMS}, got {n_items}")
         if self.output.is_dir() and not self.output.is_symlink():
             raise StoreError(f"{self.output} is a directory: give the name of a file to write")
         self._make_directory()
@@ -375,6 +371,7 @@ class ResultStore:
 
     def _check_batches(self, n_items: int) -> None:
         """Keep the batch files that fit this study; discard the others (see open)."""
+        # name -> (items, schema): one batch is in memory at a time, not the study.
         kept: dict[str, tuple[range, dict]] = {}
         for name, info in self._entries():
             if name == _LOCK or name in (_MANIFEST, _JOURNAL):
@@ -406,15 +403,16 @@ class ResultStore:
             if why:
                 self._discard(name, why)
                 continue
-            kept[name] = (items, arrays)
+            kept[name] = (items, _schema_of(arrays))
+            del arrays, data
         # The variables' types and shapes: the manifest's, else those of most items.
         if self._schema is None and kept:
             weights: collections.Counter = collections.Counter()
-            for items, arrays in kept.values():
-                weights[json.dumps(_schema_of(arrays))] += len(items)
+            for items, schema in kept.values():
+                weights[json.dumps(schema)] += len(items)
             self._schema = json.loads(weights.most_common(1)[0][0])
-        for name, (_, arrays) in list(kept.items()):
-            why = _unlike(self._schema, arrays) if self._schema is not None else ""
+        for name, (_, schema) in list(kept.items()):
+            why = _unlike(self._schema, schema) if self._schema is not None else ""
             if why:
                 del kept[name]
                 self._discard(name, why)
@@ -432,6 +430,8 @@ class ResultStore:
         self._discard_overlapping(group, kept)
         for name in [name for name in self._checksums if name not in kept]:
             del self._checksums[name]
+        if not kept:
+            self._schema = None  # the first batch saved sets it
 
     def _discard_overlapping(self, group: list[tuple[str, range]], kept: dict) -> None:
         if len(group) < 2:
@@ -833,9 +833,8 @@ def _valid_schema(schema: Any) -> bool:
         for v in schema.values())
 
 
-def _unlike(schema: Mapping[str, list], arrays: Mapping[str, np.ndarray]) -> str:
-    """Return why `arrays` do not fit `schema` (empty when they do)."""
-    found = _schema_of(arrays)
+def _unlike(schema: Mapping[str, list], found: Mapping[str, list]) -> str:
+    """Return why a batch of schema `found` does not fit `schema` (empty when it does)."""
     if list(found) != list(schema):
         return (f"its variables {sorted(found)[:8]} are not the study's "
                 f"{sorted(schema)[:8]}")
