@@ -95,6 +95,21 @@ def test_a_target_name_of_255_bytes_is_written(tmp_path):
     assert target.read_text() == "ok"
 
 
+def test_make_folder_replaces_a_planted_link(tmp_path):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    link = tmp_path / "report_figures"
+    link.symlink_to(outside, target_is_directory=True)
+    folder = output_files.make_folder(link)
+    output_files.write_bytes(folder / "law.png", b"png")
+    assert not link.is_symlink() and (link / "law.png").read_bytes() == b"png"
+    assert list(outside.iterdir()) == []
+    assert output_files.make_folder(link) == link  # exists: fine
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(FileExistsError):
+        output_files.make_folder(tmp_path / "file")
+
+
 def test_remove_file_removes_a_link_not_its_target(tmp_path):
     victim = tmp_path / "victim"
     victim.write_text("keep")
@@ -141,11 +156,13 @@ def test_run_writes_every_file_0644_and_never_through_a_planted_link(
     for name in planted:
         (outside / name).write_text(f"outside {name}")
         (out / name).symlink_to(outside / name)
+    (out / "report_figures").symlink_to(outside, target_is_directory=True)
     code = main(["run", "--out", str(out)])
     capsys.readouterr()
     assert code == 0
     for name in planted:
         assert (outside / name).read_text() == f"outside {name}", name
+    assert sorted(p.name for p in outside.iterdir()) == sorted(planted)
     written = outputs_of(out)
     assert {p.name for p in written} >= {*planted, "fig12_spin_ripple.png",
                                          "fig13_trajectory_3d.png"}

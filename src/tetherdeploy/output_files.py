@@ -33,6 +33,7 @@ from typing import IO, Any
 
 __all__ = [
     "TEMPORARY_SUFFIX",
+    "make_folder",
     "open_for_writing",
     "remove_file",
     "save_figure",
@@ -216,6 +217,24 @@ def write_with(path: str | os.PathLike, write: Callable[[Path], object], *,
     with temporary_path(path, folder=folder) as tmp:
         write(tmp)
     return Path(path)
+
+
+def make_folder(path: str | os.PathLike) -> Path:
+    """Create the folder `path` (its parent must exist); a link there is replaced.
+
+    For a folder the package names inside an output folder (``report_figures``): a
+    symbolic link planted at that name is removed and a real folder made, so the files
+    never land where the link pointed. A file there raises ``FileExistsError``.
+    """
+    path = Path(path)
+    if path.is_symlink():
+        os.unlink(path)
+    try:
+        path.mkdir()
+    except FileExistsError:
+        if not path.is_dir() or path.is_symlink():
+            raise
+    return path
 
 
 def remove_file(path: str | os.PathLike, *, missing_ok: bool = True) -> None:

@@ -858,10 +858,9 @@ def write_report(
     out.mkdir(parents=True, exist_ok=True)
     figs = render_figures(data)
     page = out / "report.html"
-    from tetherdeploy.output_files import write_bytes, write_text
+    from tetherdeploy.output_files import make_folder, write_bytes, write_text
 
-    fig_dir = out / "report_figures"
-    fig_dir.mkdir(exist_ok=True)
+    fig_dir = make_folder(out / "report_figures")  # a link planted there is replaced
     for f in figs:  # the figures first: the page never points at a missing one
         write_bytes(fig_dir / f"{f.name}.png", f.png)
     write_text(page, render_html(data, figs))
