@@ -23,10 +23,14 @@ from typing import TYPE_CHECKING
 _EXPORTS = {
     "InitialConditions": "tetherdeploy.core.models.protocol",
     "Model": "tetherdeploy.core.models.protocol",
+    "ExecutorError": "tetherdeploy.errors",
+    "InfrastructureError": "tetherdeploy.errors",
     "ScenarioError": "tetherdeploy.errors",
     "SingularLawError": "tetherdeploy.errors",
     "SolveError": "tetherdeploy.errors",
     "Status": "tetherdeploy.errors",
+    "StoreError": "tetherdeploy.errors",
+    "TargetOutOfReachError": "tetherdeploy.errors",
     "TetherDeployError": "tetherdeploy.errors",
     "make_executor": "tetherdeploy.executors",
     "SUMMARY_UNITS": "tetherdeploy.feedforward",
@@ -62,6 +66,8 @@ _EXPORTS = {
 __all__ = [
     "Design",
     "ERROR_KEYS",
+    "ExecutorError",
+    "InfrastructureError",
     "InitialConditions",
     "MODELS",
     "Model",
@@ -77,6 +83,8 @@ __all__ = [
     "SolveError",
     "SolveResult",
     "Status",
+    "StoreError",
+    "TargetOutOfReachError",
     "TetherDeployError",
     "Trajectory",
     "__version__",
@@ -102,10 +110,14 @@ __all__ = [
 if TYPE_CHECKING:  # what static tools see; at run time the names load on first use
     from tetherdeploy.core.models.protocol import InitialConditions, Model
     from tetherdeploy.errors import (
+        ExecutorError,
+        InfrastructureError,
         ScenarioError,
         SingularLawError,
         SolveError,
         Status,
+        StoreError,
+        TargetOutOfReachError,
         TetherDeployError,
     )
     from tetherdeploy.executors import make_executor
