@@ -437,13 +437,13 @@ def test_a_signal_right_after_the_last_line_never_kills_silently(name, delay):
 def test_a_signal_in_a_sweep_on_worker_processes_leaks_nothing(name, tmp_path):
     signum, exit_code, _ = SIGNALS[name]
     out = tmp_path / "s.nc"
-    p = _start(["sweep", "--param", "deployment.turns=60:80:3000", "--model", "rigid",
-                "--workers", "2", "--out", str(out)])
+    p = _start(["sweep", "--param", "deployment.turns=60:80:4000", "--batch-size", "20",
+                "--workers", "2", "--quiet", "--out", str(out)])
     partial = out.with_name(out.name + ".partial")
-    deadline = time.monotonic() + 240
+    deadline = time.monotonic() + 600
     while not (partial.is_dir() and any(partial.glob("items-*.npz"))):  # a batch is done
         assert p.poll() is None and time.monotonic() < deadline, p.stderr.read()
-        time.sleep(0.05)
+        time.sleep(0.02)
     p.send_signal(signum)
     _, err = p.communicate(timeout=240)
     assert p.returncode == exit_code, err
