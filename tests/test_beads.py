@@ -200,10 +200,9 @@ def test_simulate_beads_summary(density_runs):
 def test_beads_refused_without_cable_mass():
     with pytest.raises(ScenarioError, match="tether.linear_density"):
         simulate(Scenario.default(), model="beads")
-    s = Scenario.default().with_overrides({"tether.linear_density": 0.05,
+    with pytest.raises(ScenarioError, match="tether.segments = 2.5 is not allowed"):
+        Scenario.default().with_overrides({"tether.linear_density": 0.05,
                                            "tether.segments": 2.5})
-    with pytest.raises(ScenarioError, match="tether.segments"):
-        simulate(s, model="beads")
     run = subprocess.run([sys.executable, "-m", "tetherdeploy", "simulate", "--model",
                           "beads"], capture_output=True, text=True)
     assert run.returncode == 2 and "tether.linear_density" in run.stderr
