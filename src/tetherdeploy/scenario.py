@@ -4,8 +4,16 @@ A scenario is a set of sections (``[tether]``, ``[orbit]``, ``[deployment]``,
 ``[limits]``, ``[initial_errors]``), each a frozen dataclass whose fields carry their
 unit and their allowed range in the field metadata. Every value is checked when the
 scenario is built, so a :class:`Scenario` that exists is a valid one; a bad value
-raises :class:`~tetherdeploy.errors.ScenarioError` naming the key, the value and
-what is allowed.
+raises :class:`~tetherdeploy.errors.ScenarioError` naming the key, the value (at most
+:data:`ECHO_LIMIT` characters of it) and what is allowed.
+
+A number must pass its constraint (``positive``, ``nonnegative``, ...) and, when finite
+and nonzero, lie within its key's physical bounds (``metadata["low"]``,
+``metadata["high"]``; lengths from 1e-6 m, masses from 1e-9 kg, ...); a subnormal
+number is refused for every key. ``metadata["allowed"]`` (:func:`key_allowed`) says it
+in words, for messages and the scenario reference. An unknown key gets "did you mean".
+A TOML file's values must have their keys' types (:meth:`Scenario.from_dict`); text
+read from the command line (``--set``) is read as a number where one goes.
 """
 
 from __future__ import annotations
