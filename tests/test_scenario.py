@@ -1,10 +1,12 @@
 """Scenario: defaults, TOML round trip, overrides and validation messages."""
 
 import math
+import re
 
 import pytest
 
 from tetherdeploy import Scenario, ScenarioError, valid_keys
+from tetherdeploy.scenario import is_numeric
 
 
 def test_default_is_the_paper_baseline():
@@ -43,7 +45,8 @@ def test_overrides_accept_strings_and_keep_frozen():
 
 
 @pytest.mark.parametrize("key,value,match", [
-    ("tether.end_mass", -1, r"tether.end_mass = -1.0 is not allowed: expected a number >= 1e-09 \(kg\)"),
+    ("tether.end_mass", -1,
+     r"tether.end_mass = -1.0 is not allowed: expected a number >= 1e-09 \(kg\)"),
     ("tether.axial_stiffness", 0, r"tether.axial_stiffness = 0.0 .* >= 1e-06"),
     ("deployment.initial_length", -4, r"deployment.initial_length = -4.0 .* >= 1e-06 \(m\)"),
     ("deployment.duration", "-5", r"deployment.duration = -5.0 .* >= 0.001 \(s\)"),
@@ -51,7 +54,8 @@ def test_overrides_accept_strings_and_keep_frozen():
     ("deployment.turns", "nan", r"deployment.turns = nan is not allowed"),
     ("orbit.mu", -1, r"orbit.mu = -1.0 .* >= 0"),
     ("limits.max_tension", -3, r"limits.max_tension"),
-    ("deployment.foo", 1, r"unknown scenario key 'deployment.foo': valid keys are deployment.initial_length"),
+    ("deployment.foo", 1,
+     r"unknown scenario key 'deployment.foo': valid keys are deployment.initial_length"),
 ])
 def test_bad_values_name_key_value_and_allowed(key, value, match):
     with pytest.raises(ScenarioError, match=match):
@@ -74,3 +78,33 @@ def test_valid_keys_lists_every_field():
     keys = valid_keys()
     assert "deployment.turns" in keys and "limits.max_reel_speed" in keys
     assert len(keys) == len(set(keys))
+
+
+@pytest.mark.parametrize("key", [k for k in valid_keys() if is_numeric(k)])
+def test_every_numeric_key_refuses_subnormal_numbers_and_says_what_it_allows(key):
+    from tetherdeploy.scenario import key_allowed
+
+    allowed = key_allowed(key)
+    assert allowed and "1.79769e+308" not in allowed
+    with pytest.raises(ScenarioError, match=rf"^{re.escape(key)} = 1e-320 is not allowed "
+                       r"\(a subnormal number"):
+        Scenario.default().with_overrides({key: "1e-320"})
+
+
+def test_the_bounds_are_in_the_field_definitions():
+    import dataclasses
+
+    from tetherdeploy.scenario import SECTIONS
+
+    meta = {f"{s}.{f.name}": f.metadata for s, cls in SECTIONS.items()
+            for f in dataclasses.fields(cls)}
+    assert meta["tether.end_mass"]["low"] == 1e-9
+    assert meta["deployment.initial_length"]["low"] == 1e-6
+    assert meta["tether.segments"]["allowed"] == "an integer from 1 to 400"
+    assert all("allowed" in m for m in meta.values())
+    s = Scenario.default().with_overrides({"tether.segments": "12",
+                                           "tether.end_mass": 1e-9})
+    assert s.tether.segments == 12 and isinstance(s.tether.segments, int)
+    with pytest.raises(ScenarioError, match="tether.end_mass = 9.9e-10 is not allowed: "
+                       r"expected a number >= 1e-09 \(kg\)"):
+        Scenario.default().with_overrides({"tether.end_mass": 9.9e-10})
