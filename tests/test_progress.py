@@ -237,6 +237,7 @@ def test_cli_montecarlo_piped_and_quiet(capsys, tmp_path):
     assert code == 0 and err == ""
 
 
+@pytest.mark.slow
 def test_cli_report_piped_once_and_quiet(capsys, tmp_path):
     code, _, err = run(capsys, "report", "--out", str(tmp_path / "r"))
     assert code == 0
@@ -272,3 +273,12 @@ def test_time_left_counts_from_the_work_not_the_compilation():
     stage.report(25.0)  # 25 s simulated in 10 s: 75 s more take 30 s
     assert stream.getvalue().splitlines()[-1] == (
         "simulate (beads model): 25.0/100.0 s (25 %), 5:10 elapsed, about 0:30 left")
+
+
+def test_part_moves_the_outer_stage_by_the_inner_fraction():
+    seen: list[ProgressUpdate] = []
+    outer = ProgressStage(seen.append, "report", 4, "step", initial=1)
+    with outer.part(2) as inner:
+        ProgressStage(inner, "region", 10, "point").advance(5)  # half of the inner
+    assert [u.done for u in seen] == [1, 1, 2, 3]
+    assert {u.stage for u in seen} == {"report"}  # one bar: the inner has none of its own
