@@ -206,7 +206,8 @@ class Tether:
         Axial stiffness ``EF`` of the cable (Young's modulus times area), N: from 1e-6 N.
     linear_density : float
         Mass of the cable per metre of unstretched length, kg/m (0: the paper's
-        massless cable; else from 1e-9 kg/m). ``end_mass`` is each body's mass at
+        massless cable; no subnormal value: the law only multiplies by it, so any normal
+        positive density is flown, its effect linear in it). ``end_mass`` is each body's mass at
         push-off; the deployer
         carries the cable not yet paid out (docs/method.md, "A cable with mass").
     segments : int
@@ -217,7 +218,7 @@ class Tether:
     end_mass: float = _param(10.0, "kg", "each end body", "positive", low=1e-9)
     axial_stiffness: float = _param(2.6e5, "N", "EF", "positive", low=1e-6)
     linear_density: float = _param(0.0, "kg/m", "cable mass per unstretched metre",
-                                   "nonnegative", low=1e-9)
+                                   "nonnegative")
     segments: int = _param(10, "1", "segments of the final length in the bead model",
                            "count", low=1, high=400)
 
