@@ -56,7 +56,7 @@ def test_sweep_into_a_full_disk_ends_with_one_line_and_exit_3(small_disk: Path):
 def test_simulate_into_a_full_disk_ends_with_one_line_and_exit_3(small_disk: Path):
     filler = small_disk / "filler"
     filler.write_bytes(b"\0" * (2 * 1024 * 1024 - 64 * 1024))  # leave 64 kB
-    done, _ = _run("simulate", "--out", str(small_disk / "run.nc"))
+    done, _ = _run("simulate", "--quiet", "--out", str(small_disk / "run.nc"))
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 3, done.stderr
     assert len(lines) == 1 and "Traceback" not in done.stderr
@@ -138,7 +138,7 @@ def test_run_into_a_full_disk_keeps_the_old_file_whole_and_names_it(
     old = out / victim
     old.write_bytes(b"the previous run's file")
     fill_the_disk_at(monkeypatch, victim)
-    code = main(["run", "--out", str(out)])
+    code = main(["run", "--quiet", "--out", str(out)])
     err = capsys.readouterr().err
     lines = [ln for ln in err.strip().splitlines() if ": compiling " not in ln]
     assert code == 3 and len(lines) == 1 and "Traceback" not in err, err
