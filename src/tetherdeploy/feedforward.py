@@ -561,6 +561,32 @@ def _singular_times(coeffs: np.ndarray, omega: np.ndarray, duration: np.ndarray)
     return out
 
 
+def design_batch_groups(scenarios: Sequence[Scenario], where: Sequence, **kwargs
+                        ) -> tuple[list[tuple[list, dict]], list[tuple[Any, Exception]]]:
+    """Design `scenarios` in one :func:`design_batch`; when the batch fails, each alone.
+
+    One bad point must not sink all (as in a sweep). `where` labels each scenario
+    (an index, a point of a box); `kwargs` go to :func:`design_batch`.
+
+    Returns
+    -------
+    groups : list of (labels, output)
+        The labels of the scenarios each :func:`design_batch` output holds, in order.
+    failures : list of (label, exception)
+        The scenarios that fail even alone.
+    """
+    try:
+        return [(list(where), design_batch(scenarios, **kwargs))], []
+    except Exception:  # noqa: BLE001 - one bad point must not sink all
+        groups, failures = [], []
+        for label, sc in zip(where, scenarios, strict=True):
+            try:
+                groups.append(([label], design_batch([sc], **kwargs)))
+            except Exception as exc:  # noqa: BLE001 - reported to the caller
+                failures.append((label, exc))
+        return groups, failures
+
+
 def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
                  programs: bool = True) -> dict:
     """Design many scenarios at once, never raising for one bad point.

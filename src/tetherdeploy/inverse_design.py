@@ -23,7 +23,12 @@ from tetherdeploy.errors import (
     TargetOutOfReachError,
     TetherDeployError,
 )
-from tetherdeploy.feedforward import SUMMARY_UNITS, CableModelError, design, design_batch
+from tetherdeploy.feedforward import (
+    SUMMARY_UNITS,
+    CableModelError,
+    design,
+    design_batch_groups,
+)
 from tetherdeploy.scenario import Scenario, key_unit, parse_number
 
 #: The keys that set the final length by angular momentum, in the order named.
@@ -392,15 +397,9 @@ class _Probe:
                 self.cache[r] = (math.nan, int(Status.INVALID), str(exc))
         if scenarios:
             self.designs += len(scenarios)
-            try:
-                groups = [(where, design_batch(scenarios, programs=False))]
-            except Exception:  # noqa: BLE001 - as a sweep does: one bad point must not sink all
-                groups = []
-                for r, sc in zip(where, scenarios, strict=True):
-                    try:
-                        groups.append(([r], design_batch([sc], programs=False)))
-                    except Exception as exc:  # noqa: BLE001 - it stays invalid
-                        self.cache[r] = (math.nan, int(Status.INVALID), str(exc))
+            groups, failures = design_batch_groups(scenarios, where, programs=False)
+            for r, exc in failures:  # it stays invalid
+                self.cache[r] = (math.nan, int(Status.INVALID), str(exc))
             for rs, out in groups:
                 for i, r in enumerate(rs):
                     st = int(out["status"][i])

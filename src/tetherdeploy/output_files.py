@@ -96,6 +96,26 @@ def _sync_folder(folder: Path) -> None:
 
 
 @contextlib.contextmanager
+def _renamed_into_place(tmp: Path, target: Path) -> Iterator[None]:
+    """Rename the temporary file `tmp` over `target` when the block succeeds.
+
+    On any failure, in the block or in the rename, `tmp` is removed; an
+    :class:`OSError` is raised again naming `target`. The folder is synced after the
+    rename, so that the new name survives a crash.
+    """
+    try:
+        yield
+        os.replace(tmp, target)
+    except OSError as exc:
+        _discard(tmp)
+        raise _named(exc, target) from None
+    except BaseException:
+        _discard(tmp)
+        raise
+    _sync_folder(target.parent)
+
+
+@contextlib.contextmanager
 def open_for_writing(path: str | os.PathLike, mode: str = "wb", *,
                      encoding: str | None = None, newline: str | None = None,
                      folder: str | os.PathLike | None = None) -> Iterator[IO[Any]]:
@@ -135,19 +155,10 @@ def open_for_writing(path: str | os.PathLike, mode: str = "wb", *,
         os.close(fd)
         _discard(tmp)
         raise
-    try:
-        with fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except OSError as exc:
-        _discard(tmp)
-        raise _named(exc, target) from None
-    except BaseException:
-        _discard(tmp)
-        raise
-    _sync_folder(target.parent)
+    with _renamed_into_place(tmp, target), fh:
+        yield fh
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def write_bytes(path: str | os.PathLike, data: bytes, *,
@@ -194,21 +205,13 @@ def temporary_path(path: str | os.PathLike, *,
     except OSError as exc:
         raise _named(exc, target) from None
     os.close(fd)
-    try:
+    with _renamed_into_place(tmp, target):
         yield tmp
         fd = os.open(tmp, os.O_RDONLY | _NOFOLLOW | _CLOEXEC)
         try:
             os.fsync(fd)
         finally:
             os.close(fd)
-        os.replace(tmp, target)
-    except OSError as exc:
-        _discard(tmp)
-        raise _named(exc, target) from None
-    except BaseException:
-        _discard(tmp)
-        raise
-    _sync_folder(target.parent)
 
 
 def write_with(path: str | os.PathLike, write: Callable[[Path], object], *,

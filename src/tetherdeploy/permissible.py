@@ -9,7 +9,7 @@ from scipy.optimize import brentq
 
 from tetherdeploy.core.feasibility import CONSTRAINTS, root_margin
 from tetherdeploy.errors import ScenarioError, Status
-from tetherdeploy.feedforward import design_batch
+from tetherdeploy.feedforward import design_batch_groups
 from tetherdeploy.scenario import Scenario, key_unit, parse_number
 
 
@@ -92,15 +92,7 @@ def margin_at(scenario: Scenario, key: str, values) -> tuple[np.ndarray, list]:
         where.append(i)
     if not scenarios:
         return margin, binding
-    try:
-        groups = [(where, design_batch(scenarios, programs=False))]
-    except Exception:  # noqa: BLE001 - as a sweep does: one bad point must not sink all
-        groups = []
-        for i, s in zip(where, scenarios, strict=True):
-            try:
-                groups.append(([i], design_batch([s], programs=False)))
-            except Exception:  # noqa: BLE001 - its margin stays NaN
-                continue
+    groups, _ = design_batch_groups(scenarios, where, programs=False)  # a failure: NaN
     for idx, out in groups:
         for j, i in enumerate(idx):
             margin[i] = out["margin"][j]
