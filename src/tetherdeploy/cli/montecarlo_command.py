@@ -148,7 +148,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     loop.add_argument("--compare", action="store_true",
                       help="fly open and closed loop on the same samples and compare them")
     p.add_argument("--reference", action="store_true",
-                   help="use the README's reference uncertainty set (on top of --set)")
+                   help="use the reference uncertainty set (docs: Monte Carlo; on top of --set)")
     p.add_argument("--out", required=True, metavar="FILE.nc", help="netCDF file to write")
     p.add_argument("--restart", action="store_true",
                    help="discard partial results of an interrupted run of this study")
