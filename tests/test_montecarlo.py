@@ -429,6 +429,9 @@ def test_histograms_draw_the_limits_and_their_ticks_never_collide():
     for label, ax in axes.items():
         assert not _overlaps(ax), label
         assert len([t for t in ax.get_xticklabels() if t.get_text()]) <= 6, label
+        # the names of a tolerance band's two lines stand apart, outside the band
+        boxes = [t.get_window_extent() for t in ax.texts]
+        assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:]), label
 
     def vlines(ax):
         return sorted(float(line.get_xdata()[0]) for line in ax.lines
@@ -453,3 +456,12 @@ def test_histograms_draw_the_limits_and_their_ticks_never_collide():
         assert vlines(axes["maximum tension [N]"]) == [4900.0]
         assert texts(axes["final length error [mm]"]) == ["-1 mm", "+1 mm"]
         plt.close(fig)
+    # a band narrow against the spread (wF +- 1e-3 rad/s among spins 0.9 to 1.1): its
+    # two names stand outside it, apart
+    wide = _made_up_study(spin_rate_mean=[0.90, 0.95, 0.99, 1.0, 1.05, 1.10])
+    fig = histograms(wide)
+    fig.canvas.draw()
+    ax = next(a for a in fig.axes if a.get_xlabel() == "final spin rate [rad/s]")
+    first, second = (t.get_window_extent() for t in ax.texts)
+    assert not first.overlaps(second)
+    plt.close(fig)

@@ -103,7 +103,7 @@ def set_equal_aspect_3d(ax, x, y, z) -> None:
     ax.set_ylim(y0, y1)
     ax.set_zlim(z0, z1)
     spans = (x1 - x0, y1 - y0, z1 - z0)
-    ax.set_box_aspect(spans)
+    ax.set_box_aspect(spans, zoom=0.85)  # room for the axis labels at the edges
     for axis, span in zip((ax.xaxis, ax.yaxis, ax.zaxis), spans, strict=True):
         if span < 0.5 * max(spans):  # a thin side: few ticks, so that they stay apart
             axis.set_major_locator(MaxNLocator(nbins=max(2, round(8 * span / max(spans)))))

@@ -122,14 +122,19 @@ def _study(data) -> _Study:
 
 
 def _draw_limits(ax, lines, scale: float) -> None:
-    """Draw each limit as a dashed vertical line, its name written along it."""
-    for x, label in lines:
-        if not np.isfinite(x):
-            continue
+    """Draw each limit as a dashed vertical line, its name written along it.
+
+    The names stand outside the band the lines enclose (left of the lowest line, right
+    of the highest), so that a narrow tolerance band never runs its two names together.
+    """
+    shown = sorted((x, label) for x, label in lines if np.isfinite(x))
+    for i, (x, label) in enumerate(shown):
         ax.axvline(x * scale, color="0.25", ls="--", lw=0.9)
+        right = len(shown) > 1 and i == len(shown) - 1
         ax.annotate(label, xy=(x * scale, 1.0), xycoords=("data", "axes fraction"),
-                    xytext=(-2, -3), textcoords="offset points", rotation=90,
-                    ha="right", va="top", fontsize="x-small", color="0.25")
+                    xytext=(2 if right else -2, -3), textcoords="offset points",
+                    rotation=90, ha="left" if right else "right", va="top",
+                    fontsize="x-small", color="0.25")
 
 
 def _few_ticks(axis) -> None:
