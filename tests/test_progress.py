@@ -252,7 +252,8 @@ def test_cli_report_piped_once_and_quiet(capsys, tmp_path):
 
 @pytest.mark.slow
 def test_cli_run_bead_model_piped_and_quiet(capsys, tmp_path):
-    sets = [a for k, v in BEADS.items() for a in ("--set", f"{k}={v}")]
+    # three segments: the same stages and lines as ten, in a fraction of the time
+    sets = [a for k, v in {**BEADS, "tether.segments": 3}.items() for a in ("--set", f"{k}={v}")]
     code, out, err = run(capsys, "run", "--out", str(tmp_path / "a"), *sets)
     assert "bead-chain" in out
     assert "\r" not in err
@@ -260,8 +261,10 @@ def test_cli_run_bead_model_piped_and_quiet(capsys, tmp_path):
     assert sim[0] == 0 and sim[-1] == 100 and len(sim) == len(set(sim))
     assert err.splitlines()[0].startswith("run: the design and its files: 0/5 steps")
     assert err.count("report: 8/8 steps (100 %)") == 1  # the end once, not twice
-    code2, _, err = run(capsys, "run", "--out", str(tmp_path / "b"), *sets, "--quiet")
-    assert code2 == code and err == ""
+    # --quiet: nothing on stderr (the massless run: the same reporter, without the
+    # cable-with-mass report's 40 s of designs)
+    code2, _, err = run(capsys, "run", "--out", str(tmp_path / "b"), "--quiet")
+    assert code2 == 0 and err == ""
 
 
 def test_time_left_counts_from_the_work_not_the_compilation():
