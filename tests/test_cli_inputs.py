@@ -7,6 +7,7 @@ called); the signal tests run the real entry point in a subprocess.
 """
 
 import os
+import random
 import signal
 import socket
 import subprocess
@@ -290,7 +291,8 @@ def _server(reply: bytes | None) -> str:
     return f"tcp://127.0.0.1:{srv.getsockname()[1]}"
 
 
-@pytest.mark.parametrize("reply", [b"HTTP/1.1 400 Bad Request\r\n\r\n", os.urandom(64),
+@pytest.mark.parametrize("reply", [b"HTTP/1.1 400 Bad Request\r\n\r\n",
+                                   random.Random(0).randbytes(64),  # the same in every run
                                    b"\x00\x01", b"\x00" * 8])
 @pytest.mark.parametrize("command", ["sweep", "montecarlo"])
 def test_a_host_that_is_not_dask_is_refused_naming_the_scheduler(command, reply, capsys,

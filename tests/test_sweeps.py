@@ -194,7 +194,10 @@ def test_killed_sweep_resumes_to_the_identical_dataset(tmp_path, monkeypatch):
     monkeypatch.setattr(sweeps_module, "evaluate_points", counting)
     resumed = sweep(BASE, BIG, out=out, executor=SerialExecutor(), batch_size=7,
                     progress=False)
-    assert len(computed) == 240 - n_done and len(set(computed)) == len(computed)
+    # A kill between a batch file's write and its journal line leaves that one batch
+    # (2 items, the killed run's batch size) unrecorded: it is computed again, never more.
+    assert 240 - n_done <= len(computed) <= 240 - n_done + 2
+    assert len(set(computed)) == len(computed)
     monkeypatch.setattr(sweeps_module, "evaluate_points", original)
     straight = sweep(BASE, BIG, progress=False)
     xr.testing.assert_identical(resumed, straight)
