@@ -24,9 +24,7 @@ import tetherdeploy
 from tetherdeploy import MODELS
 from tetherdeploy.cli import (
     build_parser,
-    design_commands,
     main,
-    montecarlo_command,
     simulate_command,
 )
 from tetherdeploy.cli.common import flag_message, strict_json
@@ -54,30 +52,6 @@ def assert_refused(code, err, seconds, needle=None, exit_code=2):
     assert seconds < 5.0, f"took {seconds:.1f} s: not refused before the work"
     if needle is not None:
         assert needle in err, err
-
-
-@pytest.fixture
-def no_work(monkeypatch):
-    """Replace every function that computes by one that fails the test when called."""
-    import tetherdeploy.feedforward
-    import tetherdeploy.montecarlo
-    import tetherdeploy.paper_figures
-    import tetherdeploy.report
-    import tetherdeploy.simulation
-    import tetherdeploy.sweeps
-
-    def work(*args, **kwargs):
-        raise AssertionError("the work started before the arguments were checked")
-
-    for module, name in [
-        (design_commands, "design"), (design_commands, "permissible_ranges"),
-        (design_commands, "solve_for"), (simulate_command, "simulate"),
-        (montecarlo_command, "monte_carlo"), (tetherdeploy.sweeps, "sweep"),
-        (tetherdeploy.paper_figures, "write_figures"), (tetherdeploy.report, "write_report"),
-        (tetherdeploy.feedforward, "design"), (tetherdeploy.simulation, "simulate"),
-        (tetherdeploy.montecarlo, "monte_carlo"),
-    ]:
-        monkeypatch.setattr(module, name, work)
 
 
 # --- 1 and 10: every command refuses bad input at once, in one line ---------------------

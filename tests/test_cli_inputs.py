@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from tetherdeploy.cli import build_parser, design_commands, main, montecarlo_command
+from tetherdeploy.cli import build_parser, design_commands, main
 from tetherdeploy.cli import common as cli_common
 from tetherdeploy.cli.common import SIZE_LIMITS, probe_scheduler
 from tetherdeploy.errors import ExecutorError, ScenarioError
@@ -43,33 +43,6 @@ def refused(code, err, *needles, exit_code=2):
     assert len(err.strip().splitlines()) == 1, err
     for needle in needles:
         assert needle in err, err
-
-
-@pytest.fixture
-def no_work(monkeypatch):
-    """Replace the functions that compute by ones that fail the test when called."""
-    import tetherdeploy.feedforward
-    import tetherdeploy.montecarlo
-    import tetherdeploy.optimization
-    import tetherdeploy.permissible
-    import tetherdeploy.report
-    import tetherdeploy.simulation
-    import tetherdeploy.sweeps
-    from tetherdeploy.cli import optimize_command, simulate_command
-
-    def work(*args, **kwargs):
-        raise AssertionError("the work started before the arguments were checked")
-
-    for module, name in [
-        (design_commands, "design"), (design_commands, "permissible_ranges"),
-        (simulate_command, "simulate"), (montecarlo_command, "monte_carlo"),
-        (optimize_command, "pareto"), (tetherdeploy.sweeps, "sweep"),
-        (tetherdeploy.report, "write_report"), (tetherdeploy.feedforward, "design"),
-        (tetherdeploy.simulation, "simulate"), (tetherdeploy.montecarlo, "monte_carlo"),
-        (tetherdeploy.optimization, "pareto"), (tetherdeploy.permissible,
-                                                 "permissible_ranges"),
-    ]:
-        monkeypatch.setattr(module, name, work)
 
 
 # --- did you mean, and values of the right type -------------------------------------
