@@ -181,10 +181,15 @@ def interrupt_and_resume(study, tmp_path: Path, sig: signal.Signals) -> None:
     assert second.returncode == 0, stderr
     assert out.exists() and not partial.exists()
 
-    # Only the missing items were computed, each once.
+    # Only the missing items were computed, each once; a kill between a batch file's
+    # rename and its journal line leaves that batch unrecorded (no checksum vouches for
+    # it), so at most one batch on disk (3 items) is computed again as well.
     redone = sorted(i for items in calls(tmp_path / "calls2") for i in items)
     done = {i for items in done_before for i in items}
-    assert redone == sorted(set(range(module.N_ITEMS)) - done)
+    missing = set(range(module.N_ITEMS)) - done
+    assert len(redone) == len(set(redone)) and missing <= set(redone)
+    again = set(redone) - missing
+    assert not again or any(again == set(batch) for batch in done_before), sorted(again)
 
     expected = straight_run(module, tmp_path / "calls-straight")
     with xr.open_dataset(out, engine="h5netcdf") as ds:
