@@ -118,12 +118,12 @@ def no_temporaries(folder: Path) -> bool:
 
 
 def test_a_failed_write_names_the_target_and_leaves_nothing(tmp_path, monkeypatch):
-    from tetherdeploy import netcdf_files
+    from tetherdeploy.output_files import write_bytes
 
     fill_the_disk_at(monkeypatch, "out.nc")
     target = tmp_path / "out.nc"
     with pytest.raises(OSError, match="No space left on device") as info:
-        netcdf_files.write_bytes_atomically(b"netCDF" * 100, target)
+        write_bytes(target, b"netCDF" * 100)
     assert info.value.filename == str(target)
     assert list(tmp_path.iterdir()) == []
 

@@ -45,7 +45,8 @@ import numpy as np
 from tetherdeploy.errors import ScenarioError, Status, TetherDeployError
 from tetherdeploy.executors import Executor, auto_batch_size, item_rngs
 from tetherdeploy.hardware import ERROR_KEYS, build_plant
-from tetherdeploy.netcdf_files import encode_netcdf, write_bytes_atomically
+from tetherdeploy.netcdf_files import encode_netcdf
+from tetherdeploy.output_files import write_bytes
 from tetherdeploy.progress import ProgressCallback
 from tetherdeploy.result_store import ResultStore, fingerprint, run_batched
 from tetherdeploy.scenario import Scenario
@@ -679,7 +680,7 @@ def monte_carlo(
     )
     if store is not None:
         data = encode_netcdf(result.to_xarray())  # in memory: a full disk cannot crash HDF5
-        store.finalize(lambda path: write_bytes_atomically(data, path))
+        store.finalize(lambda path: write_bytes(path, data))
     return result
 
 

@@ -29,7 +29,7 @@ from pathlib import Path
 
 from tetherdeploy.output_files import write_bytes
 
-__all__ = ["encode_netcdf", "write_bytes_atomically", "write_netcdf"]
+__all__ = ["encode_netcdf", "write_netcdf"]
 
 
 def encode_netcdf(ds) -> bytes:
@@ -52,18 +52,6 @@ def _local_scheduler() -> Iterator[None]:
         yield
 
 
-def write_bytes_atomically(data: bytes, path: str | os.PathLike) -> Path:
-    """Write ``data`` to ``path`` through a temporary file in the same folder.
-
-    Raises
-    ------
-    OSError
-        When the folder cannot be written or the disk is full (``filename`` is
-        ``path``); nothing is left behind.
-    """
-    return write_bytes(path, data)
-
-
 def write_netcdf(ds, path: str | os.PathLike) -> Path:
     """Write the dataset ``ds`` to ``path`` (netCDF-4 via h5netcdf), all or nothing."""
-    return write_bytes_atomically(encode_netcdf(ds), path)
+    return write_bytes(path, encode_netcdf(ds))
