@@ -64,6 +64,8 @@ def _allowed(f: dataclasses.Field) -> str:
         return "one of " + ", ".join(f'`"{c}"`' for c in f.metadata["choices"])
     if kind == "distribution":
         return _DISTRIBUTION
+    if kind == "epoch":
+        return str(f.metadata["allowed"])
     checks = getattr(scenario, "_CHECKS", {})
     if kind in checks:
         return str(checks[kind][1])

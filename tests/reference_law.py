@@ -276,4 +276,7 @@ def diagnostics(t: np.ndarray, prog: dict) -> dict:
     power = T * prog["length_rate"]
     dt = t[..., 1] - t[..., 0]
     d["reel_work"] = simpson(power, dx=1.0, axis=-1) * dt
+    top, top_t = extrema.refined_max(t, prog["reel_length"])
+    d["payout"] = top - prog["reel_length"][..., 0]
+    d["payout_time"] = top_t
     return d

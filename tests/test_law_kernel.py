@@ -55,11 +55,12 @@ PEAKED = {  # the program whose refined extremum each time locates
     "max_elongation_time": lambda d, i: d["elongation"][i],
     "max_reel_speed_time": lambda d, i: np.abs(d["reel_speed"][i]),
     "overshoot_time": lambda d, i: d["length"][i],
+    "payout_time": lambda d, i: d["reel_length"][i],
 }
-LENGTH_TIMES = ("max_elongation_time", "overshoot_time")
+LENGTH_TIMES = ("max_elongation_time", "overshoot_time", "payout_time")
 REEL = ("elongation", "reel_length", "reel_speed", "reel_accel")
 LENGTH_SCALED = ("elongation", "retrieval_length", "overshoot", "max_elongation",
-                 "final_length")
+                 "final_length", "payout")
 
 
 def _singular(p):
@@ -117,7 +118,7 @@ def assert_same_law(ref: dict, got: dict, rows) -> None:
                 dy = RTOL * max(np.max(np.abs(y)), L_scale if k in LENGTH_TIMES else 0.0)
                 assert abs(b - a) <= (TIME_TOL + dy / curv) * dt, (k, a, b)
             else:
-                scale = (max(L_scale, abs(a)) * (reel if k == "max_elongation" else 1.0)
+                scale = (max(L_scale, abs(a)) * (reel if k in ("max_elongation", "payout") else 1.0)
                          if k in LENGTH_SCALED
                          else np.sum(power) * dt if k == "reel_work"
                          else np.max(np.abs(ref["tension"][i])) if "tension" in k

@@ -58,6 +58,7 @@ SUMMARY_UNITS = {
     "retrieval_length": "m",
     "overshoot": "m",
     "reel_work": "J",
+    "payout": "m",
 }
 
 #: Readable names of the summary keys, for tables.
@@ -76,6 +77,7 @@ SUMMARY_LABELS = {
     "retrieval_length": "cable to retrieve",
     "overshoot": "length overshoot",
     "reel_work": "reel work",
+    "payout": "cable paid out",
 }
 
 
@@ -252,6 +254,11 @@ def _violations(s: Scenario, d: dict) -> list[str]:
             f"t = {d['max_reel_speed_time']:.2f} s, above limits.max_reel_speed = "
             f"{lim.max_reel_speed:g} m/s"
         )
+    if d["payout"] > s.reel.capacity:
+        out.append(
+            f"the reel pays out {d['payout']:.6g} m of cable (by t = {d['payout_time']:.2f} s),"
+            f" more than the spool holds: reel.capacity = {s.reel.capacity:g} m"
+        )
     if d["max_strain"] > lim.max_strain:
         out.append(
             f"the cable strain T/EF reaches {d['max_strain']:.4g} ({d['max_strain']:.2%}) at "
@@ -332,7 +339,8 @@ def _programs_of(out: dict, i: int) -> dict:
 def limit_arrays(scenarios: Sequence[Scenario]) -> dict:
     """Return the ``[limits]`` of a batch of scenarios as arrays, with the cable's EF.
 
-    ``axial_stiffness`` (N) is what ``max_strain`` is measured against.
+    ``axial_stiffness`` (N) is what ``max_strain`` is measured against, ``capacity``
+    (m, ``[reel] capacity``) what the cable paid out is.
     """
     out = {
         k: np.array([getattr(s.limits, k) for s in scenarios], dtype=float)
@@ -341,6 +349,7 @@ def limit_arrays(scenarios: Sequence[Scenario]) -> dict:
     }
     out["axial_stiffness"] = np.array([s.tether.axial_stiffness for s in scenarios],
                                       dtype=float)
+    out["capacity"] = np.array([s.reel.capacity for s in scenarios], dtype=float)
     return out
 
 

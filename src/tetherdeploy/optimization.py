@@ -91,6 +91,7 @@ LIMIT_KEYS = {
     "min_tension": ("limits.min_tension", "N"),
     "max_tension": ("limits.max_tension", "N"),
     "reel_speed": ("limits.max_reel_speed", "m/s"),
+    "spool": ("reel.capacity", "m"),
 }
 
 #: What excludes a design, in words, per constraint (for the empty-box message).
@@ -99,6 +100,7 @@ EXCLUSION_WORDS = {
     "min_tension": "the tension falls below limits.min_tension",
     "max_tension": "the tension exceeds limits.max_tension",
     "reel_speed": "the reel speed exceeds limits.max_reel_speed",
+    "spool": "the reel pays out more cable than the spool holds (reel.capacity)",
     "singular": "the law is singular (the absolute spin omega + theta' reaches zero)",
     "invalid": "no valid design (the pitch program or the law cannot be computed)",
 }
@@ -118,6 +120,7 @@ def binding_words(constraint: str, scenario: Scenario) -> str:
         "min_tension": f"the minimum tension sits on {key} = {limit:g} {unit}",
         "max_tension": f"the peak tension sits on {key} = {limit:g} {unit}",
         "reel_speed": f"the peak reel speed sits on {key} = {limit:g} {unit}",
+        "spool": f"the cable paid out sits on {key} = {limit:g} {unit} (the spool is empty)",
     }[constraint]
 
 

@@ -32,6 +32,7 @@ CONSTRAINT_WORDS = {
     "max_tension": "tension above its limit",
     "reel_speed": "reel speed above its limit",
     "max_strain": "cable strain above its limit",
+    "spool": "more cable paid out than the spool holds",
     "singular": "singular law (absolute spin stops)",
 }
 
@@ -56,13 +57,16 @@ def with_slacks(ds, scenario: Scenario):
     ref = ds["margin"]
     d = {k: xr.broadcast(ds[k], ref)[0].values
          for k in ("retrieval_length", "min_tension", "max_tension", "max_reel_speed",
-                   "max_strain")}
+                   "max_strain", "payout")}
     limits = {}
     for k in _LIMIT_KEYS:
         key = f"limits.{k}"
         v = ds[key] if key in ds.coords else xr.full_like(ref, getattr(scenario.limits, k),
                                                           dtype=float)
         limits[k] = xr.broadcast(v, ref)[0].values
+    cap = (ds["reel.capacity"] if "reel.capacity" in ds.coords
+           else xr.full_like(ref, scenario.reel.capacity, dtype=float))
+    limits["capacity"] = xr.broadcast(cap, ref)[0].values
     status = xr.broadcast(ds["status"], ref)[0].values
     designed = (status == Status.OK) | (status == Status.INFEASIBLE)
     for c, v in slacks(d, limits, ~designed).items():

@@ -108,6 +108,7 @@ LIMIT_KEYS = {
     "max_tension": "limits.max_tension",
     "reel_speed": "limits.max_reel_speed",
     "max_strain": "limits.max_strain",
+    "spool": "reel.capacity",
 }
 
 #: Readable constraint names.
@@ -117,6 +118,7 @@ CONSTRAINT_LABELS = {
     "max_tension": "maximum tension",
     "reel_speed": "reel speed",
     "max_strain": "cable strain T/EF",
+    "spool": "cable paid out off the spool",
 }
 
 
@@ -531,10 +533,11 @@ def _limit_rows(d: Design, batch: dict) -> tuple:
               "min_tension": d.scalars["min_tension"],
               "max_tension": d.scalars["max_tension"],
               "reel_speed": d.scalars["max_reel_speed"],
-              "max_strain": d.scalars["max_strain"]}
+              "max_strain": d.scalars["max_strain"],
+              "spool": d.scalars["payout"]}
     limits = {"retrieval": lim.retrieval_tolerance, "min_tension": lim.min_tension,
               "max_tension": lim.max_tension, "reel_speed": lim.max_reel_speed,
-              "max_strain": lim.max_strain}
+              "max_strain": lim.max_strain, "spool": d.scenario.reel.capacity}
     rows = []
     for c, unit in SLACK_UNITS.items():
         slack = float(batch[f"slack_{c}"][0])
@@ -588,6 +591,8 @@ def _key_numbers(d: Design, simulation: dict | None, limits: tuple = ()) -> tupl
                       scale=scale, limit=row.get("max_strain")))
     q.append(Quantity("cable the reel must retrieve", float(sc["retrieval_length"]), "m",
                       note=when("retrieval"), limit=row.get("retrieval")))
+    q.append(Quantity("cable paid out off the spool", float(sc["payout"]), "m",
+                      note=when("spool"), limit=row.get("spool")))
     q.append(Quantity("largest elongation", float(sc["max_elongation"]), "m",
                       note=f"at t = {sc['max_elongation_time']:.2f} s"))
     if limits:

@@ -122,6 +122,39 @@ def _choice(default: str, choices: tuple[str, ...], doc: str) -> Any:
         "allowed": "one of " + ", ".join(repr(c) for c in choices)})
 
 
+def _epoch(default: str, doc: str) -> Any:
+    """Declare a scenario field holding a UTC date and time in ISO 8601."""
+    return field(default=default, metadata={
+        "unit": "UTC", "doc": doc, "check": "epoch",
+        "allowed": "a UTC date and time in ISO 8601, e.g. '2026-03-20T12:00:00Z' (no offset "
+                   "but Z or +00:00; no leap second)"})
+
+
+def parse_epoch(key: str, value: Any):
+    """Return the UTC ``datetime`` of an ISO 8601 text, or raise a ScenarioError naming `key`.
+
+    A text without an offset is read as UTC; ``Z`` and ``+00:00`` are UTC; any other
+    offset is refused (the key is a UTC epoch), and so is a leap second (``:60``).
+    """
+    from datetime import datetime, timezone
+
+    allowed = _epoch("", "").metadata["allowed"]
+    text = value.strip() if isinstance(value, str) else None
+    try:
+        if text is None or len(text) > 64:
+            raise ValueError
+        when = datetime.fromisoformat(text[:-1] + "+00:00" if text.endswith(("Z", "z"))
+                                      else text)
+    except ValueError:
+        raise ScenarioError(f"{key} = {echo(value)} is not allowed: expected {allowed}") \
+            from None
+    offset = when.utcoffset()
+    if offset is not None and offset.total_seconds() != 0:
+        raise ScenarioError(f"{key} = {echo(value)} is not allowed: its offset is not UTC; "
+                            f"expected {allowed}")
+    return when.replace(tzinfo=timezone.utc)
+
+
 def _distribution(default: str, unit: str, doc: str, *, nonnegative: bool = False) -> Any:
     """Declare a scenario field holding a probability distribution (see uncertainty.py).
 
@@ -178,6 +211,9 @@ def _validate_section(section: str, obj: Any) -> None:
                     f"{key} = {echo(value)} is not allowed: choose one of "
                     + ", ".join(repr(c) for c in f.metadata["choices"])
                 )
+            continue
+        if kind == "epoch":
+            parse_epoch(key, value)
             continue
         if kind == "distribution":
             from tetherdeploy.uncertainty import parse_distribution
@@ -239,11 +275,23 @@ class Orbit:
     body_radius : float
         Radius of the central body, m (default the Earth's equatorial radius, WGS 84);
         the orbit must lie outside it.
+    epoch : str
+        UTC date and time of push-off (``t = 0``), ISO 8601 (default J2000,
+        ``2000-01-01T12:00:00Z``): the time origin of exported files.
+    inclination, raan, argument_of_periapsis : float
+        Orientation of the orbit in EME2000 (J2000 mean equator and equinox): its
+        inclination, right ascension of the ascending node and argument of periapsis,
+        rad (any finite angle). Only exported ephemerides use them: the relative
+        motion does not depend on them.
     """
 
     radius: float = _param(7.0e6, "m", "circular orbit", "positive")
     mu: float = _param(3.986004418e14, "m^3/s^2", "gravitational parameter", "nonnegative")
     body_radius: float = _param(6378137.0, "m", "radius of the central body", "positive")
+    epoch: str = _epoch("2000-01-01T12:00:00Z", "push-off time, ISO 8601")
+    inclination: float = _param(0.0, "rad", "inclination (EME2000)")
+    raan: float = _param(0.0, "rad", "right ascension of the ascending node (EME2000)")
+    argument_of_periapsis: float = _param(0.0, "rad", "argument of periapsis")
 
     def __post_init__(self) -> None:
         _validate_section("orbit", self)
@@ -400,6 +448,10 @@ class Reel:
         Largest reel acceleration, m/s^2 (``inf``: no limit).
     dead_band : float
         Length error the reel servo ignores, m (0: none).
+    capacity : float
+        Cable on the spool, m of unstretched cable (``inf``: no limit): a design that
+        pays out more (its largest reel length less the one at push-off) is infeasible,
+        constraint ``spool``.
     """
 
     lag: float = _param(0.0, "s", "first-order lag time constant (0: ideal)", "nonnegative",
@@ -407,6 +459,8 @@ class Reel:
     max_speed: float = _param(math.inf, "m/s", "reel speed limit", "positive_or_inf")
     max_accel: float = _param(math.inf, "m/s^2", "reel acceleration limit", "positive_or_inf")
     dead_band: float = _param(0.0, "m", "length error the servo ignores", "nonnegative")
+    capacity: float = _param(math.inf, "m", "cable on the spool", "positive_or_inf",
+                             low=1e-6)
 
     def __post_init__(self) -> None:
         _validate_section("reel", self)

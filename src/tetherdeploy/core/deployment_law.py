@@ -133,7 +133,7 @@ SCALARS = (
     "min_tension", "min_tension_time", "max_tension", "max_tension_time",
     "max_elongation", "max_elongation_time", "max_reel_speed", "max_reel_speed_time",
     "retrieval_length", "retrieval_start", "retrieval_end",
-    "overshoot", "overshoot_time", "reel_work",
+    "overshoot", "overshoot_time", "reel_work", "payout", "payout_time",
 )
 
 #: Rows of :func:`segment_law`'s output, with their units.
@@ -157,7 +157,7 @@ assert ARRAYS == ("t", "pitch", "spin_rate", "spin_accel", "length", "length_rat
                   "gravity_integral")
 
 (_FINAL_L, _T0, _TF, _TMIN, _TMIN_T, _TMAX, _TMAX_T, _EMAX, _EMAX_T, _VMAX, _VMAX_T,
- _RETR, _RETR_0, _RETR_1, _OVER, _OVER_T, _WORK) = range(17)
+ _RETR, _RETR_0, _RETR_1, _OVER, _OVER_T, _WORK, _PAY, _PAY_T) = range(19)
 
 #: Samples between two library evaluations of ``sin 2theta``, ``cos 2theta`` and
 #: ``exp(-G_g)``; each step between them adds about one rounding.
@@ -755,6 +755,7 @@ def _diagnostics(t, out, r, scal, i):
     scal[_OVER, i] = max(Lmax - L[n - 1], 0.0)
     scal[_OVER_T, i] = Lmax_t
     scal[_WORK, i] = _reel_work(t, T, Ld)
+    _payout(t, out, r, scal, i)
 
 
 @_jit_pass
@@ -770,6 +771,15 @@ def _reel_work(t, T, Ld):
         work += ((5.0 / 12.0) * (T[n - 1] * Ld[n - 1]) + (4.0 / 6.0) * (T[n - 2] * Ld[n - 2])
                  - (1.0 / 12.0) * (T[n - 3] * Ld[n - 3]))
     return work * (t[1] - t[0])
+
+
+@_jit_pass
+def _payout(t, out, r, scal, i):
+    """Cable paid out off the spool: the largest reel length less the one at push-off, m."""
+    rl = out[_RL, r]
+    top, when = _refined_max(t, rl, 0)
+    scal[_PAY, i] = top - rl[0]
+    scal[_PAY_T, i] = when
 
 
 @_jit_pass
@@ -823,6 +833,7 @@ def _diagnostics_exact(t, out, r, scal, i):
     scal[_OVER, i] = max(Lmax - L[n - 1], 0.0)
     scal[_OVER_T, i] = Lmax_t
     scal[_WORK, i] = _reel_work(t, T, Ld)
+    _payout(t, out, r, scal, i)
 
 
 @_jit_pass

@@ -24,7 +24,7 @@ import numpy as np
 
 #: Constraint names, in the order they are checked (``singular`` is always last).
 CONSTRAINTS = ("retrieval", "min_tension", "max_tension", "reel_speed", "max_strain",
-               "singular")
+               "spool", "singular")
 
 #: Unit of each constraint's slack (limit minus value).
 SLACK_UNITS = {
@@ -33,17 +33,19 @@ SLACK_UNITS = {
     "max_tension": "N",
     "reel_speed": "m/s",
     "max_strain": "1",
+    "spool": "m",
 }
 
 #: How each normalised margin is formed (``r`` cable retrieved, ``T`` tension, ``v``
-#: reel speed, ``eps = T_max / EF`` the largest strain; the limits are those of
-#: ``[limits]``).
+#: reel speed, ``eps = T_max / EF`` the largest strain, ``p`` the cable paid out off the
+#: spool; the limits are those of ``[limits]`` and ``[reel] capacity``).
 NORMALISATION = {
     "retrieval": "(retrieval_tolerance - r) / max(retrieval_tolerance, 1 mm)",
     "min_tension": "(T_min - min_tension) / max(|T(0)|, 1 N)",
     "max_tension": "(max_tension - T_max) / max_tension",
     "reel_speed": "(max_reel_speed - v_max) / max_reel_speed",
     "max_strain": "(max_strain - eps_max) / max_strain",
+    "spool": "(capacity - p) / capacity",
     "singular": "NaN where the law is singular, +inf elsewhere",
 }
 
@@ -74,8 +76,9 @@ def slacks(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
         Scalar diagnostics from :func:`tetherdeploy.core.deployment_law.law_batch`.
     limits : dict of array_like
         ``retrieval_tolerance`` m, ``min_tension`` N, ``max_tension`` N,
-        ``max_reel_speed`` m/s, ``max_strain`` (1) and the cable's ``axial_stiffness``
-        ``EF`` N (what the strain is measured against).
+        ``max_reel_speed`` m/s, ``max_strain`` (1), the cable's ``axial_stiffness``
+        ``EF`` N (what the strain is measured against) and the spool's ``capacity`` m
+        (``[reel] capacity``, what ``d["payout"]`` is measured against).
     singular : ndarray of bool, optional
         Designs whose law is singular: NaN.
 
@@ -85,13 +88,15 @@ def slacks(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
         One slack per key of :data:`SLACK_UNITS` (limit minus value, unit there;
         ``+inf`` where the limit is ``inf``): retrieval ``tol - r`` m, min tension
         ``T_min - limit`` N, max tension ``limit - T_max`` N, reel speed
-        ``limit - v_max`` m/s, max strain ``limit - T_max / EF`` (dimensionless).
+        ``limit - v_max`` m/s, max strain ``limit - T_max / EF`` (dimensionless), spool
+        ``capacity - payout`` m.
     """
     tol = np.asarray(limits["retrieval_tolerance"], dtype=float)
     tmin = np.asarray(limits["min_tension"], dtype=float)
     tmax = np.asarray(limits["max_tension"], dtype=float)
     vmax = np.asarray(limits["max_reel_speed"], dtype=float)
     emax = np.asarray(limits["max_strain"], dtype=float)
+    cap = np.asarray(limits["capacity"], dtype=float)
     with np.errstate(invalid="ignore"):
         s = {
             "retrieval": tol - d["retrieval_length"],
@@ -99,6 +104,7 @@ def slacks(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
             "max_tension": np.where(np.isinf(tmax), np.inf, tmax - d["max_tension"]),
             "reel_speed": np.where(np.isinf(vmax), np.inf, vmax - d["max_reel_speed"]),
             "max_strain": np.where(np.isinf(emax), np.inf, emax - max_strain(d, limits)),
+            "spool": np.where(np.isinf(cap), np.inf, cap - d["payout"]),
         }
     if singular is not None:
         sing = np.asarray(singular, bool)
@@ -115,8 +121,9 @@ def margins(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
         Scalar diagnostics from :func:`tetherdeploy.core.deployment_law.law_batch`.
     limits : dict of array_like
         ``retrieval_tolerance`` m, ``min_tension`` N, ``max_tension`` N,
-        ``max_reel_speed`` m/s, ``max_strain`` (1) and the cable's ``axial_stiffness``
-        ``EF`` N (what the strain is measured against).
+        ``max_reel_speed`` m/s, ``max_strain`` (1), the cable's ``axial_stiffness``
+        ``EF`` N (what the strain is measured against) and the spool's ``capacity`` m
+        (``[reel] capacity``, what ``d["payout"]`` is measured against).
     singular : ndarray of bool, optional
         Designs whose law is singular.
 
@@ -127,7 +134,8 @@ def margins(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
         :data:`NORMALISATION` says: retrieval ``(tol - r) / max(tol, 1 mm)``, min
         tension ``(T_min - limit) / max(|T(0)|, 1 N)``, max tension
         ``(limit - T_max) / limit``, reel speed ``(limit - v_max) / limit``, max strain
-        ``(limit - T_max / EF) / limit`` (``+inf`` where a limit is ``inf``); singular
+        ``(limit - T_max / EF) / limit``, spool ``(capacity - payout) / capacity``
+        (``+inf`` where a limit is ``inf``); singular
         ``+inf``. A singular design has NaN in
         every entry.
     """
@@ -136,6 +144,7 @@ def margins(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
     tmax = np.asarray(limits["max_tension"], dtype=float)
     vmax = np.asarray(limits["max_reel_speed"], dtype=float)
     emax = np.asarray(limits["max_strain"], dtype=float)
+    cap = np.asarray(limits["capacity"], dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
         m = {
             "retrieval": (tol - d["retrieval_length"]) / np.maximum(tol, 1e-3),
@@ -145,6 +154,7 @@ def margins(d: dict, limits: dict, singular: np.ndarray | None = None) -> dict:
             "reel_speed": np.where(np.isinf(vmax), np.inf, 1.0 - d["max_reel_speed"] / vmax),
             "max_strain": np.where(np.isinf(emax), np.inf,
                                    1.0 - max_strain(d, limits) / emax),
+            "spool": np.where(np.isinf(cap), np.inf, 1.0 - d["payout"] / cap),
         }
     shape = np.shape(m["retrieval"])
     sing = np.zeros(shape, bool) if singular is None else np.asarray(singular, bool)

@@ -22,6 +22,7 @@ BINDING_LABELS = {
     "max_tension": "maximum tension limit",
     "reel_speed": "reel speed limit",
     "max_strain": "strain limit",
+    "spool": "spool capacity",
     "none": "no limit binds (the trade-off only)",
 }
 

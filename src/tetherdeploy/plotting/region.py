@@ -23,6 +23,7 @@ CONSTRAINT_COLOURS = {
     "max_tension": "#ff7f0e",
     "reel_speed": "#9467bd",
     "max_strain": "#8c564b",
+    "spool": "#e377c2",
     "singular": "#7f7f7f",
 }
 
