@@ -40,6 +40,7 @@ def no_work(monkeypatch):
     import tetherdeploy.sweeps
     from tetherdeploy.cli import (
         design_commands,
+        export_command,
         montecarlo_command,
         optimize_command,
         simulate_command,
@@ -57,5 +58,6 @@ def no_work(monkeypatch):
         (tetherdeploy.simulation, "simulate"), (tetherdeploy.montecarlo, "monte_carlo"),
         (tetherdeploy.optimization, "pareto"),
         (tetherdeploy.permissible, "permissible_ranges"),
+        (export_command, "design"), (export_command, "simulate"),
     ]:
         monkeypatch.setattr(module, name, work)

@@ -27,6 +27,7 @@ def command_modules() -> list:
     """Return the modules that each add their subcommands with ``register(subparsers)``."""
     from tetherdeploy.cli import (
         design_commands,
+        export_command,
         montecarlo_command,
         optimize_command,
         simulate_command,
@@ -34,7 +35,7 @@ def command_modules() -> list:
     )
 
     return [design_commands, study_commands, simulate_command, montecarlo_command,
-            optimize_command]
+            optimize_command, export_command]
 
 
 def build_parser():
