@@ -74,6 +74,7 @@ nav:
       - montecarlo: commands/montecarlo.md
       - optimize: commands/optimize.md
       - pareto: commands/pareto.md
+      - export: commands/export.md
   - Scenario reference: scenario.md
   - Guide:
       - Inputs, outputs and exit codes: conventions.md

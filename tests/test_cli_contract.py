@@ -80,6 +80,8 @@ BAD_INPUTS = [
     # Commands added since (skipped where they are not registered yet).
     (["optimize", "--vary", "deployment.turns=45:90"], "--minimize"),
     (["pareto", "--vary", "deployment.turns=45:90", "--objectives", "a,b"], "--out"),
+    (["export", "--reel-table", "x.csv", "--rate", "-1"], "--rate"),
+    (["export", "--oem", "o", "--set", "orbit.epoch=noon"], "orbit.epoch"),
 ]
 
 

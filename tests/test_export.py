@@ -17,6 +17,7 @@ import math
 import numpy as np
 import pytest
 
+import tetherdeploy
 from tetherdeploy import Scenario, design
 from tetherdeploy.cli import main
 from tetherdeploy.core.integrate import integrate
@@ -73,7 +74,7 @@ def test_reel_table_header_and_columns(exported):
         assert unit in text
     assert "# time_system: UTC" in comments
     assert "2026-03-20T06:30:00.000000Z" in text
-    assert "tetherdeploy " in text
+    assert f"# version: tetherdeploy {tetherdeploy.__version__}" in comments
     assert scenario_fingerprint(SCENARIO) in text
     rows = list(csv.reader([ln for ln in lines if not ln.startswith("#")]))
     assert rows[0] == list(REEL_TABLE_COLUMNS)

@@ -37,6 +37,11 @@ _EXPORTS = {
     "Design": "tetherdeploy.feedforward",
     "design": "tetherdeploy.feedforward",
     "design_batch": "tetherdeploy.feedforward",
+    "ReelTable": "tetherdeploy.flight_products",
+    "read_reel_table": "tetherdeploy.flight_products",
+    "reel_table": "tetherdeploy.flight_products",
+    "write_oem": "tetherdeploy.flight_products",
+    "write_reel_table": "tetherdeploy.flight_products",
     "ERROR_KEYS": "tetherdeploy.hardware",
     "SolveResult": "tetherdeploy.inverse_design",
     "solve_for": "tetherdeploy.inverse_design",
@@ -75,6 +80,7 @@ __all__ = [
     "OptimizeResult",
     "REFERENCE_SET",
     "RangeResult",
+    "ReelTable",
     "SIMULATION_SUMMARY_UNITS",
     "SUMMARY_UNITS",
     "Scenario",
@@ -98,12 +104,16 @@ __all__ = [
     "optimize",
     "pareto",
     "permissible_ranges",
+    "read_reel_table",
+    "reel_table",
     "region_map",
     "simulate",
     "solve_for",
     "sweep",
     "valid_keys",
     "write_figures",
+    "write_oem",
+    "write_reel_table",
     "write_report",
 ]
 
@@ -122,6 +132,13 @@ if TYPE_CHECKING:  # what static tools see; at run time the names load on first 
     )
     from tetherdeploy.executors import make_executor
     from tetherdeploy.feedforward import SUMMARY_UNITS, Design, design, design_batch
+    from tetherdeploy.flight_products import (
+        ReelTable,
+        read_reel_table,
+        reel_table,
+        write_oem,
+        write_reel_table,
+    )
     from tetherdeploy.hardware import ERROR_KEYS
     from tetherdeploy.inverse_design import SolveResult, solve_for
     from tetherdeploy.montecarlo import (

@@ -90,9 +90,14 @@ def scenario_fingerprint(scenario: Scenario) -> str:
 
 
 def _version() -> str:
-    from tetherdeploy import __version__
+    """``tetherdeploy.__version__``, read as it reads it (the package root is above this
+    tier: it re-exports the studies)."""
+    try:
+        from importlib.metadata import version
 
-    return __version__
+        return version("tetherdeploy")
+    except Exception:  # noqa: BLE001 - an uninstalled checkout still imports
+        return "0+unknown"
 
 
 def _epoch_text(scenario: Scenario) -> str:
