@@ -45,10 +45,14 @@ T_F = SCENARIO.deployment.duration
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
-    """One export of both products (the baseline, oriented), with its JSON answer."""
+    """The exported products of the baseline, its orbit oriented."""
     folder = tmp_path_factory.mktemp("export")
-    code = main(["export", "--reel-table", str(folder / "reel.csv"), "--oem",
-                 str(folder / "oem"), "--json", "--quiet", *ORIENT])
+    code = main(["export", "--reel-table", str(folder / "reel.csv"), "--json", "--quiet",
+                 *ORIENT])
+    assert code == 0
+    # the OEMs of a short hold in the rigid model: a tenth of the states to read back
+    code = main(["export", "--oem", str(folder / "oem"), "--model", "rigid", "--t-end",
+                 "55", "--json", "--quiet", *ORIENT])
     assert code == 0
     return folder
 
@@ -155,7 +159,7 @@ def test_oem_bodies_at_the_simulated_distance_and_on_the_orbit(exported):
             "EME2000", "UTC", "EARTH")
     assert meta_lo["START_TIME"].isot.startswith("2026-03-20T06:30:00.000")
     np.testing.assert_array_equal(t, t_up)
-    traj = simulate(SCENARIO, design=D, samples="fine")
+    traj = simulate(SCENARIO, model="rigid", t_end=55.0, design=D, samples="fine")
     v = traj.variables
     assert t.size == traj.time.size
     # the epochs are the sample times to the microsecond; the length moves with them

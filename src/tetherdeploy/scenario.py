@@ -278,11 +278,15 @@ class Orbit:
     epoch : str
         UTC date and time of push-off (``t = 0``), ISO 8601 (default J2000,
         ``2000-01-01T12:00:00Z``): the time origin of exported files.
-    inclination, raan, argument_of_periapsis : float
-        Orientation of the orbit in EME2000 (J2000 mean equator and equinox): its
-        inclination, right ascension of the ascending node and argument of periapsis,
-        rad (any finite angle). Only exported ephemerides use them: the relative
-        motion does not depend on them.
+    inclination : float
+        Inclination of the orbit to the EME2000 equator (J2000 mean equator and
+        equinox), rad (any finite angle). Only exported ephemerides (``export --oem``)
+        use the orientation: the relative motion does not depend on it.
+    raan : float
+        Right ascension of the ascending node in EME2000, rad (any finite angle).
+    argument_of_periapsis : float
+        Angle from the ascending node to the periapsis, rad (any finite angle); on a
+        circular orbit, where the centre of mass is at push-off.
     """
 
     radius: float = _param(7.0e6, "m", "circular orbit", "positive")
