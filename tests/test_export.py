@@ -231,3 +231,30 @@ def test_infeasible_design_writes_nothing(capsys, tmp_path):
     out, _ = capsys.readouterr()
     assert code == 1 and "reel.capacity" in out
     assert not any(tmp_path.iterdir())
+
+
+# --- the [orbit] keys of the export ------------------------------------------------------
+def test_epoch_forms(tmp_path):
+    from tetherdeploy.errors import ScenarioError
+
+    base = Scenario.default()
+    assert base.with_overrides({"orbit.epoch": "2026-03-20T06:30:00"}).orbit.epoch == \
+        "2026-03-20T06:30:00"  # no offset: read as UTC
+    base.with_overrides({"orbit.epoch": "2026-03-20T06:30:00.25+00:00"})
+    for bad in ("2026-03-20T06:30:00+02:00", "2026-03-20T23:59:60Z", "20 March", ""):
+        with pytest.raises(ScenarioError, match="orbit.epoch"):
+            base.with_overrides({"orbit.epoch": bad})
+    # a TOML date-time (not quoted) is an epoch too; written back as text
+    f = tmp_path / "s.toml"
+    f.write_text("[orbit]\nepoch = 2026-03-20T06:30:00Z\ninclination = 1.7\n")
+    s = Scenario.from_toml(f)
+    assert s.orbit.inclination == 1.7
+    again = tmp_path / "again.toml"
+    again.write_text(s.to_toml())
+    assert Scenario.from_toml(again) == s
+
+
+def test_orientation_changes_no_design_number():
+    turned = SCENARIO.with_overrides({"orbit.inclination": 2.0, "orbit.raan": -1.0,
+                                      "orbit.argument_of_periapsis": 3.0})
+    assert design(turned).summary() == D.summary()
