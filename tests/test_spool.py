@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from tetherdeploy import Scenario, design
+from tetherdeploy.core.feasibility import CONSTRAINTS
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import design_batch
 from tetherdeploy.optimization import optimize
@@ -55,7 +56,7 @@ def test_a_design_paying_out_more_than_the_spool_holds_is_infeasible():
     assert design(ample).feasible
     out = design_batch([short, ample], programs=False)
     assert list(out["feasible"]) == [False, True]
-    assert out["binding"][0] == 5  # CONSTRAINTS.index("spool")
+    assert CONSTRAINTS[out["binding"][0]] == "spool"
     np.testing.assert_allclose(out["slack_spool"], [-PAYOUT * 1e-6, PAYOUT * 1e-6],
                                rtol=1e-6)
     np.testing.assert_allclose(out["margin_spool"], [1 - 1 / (1 - 1e-6), 1 - 1 / (1 + 1e-6)],
@@ -94,3 +95,12 @@ def test_region_map_holds_the_spool_constraint():
     np.testing.assert_allclose(ds["slack_spool"].values, 11.0 - ds["payout"].values,
                                rtol=0, atol=1e-12)
     assert ds["slack_spool"].values[0] < 0 < ds["slack_spool"].values[1]
+
+
+def test_payout_on_a_cable_with_mass_and_in_a_mixed_batch():
+    heavy = BASE.with_overrides({"tether.linear_density": 0.01})
+    d = design(heavy)
+    rl = d.programs["reel_length"]
+    assert abs(d.scalars["payout"] - (rl.max() - rl[0])) <= 1e-9 * rl.max()
+    out = design_batch([heavy, BASE], programs=False)
+    np.testing.assert_allclose(out["payout"], [d.scalars["payout"], PAYOUT], rtol=1e-12)
