@@ -48,7 +48,7 @@ def no_work(monkeypatch):
     def work(*args, **kwargs):
         raise AssertionError("the work started before the arguments were checked")
 
-    for module, name in [
+    targets = [
         (design_commands, "design"), (design_commands, "permissible_ranges"),
         (design_commands, "solve_for"), (simulate_command, "simulate"),
         (montecarlo_command, "monte_carlo"), (optimize_command, "pareto"),
@@ -57,5 +57,11 @@ def no_work(monkeypatch):
         (tetherdeploy.simulation, "simulate"), (tetherdeploy.montecarlo, "monte_carlo"),
         (tetherdeploy.optimization, "pareto"),
         (tetherdeploy.permissible, "permissible_ranges"),
-    ]:
+    ]
+    # The package resolves its exports lazily and keeps what it found: patch those first
+    # (monkeypatch resolves and records the real function), so that a patched function
+    # found through ``tetherdeploy.NAME`` is not kept after the test.
+    for name in {name for _, name in targets} & set(tetherdeploy.__all__):
+        monkeypatch.setattr(tetherdeploy, name, work, raising=False)
+    for module, name in targets:
         monkeypatch.setattr(module, name, work)

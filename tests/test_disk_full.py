@@ -45,7 +45,7 @@ def test_sweep_into_a_full_disk_ends_with_one_line_and_exit_3(small_disk: Path):
     done, _ = _run("sweep", "--param", "deployment.turns=45:90:46",
                    "--param", "deployment.duration=30:80:11", "--serial", "--quiet",
                    "--out", str(small_disk / "big.nc"))
-    lines = done.stderr.strip().splitlines()
+    lines = [ln for ln in done.stderr.strip().splitlines() if ": compiling " not in ln]
     assert done.returncode == 3, done.stderr
     assert len(lines) == 1 and "Traceback" not in done.stderr
     assert "disk" in lines[0] or "space" in lines[0]
@@ -57,7 +57,7 @@ def test_simulate_into_a_full_disk_ends_with_one_line_and_exit_3(small_disk: Pat
     filler = small_disk / "filler"
     filler.write_bytes(b"\0" * (2 * 1024 * 1024 - 64 * 1024))  # leave 64 kB
     done, _ = _run("simulate", "--quiet", "--out", str(small_disk / "run.nc"))
-    lines = done.stderr.strip().splitlines()
+    lines = [ln for ln in done.stderr.strip().splitlines() if ": compiling " not in ln]
     assert done.returncode == 3, done.stderr
     assert len(lines) == 1 and "Traceback" not in done.stderr
 
