@@ -8,6 +8,12 @@ loops), so that a tolerance that sits at one machine's rounding fails in CI.
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import pytest
 
 NUMERIC_MODULES = frozenset({
@@ -16,6 +22,35 @@ NUMERIC_MODULES = frozenset({
     "test_length_program", "test_pitch_program", "test_ranges_and_solve", "test_replan",
     "test_run_speedups", "test_segment_law", "test_uncertainty",
 })
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Compile the suite's kernels once, side by side, before the xdist workers start.
+
+    Each worker would otherwise compile every kernel it needs, both the same ones at the
+    same moment (tests/warm_kernels.py says which). Only in the controlling process of
+    a run on several workers; ``TETHERDEPLOY_NO_WARMUP=1`` skips it. A warm cache costs
+    the two processes' imports and cache loads (a few seconds).
+    """
+    config = session.config
+    if hasattr(config, "workerinput") or os.environ.get("TETHERDEPLOY_NO_WARMUP") == "1":
+        return
+    if not getattr(config.option, "numprocesses", None):
+        return
+    script = Path(__file__).with_name("warm_kernels.py")
+    start = time.perf_counter()
+    children = [subprocess.Popen([sys.executable, str(script), str(group)],
+                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.PIPE, text=True)
+                for group in range(2)]
+    failed = [err for err in (child.communicate()[1] for child in children) if err.strip()]
+    took = time.perf_counter() - start
+    # A failed warm-up is not a test failure: the tests then compile what they need.
+    note = f"; failed: {failed[0].strip().splitlines()[-1]}" if failed else ""
+    reporter = config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.write_line(f"kernels compiled or loaded in {took:.0f} s before the workers"
+                            f"{note}")
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
