@@ -79,6 +79,8 @@ nav:
       - Inputs, outputs and exit codes: conventions.md
       - Cable limits and a cable with mass: cable.md
       - Simulation models, reel and closed loop: simulation.md
+      - "Models: capabilities and invariants": models.md
+      - Adding a model: adding-a-model.md
       - Studies, executors and resuming: studies.md
       - Compiled kernels and their cache: compile-cache.md
   - Method: method.md

@@ -4,7 +4,9 @@
   scenario key (``docs/gen_scenario_reference.py``);
 - ``<!-- scenario-template -->`` becomes the default scenario as TOML;
 - ``<!-- cli-help COMMAND -->`` becomes the output of ``tetherdeploy COMMAND --help``
-  (``<!-- cli-help -->`` alone: ``tetherdeploy --help``).
+  (``<!-- cli-help -->`` alone: ``tetherdeploy --help``);
+- ``<!-- model-capabilities -->`` (in ``models.md``) becomes the table of every
+  registered model's capabilities (:data:`tetherdeploy.core.models.REGISTRY`).
 
 The sources are imported from ``src/`` of this checkout (as ``paths: [src]`` does for
 mkdocstrings), not from whatever tetherdeploy is installed.
@@ -53,6 +55,21 @@ def _help(command: str) -> str:
     return "```text\n" + parsers[command].format_help().rstrip() + "\n```"
 
 
+def _capability_table() -> str:
+    from tetherdeploy.core.models import models
+
+    rows = [m for m in models()]
+    keys = [k for k in rows[0].capabilities.table() if k != "refused_errors"]
+    head = "| model | " + " | ".join(f"`{k}`" for k in keys) + " | refused errors |"
+    lines = [head, "|" + "---|" * (len(keys) + 2)]
+    for m in rows:
+        caps = m.capabilities.table()
+        refused = ", ".join(f"`errors.{k}`" for k, _ in caps["refused_errors"]) or "none"
+        lines.append(f"| `{m.name}` | " + " | ".join("yes" if caps[k] else "no" for k in keys)
+                     + f" | {refused} |")
+    return "\n".join(lines)
+
+
 def on_page_markdown(markdown: str, page, config, files) -> str:
     """Replace the generated blocks of a page (MkDocs ``on_page_markdown`` event)."""
     if "<!-- scenario-reference -->" in markdown:
@@ -62,4 +79,6 @@ def on_page_markdown(markdown: str, page, config, files) -> str:
         markdown = markdown.replace(
             "<!-- scenario-template -->",
             "```toml\n" + _generator().scenario_template_toml().rstrip() + "\n```")
+    if "<!-- model-capabilities -->" in markdown:
+        markdown = markdown.replace("<!-- model-capabilities -->", _capability_table())
     return _CLI_HELP.sub(lambda m: _help(m.group(1) or ""), markdown)

@@ -53,22 +53,22 @@ from typing import Any
 import numpy as np
 import scipy.fft
 
+from tetherdeploy.core import models as _models
 from tetherdeploy.core.clearance import clearance_series
 from tetherdeploy.core.closed_loop import ClosedLoopReport, ReplanSettings, fly_closed_loop
 from tetherdeploy.core.closed_loop import compile_kernel as compile_closed_loop
 from tetherdeploy.core.closed_loop import replan_times as _replan_times
-from tetherdeploy.core.closed_loop_beads import fly_closed_loop_beads
 from tetherdeploy.core.integrate import STATUS_MESSAGES, compile_kernel, integrate
-from tetherdeploy.core.models import beads, cartesian, elastic, elastic_reel, rigid
+from tetherdeploy.core.models import elastic
 from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position
 from tetherdeploy.core.models.protocol import (
-    P_H,
-    P_NODES,
-    P_T_FIRST,
     SPHERICAL_UNITS,
+    FlightSetup,
     Model,
     model_parameters,
     reduced_mass,
+    spherical_angular_momentum,
+    spherical_jacobi_integral,
 )
 from tetherdeploy.core.models.reel_table import build_table, programs_at
 from tetherdeploy.core.run_reductions import reel_reductions
@@ -106,11 +106,18 @@ __all__ = [
     "simulate",
 ]
 
-#: The dynamics models by name (one file each under ``core/models``). ``elastic_reel``
-#: is the elastic model with the reel servo as states: :func:`simulate` flies it
-#: whenever the scenario's reel is not ideal, so a user never has to name it.
-MODELS: dict[str, Model] = {m.name: m for m in (rigid.MODEL, elastic.MODEL, cartesian.MODEL,
-                                                 elastic_reel.MODEL, beads.MODEL)}
+#: The dynamics models by name: the registry of :mod:`tetherdeploy.core.models` (one
+#: file each). ``elastic_reel`` is the elastic model with the reel servo as states:
+#: :func:`simulate` flies it whenever the scenario's reel is not ideal, so a user never
+#: has to name it.
+MODELS: dict[str, Model] = _models.REGISTRY
+
+
+def _first_model(**capabilities: bool) -> str:
+    """Return the name of the first registered model with these capabilities (what a
+    refusal advises)."""
+    return next(m.name for m in MODELS.values()
+                if all(getattr(m.capabilities, k) == v for k, v in capabilities.items()))
 
 #: The laws a run may fly, by name: ``"cable"`` the law of the scenario's own cable;
 #: ``"massless"`` the law designed as if the cable had no mass (the scenario with
@@ -383,13 +390,13 @@ def _check_honoured(scenario: Scenario, spec: Model, mode: str, mode_given: bool
                     compensate: bool, damping: float) -> None:
     """Refuse every setting of ``scenario`` that ``spec`` flown in ``mode`` ignores."""
     name = spec.name
-    # the models with a reel servo (the bead chain's drives its deployer segment)
-    elastic_family = name in ("elastic", "elastic_reel", "beads")
+    caps = spec.capabilities
     reel, control = scenario.reel, scenario.control
-    if not elastic_family:
-        other = f"model = {name!r} flies an ideal reel in open loop; use model = 'elastic'"
-        if mode == "closed":
-            raise _refuse("control.mode", "closed", f"{other} for closed-loop re-planning")
+    other = (f"model = {name!r} flies an ideal reel in open loop; use model = "
+             f"{_first_model(reel_model=True, closed_loop=True, cable_mass=False)!r}")
+    if mode == "closed" and not caps.closed_loop:
+        raise _refuse("control.mode", "closed", f"{other} for closed-loop re-planning")
+    if not caps.reel_model:
         for key, value, default in (("lag", reel.lag, 0.0), ("max_speed", reel.max_speed,
                                     math.inf), ("max_accel", reel.max_accel, math.inf),
                                     ("dead_band", reel.dead_band, 0.0)):
@@ -399,18 +406,18 @@ def _check_honoured(scenario: Scenario, spec: Model, mode: str, mode_given: bool
         if control.tension_feedback != 0.0:
             raise _refuse("control.tension_feedback", control.tension_feedback,
                           f"{other} for the reel's tension feedback (expected 0 here)")
-    if name == "rigid":
-        why = "the rigid model prescribes the length"
+    if not caps.stretch:
+        why = f"the {name} model prescribes the length"
         if scenario.initial_errors.length_rate != 0.0:
             raise _refuse("initial_errors.length_rate", scenario.initial_errors.length_rate,
                           f"{why}, so its rate cannot be perturbed (expected 0 with "
-                          "model = 'rigid')")
+                          f"model = {name!r})")
         if not compensate:
             raise _refuse("compensate", False, f"{why}: it has no cable stretch to compensate"
-                          " (expected True with model = 'rigid')")
+                          f" (expected True with model = {name!r})")
         if damping != 0.0:
             raise _refuse("damping", damping, f"{why}: it has no cable to damp (expected 0"
-                          " with model = 'rigid')")
+                          f" with model = {name!r})")
     if mode == "closed" and not compensate:
         raise _refuse("compensate", False, "closed-loop re-planning always pays out the "
                       "stretch-compensated length (expected True with control.mode = "
@@ -429,13 +436,17 @@ def _refuse_closed_loop_only(settings) -> None:
                           f"control.mode = 'closed' or leave it at {default!r}")
 
 
-def _check_beads(scenario: Scenario) -> None:
-    """Refuse a bead-model flight of a massless cable or a bad segment count."""
+def _check_cable_mass(scenario: Scenario, spec: Model) -> None:
+    """Refuse a flight of a massless cable or a bad segment count in a model that
+    carries the cable's mass."""
     t = scenario.tether
     if not t.linear_density > 0.0:
-        raise _refuse("tether.linear_density", t.linear_density, "the bead model needs a "
-                      "cable with mass (expected > 0 kg/m with model = 'beads'); the "
-                      "massless models ('elastic', 'cartesian') cover a massless cable")
+        massless = ", ".join(repr(m.name) for m in MODELS.values() if m.capabilities.stretch
+                             and not (m.capabilities.cable_mass or m.capabilities.reel_always))
+        raise _refuse("tether.linear_density", t.linear_density, f"the {spec.name} model "
+                      f"needs a cable with mass (expected > 0 kg/m with model = "
+                      f"{spec.name!r}); the massless models ({massless}) cover a massless "
+                      "cable")
     n = t.segments
     if isinstance(n, bool) or int(n) != n or not 1 <= n <= 400:
         raise _refuse("tether.segments", n, "expected an integer from 1 to 400")
@@ -444,16 +455,11 @@ def _check_beads(scenario: Scenario) -> None:
 def _check_errors_honoured(spec: Model, plant: Plant) -> None:
     """Refuse dispersed errors that ``spec`` cannot fly."""
     e = plant.errors
-    if spec.name == "rigid":
-        for key, why in (("stiffness", "it has no cable stiffness"),
-                         ("length_rate", "it prescribes the length"),
-                         ("reel_lag", "it flies an ideal reel")):
-            if e[key] != 0.0:
-                raise _refuse(f"errors.{key}", e[key], f"the rigid model cannot honour it: "
-                              f"{why} (use model = 'elastic')")
-    if spec.name == "cartesian" and e["reel_lag"] != 0.0:
-        raise _refuse("errors.reel_lag", e["reel_lag"], f"the {spec.name} model flies an "
-                      "ideal reel (use model = 'elastic')")
+    for key, why in spec.capabilities.refused_errors:
+        if e[key] != 0.0:
+            use = _first_model(reel_model=True, closed_loop=True, cable_mass=False)
+            raise _refuse(f"errors.{key}", e[key], f"the {spec.name} model {why} (use "
+                          f"model = {use!r})")
 
 
 #: Samples per period of the cable's axial oscillation (at the shortest reel length) of
@@ -675,20 +681,23 @@ def prepare_flight(
     _check_honoured(scenario, spec, mode, mode_given, bool(compensate), damping)
     rho = scenario.tether.linear_density
     _check_law(law, rho, spec)
-    if rho > 0 and spec.name != "beads" and not ignore_cable_mass:
+    massive = spec.capabilities.cable_mass
+    if rho > 0 and not massive and not ignore_cable_mass:
         raise _refuse("tether.linear_density", rho, f"model = {spec.name!r} has a massless "
-                      "cable; fly a cable with mass in model = 'beads', or ignore its mass "
+                      f"cable; fly a cable with mass in model = "
+                      f"{_first_model(cable_mass=True)!r}, or ignore its mass "
                       "(--ignore-cable-mass) to fly the massless approximation")
-    if rho > 0 and mode == "closed" and spec.name != "beads":
+    if rho > 0 and mode == "closed" and not massive:
         raise _refuse("tether.linear_density", rho, "closed-loop re-planning of a cable "
-                      "with mass flies model = 'beads'; expected 0 with control.mode = "
-                      f"'closed' and model = {spec.name!r}")
+                      f"with mass flies model = "
+                      f"{_first_model(cable_mass=True, closed_loop=True)!r}; expected 0 "
+                      f"with control.mode = 'closed' and model = {spec.name!r}")
     if law != "cable" and mode == "closed":
         raise _refuse("law", law, "closed-loop re-planning plans with the law of the "
                       "scenario's cable (expected law = 'cable' with control.mode = "
                       "'closed')")
-    if spec.name == "beads":
-        _check_beads(scenario)
+    if massive:
+        _check_cable_mass(scenario, spec)
     replan_stop = _positive_finite("replan_stop", replan_stop, "s", zero=True)
     if mode == "open" and not mode_given:
         _refuse_closed_loop_only((("replan_stop", replan_stop, REPLAN_STOP),
@@ -709,12 +718,12 @@ def prepare_flight(
         if length_source not in ("reel", "measured"):
             raise ScenarioError(f"length_source = {length_source!r} is not allowed: "
                                 "expected 'reel' or 'measured'")
-        if length_source == "measured" and spec.name == "beads":
+        if length_source == "measured" and not spec.capabilities.measured_length_source:
             # Measured on 0.05 kg/m, 5 segments: the end bodies' distance carries the
             # chain's axial motion, and the re-based plans diverge (metres by 40 s).
             raise _refuse("length_source", length_source, "the bead chain's end-body "
                           "distance carries its axial modes and re-basing the plans on it "
-                          "diverges; expected 'reel' with model = 'beads'")
+                          f"diverges; expected 'reel' with model = {spec.name!r}")
     # The law flown is designed for law_scenario; the run is judged against the law of
     # the scenario's own cable (target), designed first: a cable it cannot supply is
     # refused before anything is flown.
@@ -747,7 +756,7 @@ def prepare_flight(
         table, grid = build_table(d.t, [command,
                                         (P["tension"], P["tension_rate"], tension_accel)])
     t_eval = sample_times(scenario, d, t_end, samples,
-                          elastic=spec.command == "unstretched_length")
+                          elastic=spec.capabilities.axial_modes)
     dep = t_eval <= T_F
     design_length = np.full(t_eval.size, np.nan)
     # The length the run is judged against: the law of the scenario's own cable.
@@ -762,7 +771,7 @@ def prepare_flight(
     return FlightPlan(scenario, d, spec, mode, None if rigid_model else bool(compensate),
                       t_eval, table, grid, design_length, replan, rtol, atol, damping,
                       int(max_steps), tuple(float(x) for x in direction),
-                      bool(ignore_cable_mass and rho > 0 and spec.name != "beads"),
+                      bool(ignore_cable_mass and rho > 0 and not massive),
                       law, target)
 
 
@@ -778,10 +787,10 @@ def _check_law(law: Any, rho: float, spec: Model) -> None:
         raise _refuse("law", law, f"tether.linear_density = {rho:g}: the cable is "
                       "massless, so its own law is the massless law (expected law = "
                       "'cable', or a cable with mass)")
-    if spec.name != "beads":
+    if not spec.capabilities.cable_mass:
         raise _refuse("law", law, f"model = {spec.name!r} flies a massless cable, on which "
-                      "the massless law is the cable's own law; expected model = 'beads' "
-                      "to fly it on the cable with mass")
+                      "the massless law is the cable's own law; expected model = "
+                      f"{_first_model(cable_mass=True)!r} to fly it on the cable with mass")
 
 
 def _replan_settings(scenario: Scenario, d: Design, replan_stop: float, length_rate: str,
@@ -818,38 +827,12 @@ def _replan_settings(scenario: Scenario, d: Design, replan_stop: float, length_r
 # ---------------------------------------------------------------------------------
 def _uses_reel(plan: FlightPlan, plant: Plant) -> bool:
     """True when the run needs the reel model (not ideal, or tension feedback on)."""
-    if plan.model.name == "elastic_reel":
+    caps = plan.model.capabilities
+    if caps.reel_always:
         return True
     s = plan.scenario
-    return plan.model.name in ("elastic", "beads") and not (
+    return caps.reel_model and not (
         s.reel.ideal and plant.reel_lag == 0.0 and s.control.tension_feedback == 0.0)
-
-
-def _elastic_outputs(t, Y, params, table) -> dict:
-    T, l, rate = elastic.tension_of_length(t, Y[:, 0], Y[:, 1], params, table)
-    return {"tension": T, "reel_length": l, "reel_command": l, "tracking_error": 0.0 * l,
-            "reel_speed": rate, "speed_saturated": np.zeros(t.size, bool),
-            "accel_saturated": np.zeros(t.size, bool)}
-
-
-def _reel_outputs(t, Y, params, table) -> dict:
-    r = elastic_reel.reel_diagnostics(t, Y, params, table)
-    return {"tension": r["tension"], "reel_length": Y[:, 6].copy(),
-            "reel_command": Y[:, 6] + r["tracking_error"],
-            "tracking_error": r["tracking_error"], "reel_speed": r["reel_speed"],
-            "speed_saturated": r["speed_saturated"], "accel_saturated": r["accel_saturated"]}
-
-
-def _command_outputs(spec: Model):
-    """Return the outputs of a model without a reel of its own (rigid, cartesian)."""
-    def outputs(t, Y, params, table) -> dict:
-        grid = params[[P_T_FIRST, P_H, P_NODES]]
-        command = programs_at(table, grid, 0, t)
-        return {"tension": spec.tension(t, Y, params, table), "reel_length": command[0],
-                "reel_command": command[0], "tracking_error": np.zeros(t.size),
-                "reel_speed": command[1], "speed_saturated": np.zeros(t.size, bool),
-                "accel_saturated": np.zeros(t.size, bool)}
-    return outputs
 
 
 def _settings_in_force(plan: FlightPlan) -> list[str]:
@@ -892,20 +875,19 @@ def _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng, on_time
             noise = rng.standard_normal((n, 4))
         else:
             noise = np.zeros((n, 4))
-    if spec.name == "beads":  # in legs between node insertions
+    own = spec.fly_closed if plan.mode == "closed" else spec.fly
+    if own is not None:  # the model's own flight (the chain's legs between insertions)
         try:
-            if plan.mode == "closed":  # re-planned in Python between the legs
-                return fly_closed_loop_beads(
-                    y0, t, params, plan.table, plan.replan, noise, reel=reel,
-                    rtol=plan.rtol, atol=plan.atol, max_steps=plan.max_steps,
-                    on_time=on_time)
-            Y, nsteps, nfev, status, n_events, t_first, active = beads.integrate_flight(
-                y0, t, T_F, params, plan.table, plan.rtol, plan.atol, plan.max_steps,
-                on_time)
+            if plan.mode == "closed":
+                return own(y0, t, params, plan.table, plan.replan, noise, reel=reel,
+                           rtol=plan.rtol, atol=plan.atol, max_steps=plan.max_steps,
+                           on_time=on_time)
+            flown = own(y0, t, T_F, params, plan.table, plan.rtol, plan.atol,
+                        plan.max_steps, on_time)
         except ValueError as exc:
-            raise _out_of_range(plan, f"the bead model cannot fly it ({exc})") from None
-        return (Y, beads.flight_outputs(t, Y, params, plan.table, active), nsteps, nfev,
-                status, n_events, t_first, None)
+            raise _out_of_range(plan, f"the {spec.name} model cannot fly it ({exc})") \
+                from None
+        return (*flown, None)
     if plan.mode == "open":
         Y, nsteps, nfev, status, n_events, t_first = integrate_legs(
             spec, y0, t, T_F, params, plan.table, plan.rtol, plan.atol, plan.max_steps)
@@ -941,46 +923,29 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     plant = build_plant(s, plan.design, errors, plan.direction)
     _check_errors_honoured(plan.model, plant)
     reel = _uses_reel(plan, plant)
-    spec = elastic_reel.MODEL if reel and plan.model.name != "beads" else plan.model
     base = model_parameters(s.orbit.rate, plant.reduced_mass, plant.axial_stiffness,
                             plan.damping, plan.grid)
     ic = plant.initial
     P = plan.design.programs
-    if spec.name == "beads":
-        r = s.reel
-        spec = beads.model_for(int(s.tether.segments), reel=reel)
-        params = beads.bead_parameters(
-            base, linear_density=s.tether.linear_density, segments=int(s.tether.segments),
-            deployer_mass=plant.mass_lower, far_mass=plant.mass_upper,
-            reel=dict(lag=plant.reel_lag, max_speed=r.max_speed, max_accel=r.max_accel,
-                      dead_band=r.dead_band, tension_gain=s.control.tension_feedback)
-            if reel else None)
-        if plan.mode == "closed":  # the mesh of the design's command: each re-planned
-            # interval's table holds only that interval (beads.P_MESH_DS)
-            params[beads.P_MESH_DS], params[beads.P_MESH_L0], _ = beads._mesh_py(
-                params, plan.table)
-        y0 = spec.initial_state(ic, params, plan.table)
-        outputs = None
-    elif reel:
-        r = s.reel
-        params = elastic_reel.reel_parameters(
-            base, lag=plant.reel_lag, max_speed=r.max_speed, max_accel=r.max_accel,
-            dead_band=r.dead_band, tension_gain=s.control.tension_feedback)
-        start = "reel_length" if plan.compensated else "length"
-        rate = "reel_speed" if plan.compensated else "length_rate"
-        y0 = elastic_reel.initial_state(ic, reel_length=float(P[start][0]),
-                                        reel_speed=float(P[rate][0]))
-        outputs = _reel_outputs
-    else:
-        params = spec.parameters(base)
-        y0 = spec.initial_state(ic, params, plan.table)
-        outputs = _elastic_outputs if spec.name == "elastic" else _command_outputs(spec)
+    r = s.reel
+    start = "reel_length" if plan.compensated else "length"
+    rate = "reel_speed" if plan.compensated else "length_rate"
+    spec, params, y0 = plan.model.prepare(FlightSetup(
+        base=base, table=plan.table, initial=ic,
+        reel=dict(lag=plant.reel_lag, max_speed=r.max_speed, max_accel=r.max_accel,
+                  dead_band=r.dead_band, tension_gain=s.control.tension_feedback)
+        if reel else None,
+        command_start=(float(P[start][0]), float(P[rate][0])),
+        linear_density=s.tether.linear_density, segments=int(s.tether.segments),
+        deployer_mass=plant.mass_lower, far_mass=plant.mass_upper,
+        closed_loop=plan.mode == "closed"))
+    outputs = spec.outputs_at
     T_F = s.deployment.duration
     t = plan.t_eval
     # From the start: compiling a model takes long on its first use.
     bar = ProgressStage(progress, f"simulate ({plan.model.name} model)", float(t[-1]), "s",
                         note="loading or compiling the model")
-    if plan.mode == "open" or spec.name == "beads":  # compile or load the kernel first:
+    if plan.mode == "open" or spec.fly_closed is not None:  # compile or load the kernel:
         # elapsed times the run only. For the state size the integrator will get (the
         # bead model's is its maximum, fixed for the run whatever the number of active
         # nodes); the bead chain's closed loop runs the integrator between re-plans.
@@ -988,6 +953,8 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     else:
         compile_closed_loop(spec.rhs, spec.monitor)
     _check_start(spec, y0, params, plan.table, plan)
+    flight = (spec, params.copy(), plan.table)  # what the invariants read (a loop may
+    # overwrite the grid entries of params between its intervals)
     bar.report(note="")
     on_time = None if bar.callback is None else (lambda t_now: bar.report(float(t_now)))
     begin = _time.perf_counter()
@@ -1003,7 +970,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         # is a contiguous row of it, kept as is (disjoint rows, no other owner) instead
         # of copied (700 kB less to write on the baseline).
         rows = Y.T
-        own = plan.mode == "open" and spec.name != "beads" and rows.flags.c_contiguous
+        own = plan.mode == "open" and spec.fly is None and rows.flags.c_contiguous
         columns = {n: rows[i] if own else Y[:, i].copy()
                    for i, n in enumerate(spec.state_names)}
         if spec.spherical is elastic.spherical:  # its view is its first six states
@@ -1042,6 +1009,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         atol=plan.atol, separation_direction=plan.direction, elapsed=elapsed, notes=notes,
         mode=plan.mode, flown_model=spec.name, reel_model=reel, plant=plant, report=report,
         design_length=plan.design_length, law=plan.law, target_design=plan.target,
+        flight=flight,
     )
 
 
@@ -1153,6 +1121,9 @@ class Trajectory:
     target_design : Design or None
         The law of the scenario's own cable when another was flown (``law =
         "massless"``): the summary's ``design_final_length`` and the misses are its.
+    flight : tuple or None
+        ``(model, params, table)`` flown: the model integrated, its parameters at
+        push-off and the design's command table (the invariants are the model's).
     """
 
     scenario: Scenario
@@ -1182,6 +1153,7 @@ class Trajectory:
     design_length: np.ndarray | None = None
     law: str = "cable"
     target_design: Design | None = None
+    flight: tuple | None = field(default=None, repr=False, compare=False)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -1227,39 +1199,44 @@ class Trajectory:
                 self.design, self.time, self.deployment)
         return self._cache["design_programs"]
 
-    def angular_momentum(self) -> np.ndarray:
-        """Return ``K = m* L^2 cos^2(phi) (omega + theta')`` at the samples, kg m^2/s.
+    def _flown(self) -> tuple:
+        """Return ``(model, Y, params, table)`` of the flight (Y rebuilt from states)."""
+        spec, params, table = self.flight
+        Y = np.column_stack([self.states[n] for n in spec.state_names])
+        return spec, Y, params, table
 
-        The relative angular momentum about the orbit normal (docs/method.md, in 3-D);
-        conserved without gravity (``mu = 0``).
+    def angular_momentum(self) -> np.ndarray:
+        """Return the angular momentum about the orbit normal at the samples, kg m^2/s.
+
+        The model's (:meth:`~tetherdeploy.core.models.protocol.Model.angular_momentum_at`):
+        the inertial angular momentum of the whole system about its centre of mass,
+        ``K = m* L^2 cos^2(phi) (omega + theta')`` for the two bodies of a massless
+        cable (docs/method.md, in 3-D), the sum over the nodes of the chain; conserved
+        without gravity (``mu = 0``).
         """
-        v = self.variables
-        cp = np.cos(v["roll"])
-        return (self._reduced_mass * v["length"] ** 2 * cp**2
-                * (self.scenario.orbit.rate + v["spin_rate"]))
+        if self.flight is None:  # a trajectory built by hand: the two-body formula
+            return spherical_angular_momentum(self.variables, self.scenario.orbit.rate,
+                                              self._reduced_mass)
+        spec, Y, params, table = self._flown()
+        return spec.angular_momentum_at(self.time, Y, params, table, self.variables)
 
     def jacobi_integral(self) -> np.ndarray:
         """Return the Jacobi-like energy of the relative motion at the samples, J.
 
-        ``m* [|v|^2 / 2 - 3 omega^2 x^2 / 2 + omega^2 z^2 / 2] + EF (L - l)^2 / (2 l)`` with
-        ``v`` the velocity in the orbital frame and the spring term only while taut; it
-        is conserved while the unstretched length is constant and the cable undamped
-        (the free phase).
+        The model's (:meth:`~tetherdeploy.core.models.protocol.Model.jacobi_integral_at`):
+        for two bodies ``m* [|v|^2 / 2 - 3 omega^2 x^2 / 2 + omega^2 z^2 / 2] + EF (L -
+        l)^2 / (2 l)`` with ``v`` the velocity in the orbital frame and the spring term
+        only while taut (none for the rigid model); for the chain the sum over its nodes
+        and segments. Conserved while the unstretched length is constant and the cable
+        undamped (the free phase).
         """
-        v = self.variables
-        om = self.scenario.orbit.rate
-        L, Ld, phi_d = v["length"], v["length_rate"], v["roll_rate"]
-        cp = np.cos(v["roll"])
-        speed2 = Ld**2 + L**2 * (phi_d**2 + cp**2 * v["spin_rate"] ** 2)
-        potential = -1.5 * om**2 * v["x"] ** 2 + 0.5 * om**2 * v["z"] ** 2
-        energy = self._reduced_mass * (0.5 * speed2 + potential)
-        if self.model != "rigid":
-            l = v["reel_length"]
-            stretch = np.maximum(L - l, 0.0)
+        if self.flight is None:  # a trajectory built by hand: the two-body formula
             EF = self.plant.axial_stiffness if self.plant else \
                 self.scenario.tether.axial_stiffness
-            energy = energy + EF * stretch**2 / (2.0 * l)
-        return energy
+            return spherical_jacobi_integral(self.variables, self.scenario.orbit.rate,
+                                             self._reduced_mass, EF)
+        spec, Y, params, table = self._flown()
+        return spec.jacobi_integral_at(self.time, Y, params, table, self.variables)
 
     @property
     def _reduced_mass(self) -> float:
@@ -1355,7 +1332,9 @@ class Trajectory:
         }
         if self.reel_model or self.mode == "closed":
             out.update({k: numbers[k] for k in REEL_SUMMARY_UNITS})
-        if "transverse_deflection" in v:  # the bead model: m
+        if self.flight is not None:  # the model's own keys (the chain's deflection, m)
+            out.update(self.flight[0].extra_summary(v))
+        elif "transverse_deflection" in v:
             out["max_transverse_deflection"] = float(np.nanmax(v["transverse_deflection"]))
         out.update({"status": int(self.status), "message": self.message,
                     "nsteps": int(self.nsteps), "nfev": int(self.nfev)})
@@ -1476,7 +1455,9 @@ class Trajectory:
                 f"{out['keep_out_exit_time']:.3f} s)"
             )
         roll_max = out["max_roll"]
-        if self.model not in ("cartesian", "beads") and roll_max > ROLL_WARNING:
+        singular = (MODELS[self.model].capabilities.spherical_singularity
+                    if self.model in MODELS else True)
+        if singular and roll_max > ROLL_WARNING:
             notes.append(
                 f"the roll reaches {math.degrees(roll_max):.1f} deg: the spherical "
                 "coordinates are singular at 90 deg; the cartesian model has no such point"
@@ -1542,22 +1523,31 @@ def _design_programs_at(d: Design, t: np.ndarray, dep: np.ndarray) -> dict:
     Interpolated (quintic Hermite) from the design's samples and their closed-form
     derivatives rather than re-evaluated in closed form: within 1e-12 m on the length,
     1e-10 rad/s on the spin rate and 1e-7 N on the tension, at a tenth of the cost.
+    The tension is the design's own: the paper's (20) for a massless cable, the tension
+    program of the law with cable mass (at the deployer) for a cable with mass.
     """
     P = d.programs
-    table, grid = build_table(d.t, [
+    massive = d.scenario.tether.linear_density > 0.0
+    programs = [
         (P["length"], P["length_rate"], P["length_accel"]),
         (P["pitch"], P["spin_rate"], P["spin_accel"]),
         (P["reel_length"], P["reel_speed"], P["reel_accel"]),
-    ])
+    ]
+    if massive:  # the law's own tension: (20) holds for a massless cable only
+        programs.append((P["tension"], P["tension_rate"], gradient(P["tension_rate"], d.t)))
+    table, grid = build_table(d.t, programs)
     inside = t[dep]
     L, Ld, Ldd = programs_at(table, grid, 0, inside)
     th, thd, _ = programs_at(table, grid, 6, inside)
     reel = programs_at(table, grid, 12, inside)[0]
-    omega = d.scenario.orbit.rate
-    m = d.scenario.tether.end_mass
-    # docs/method.md, "Feedforward law, as implemented": the paper's (20) in the plane.
-    T = reduced_mass(m, m) * (
-        -Ldd + L * ((omega + thd) ** 2 + 3 * omega**2 * np.cos(th) ** 2 - omega**2))
+    if massive:
+        T = programs_at(table, grid, 18, inside)[0]
+    else:
+        omega = d.scenario.orbit.rate
+        m = d.scenario.tether.end_mass
+        # docs/method.md, "Feedforward law, as implemented": the paper's (20) in the plane.
+        T = reduced_mass(m, m) * (
+            -Ldd + L * ((omega + thd) ** 2 + 3 * omega**2 * np.cos(th) ** 2 - omega**2))
     out = {}
     for k, values in zip(_DESIGN_COMPARED, (L, Ld, th, thd, T, reel), strict=True):
         a = np.full(t.size, np.nan)

@@ -73,8 +73,21 @@ COMPILE_SECONDS = {
     "closed_loop": 14.0,
 }
 
-#: The models whose integrator kernels :func:`compile_plan` knows.
-MODEL_NAMES = ("rigid", "elastic", "cartesian", "elastic_reel")
+def _model_names() -> tuple[str, ...]:
+    """The models whose integrator kernels :func:`compile_plan` knows: those of the
+    registry (:mod:`tetherdeploy.core.models`) whose kernel has a fixed state size
+    (``capabilities.compiled_ahead``)."""
+    from tetherdeploy.core.models import models
+
+    return tuple(m.name for m in models() if m.capabilities.compiled_ahead)
+
+
+def __getattr__(name: str):
+    # MODEL_NAMES: built from the registry on first use (importing every model here
+    # would slow down ``import tetherdeploy``).
+    if name == "MODEL_NAMES":
+        return _model_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 _state: dict = {"directory": None, "source": None, "writable": None}
 
@@ -212,11 +225,9 @@ def is_cached(dispatcher) -> bool:
 
 
 def _model(name: str):
-    from tetherdeploy.core.models import cartesian, elastic, elastic_reel, rigid
+    from tetherdeploy.core.models import get_model
 
-    modules = {"rigid": rigid, "elastic": elastic, "cartesian": cartesian,
-               "elastic_reel": elastic_reel}
-    return modules[name].MODEL
+    return get_model(name)
 
 
 def _kernels(law: bool, models: Iterable[str], closed_loop: bool) -> list:
@@ -227,7 +238,7 @@ def _kernels(law: bool, models: Iterable[str], closed_loop: bool) -> list:
 
         out.append(("law", deployment_law._kernel))
     for name in models:
-        if name not in MODEL_NAMES:
+        if name not in _model_names():
             continue
         spec = _model(name)
         if closed_loop:
@@ -365,7 +376,7 @@ def compile_in_background(models: Iterable[str]) -> tuple[str, ...]:
         return ()
     started = []
     for name in models:
-        if name not in MODEL_NAMES or name in _background:
+        if name not in _model_names() or name in _background:
             continue
         code = ("from tetherdeploy.core.compile_cache import _compile_model; "
                 f"_compile_model({name!r})")

@@ -129,6 +129,8 @@ from tetherdeploy.core.models.protocol import (
     P_OMEGA,
     P_REDUCED_MASS,
     P_T_FIRST,
+    Capabilities,
+    FlightSetup,
     InitialConditions,
     Model,
 )
@@ -982,6 +984,105 @@ def flight_outputs(t, Y, params, table, active) -> dict:
 
 
 # ---------------------------------------------------------------------------------
+# The model's hooks (:class:`~tetherdeploy.core.models.protocol.Model`)
+# ---------------------------------------------------------------------------------
+def setup(s: FlightSetup) -> tuple[Model, np.ndarray, np.ndarray]:
+    """Return the chain of ``s.segments`` (with the reel's states when ``s.reel``), its
+    parameters from the plant and its push-off state."""
+    spec = model_for(int(s.segments), reel=s.reel is not None)
+    params = bead_parameters(
+        s.base, linear_density=s.linear_density, segments=int(s.segments),
+        deployer_mass=s.deployer_mass, far_mass=s.far_mass, reel=s.reel)
+    if s.closed_loop:  # the mesh of the design's command: each re-planned interval's
+        # table holds only that interval (P_MESH_DS)
+        params[P_MESH_DS], params[P_MESH_L0], _ = _mesh_py(params, s.table)
+    return spec, params, spec.initial_state(s.initial, params, s.table)
+
+
+def fly(y0, t_eval, T_F, params, table, rtol, atol, max_steps, on_time=None):
+    """Fly the chain open loop in legs between node insertions (:func:`integrate_flight`)
+    and return ``(Y, outputs, nsteps, nfev, status, n_events, t_first)``."""
+    Y, nsteps, nfev, status, n_events, t_first, active = integrate_flight(
+        y0, t_eval, T_F, params, table, rtol, atol, max_steps, on_time)
+    return (Y, flight_outputs(t_eval, Y, params, table, active), nsteps, nfev, status,
+            n_events, t_first)
+
+
+def fly_closed(y0, t_eval, params, table, replan, noise, *, reel, rtol, atol,
+               max_steps=10_000_000, on_time=None):
+    """Fly the chain under closed-loop re-planning with the law of a cable with mass
+    (:func:`tetherdeploy.core.closed_loop_beads.fly_closed_loop_beads`)."""
+    from tetherdeploy.core.closed_loop_beads import fly_closed_loop_beads  # imports this
+
+    return fly_closed_loop_beads(y0, t_eval, params, table, replan, noise, reel=reel,
+                                 rtol=rtol, atol=atol, max_steps=max_steps, on_time=on_time)
+
+
+def _groups(Y, params, table, active):
+    """Yield ``(rows, n, masses, positions, velocities)`` per run of samples with ``n``
+    active nodes: masses (kg, shape (n,)), positions (m) and velocities (m/s) of the
+    active nodes about the centre of mass and its velocity, shape (k, n, 3)."""
+    n_max = Y.shape[1] // 6
+    active = np.asarray(active).astype(int)
+    for n in np.unique(active):
+        rows = np.flatnonzero(active == n)
+        slots, m, _, _ = chain(Y[rows[0]], params, table, int(n))
+        pos = Y[rows, :3 * n_max].reshape(-1, n_max, 3)[:, slots]
+        vel = Y[rows, 3 * n_max:6 * n_max].reshape(-1, n_max, 3)[:, slots]
+        M = m.sum()
+        pos = pos - np.einsum("i,kia->ka", m, pos)[:, None, :] / M
+        vel = vel - np.einsum("i,kia->ka", m, vel)[:, None, :] / M
+        yield rows, int(n), m, pos, vel
+
+
+def angular_momentum(t, Y, params, table, variables) -> np.ndarray:
+    """Return the chain's inertial angular momentum about the orbit normal (``z``) about
+    its centre of mass, kg m^2/s: ``sum m_i [(r_i x v_i)_z + omega (x_i^2 + y_i^2)]``.
+
+    Conserved without gravity, across the node insertions too (they give back the
+    angular momentum the moved mass changes, see the module docstring).
+    """
+    omega = params[P_OMEGA]
+    out = np.full(Y.shape[0], np.nan)
+    with np.errstate(all="ignore"):
+        for rows, _, m, r, v in _groups(Y, params, table, variables["active_nodes"]):
+            x, y = r[..., 0], r[..., 1]
+            out[rows] = ((x * v[..., 1] - y * v[..., 0] + omega * (x * x + y * y)) @ m)
+    return out
+
+
+def jacobi_integral(t, Y, params, table, variables) -> np.ndarray:
+    """Return the chain's Jacobi-like energy about its centre of mass, J.
+
+    ``sum m_i [|v_i|^2 / 2 - 3 omega^2 x_i^2 / 2 + omega^2 z_i^2 / 2] + sum_j EF
+    (L_j - l_j)^2 / (2 l_j)`` over the taut segments (the deployer segment's ``l_j``
+    from the paid-out ``variables["reel_length"]``); conserved at a constant paid-out
+    length without damping (the free phase).
+    """
+    omega = params[P_OMEGA]
+    EF = params[P_EF]
+    ds, _, _ = _mesh_py(params, table)
+    paid = np.asarray(variables["reel_length"], dtype=float)
+    out = np.full(Y.shape[0], np.nan)
+    with np.errstate(all="ignore"):
+        for rows, n, m, r, v in _groups(Y, params, table, variables["active_nodes"]):
+            kinetic = 0.5 * np.sum(v * v, axis=2) @ m
+            potential = (-1.5 * omega**2 * r[..., 0] ** 2 + 0.5 * omega**2 * r[..., 2] ** 2) @ m
+            L = np.linalg.norm(np.diff(r, axis=1), axis=2)  # (k, n - 1)
+            lj = np.full(L.shape, ds)
+            lj[:, 0] = paid[rows] - (n - 2) * ds
+            stretch = np.maximum(L - lj, 0.0)
+            out[rows] = kinetic + potential + np.sum(EF * stretch**2 / (2.0 * lj), axis=1)
+    return out
+
+
+def extra_outputs(variables) -> dict:
+    """Return ``max_transverse_deflection``: the largest distance of a node from the
+    line between the bodies over the run, m."""
+    return {"max_transverse_deflection": float(np.nanmax(variables["transverse_deflection"]))}
+
+
+# ---------------------------------------------------------------------------------
 # The model
 # ---------------------------------------------------------------------------------
 @functools.cache
@@ -1013,6 +1114,14 @@ def model_for(segments: int, reel: bool = False) -> Model:
         spherical=spherical,
         parameters=functools.partial(_segments_parameters, segments=int(segments),
                                      reel=bool(reel)),
+        capabilities=Capabilities(cable_mass=True, measured_length_source=False,
+                                  compiled_ahead=False),
+        setup=setup,
+        fly=fly,
+        fly_closed=fly_closed,
+        angular_momentum=angular_momentum,
+        jacobi_integral=jacobi_integral,
+        extra_outputs=extra_outputs,
     )
 
 

@@ -37,6 +37,7 @@ from tetherdeploy.core.models.protocol import (
     P_OMEGA,
     P_REDUCED_MASS,
     P_T_FIRST,
+    Capabilities,
     InitialConditions,
     Model,
 )
@@ -133,4 +134,6 @@ MODEL = Model(
     initial_state=initial_state,
     tension=tension,
     spherical=spherical,
+    capabilities=Capabilities(reel_model=False, closed_loop=False,
+                              refused_errors=(("reel_lag", "flies an ideal reel"),)),
 )

@@ -39,6 +39,8 @@ from tetherdeploy.core.models.protocol import (
     P_OMEGA,
     P_REDUCED_MASS,
     P_T_FIRST,
+    Capabilities,
+    FlightSetup,
     InitialConditions,
     Model,
 )
@@ -153,6 +155,26 @@ def spherical(t, Y, params, table, pitch0: float = 0.0) -> dict:
     return {n: Y[:, i].copy() for i, n in enumerate(names)}
 
 
+def outputs(t, Y, params, table) -> dict:
+    """Return the run's outputs: the tension (N), the paid-out length (the command, m)
+    and its rate (m/s); an ideal reel tracks exactly and saturates nothing."""
+    T, l, rate = tension_of_length(t, Y[:, 0], Y[:, 1], params, table)
+    return {"tension": T, "reel_length": l, "reel_command": l, "tracking_error": 0.0 * l,
+            "reel_speed": rate, "speed_saturated": np.zeros(t.size, bool),
+            "accel_saturated": np.zeros(t.size, bool)}
+
+
+def setup(s: FlightSetup) -> tuple[Model, np.ndarray, np.ndarray]:
+    """Return the model flown, its parameters and push-off state: this model on an
+    ideal reel, the reel model (:mod:`elastic_reel`) when the reel is modelled."""
+    if s.reel is not None:
+        from tetherdeploy.core.models import elastic_reel  # it builds on this module
+
+        return elastic_reel.setup(s)
+    params = MODEL.parameters(s.base)
+    return MODEL, params, initial_state(s.initial, params, s.table)
+
+
 MODEL = Model(
     name="elastic",
     description="elastic unilateral cable paid out by the reel, 3-D spherical coordinates",
@@ -165,4 +187,7 @@ MODEL = Model(
     initial_state=initial_state,
     tension=tension,
     spherical=spherical,
+    capabilities=Capabilities(spherical_singularity=True),
+    setup=setup,
+    outputs=outputs,
 )

@@ -72,6 +72,8 @@ from tetherdeploy.core.models.protocol import (
     P_OMEGA,
     P_REDUCED_MASS,
     P_T_FIRST,
+    Capabilities,
+    FlightSetup,
     InitialConditions,
     Model,
 )
@@ -319,6 +321,26 @@ def tension(t, Y, params, table) -> np.ndarray:
     return reel_diagnostics(t, Y, params, table)["tension"]
 
 
+def outputs(t, Y, params, table) -> dict:
+    """Return the run's outputs: the tension (N), the paid-out length (m), the command
+    (m), the tracking error (command minus paid out, m), the reel speed (m/s) and the
+    limits in force."""
+    r = reel_diagnostics(t, Y, params, table)
+    return {"tension": r["tension"], "reel_length": Y[:, 6].copy(),
+            "reel_command": Y[:, 6] + r["tracking_error"],
+            "tracking_error": r["tracking_error"], "reel_speed": r["reel_speed"],
+            "speed_saturated": r["speed_saturated"], "accel_saturated": r["accel_saturated"]}
+
+
+def setup(s: FlightSetup) -> tuple[Model, np.ndarray, np.ndarray]:
+    """Return this model, its parameters (the reel's settings of ``s.reel``, an ideal
+    reel when None) and the push-off state (the reel on ``s.command_start``)."""
+    params = reel_parameters(s.base, **(s.reel or {}))
+    l0, v0 = s.command_start
+    return MODEL, params, initial_state(s.initial, reel_length=float(l0),
+                                        reel_speed=float(v0))
+
+
 MODEL = Model(
     name="elastic_reel",
     description="elastic unilateral cable paid out by a lagging, limited reel servo, 3-D",
@@ -333,4 +355,7 @@ MODEL = Model(
     tension=tension,
     spherical=spherical,
     parameters=_default_parameters,
+    capabilities=Capabilities(spherical_singularity=True, reel_always=True),
+    setup=setup,
+    outputs=outputs,
 )

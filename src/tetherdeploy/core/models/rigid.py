@@ -33,6 +33,7 @@ from tetherdeploy.core.models.protocol import (
     P_OMEGA,
     P_REDUCED_MASS,
     P_T_FIRST,
+    Capabilities,
     InitialConditions,
     Model,
 )
@@ -133,4 +134,10 @@ MODEL = Model(
     initial_state=initial_state,
     tension=tension,
     spherical=spherical,
+    capabilities=Capabilities(
+        reel_model=False, closed_loop=False, stretch=False, axial_modes=False,
+        spherical_singularity=True,
+        refused_errors=(("stiffness", "cannot honour it: it has no cable stiffness"),
+                        ("length_rate", "cannot honour it: it prescribes the length"),
+                        ("reel_lag", "cannot honour it: it flies an ideal reel"))),
 )
