@@ -9,14 +9,18 @@ from tetherdeploy.errors import (
     EXIT_BAD_INPUT,
     EXIT_INFRASTRUCTURE,
     INTEGRATOR_CODES,
+    CableModelError,
     ExecutorError,
     InfrastructureError,
     ScenarioError,
+    SingularLawError,
+    TargetOutOfReachError,
     Status,
     StoreError,
     TetherDeployError,
     exit_code_of,
     integration_status,
+    sample_status,
 )
 from tetherdeploy.result_store import BatchFailedError, FingerprintMismatchError, StoreLockedError
 
@@ -71,3 +75,23 @@ def test_store_and_executor_errors_keep_their_old_bases():
     assert issubclass(BatchFailedError, ExecutorError)
     assert issubclass(StoreError, InfrastructureError)
     assert EXIT_INFRASTRUCTURE == 3 and exit_code_of(BatchFailedError([], "x")) == 3
+
+
+@pytest.mark.parametrize(("exc", "status"), [
+    (ScenarioError("tether.segments = 2.5 is not allowed"), Status.INVALID),
+    (CableModelError("|T| >= EF", {}), Status.INVALID),
+    (SingularLawError("singular"), Status.SINGULAR),
+    (TargetOutOfReachError("out of reach"), Status.INFEASIBLE),
+    (StoreError("locked"), Status.ERROR),
+    (RuntimeError("step size underflow"), Status.INTEGRATION_FAILED),
+])
+def test_one_mapping_from_an_exception_to_a_sample_status(exc, status):
+    # the default of a non-domain exception is the caller's: a sweep's simulation here
+    assert sample_status(exc, Status.INTEGRATION_FAILED) is status
+
+
+def test_a_refusal_has_the_same_status_in_sweeps_and_monte_carlo():
+    refusal = ScenarioError("errors.reel_lag = 0.02 is not allowed")
+    assert sample_status(refusal) is sample_status(refusal, Status.INTEGRATION_FAILED) \
+        is Status.INVALID
+    assert sample_status(ZeroDivisionError()) is Status.ERROR

@@ -29,6 +29,7 @@ __all__ = [
     "EXIT_BAD_INPUT",
     "EXIT_INFRASTRUCTURE",
     "EXIT_OUT_OF_REACH",
+    "CableModelError",
     "ExecutorError",
     "InfrastructureError",
     "ScenarioError",
@@ -40,6 +41,7 @@ __all__ = [
     "TetherDeployError",
     "exit_code_of",
     "integration_status",
+    "sample_status",
 ]
 
 #: Exit code of bad input: a key, a value, a path or a combination the tool refuses.
@@ -66,6 +68,22 @@ class TetherDeployError(ValueError):
 
 class ScenarioError(TetherDeployError):
     """A scenario key is unknown, or its value is not allowed."""
+
+
+class CableModelError(ScenarioError):
+    """A design whose tension leaves the linear-elastic cable model (``|T| >= EF``).
+
+    Attributes
+    ----------
+    scalars : dict
+        The design's diagnostics as computed (what the refused design would be), so
+        that a search over designs (:func:`~tetherdeploy.inverse_design.solve_for`)
+        can go on through it and refuse only its answer.
+    """
+
+    def __init__(self, message: str, scalars: dict):
+        super().__init__(message)
+        self.scalars = scalars
 
 
 class SingularLawError(TetherDeployError):
@@ -189,3 +207,33 @@ def integration_status(code: int) -> tuple[Status, str]:
     message = STATUS_MESSAGES.get(code, f"unknown integrator status {code}")
     return (Status.OK if code == INTEGRATOR_CODES["success"] else Status.INTEGRATION_FAILED,
             message)
+
+
+def sample_status(exc: BaseException, default: Status = Status.ERROR) -> Status:
+    """Return the status of a sample (sweep point, Monte Carlo run) that raised ``exc``.
+
+    The one mapping every batch uses, so that a refusal gets the same status in a sweep
+    and in a Monte Carlo study: a :class:`SingularLawError` is :attr:`Status.SINGULAR`,
+    a :class:`SolveError` (a target out of reach) :attr:`Status.INFEASIBLE`, any other
+    :class:`TetherDeployError` (a setting refused, a plant the model cannot fly)
+    :attr:`Status.INVALID`; an exception of the computation itself gives ``default``
+    (:attr:`Status.ERROR`; a sweep's simulation passes
+    :attr:`Status.INTEGRATION_FAILED`).
+
+    Parameters
+    ----------
+    exc : BaseException
+        What the sample raised (an :class:`InfrastructureError` is not a sample's
+        outcome: it is :attr:`Status.ERROR`, and a batch should let it through).
+    default : Status
+        The status of an exception that is not a :class:`TetherDeployError`.
+    """
+    if isinstance(exc, InfrastructureError):
+        return Status.ERROR
+    if isinstance(exc, SingularLawError):
+        return Status.SINGULAR
+    if isinstance(exc, SolveError):
+        return Status.INFEASIBLE
+    if isinstance(exc, TetherDeployError):
+        return Status.INVALID
+    return default

@@ -39,7 +39,7 @@ from tetherdeploy.core.pitch_program import (
     rounding_error,
     spin_zero_crossing,
 )
-from tetherdeploy.errors import ScenarioError, SingularLawError, Status
+from tetherdeploy.errors import CableModelError, ScenarioError, SingularLawError, Status
 from tetherdeploy.scenario import Scenario
 
 #: Keys of :meth:`Design.summary` (and of ``tetherdeploy design --json``), with units.
@@ -260,22 +260,6 @@ def _violations(s: Scenario, d: dict) -> list[str]:
             f"limits.max_strain = {lim.max_strain:g}"
         )
     return out
-
-
-class CableModelError(ScenarioError):
-    """A design whose tension leaves the linear-elastic cable model (``|T| >= EF``).
-
-    Attributes
-    ----------
-    scalars : dict
-        The design's diagnostics as computed (what the refused design would be), so
-        that a search over designs (:func:`~tetherdeploy.inverse_design.solve_for`)
-        can go on through it and refuse only its answer.
-    """
-
-    def __init__(self, message: str, scalars: dict):
-        super().__init__(message)
-        self.scalars = scalars
 
 
 def cable_model_problem(scenario: Scenario, d: dict) -> str | None:

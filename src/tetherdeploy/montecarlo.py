@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from tetherdeploy.errors import ScenarioError, Status, TetherDeployError
+from tetherdeploy.errors import ScenarioError, Status, TetherDeployError, sample_status
 from tetherdeploy.executors import Executor, auto_batch_size, item_rngs
 from tetherdeploy.hardware import ERROR_KEYS, build_plant
 from tetherdeploy.netcdf_files import encode_netcdf
@@ -232,7 +232,7 @@ def run_batch(plans: tuple[FlightPlan, ...], errors: dict, seed: int, items: ran
             try:
                 f = fly(plan, run_errors, noise_rng=rng)
             except TetherDeployError as exc:  # a plant the model cannot fly
-                loop_status[row, col] = Status.INVALID
+                loop_status[row, col] = sample_status(exc)
                 why.append(f"{plan.mode} loop: {exc}")
                 continue
             numbers = f.numbers()

@@ -25,7 +25,7 @@ import numpy as np
 
 from tetherdeploy.core.deployment_law import PROGRAM_UNITS
 from tetherdeploy.core.feasibility import CONSTRAINTS, SLACK_UNITS
-from tetherdeploy.errors import ScenarioError, Status, TetherDeployError
+from tetherdeploy.errors import ScenarioError, Status, TetherDeployError, sample_status
 from tetherdeploy.feedforward import SUMMARY_UNITS, design_batch
 from tetherdeploy.progress import ProgressCallback
 from tetherdeploy.scenario import Scenario, is_numeric, key_unit, parse_number, valid_keys
@@ -434,7 +434,8 @@ def _simulate_points(scenario: Scenario, grid: Grid, index: np.ndarray, res: dic
             summary = simulate(scenario.with_overrides(grid.overrides(int(i))),
                                model=model).summary()
         except Exception as exc:  # noqa: BLE001 - stored as the point's reason
-            status[j] = Status.INTEGRATION_FAILED
+            # a refusal is INVALID, as in a Monte Carlo study (errors.sample_status)
+            status[j] = sample_status(exc, Status.INTEGRATION_FAILED)
             reason[j] = f"simulation ({model}) failed: {type(exc).__name__}: {exc}"
             continue
         for k, name in names.items():
