@@ -117,6 +117,58 @@ def test_is_cached_reads_the_index(tmp_path):
     assert _probe(env, code) == {"before": True, "after": True}
 
 
+def _kernel_with_a_helper(tmp_path, factor: float) -> None:
+    """A cached kernel in ``kern.py`` that inlines a helper of ``helpers.py``."""
+    (tmp_path / "helpers.py").write_text(textwrap.dedent(f"""
+        import numba
+
+        @numba.njit(inline="always")
+        def scale(x):
+            return {factor!r} * x
+    """))
+    (tmp_path / "kern.py").write_text(textwrap.dedent("""
+        import numba
+        from helpers import scale
+
+        @numba.njit(cache=True)
+        def run(x):
+            return scale(x) + 1.0
+    """))
+
+
+@pytest.mark.parametrize("stamped", [True, False])
+def test_editing_a_helper_in_another_file_rebuilds_a_cached_kernel(tmp_path, stamped):
+    # The tree of kern.py stamped (as tetherdeploy/core is): the edit of helpers.py
+    # rebuilds run(); not stamped (Numba alone), the stale machine code would be loaded.
+    code = textwrap.dedent(f"""
+        import json, sys
+        sys.path.insert(0, {str(tmp_path)!r})
+        from tetherdeploy.core import compile_cache
+        if {stamped!r}:
+            compile_cache.STAMPED_TREES.append({str(tmp_path)!r})
+        import kern
+        print(json.dumps(kern.run(1.0)))
+    """)
+    # no .pyc: a helper rewritten within the same second at the same size would load
+    # Python's stale bytecode
+    env = {compile_cache.OVERRIDE: str(tmp_path / "cache"), "PYTHONDONTWRITEBYTECODE": "1"}
+    _kernel_with_a_helper(tmp_path, 2.0)
+    assert _probe(env, code) == 3.0
+    assert _probe(env, code) == 3.0  # from the cache
+    _kernel_with_a_helper(tmp_path, 5.0)  # kern.py itself is rewritten unchanged
+    assert _probe(env, code) == (6.0 if stamped else 3.0)
+
+
+def test_the_core_is_a_stamped_tree():
+    from tetherdeploy.core.models import beads
+
+    stamp = compile_cache._tree_stamp(beads.__file__)
+    names = {name for name, _ in stamp}
+    assert {"integrate.py", os.path.join("models", "elastic_reel.py"),
+            os.path.join("models", "beads.py")} <= names
+    assert compile_cache._tree_stamp(json.__file__) is None
+
+
 def test_compile_plan_on_an_empty_cache_names_the_kernels(tmp_path):
     code = ("import json; from tetherdeploy.core.compile_cache import compile_plan; "
             "p = compile_plan(models=['elastic', 'nonsense']); "

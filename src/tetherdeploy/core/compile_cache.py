@@ -26,6 +26,16 @@ neither can be written :func:`configure` adds a last locator that caches in a pr
 temporary folder for this process only, so that importing never fails for want of a
 writable cache (the compiles are then repeated by every process).
 
+Source stamps
+-------------
+Numba keys a cached kernel on the source of the file that defines it only: a kernel
+that inlines (or calls) a compiled helper of another file would load its stale machine
+code after an edit of that helper (a stale cache crashed runs before). :func:`configure`
+therefore adds to the stamp of every function defined under a stamped tree
+(:data:`STAMPED_TREES`: ``tetherdeploy/core``) the content hashes of every ``.py``
+file of that tree, so that editing any of them rebuilds its kernels (and reinstalling
+the same sources keeps them, the hashes being of contents).
+
 Compile notice
 --------------
 :func:`compile_plan` says, without compiling anything, which kernels a job would compile
@@ -39,6 +49,7 @@ line prints it.
 from __future__ import annotations
 
 import atexit
+import functools
 import os
 import shutil
 import subprocess
@@ -90,6 +101,10 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 _state: dict = {"directory": None, "source": None, "writable": None}
+
+#: The source trees whose compiled functions carry the stamps of every file of their
+#: tree (their helpers live in the other files): this package.
+STAMPED_TREES: list[str] = [os.path.dirname(os.path.abspath(__file__))]
 
 
 def _version() -> str:
@@ -147,6 +162,7 @@ def configure() -> str | None:
 
         config.reload_config()
     _add_last_locator()
+    _add_tree_stamps()
     return os.environ.get("NUMBA_CACHE_DIR") or None
 
 
@@ -193,6 +209,53 @@ def _add_last_locator() -> None:
                 cls, py_func, py_file)
 
     caching.CacheImpl._locator_classes.append(_ProcessTemporaryLocator)
+
+
+def _tree_stamp(py_file: str):
+    """Return the content hashes of the ``.py`` files of the stamped tree holding
+    ``py_file`` (sorted by path), or None outside every tree."""
+    path = os.path.abspath(py_file)
+    for tree in STAMPED_TREES:
+        if path.startswith(os.path.join(tree, "")):
+            return _tree_hashes(tree)
+    return None
+
+
+@functools.cache
+def _tree_hashes(tree: str) -> tuple:
+    """Return ``(relative path, sha256)`` of every ``.py`` file under ``tree``, once per
+    process (the modules are imported once: an edit counts from the next process)."""
+    import hashlib
+
+    stamps = []
+    for folder, dirs, files in os.walk(tree):
+        dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+        for name in sorted(files):
+            if name.endswith(".py"):
+                f = os.path.join(folder, name)
+                with open(f, "rb") as handle:
+                    stamps.append((os.path.relpath(f, tree),
+                                   hashlib.sha256(handle.read()).digest()))
+    return tuple(stamps)
+
+
+def _add_tree_stamps() -> None:
+    """Make the source stamp of a function under :data:`STAMPED_TREES` carry its tree's
+    files (see "Source stamps" above). Idempotent."""
+    from numba.core import caching
+
+    mixin = caching._SourceFileBackedLocatorMixin
+    if getattr(mixin.get_source_stamp, "_tetherdeploy", False):
+        return
+    own_file = mixin.get_source_stamp
+
+    def get_source_stamp(self):
+        stamp = own_file(self)
+        tree = _tree_stamp(self._py_file)
+        return stamp if tree is None else (stamp, tree)
+
+    get_source_stamp._tetherdeploy = True
+    mixin.get_source_stamp = get_source_stamp
 
 
 # ---------------------------------------------------------------------------------
