@@ -658,3 +658,18 @@ def test_run_reductions_equal_the_numpy_route(stop):
     want = _reductions_by_numpy(t, L, spin, T, roll, c, design, 50.0, 1.0)
     for name, w in zip(RUN_REDUCTIONS, want, strict=True):
         assert got[name] == pytest.approx(w, rel=1e-13, abs=0.0, nan_ok=True), name
+
+
+def test_flight_options_as_one_object_or_keywords_fly_the_same_run(baseline_design):
+    from tetherdeploy import FlightOptions
+
+    options = FlightOptions(model="rigid", t_end=T_F, design=baseline_design)
+    one = simulate(BASE, options)
+    kw = simulate(BASE, model="rigid", t_end=T_F, design=baseline_design)
+    # the same code on the same data in one process: the same bits
+    assert one.model == kw.model == "rigid" and np.array_equal(one.pitch, kw.pitch)
+    assert simulate(BASE, options, model="elastic").model == "elastic"  # keywords replace
+    with pytest.raises(TypeError, match="unexpected keyword argument 'modle'"):
+        simulate(BASE, modle="rigid")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        options.model = "elastic"

@@ -21,8 +21,10 @@ from typing import TYPE_CHECKING
 
 #: Public name -> the module that defines it.
 _EXPORTS = {
+    "Capabilities": "tetherdeploy.core.models.protocol",
     "InitialConditions": "tetherdeploy.core.models.protocol",
     "Model": "tetherdeploy.core.models.protocol",
+    "CableModelError": "tetherdeploy.errors",
     "ExecutorError": "tetherdeploy.errors",
     "InfrastructureError": "tetherdeploy.errors",
     "ScenarioError": "tetherdeploy.errors",
@@ -54,6 +56,7 @@ _EXPORTS = {
     "write_report": "tetherdeploy.report",
     "Scenario": "tetherdeploy.scenario",
     "valid_keys": "tetherdeploy.scenario",
+    "FlightOptions": "tetherdeploy.simulation",
     "MODELS": "tetherdeploy.simulation",
     "SIMULATION_SUMMARY_UNITS": "tetherdeploy.simulation",
     "Trajectory": "tetherdeploy.simulation",
@@ -64,9 +67,12 @@ _EXPORTS = {
 }
 
 __all__ = [
+    "CableModelError",
+    "Capabilities",
     "Design",
     "ERROR_KEYS",
     "ExecutorError",
+    "FlightOptions",
     "InfrastructureError",
     "InitialConditions",
     "MODELS",
@@ -108,8 +114,9 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # what static tools see; at run time the names load on first use
-    from tetherdeploy.core.models.protocol import InitialConditions, Model
+    from tetherdeploy.core.models.protocol import Capabilities, InitialConditions, Model
     from tetherdeploy.errors import (
+        CableModelError,
         ExecutorError,
         InfrastructureError,
         ScenarioError,
@@ -136,7 +143,13 @@ if TYPE_CHECKING:  # what static tools see; at run time the names load on first 
     from tetherdeploy.region import region_map
     from tetherdeploy.report import write_report
     from tetherdeploy.scenario import Scenario, valid_keys
-    from tetherdeploy.simulation import MODELS, SIMULATION_SUMMARY_UNITS, Trajectory, simulate
+    from tetherdeploy.simulation import (
+        MODELS,
+        SIMULATION_SUMMARY_UNITS,
+        FlightOptions,
+        Trajectory,
+        simulate,
+    )
     from tetherdeploy.sweeps import open_sweep, sweep
     from tetherdeploy.uncertainty import REFERENCE_SET
 

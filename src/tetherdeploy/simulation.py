@@ -96,6 +96,7 @@ __all__ = [
     "RUN_SUMMARY_UNITS",
     "SIMULATION_SUMMARY_UNITS",
     "SPIN_RATE_TOLERANCE",
+    "FlightOptions",
     "FlightPlan",
     "Trajectory",
     "check_t_end",
@@ -621,32 +622,59 @@ class FlightPlan:
     target: Design | None = None
 
 
+@dataclass(frozen=True)
+class FlightOptions:
+    """The settings of a flight that :func:`prepare_flight` and :func:`simulate` share.
+
+    Each is the keyword of the same name of :func:`simulate` (see its parameters, SI
+    units), with the same default; they are validated by :func:`prepare_flight`. Pass
+    one object (``simulate(s, FlightOptions(model="rigid"))``) or the keywords
+    (``simulate(s, model="rigid")``); keywords given with an object replace its fields.
+    """
+
+    model: str | Model = "elastic"
+    t_end: float | None = None
+    compensate: bool = True
+    damping: float = 0.0
+    rtol: float = 1e-10
+    atol: float = 1e-10
+    samples: int | str | None = None
+    design: Design | None = None
+    separation_direction: Sequence[float] = (0.0, 0.0, 1.0)
+    max_steps: int = 10_000_000
+    replan_stop: float = REPLAN_STOP
+    length_rate: str = "plan"
+    length_source: str = "reel"
+    ignore_cable_mass: bool = False
+    law: str = "cable"
+
+
+def _flight_options(options: FlightOptions | None, settings: dict) -> FlightOptions:
+    """Return ``options`` (default :class:`FlightOptions`) with ``settings`` replacing
+    its fields; an unknown keyword is a TypeError, as for any function."""
+    if options is not None and not isinstance(options, FlightOptions):
+        raise TypeError(f"options must be a FlightOptions, not {type(options).__name__}")
+    names = {f.name for f in dataclasses.fields(FlightOptions)}
+    unknown = sorted(set(settings) - names)
+    if unknown:
+        raise TypeError(f"unexpected keyword argument {unknown[0]!r} (expected one of "
+                        f"{', '.join(sorted(names))})")
+    return dataclasses.replace(options or FlightOptions(), **settings)
+
+
 def prepare_flight(
     scenario: Scenario,
+    options: FlightOptions | None = None,
     *,
-    model: str | Model = "elastic",
     mode: str | None = None,
-    t_end: float | None = None,
-    compensate: bool = True,
-    damping: float = 0.0,
-    rtol: float = 1e-10,
-    atol: float = 1e-10,
-    samples: int | None = None,
-    design: Design | None = None,
-    separation_direction: Sequence[float] = (0.0, 0.0, 1.0),
-    max_steps: int = 10_000_000,
-    replan_stop: float = REPLAN_STOP,
-    length_rate: str = "plan",
-    length_source: str = "reel",
-    ignore_cable_mass: bool = False,
-    law: str = "cable",
+    **settings: Any,
 ) -> FlightPlan:
     """Validate the settings of a flight, design ``scenario`` and tabulate what runs share.
 
-    The parameters are those of :func:`simulate`, plus ``mode`` (``"open"`` or
-    ``"closed"``, default ``control.mode``: a Monte Carlo comparison flies both loops
-    of one scenario, so the closed-loop keys of ``[control]`` are not refused when a
-    mode is given).
+    ``options`` and the keywords ``settings`` are those of :func:`simulate`
+    (:class:`FlightOptions`), plus ``mode`` (``"open"`` or ``"closed"``, default
+    ``control.mode``: a Monte Carlo comparison flies both loops of one scenario, so the
+    closed-loop keys of ``[control]`` are not refused when a mode is given).
 
     Raises
     ------
@@ -655,6 +683,13 @@ def prepare_flight(
     SingularLawError
         When the law of the scenario is singular.
     """
+    o = _flight_options(options, settings)
+    model, t_end, compensate, damping, rtol, atol = (o.model, o.t_end, o.compensate,
+                                                     o.damping, o.rtol, o.atol)
+    samples, design, separation_direction, max_steps = (o.samples, o.design,
+                                                        o.separation_direction, o.max_steps)
+    replan_stop, length_rate, length_source = o.replan_stop, o.length_rate, o.length_source
+    ignore_cable_mass, law = o.ignore_cable_mass, o.law
     spec = _model(model)
     mode_given = mode is not None
     mode = scenario.control.mode if mode is None else mode
@@ -1558,25 +1593,12 @@ def _design_programs_at(d: Design, t: np.ndarray, dep: np.ndarray) -> dict:
 
 def simulate(
     scenario: Scenario,
+    options: FlightOptions | None = None,
     *,
-    model: str = "elastic",
-    t_end: float | None = None,
     errors: Mapping[str, float] | None = None,
-    compensate: bool = True,
-    damping: float = 0.0,
-    rtol: float = 1e-10,
-    atol: float = 1e-10,
-    samples: int | None = None,
-    design: Design | None = None,
-    separation_direction: Sequence[float] = (0.0, 0.0, 1.0),
-    max_steps: int = 10_000_000,
     seed: int | np.random.Generator = 0,
-    replan_stop: float = REPLAN_STOP,
-    length_rate: str = "plan",
-    length_source: str = "reel",
-    ignore_cable_mass: bool = False,
-    law: str = "cable",
     progress: ProgressCallback | bool | None = None,
+    **settings: Any,
 ) -> Trajectory:
     """Simulate the deployment of ``scenario`` under its designed reel program.
 
@@ -1584,10 +1606,18 @@ def simulate(
     (and ``errors``), flies the deployment for ``T_F`` seconds as the scenario says
     (``[reel]``, ``[control]``) and continues with the reel stopped until ``t_end``.
 
+    The settings (``model`` to ``law`` below) are the fields of
+    :class:`FlightOptions`: one object ``options``, or keywords (that replace its
+    fields).
+
     Parameters
     ----------
     scenario : Scenario
-    model : {"elastic", "rigid", "cartesian", "elastic_reel"}
+    options : FlightOptions, optional
+        The settings of the flight as one object (default: the keywords below).
+    model : str
+        A name of :data:`MODELS` (``rigid``, ``elastic``, ``cartesian``,
+        ``elastic_reel``, ``beads``).
         ``rigid``: the paper's model, length prescribed by the design, tension the
         constraint force; ``elastic``: the length is a state and the cable a
         unilateral spring paid out by the reel (through the reel model of ``[reel]``
@@ -1671,12 +1701,7 @@ def simulate(
     ----------
     .. [1] docs/method.md; the paper's simulation of Fig. 12 and Fig. 13.
     """
-    plan = prepare_flight(
-        scenario, model=model, t_end=t_end, compensate=compensate, damping=damping,
-        rtol=rtol, atol=atol, samples=samples, design=design,
-        separation_direction=separation_direction, max_steps=max_steps,
-        replan_stop=replan_stop, length_rate=length_rate, length_source=length_source,
-        ignore_cable_mass=ignore_cable_mass, law=law)
+    plan = prepare_flight(scenario, options, **settings)
     rng = seed if isinstance(seed, np.random.Generator) else None
     if rng is None:
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:

@@ -49,30 +49,13 @@ from tetherdeploy.core.closed_loop import (
     _plan_length_rate,
     identify_lag,
 )
-from tetherdeploy.core.deployment_law import segment_law_cable
+from tetherdeploy.core.deployment_law import inertia_factor, segment_law_cable
 from tetherdeploy.core.models import beads
 from tetherdeploy.core.models.protocol import P_H, P_NODES, P_T_FIRST
 from tetherdeploy.core.models.reel_table import fill_program, programs_at
 from tetherdeploy.core.replan import replan_coefficients
 
 __all__ = ["fly_closed_loop_beads", "inertia_factor"]
-
-
-def inertia_factor(l: float, *, end_mass: float, linear_density: float,
-                   initial_paid_out: float) -> tuple[float, float]:
-    """Return ``J(l)`` (kg) and ``dJ/dl`` (kg/m) of ``I = L^2 J`` (docs/method.md).
-
-    ``J = [m1 m2 + (m1 + m2) m_c/3 + m_c^2/12] / M`` with ``m1 = m - rho (l - l(0))``,
-    ``m2 = m``, ``m_c = rho l``, ``M = 2 m + rho l(0)``.
-    """
-    m, rho = end_mass, linear_density
-    M = 2.0 * m + rho * initial_paid_out
-    m1 = m - rho * (l - initial_paid_out)
-    mc = rho * l
-    J = (m1 * m + (m1 + m) * mc / 3.0 + mc * mc / 12.0) / M
-    # dm1/dl = -rho, dmc/dl = rho
-    dJ = (-rho * m + (-rho) * mc / 3.0 + (m1 + m) * rho / 3.0 + mc * rho / 6.0) / M
-    return J, dJ
 
 
 def _pitch(c, x):

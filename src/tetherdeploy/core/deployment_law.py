@@ -68,8 +68,8 @@ from tetherdeploy.core.pitch_program import closed_form_coefficients
 __all__ = [
     "ARRAYS", "CABLE_MASS_PROGRAM_UNITS", "CABLE_MASS_SCALARS", "DEFAULT_NODES",
     "PROGRAM_UNITS", "SCALARS", "SEGMENT_ROWS", "LawParameters", "default_samples",
-    "gravity_integral_at", "law_arrays", "law_batch", "massless_cable_scalars",
-    "segment_law", "segment_programs",
+    "gravity_integral_at", "inertia_factor", "law_arrays", "law_batch",
+    "massless_cable_scalars", "segment_law", "segment_programs",
 ]
 
 #: Programme arrays of a design, with their units.
@@ -1105,6 +1105,24 @@ def _inertia_factor(m, rho, l0, inv_M, l):
     m1 = m - rho * (l - l0)
     mc = rho * l
     return (m1 * m + (m1 + m) * mc / 3.0 + mc * mc / 12.0) * inv_M
+
+
+def inertia_factor(l: float, *, end_mass: float, linear_density: float,
+                   initial_paid_out: float) -> tuple[float, float]:
+    """Return ``J(l)`` (kg) and ``dJ/dl`` (kg/m) of ``I = L^2 J`` (docs/method.md).
+
+    ``J = [m1 m2 + (m1 + m2) m_c/3 + m_c^2/12] / M`` with ``m1 = m - rho (l - l(0))``,
+    ``m2 = m``, ``m_c = rho l``, ``M = 2 m + rho l(0)``: the compiled law's
+    :func:`_inertia_factor`, and its derivative.
+    """
+    m, rho = end_mass, linear_density
+    M = 2.0 * m + rho * initial_paid_out
+    J = _inertia_factor.py_func(m, rho, initial_paid_out, 1.0 / M, l)
+    m1 = m - rho * (l - initial_paid_out)
+    mc = rho * l
+    # dm1/dl = -rho, dmc/dl = rho
+    dJ = (-rho * m + (-rho) * mc / 3.0 + (m1 + m) * rho / 3.0 + mc * rho / 6.0) / M
+    return J, dJ
 
 
 @_jit_inline

@@ -78,7 +78,7 @@ def boundary_conditions(w0, wF, turns, omega) -> tuple[tuple, tuple]:
     return start, end
 
 
-def _condition_matrix() -> np.ndarray:
+def condition_matrix() -> np.ndarray:
     """Return the 8x8 matrix of d^k/dtau^k tau^i at tau = 0 and tau = 1."""
     A = np.zeros((8, 8))
     for k in range(4):
@@ -88,7 +88,9 @@ def _condition_matrix() -> np.ndarray:
     return A
 
 
-_A = _condition_matrix()
+_A = condition_matrix()
+#: The name the tests' reference and older callers use.
+_condition_matrix = condition_matrix
 
 
 def solve_coefficients(start, end, duration) -> np.ndarray:

@@ -29,30 +29,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from math import factorial
 
 import numba
 import numpy as np
+
+from tetherdeploy.core.pitch_program import condition_matrix
 
 __all__ = ["Plan", "final_spin_for_length", "pitch_acceleration", "replan",
            "replan_coefficients"]
 
 
-def _condition_matrix() -> np.ndarray:
-    """Return the 8x8 matrix of d^k/dtau^k tau^i at tau = 0 and tau = 1.
-
-    The matrix of :mod:`tetherdeploy.core.pitch_program` (same formula, same floats).
-    """
-    A = np.zeros((8, 8))
-    for k in range(4):
-        A[k, k] = factorial(k)
-        for i in range(k, 8):
-            A[4 + k, i] = factorial(i) / factorial(i - k)
-    return A
-
-
-#: Boundary conditions in the scaled time; frozen into the compiled code as a constant.
-_A = _condition_matrix()
+#: Boundary conditions in the scaled time (the one 8x8 matrix of
+#: :func:`tetherdeploy.core.pitch_program.condition_matrix`); frozen into the compiled
+#: code as a constant.
+_A = condition_matrix()
 
 
 @dataclass(frozen=True)

@@ -97,9 +97,10 @@ speed and acceleration limits, tension feedback on the deployer segment's elasti
 tension against the planned one, program 1 of the table), with its parameters after
 the chain's (:data:`P_REEL`). The deployer segment is then ``l - k ds`` with the
 reel's ``l`` in place of the command, and a node is inserted when that ``l`` reaches
-``(k + 3/2) ds`` (:func:`_flight_with_reel`). Numba caches this file's functions
-without seeing edits of the modules they inline (``elastic_reel``, ``elastic``,
-``reel_table``): clear ``__pycache__/beads*.nb[ic]`` after such an edit.
+``(k + 3/2) ds`` (:func:`_flight_with_reel`). The cached functions of this file are
+rebuilt after an edit of the modules they inline (``elastic_reel``, ``elastic``,
+``reel_table``): their source stamps carry every file of the core
+(:mod:`tetherdeploy.core.compile_cache`, "Source stamps").
 
 References
 ----------

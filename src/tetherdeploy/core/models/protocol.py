@@ -12,8 +12,9 @@ one tabulated *command* program (its value, rate and acceleration), in columns 0
 rigid model, the unstretched cable length ``l(t)`` paid out by the reel for the
 elastic ones.
 
-The indices are frozen into the compiled, disk-cached model functions: renumbering
-them requires deleting the models' Numba cache (``__pycache__/*.nbi``, ``*.nbc``).
+The indices are frozen into the compiled, disk-cached model functions; renumbering
+them (an edit of this file) rebuilds those, whose source stamps carry every file of
+the core (:mod:`tetherdeploy.core.compile_cache`, "Source stamps").
 """
 
 from __future__ import annotations
