@@ -1606,7 +1606,7 @@ def simulate(
     (and ``errors``), flies the deployment for ``T_F`` seconds as the scenario says
     (``[reel]``, ``[control]``) and continues with the reel stopped until ``t_end``.
 
-    The settings (``model`` to ``law`` below) are the fields of
+    The settings (``model`` to ``law``, "Other Parameters") are the fields of
     :class:`FlightOptions`: one object ``options``, or keywords (that replace its
     fields).
 
@@ -1615,6 +1615,24 @@ def simulate(
     scenario : Scenario
     options : FlightOptions, optional
         The settings of the flight as one object (default: the keywords below).
+    errors : mapping, optional
+        Dispersed hardware errors, as a Monte Carlo run samples them: keys and units of
+        :data:`tetherdeploy.hardware.ERROR_KEYS` (``spin_rate`` relative, ``stiffness``
+        relative, ``mass_mismatch``, ``reel_lag`` s, ...).
+    seed : int or numpy.random.Generator
+        Source of the closed loop's measurement noise (``[control] noise_*``).
+    progress : callable or bool, optional
+        Called with a :class:`~tetherdeploy.progress.ProgressUpdate` of the simulated
+        time, s, over ``[0, t_end]`` (stage ``"simulate (MODEL model)"``): at the start
+        (while the model is compiled on its first use), after each leg of the ``beads``
+        model (between node insertions; the free phase is one leg) and at the end;
+        True: the command line's :class:`~tetherdeploy.progress.ProgressReporter`.
+        Default none.
+    **settings
+        The fields of :class:`FlightOptions` as keywords (below, "Other Parameters").
+
+    Other Parameters
+    ----------------
     model : str
         A name of :data:`MODELS` (``rigid``, ``elastic``, ``cartesian``,
         ``elastic_reel``, ``beads``).
@@ -1626,10 +1644,6 @@ def simulate(
         with the reel model always on.
     t_end : float, optional
         End of the run, s, at least ``deployment.duration`` (default twice it).
-    errors : mapping, optional
-        Dispersed hardware errors, as a Monte Carlo run samples them: keys and units of
-        :data:`tetherdeploy.hardware.ERROR_KEYS` (``spin_rate`` relative, ``stiffness``
-        relative, ``mass_mismatch``, ``reel_lag`` s, ...).
     compensate : bool
         Pay out the compensated unstretched length ``l = L / (1 + T / EF)`` (default)
         or ``l = L``, to show what skipping the compensation does (refused for the rigid
@@ -1651,8 +1665,6 @@ def simulate(
         orbital frame (default the orbit normal, the spin axis).
     max_steps : int
         Integrator step budget; reaching it is reported, not raised.
-    seed : int or numpy.random.Generator
-        Source of the closed loop's measurement noise (``[control] noise_*``).
     replan_stop : float
         Closed loop: no re-planning in the last ``replan_stop`` seconds of the
         deployment, s (:data:`REPLAN_STOP`).
@@ -1674,13 +1686,6 @@ def simulate(
         and ``deployment.final_spin_rate``; a note says which law was flown. Refused
         on a massless cable and in the massless models (it would change nothing). A
         given ``design`` must then be one of the massless scenario.
-    progress : callable or bool, optional
-        Called with a :class:`~tetherdeploy.progress.ProgressUpdate` of the simulated
-        time, s, over ``[0, t_end]`` (stage ``"simulate (MODEL model)"``): at the start
-        (while the model is compiled on its first use), after each leg of the ``beads``
-        model (between node insertions; the free phase is one leg) and at the end;
-        True: the command line's :class:`~tetherdeploy.progress.ProgressReporter`.
-        Default none.
 
     Returns
     -------
