@@ -937,8 +937,12 @@ def _gravity_at(t, t_grid, table, c, omega, xq, wq, out):
 #: ties ``l_k`` to ``l_(k+2)`` through ``L''`` in the tension; the two top orders are
 #: estimated (the stretch at order 0 applied to the length jet), and their error reaches
 #: ``l`` multiplied by ``(l m* dI/dl / (I EF) nu^2)^(K/2)`` with ``nu`` the fastest rate
-#: of the programs: below 1e-14 m for the paper's baseline at 0.2 kg/m.
-MASS_ORDER = 14
+#: of the programs. Measured against order 14 (what the law used before; one process,
+#: 2001 samples, the baseline at 0.05 and 0.2 kg/m, and 0.2 kg/m on EF = 2.6e4 N, 0.1 kg/m
+#: on EF = 1e4 N): order 6 agrees to 2e-14 of each program's scale (``reel_accel``, the
+#: worst; 3e-15 elsewhere), order 5 to 4e-11 and order 4 to 6e-6 on ``tension_rate``. The
+#: cost of a sweep goes with ``K^2``: order 6 takes a quarter of order 14's time.
+MASS_ORDER = 6
 
 #: Largest number of fixed-point sweeps of one sample's jets.
 MASS_ITER = 200
@@ -946,8 +950,8 @@ MASS_ITER = 200
 # Rows of the massive law's scratch jets (each of length MASS_ORDER + 1).
 (_ZS, _ZC, _ZW, _ZWW, _ZB, _ZNUM, _ZDEN, _ZG, _ZE, _ZLU, _ZLN, _ZMC, _ZM1, _ZS12, _ZT1,
  _ZT2, _ZJ, _ZH, _ZL, _ZA, _ZP, _ZQ, _ZBP, _ZBQ, _ZX, _ZY, _ZLX, _ZLL, _ZLLY, _ZTB,
- _ZTD) = range(31)
-_Z_ROWS = 31
+ _ZTD, _ZR) = range(32)
+_Z_ROWS = 32
 
 #: Programs of a design on a cable with mass, beyond :data:`PROGRAM_UNITS`
 #: (``tension`` is the tension at the deployer end, where the reel is).
@@ -974,38 +978,41 @@ _MASS_SCALARS = len(SCALARS) + 5
 
 
 @_jit_inline
-def _jmul(a, b, out, K):
-    """``out = a * b`` (jets to order ``K``; ``out`` is neither ``a`` nor ``b``)."""
+def _jmul(z, a, b, o, K):
+    """``z[o] = z[a] * z[b]`` (jets to order ``K`` in rows of ``z``; ``o`` is neither ``a``
+    nor ``b``). Rows, not views: a view costs a reference count per call, more than the
+    product at this order."""
     for k in range(K + 1):
         acc = 0.0
         for j in range(k + 1):
-            acc += a[j] * b[k - j]
-        out[k] = acc
+            acc += z[a, j] * z[b, k - j]
+        z[o, k] = acc
 
 
 @_jit_inline
-def _jdiv(a, b, out, K):
-    """``out = a / b`` (jets to order ``K``; ``out`` is neither ``a`` nor ``b``)."""
-    r = 1.0 / b[0]
+def _jdiv(z, a, b, o, K):
+    """``z[o] = z[a] / z[b]`` (jets to order ``K`` in rows of ``z``; ``o`` is neither)."""
+    r = 1.0 / z[b, 0]
     for k in range(K + 1):
-        acc = a[k]
+        acc = z[a, k]
         for j in range(1, k + 1):
-            acc -= b[j] * out[k - j]
-        out[k] = acc * r
+            acc -= z[b, j] * z[o, k - j]
+        z[o, k] = acc * r
 
 
 @_jit_inline
-def _jpow(a, p, out, K):
-    """``out = a ** p`` (jets to order ``K``, ``a[0] > 0``)."""
-    out[0] = a[0] ** p
+def _jpow(z, a, p, o, K):
+    """``z[o] = z[a] ** p`` (jets to order ``K`` in rows of ``z``, ``z[a, 0] > 0``)."""
+    a0 = z[a, 0]
+    z[o, 0] = a0 ** p
     for k in range(1, K + 1):
         acc = 0.0
         for j in range(1, k + 1):
-            acc += ((p + 1.0) * j - k) * a[j] * out[k - j]
-        out[k] = acc / (k * a[0])
+            acc += ((p + 1.0) * j - k) * z[a, j] * z[o, k - j]
+        z[o, k] = acc / (k * a0)
 
 
-@_jit_pass
+@_jit_inline
 def _massless_jets(omega, L0, w0r, th, S0, C0, ex, z):
     """Rows of ``z`` that do not depend on the cable: ``sin 2theta``, ``cos 2theta``,
     ``W = omega + theta'``, ``B = W^2 + omega^2 (3 cos^2 theta - 1)``, ``g`` and the
@@ -1014,43 +1021,41 @@ def _massless_jets(omega, L0, w0r, th, S0, C0, ex, z):
     ``th`` holds ``theta_k``, ``k = 0..7``, at the sample.
     """
     K = MASS_ORDER
-    S, C, W, WW, B = z[_ZS], z[_ZC], z[_ZW], z[_ZWW], z[_ZB]
-    num, den, g, E = z[_ZNUM], z[_ZDEN], z[_ZG], z[_ZE]
-    S[0] = S0
-    C[0] = C0
+    z[_ZS, 0] = S0
+    z[_ZC, 0] = C0
     for k in range(1, K + 1):
         s = 0.0
         c = 0.0
         for j in range(1, min(k, 7) + 1):
             fj = j * (2.0 * th[j])  # j f_j, f = 2 theta
-            s += fj * C[k - j]
-            c += fj * S[k - j]
-        S[k] = s / k
-        C[k] = -c / k
-    W[0] = omega + th[1]
+            s += fj * z[_ZC, k - j]
+            c += fj * z[_ZS, k - j]
+        z[_ZS, k] = s / k
+        z[_ZC, k] = -c / k
+    z[_ZW, 0] = omega + th[1]
     for k in range(1, K + 1):
-        W[k] = (k + 1) * th[k + 1] if k + 1 <= 7 else 0.0
-    _jmul(W, W, WW, K)
+        z[_ZW, k] = (k + 1) * th[k + 1] if k + 1 <= 7 else 0.0
+    _jmul(z, _ZW, _ZW, _ZWW, K)
     o2 = omega * omega
     k15 = 1.5 * o2
-    B[0] = W[0] * W[0] + k15 * C[0] + k15 - o2
+    z[_ZB, 0] = z[_ZW, 0] * z[_ZW, 0] + k15 * z[_ZC, 0] + k15 - o2
     for k in range(1, K + 1):
-        B[k] = WW[k] + k15 * C[k]
+        z[_ZB, k] = z[_ZWW, k] + k15 * z[_ZC, k]
     k3 = 3.0 * o2
     for k in range(K + 1):
         acc = (k + 1) * (k + 2) * th[k + 2] if k + 2 <= 7 else 0.0
-        num[k] = k3 * S[k] + 2.0 * acc
-        den[k] = 4.0 * W[k]
-    _jdiv(num, den, g, K)
-    E[0] = L0 * math.sqrt(w0r / (omega + th[1])) * ex
+        z[_ZNUM, k] = k3 * z[_ZS, k] + 2.0 * acc
+        z[_ZDEN, k] = 4.0 * z[_ZW, k]
+    _jdiv(z, _ZNUM, _ZDEN, _ZG, K)
+    z[_ZE, 0] = L0 * math.sqrt(w0r / (omega + th[1])) * ex
     for k in range(1, K + 1):
         acc = 0.0
         for i in range(k):
-            acc += g[i] * E[k - 1 - i]
-        E[k] = -acc / k
+            acc += z[_ZG, i] * z[_ZE, k - 1 - i]
+        z[_ZE, k] = -acc / k
 
 
-@_jit_pass
+@_jit_inline
 def _cable_sweep(m, rho, inv_EF, l0, inv_M, inv_J0, z):
     """One sweep of the cable's fixed point: ``z[_ZLN]`` from the unstretched guess ``z[_ZLU]``.
 
@@ -1062,40 +1067,38 @@ def _cable_sweep(m, rho, inv_EF, l0, inv_M, inv_J0, z):
     ``l = L / (1 + Tbar/EF)``. Orders ``0..K-2`` come out; returns nothing.
     """
     K = MASS_ORDER
-    lu, ln = z[_ZLU], z[_ZLN]
-    mc, m1, s12, t1, t2 = z[_ZMC], z[_ZM1], z[_ZS12], z[_ZT1], z[_ZT2]
-    J, h, L, a, P, Q = z[_ZJ], z[_ZH], z[_ZL], z[_ZA], z[_ZP], z[_ZQ]
-    B, BP, BQ, X, Y = z[_ZB], z[_ZBP], z[_ZBQ], z[_ZX], z[_ZY]
-    lX, ll, llY, Tb = z[_ZLX], z[_ZLL], z[_ZLLY], z[_ZTB]
     for k in range(K + 1):
-        mc[k] = rho * lu[k]
-        m1[k] = -(rho * lu[k])
-    m1[0] = m - rho * (lu[0] - l0)
+        lk = z[_ZLU, k]
+        z[_ZMC, k] = rho * lk
+        z[_ZM1, k] = -(rho * lk)
+    z[_ZM1, 0] = m - rho * (z[_ZLU, 0] - l0)
     for k in range(K + 1):
-        s12[k] = m1[k]
-    s12[0] = m1[0] + m
-    _jmul(s12, mc, t1, K)
-    _jmul(mc, mc, t2, K)
+        z[_ZS12, k] = z[_ZM1, k]
+    z[_ZS12, 0] = z[_ZM1, 0] + m
+    _jmul(z, _ZS12, _ZMC, _ZT1, K)
+    _jmul(z, _ZMC, _ZMC, _ZT2, K)
     for k in range(K + 1):
-        J[k] = (m * m1[k] + t1[k] * (1.0 / 3.0) + t2[k] * (1.0 / 12.0)) * inv_M * inv_J0
-    _jpow(J, -0.5, h, K)
-    _jmul(z[_ZE], h, L, K)
+        z[_ZJ, k] = (m * z[_ZM1, k] + z[_ZT1, k] * (1.0 / 3.0)
+                     + z[_ZT2, k] * (1.0 / 12.0)) * inv_M * inv_J0
+    _jpow(z, _ZJ, -0.5, _ZH, K)
+    _jmul(z, _ZE, _ZH, _ZL, K)
     for k in range(K + 1):
-        a[k] = (m1[k] + 0.5 * mc[k]) * inv_M
-    _jmul(L, a, P, K)
-    _jdiv(L, lu, Q, K)
-    _jmul(B, P, BP, K)
-    _jmul(B, Q, BQ, K)
+        z[_ZA, k] = (z[_ZM1, k] + 0.5 * z[_ZMC, k]) * inv_M
+    _jmul(z, _ZL, _ZA, _ZP, K)
+    _jdiv(z, _ZL, _ZLU, _ZQ, K)
+    _jmul(z, _ZB, _ZP, _ZBP, K)
+    _jmul(z, _ZB, _ZQ, _ZBQ, K)
     for k in range(K - 1):
-        X[k] = BP[k] - (k + 1) * (k + 2) * P[k + 2]
-        Y[k] = BQ[k] - (k + 1) * (k + 2) * Q[k + 2]
-    _jmul(lu, X, lX, K - 2)
-    _jmul(lu, lu, ll, K - 2)
-    _jmul(ll, Y, llY, K - 2)
+        z[_ZX, k] = z[_ZBP, k] - (k + 1) * (k + 2) * z[_ZP, k + 2]
+        z[_ZY, k] = z[_ZBQ, k] - (k + 1) * (k + 2) * z[_ZQ, k + 2]
+    _jmul(z, _ZLU, _ZX, _ZLX, K - 2)
+    _jmul(z, _ZLU, _ZLU, _ZLL, K - 2)
+    _jmul(z, _ZLL, _ZY, _ZLLY, K - 2)
     for k in range(K - 1):
-        Tb[k] = (m * X[k] + 0.5 * rho * lX[k] - (rho / 6.0) * llY[k]) * inv_EF
-    Tb[0] += 1.0
-    _jdiv(L, Tb, ln, K - 2)
+        z[_ZTB, k] = (m * z[_ZX, k] + 0.5 * rho * z[_ZLX, k]
+                      - (rho / 6.0) * z[_ZLLY, k]) * inv_EF
+    z[_ZTB, 0] += 1.0
+    _jdiv(z, _ZL, _ZTB, _ZLN, K - 2)
 
 
 @_jit_inline
@@ -1109,7 +1112,7 @@ def _inertia_factor(m, rho, l0, inv_M, l):
 
 @_jit_inline
 def _start_state(m, rho, first, l, state):
-    """Update ``state = (l0, 1/M, 1/J0)`` from the current guess ``l`` of the start's
+    """Update ``state = (l0, 1/M, 1/J0, ...)`` from the current guess ``l`` of the start's
     paid-out length (m): all three at push-off (``first == 1``), ``1/J0`` only for a
     law started mid-deployment (``first == 2``); nothing otherwise."""
     if first == 1:
@@ -1124,34 +1127,41 @@ def _start_state(m, rho, first, l, state):
 def _cable_solve(m, rho, inv_EF, state, first, tau, z):
     """Solve one sample's cable jets by fixed-point sweeps; return their number (-1: failed).
 
-    ``state = (l0, 1/M, 1/J0)``; with ``first == 1`` (``t = 0``) they are solved too,
+    ``state = (l0, 1/M, 1/J0, have_ratio)``; with ``first == 1`` (``t = 0``) they are solved too,
     from ``l(0)`` (the deployer's mass is ``m`` there); with ``first == 2`` (a law
     started mid-deployment, :func:`segment_law_cable`) only ``1/J0`` is, from the
-    start's ``l`` with the push-off ``l0`` and ``M`` kept. The guess is the massless
-    length jet.
+    start's ``l`` with the push-off ``l0`` and ``M`` kept. ``state[3] == 1`` says that
+    row ``_ZR`` holds the jets of ``l/E`` of the sample solved before (``E``: the massless
+    length), which vary slowly: the guess is then ``E`` times them (a sweep or two fewer),
+    else the massless length jet itself.
     Converged when the change of ``l, l', l'', l'''`` (in ``tau^k`` units) is below
     1e-15 of ``l`` and at least ``K/2 + 2`` sweeps have carried the top orders down.
     """
     K = MASS_ORDER
-    lu, ln, E, L, Tb = z[_ZLU], z[_ZLN], z[_ZE], z[_ZL], z[_ZTB]
-    for k in range(K + 1):
-        lu[k] = E[k]
+    if first == 0 and state[3] == 1.0:
+        _jmul(z, _ZE, _ZR, _ZLU, K)  # the previous sample's l/E: it varies slowly
+    else:
+        for k in range(K + 1):
+            z[_ZLU, k] = z[_ZE, k]
+    state[3] = 0.0
     for it in range(MASS_ITER):
-        _start_state(m, rho, first, lu[0], state)
+        _start_state(m, rho, first, z[_ZLU, 0], state)
         _cable_sweep(m, rho, inv_EF, state[0], state[1], state[2], z)
         delta = 0.0
         f = 1.0
-        for k in range(4):
-            delta += abs(ln[k] - lu[k]) * f
+        for k in range(min(4, K - 1)):  # the orders the sweep gives, to l'''
+            delta += abs(z[_ZLN, k] - z[_ZLU, k]) * f
             f *= tau
         for k in range(K - 1):
-            lu[k] = ln[k]
-        r = 1.0 / Tb[0]  # the top orders: the stretch at order 0
-        lu[K - 1] = L[K - 1] * r
-        lu[K] = L[K] * r
-        if delta <= 1e-15 * abs(lu[0]) and it >= K // 2 + 2:
-            _start_state(m, rho, first, lu[0], state)
+            z[_ZLU, k] = z[_ZLN, k]
+        r = 1.0 / z[_ZTB, 0]  # the top orders: the stretch at order 0
+        z[_ZLU, K - 1] = z[_ZL, K - 1] * r
+        z[_ZLU, K] = z[_ZL, K] * r
+        if delta <= 1e-15 * abs(z[_ZLU, 0]) and it >= K // 2 + 2:
+            _start_state(m, rho, first, z[_ZLU, 0], state)
             _cable_sweep(m, rho, inv_EF, state[0], state[1], state[2], z)
+            _jdiv(z, _ZLU, _ZE, _ZR, K)
+            state[3] = 1.0
             return it + 1
         if not delta == delta:
             break
@@ -1164,41 +1174,41 @@ def _cable_sample(omega, L0, w0r, m, rho, EF, th, S0, C0, ex, state, first, z, o
     _massless_jets(omega, L0, w0r, th, S0, C0, ex, z)
     tau = 1.0 / (2.0 * abs(omega + th[1]) + 1e-300)
     it = _cable_solve(m, rho, 1.0 / EF, state, first, tau, z)
-    L, lu, X, Y, lX, llY = z[_ZL], z[_ZLU], z[_ZX], z[_ZY], z[_ZLX], z[_ZLLY]
-    J, mc, m1 = z[_ZJ], z[_ZMC], z[_ZM1]
     bad = 0.0 if it > 0 else np.nan
     # tension along the unstretched cable from the far body: T(s) = m X + rho X s - rho Y s^2/2
-    Tfar = m * X[0]
-    l = lu[0]
-    Tdep0 = m * X[0] + rho * lX[0] - 0.5 * rho * llY[0]
-    Tdep1 = m * X[1] + rho * lX[1] - 0.5 * rho * llY[1]
+    X0, Y0 = z[_ZX, 0], z[_ZY, 0]
+    Tfar = m * X0
+    l = z[_ZLU, 0]
+    Tdep0 = m * X0 + rho * z[_ZLX, 0] - 0.5 * rho * z[_ZLLY, 0]
+    Tdep1 = m * z[_ZX, 1] + rho * z[_ZLX, 1] - 0.5 * rho * z[_ZLLY, 1]
     hi = max(Tfar, Tdep0)
     lo = min(Tfar, Tdep0)
-    if Y[0] != 0.0:
-        sv = X[0] / Y[0]
+    if Y0 != 0.0:
+        sv = X0 / Y0
         if 0.0 < sv < l:
-            Tv = m * X[0] + 0.5 * rho * X[0] * sv
-            if Y[0] > 0.0:
+            Tv = m * X0 + 0.5 * rho * X0 * sv
+            if Y0 > 0.0:
                 hi = max(hi, Tv)
             else:
                 lo = min(lo, Tv)
-    out[_L, r, j] = L[0] + bad
-    out[_LD, r, j] = L[1] + bad
-    out[_LDD, r, j] = 2.0 * L[2] + bad
+    L0_ = z[_ZL, 0]
+    out[_L, r, j] = L0_ + bad
+    out[_LD, r, j] = z[_ZL, 1] + bad
+    out[_LDD, r, j] = 2.0 * z[_ZL, 2] + bad
     out[_TEN, r, j] = Tdep0 + bad
     out[_TEN_D, r, j] = Tdep1 + bad
-    out[_ELONG, r, j] = L[0] - l + bad
+    out[_ELONG, r, j] = L0_ - l + bad
     out[_RL, r, j] = l + bad
-    out[_RLD, r, j] = lu[1] + bad
-    out[_RLDD, r, j] = 2.0 * lu[2] + bad
-    I0 = L[0] * L[0] * (J[0] / state[2])
+    out[_RLD, r, j] = z[_ZLU, 1] + bad
+    out[_RLDD, r, j] = 2.0 * z[_ZLU, 2] + bad
+    I0 = L0_ * L0_ * (z[_ZJ, 0] / state[2])
     out[_TORQUE, r, j] = -1.5 * (omega * omega) * I0 * S0 + bad
     out[_MOMENTUM, r, j] = I0 * (omega + th[1]) + bad
     out[_TFAR, r, j] = Tfar + bad
     out[_TPEAK, r, j] = hi + bad
     out[_TLOW, r, j] = lo + bad
-    out[_M1, r, j] = m1[0]  # even where the solve failed: the deployer may have run out
-    out[_MC, r, j] = mc[0] + bad
+    out[_M1, r, j] = z[_ZM1, 0]  # even where the solve failed: the deployer may have run out
+    out[_MC, r, j] = z[_ZMC, 0] + bad
 
 
 @_jit_pass
@@ -1258,7 +1268,7 @@ def _kernel_cable(params, coeffs, lin, skip, xq, wq, out, scal, keep):
     w = np.empty((_SCRATCH_ROWS, lin.size + 1))
     z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
     th = np.empty(8)
-    state = np.empty(3)
+    state = np.zeros(4)
     for i in range(params.shape[0]):
         _design_cable(i, i if keep else 0, params, coeffs, lin, skip, xq, wq, out, scal, w,
                       z, th, state)
@@ -1271,7 +1281,7 @@ def _at_times_cable(params, c, t, G, out):
     w = np.empty((_SCRATCH_ROWS, n + 1))
     z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
     th = np.empty(8)
-    state = np.empty(3)
+    state = np.zeros(4)
     omega, L0, w0, m, EF, rho = params[0], params[1], params[2], 2.0 * params[3], params[4], \
         params[5]
     # t = 0: the masses at push-off
@@ -1321,7 +1331,7 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
     w = np.empty((_SCRATCH_ROWS, n + 1))
     z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
     th = np.empty(8)
-    state = np.empty(3)
+    state = np.zeros(4)
     state[0] = l_push
     state[1] = 1.0 / (2.0 * m + rho * l_push)
     state[2] = np.nan
@@ -1336,7 +1346,6 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
     G0 = _gravity_start(c, omega, s, xq, wq)  # the gravity integral from s = 0
     _segment_gravity(omega, c, s, G0, xq, wq, w, w[_GSEG], n)
     sin2, cos2, ex = w[_SIN2], w[_COS2], w[_EXPG]
-    lu, L, X, lX, llY, Tb, m1 = z[_ZLU], z[_ZL], z[_ZX], z[_ZLX], z[_ZLLY], z[_ZTB], z[_ZM1]
     for j in range(n):
         for k in range(8):
             th[k] = w[_TH + k, j]
@@ -1344,16 +1353,16 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
         tau = 1.0 / (2.0 * abs(omega + th[1]) + 1e-300)
         it = _cable_solve(m, rho, 1.0 / EF, state, 0, tau, z)
         bad = 0.0 if it > 0 else np.nan
-        out[0, j] = lu[0] + bad
-        out[1, j] = lu[1] + bad
-        out[2, j] = 2.0 * lu[2] + bad
-        out[3, j] = 6.0 * lu[3] + bad
+        out[0, j] = z[_ZLU, 0] + bad
+        out[1, j] = z[_ZLU, 1] + bad
+        out[2, j] = 2.0 * z[_ZLU, 2] + bad
+        out[3, j] = 6.0 * z[_ZLU, 3] + bad
         for k in range(3):  # the deployer's tension T = m X + rho l X - rho l^2 Y / 2
-            out[4 + k, j] = (m * X[k] + rho * lX[k] - 0.5 * rho * llY[k]) * (
+            out[4 + k, j] = (m * z[_ZX, k] + rho * z[_ZLX, k] - 0.5 * rho * z[_ZLLY, k]) * (
                 1.0 if k < 2 else 2.0) + bad
-        out[7, j] = L[0] + bad
-        out[8, j] = (Tb[0] - 1.0) * EF + bad
-        out[9, j] = m1[0]
+        out[7, j] = z[_ZL, 0] + bad
+        out[8, j] = (z[_ZTB, 0] - 1.0) * EF + bad
+        out[9, j] = z[_ZM1, 0]
 
 
 # --- Python entry points ----------------------------------------------------------------
