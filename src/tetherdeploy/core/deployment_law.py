@@ -939,9 +939,9 @@ def _gravity_at(t, t_grid, table, c, omega, xq, wq, out):
 #: ``l`` multiplied by ``(l m* dI/dl / (I EF) nu^2)^(K/2)`` with ``nu`` the fastest rate
 #: of the programs. Measured against order 14 (what the law used before; one process,
 #: 2001 samples, the baseline at 0.05 and 0.2 kg/m, and 0.2 kg/m on EF = 2.6e4 N, 0.1 kg/m
-#: on EF = 1e4 N): order 6 agrees to 2e-14 of each program's scale (``reel_accel``, the
-#: worst; 3e-15 elsewhere), order 5 to 4e-11 and order 4 to 6e-6 on ``tension_rate``. The
-#: cost of a sweep goes with ``K^2``: order 6 takes a quarter of order 14's time.
+#: on EF = 1e4 N; benchmarks/bench_cable_mass_law.py --check-order): order 6 agrees to
+#: 3e-15 of each program's scale, order 5 to 6e-11 and order 4 to 6e-6 (``tension_rate``).
+#: A sweep's cost goes with ``K^2``: order 6 takes a quarter of order 14's time.
 MASS_ORDER = 6
 
 #: Largest number of fixed-point sweeps of one sample's jets.
