@@ -452,6 +452,22 @@ class Design:
             w.writerows([[repr(float(v)) for v in row] for row in cols])
 
 
+def refuse_baseline(scenario: Scenario) -> None:
+    """Refuse a scenario whose ``law.kind`` is not the paper's law.
+
+    The closed form designed here, its batches, ranges, inverse design, sweeps and
+    optimisation are the paper's law; a baseline is designed by
+    :func:`tetherdeploy.laws.design_law` and flown by the simulation.
+    """
+    kind = scenario.law.kind
+    if kind != "paper":
+        raise ScenarioError(
+            f"law.kind = {kind!r} is not allowed here: this designs the paper's law only "
+            "(its permissible ranges, inverse design, sweeps and optimisation are the "
+            "paper's); expected 'paper', or fly the baseline with simulate, run, "
+            "montecarlo or compare")
+
+
 def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     """Design the feedforward law of ``scenario``.
 
@@ -476,8 +492,10 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
         the law overflows (the message names the key that makes it so).
     CableModelError
         A :class:`ScenarioError` too: the tension reaches ``EF`` (or ``-EF``), outside
-        the linear-elastic cable model (:func:`cable_model_problem`).
+        the linear-elastic cable model (:func:`cable_model_problem`). A scenario whose
+        ``law.kind`` is not ``"paper"`` is refused (:func:`refuse_baseline`).
     """
+    refuse_baseline(scenario)
     p = law_parameters([scenario])
     dep = scenario.deployment
     args = (dep.initial_spin_rate, dep.final_spin_rate, dep.turns, dep.duration,
@@ -615,7 +633,14 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
         :data:`tetherdeploy.core.feasibility.CONSTRAINTS`),
         ``feasible`` (bool), ``status`` (:class:`~tetherdeploy.errors.Status`) and
         ``reason`` (str, empty when feasible).
+
+    Raises
+    ------
+    ScenarioError
+        A scenario whose ``law.kind`` is not ``"paper"`` (:func:`refuse_baseline`).
     """
+    for s in scenarios:
+        refuse_baseline(s)
     p = law_parameters(scenarios)
     with np.errstate(all="ignore"):
         coeffs = closed_form_coefficients(

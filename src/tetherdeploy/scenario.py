@@ -174,9 +174,11 @@ def _validate_section(section: str, obj: Any) -> None:
         kind = f.metadata["check"]
         if kind == "choice":
             if value not in f.metadata["choices"]:
+                choices = list(f.metadata["choices"])
+                hint = _suggest(str(value), choices) if isinstance(value, str) else ""
                 raise ScenarioError(
                     f"{key} = {echo(value)} is not allowed: choose one of "
-                    + ", ".join(repr(c) for c in f.metadata["choices"])
+                    + ", ".join(repr(c) for c in choices) + (f";{hint}" if hint else "")
                 )
             continue
         if kind == "distribution":
@@ -501,6 +503,31 @@ class Uncertainty:
         _validate_section("uncertainty", self)
 
 
+#: The reel programs ``law.kind`` chooses from: the paper's law and the simpler length
+#: programs it is compared with (:mod:`tetherdeploy.laws`, docs/choosing-a-law.md).
+LAW_KINDS = ("paper", "smoothstep", "exponential", "constant_speed")
+
+
+@dataclass(frozen=True)
+class Law:
+    """Which reel program is designed and flown.
+
+    Attributes
+    ----------
+    kind : str
+        ``"paper"`` (default): the paper's feedforward law. The baselines go from ``L0``
+        to the paper's ``L_F`` of the same scenario in the same ``T_F`` and hold the
+        length after it: ``"smoothstep"`` (``L0 + (L_F - L0)(10 s^3 - 15 s^4 + 6 s^5)``,
+        ``s = t / T_F``), ``"exponential"`` (``L0 (L_F / L0)^(t / T_F)``) and
+        ``"constant_speed"`` (``L0 + (L_F - L0) t / T_F``).
+    """
+
+    kind: str = _choice("paper", LAW_KINDS, "the reel program (the paper's law or a baseline)")
+
+    def __post_init__(self) -> None:
+        _validate_section("law", self)
+
+
 #: Section name -> dataclass, in the order they are written.
 SECTIONS: dict[str, type] = {
     "tether": Tether,
@@ -512,6 +539,7 @@ SECTIONS: dict[str, type] = {
     "reel": Reel,
     "control": Control,
     "uncertainty": Uncertainty,
+    "law": Law,
 }
 
 
@@ -740,6 +768,7 @@ class Scenario:
     reel: Reel = field(default_factory=Reel)
     control: Control = field(default_factory=Control)
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    law: Law = field(default_factory=Law)
 
     def __post_init__(self) -> None:
         noise, shortest = self.control.noise_length, self.deployment.initial_length

@@ -78,6 +78,7 @@ from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import Design
 from tetherdeploy.feedforward import design as _design
 from tetherdeploy.hardware import Plant, build_plant, separation_unit_vector
+from tetherdeploy.laws import design_law
 from tetherdeploy.progress import ProgressCallback, ProgressStage
 from tetherdeploy.run_metrics import (
     LENGTH_TOLERANCE,
@@ -721,8 +722,13 @@ def prepare_flight(
     target = _design(scenario) if law == "massless" else None
     law_scenario = (scenario.with_overrides({"tether.linear_density": 0.0})
                     if law == "massless" else scenario)
+    if scenario.law.kind != "paper" and (mode == "closed" or law != "cable"):
+        why = ("closed-loop re-planning plans with the paper's law (expected "
+               "control.mode = 'open')" if mode == "closed" else
+               "law = 'massless' flies the paper's massless law (expected law = 'cable')")
+        raise _refuse("law.kind", scenario.law.kind, why)
     if design is None:
-        d = _design(law_scenario)
+        d = design_law(law_scenario)
     else:
         d = design
         if any(getattr(d.scenario, sec) != getattr(law_scenario, sec)
@@ -1029,6 +1035,11 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
             f"of this cable (final length "
             f"{float(plan.target.scalars['final_length']):.6f} m) and "
             f"deployment.final_spin_rate = {s.deployment.final_spin_rate:g} rad/s")
+    if s.law.kind != "paper":
+        notes.append(f"flown: law.kind = {s.law.kind!r}, a length program from L0 to the "
+                     "paper's final length in T_F, not the paper's law: the pitch is free "
+                     f"(pitch_error_at_end is its miss of the paper's {s.deployment.turns:g}"
+                     " turns)")
     if plan.compensated is False:
         notes.append("the reel paid out l = L (uncompensated): the cable stretch of the "
                      "design's tension was not paid out in advance")

@@ -171,9 +171,27 @@ def load_scenario(args: argparse.Namespace) -> Scenario:
                                 "SECTION.KEY=VALUE")
         overrides[key.strip()] = value.strip()  # text: read as a number where one goes
     try:
-        return scenario.with_overrides(overrides)
+        scenario = scenario.with_overrides(overrides)
     except OverflowError:  # a number beyond any float
         raise ScenarioError("--set: a value is too large: expected a finite number") from None
+    _refuse_baseline(scenario, getattr(args, "command", None))
+    return scenario
+
+
+#: The commands that design and fly any ``law.kind``; the others study the paper's law.
+LAW_COMMANDS = ("scenario", "design", "run", "simulate", "montecarlo", "compare")
+
+
+def _refuse_baseline(scenario: Scenario, command: str | None) -> None:
+    """Refuse a baseline ``law.kind`` in a command that studies the paper's law only."""
+    kind = scenario.law.kind
+    if kind == "paper" or command is None or command in LAW_COMMANDS:
+        return
+    also = " (report --compare compares it with the paper's)" if command == "report" else ""
+    raise ScenarioError(
+        f"law.kind = {kind!r} is not allowed with {command}: it studies the paper's law "
+        f"only{also}; expected 'paper' (the baselines fly in "
+        + ", ".join(c for c in LAW_COMMANDS if c != "scenario") + ")")
 
 
 def _read_config(path_text: str) -> Scenario:

@@ -19,6 +19,7 @@ from tetherdeploy.cli.common import (
 )
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import SUMMARY_LABELS
+from tetherdeploy.laws import design_law
 from tetherdeploy.netcdf_files import write_netcdf
 from tetherdeploy.output_files import save_figure, write_text
 from tetherdeploy.scenario import is_numeric, valid_keys
@@ -38,8 +39,10 @@ def summary_text(d) -> str:
     """Return the readable summary of a design: a table with units, feasibility in words."""
     s = d.scenario.deployment
     rows = [(SUMMARY_LABELS[k], f"{d.scalars[k]:.6g}", SUMMARY_UNITS[k]) for k in SUMMARY_UNITS]
+    kind = d.scenario.law.kind
+    name = "Deployment law" if kind == "paper" else f"Length program law.kind = {kind!r}"
     head = (
-        f"Deployment law: L0 = {s.initial_length:g} m, w0 = {s.initial_spin_rate:g} rad/s"
+        f"{name}: L0 = {s.initial_length:g} m, w0 = {s.initial_spin_rate:g} rad/s"
         f" -> wF = {s.final_spin_rate:g} rad/s, {s.turns:g} turns in {s.duration:g} s"
     )
     verdict = (
@@ -55,8 +58,13 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _design_of(scenario):
+    """The paper's design, or the length program that ``law.kind`` chooses."""
+    return design(scenario) if scenario.law.kind == "paper" else design_law(scenario)
+
+
 def _cmd_design(args: argparse.Namespace) -> int:
-    d = design(load_scenario(args))
+    d = _design_of(load_scenario(args))
     if args.json:
         print_json(d.summary())
     else:
@@ -118,7 +126,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from tetherdeploy.cli.simulate_command import summary_text as simulation_text
         from tetherdeploy.plotting import plot_law, plot_spin_ripple, plot_trajectory_3d
 
-        d = design(scenario)
+        d = _design_of(scenario)
         steps.advance()
         out.mkdir(exist_ok=True)
         write_text(written[0], scenario.to_toml())
@@ -155,10 +163,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
         plt.close("all")
         steps.advance()
     print(simulation_text(traj, s))
-    print("\nWriting the report (permissible ranges of turns and duration) ...", flush=True)
-    with progress_reporter(args) as progress:
-        page = write_report(scenario, out, design=d, trajectory=traj, progress=progress)
-    written += more + [page, page.with_suffix(".md")]
+    written += more
+    if scenario.law.kind == "paper":
+        print("\nWriting the report (permissible ranges of turns and duration) ...",
+              flush=True)
+        with progress_reporter(args) as progress:
+            page = write_report(scenario, out, design=d, trajectory=traj, progress=progress)
+        written += [page, page.with_suffix(".md")]
+    else:
+        print(f"\nNo report: it describes the paper's law (its permissible ranges); "
+              f"law.kind = {scenario.law.kind!r} is compared with it by "
+              "'tetherdeploy compare' and 'tetherdeploy report --compare'.")
     print("\nwrote " + ", ".join(str(p) for p in written))
     return EXIT_OK if d.feasible and s["follows_design"] else EXIT_INFEASIBLE
 

@@ -1,0 +1,305 @@
+"""design_law(scenario) -> Design: the paper's law or a simpler length program.
+
+``law.kind`` (:data:`~tetherdeploy.scenario.LAW_KINDS`) chooses the reel program.
+``"paper"`` is :func:`tetherdeploy.feedforward.design`. The baselines prescribe the
+distance ``L(t)`` between the bodies, from ``L0`` to the paper's ``L_F`` of the same
+scenario in the same ``T_F`` (a fair comparison), held after ``T_F``; with
+``s = t / T_F``:
+
+- ``smoothstep``: ``L = L0 + (L_F - L0)(10 s^3 - 15 s^4 + 6 s^5)`` (zero speed and
+  acceleration at both ends);
+- ``exponential`` (Kissel's form): ``L = L0 (L_F / L0)^s``;
+- ``constant_speed``: ``L = L0 + (L_F - L0) s`` (the speed jumps at both ends).
+
+A baseline leaves the pitch free: its design integrates the in-plane pitch equation of
+the rigid model under the prescribed length (docs/method.md, the paper's (1) with
+``phi = 0``)::
+
+    theta'' = -2 (omega + theta') L' / L - 3 omega^2 sin theta cos theta
+
+from the push-off ``theta(0) = 0``, ``theta'(0) = w0`` (:func:`scipy.integrate.solve_ivp`,
+DOP853), and takes its tension from the length equation, ``T = m* {L [(omega + theta')^2
++ omega^2 (3 cos^2 theta - 1)] - L''}``. The reel pays out, like the paper's law, the
+unstretched length that this tension stretches to ``L``: ``l = L / (1 + T / EF)``. The
+diagnostics (extrema, retrieval, reel work) and the feasibility against ``[limits]``
+follow the rules of the paper's design (:mod:`tetherdeploy.core.extrema`,
+``feedforward``'s violations), so a :class:`ProgramDesign` reads like a
+:class:`~tetherdeploy.feedforward.Design`. Its derivatives (tension rate, reel
+acceleration) are in closed form from the pitch equation, not finite differences.
+
+The baselines are designed for a massless cable (``tether.linear_density = 0``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.integrate import simpson, solve_ivp
+from scipy.interpolate import CubicHermiteSpline
+
+from tetherdeploy.core.extrema import hermite_max, refined_max, refined_min, retrieval_length
+from tetherdeploy.errors import ScenarioError
+from tetherdeploy.feedforward import (
+    SUMMARY_UNITS,
+    CableModelError,
+    Design,
+    _violations,
+    cable_model_problem,
+)
+from tetherdeploy.feedforward import design as paper_design
+from tetherdeploy.scenario import LAW_KINDS, Scenario
+
+__all__ = ["BASELINES", "LAW_KINDS", "PITCH_RTOL", "ProgramDesign", "design_law",
+           "length_program", "paper_scenario"]
+
+#: The length programs (every kind but the paper's law).
+BASELINES = tuple(k for k in LAW_KINDS if k != "paper")
+
+#: Relative (and, in rad and rad/s, absolute) tolerance of the pitch integration of a
+#: baseline's design. Its error over the paper's 70 turns is then about 1e-9 rad
+#: (measured against rtol 1e-13), far below the misses the baselines are compared by.
+PITCH_RTOL = 1e-12
+
+
+def paper_scenario(scenario: Scenario) -> Scenario:
+    """Return ``scenario`` with ``law.kind = "paper"`` (the law its baselines end like)."""
+    if scenario.law.kind == "paper":
+        return scenario
+    return scenario.with_overrides({"law.kind": "paper"})
+
+
+def length_program(kind: str, L0: float, LF: float, duration: float, t) -> tuple:
+    """Return ``L`` and its first four time derivatives of a baseline at times ``t``.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`BASELINES`.
+    L0, LF : float
+        Length at ``t = 0`` and at ``t = duration``, m.
+    duration : float
+        ``T_F``, s.
+    t : array_like
+        Times in ``[0, duration]``, s.
+
+    Returns
+    -------
+    tuple of 5 ndarrays
+        ``L`` m, ``L'`` m/s, ``L''`` m/s^2, ``L'''`` m/s^3, ``L''''`` m/s^4.
+    """
+    t = np.asarray(t, dtype=float)
+    s = t / duration
+    dL = LF - L0
+    if kind == "smoothstep":
+        p = s**3 * (10.0 + s * (-15.0 + 6.0 * s))
+        p1 = 30.0 * s**2 * (1.0 - s) ** 2
+        p2 = 60.0 * s * (1.0 + s * (-3.0 + 2.0 * s))
+        p3 = 60.0 + s * (-360.0 + 360.0 * s)
+        p4 = -360.0 + 720.0 * s
+        return (L0 + dL * p, dL * p1 / duration, dL * p2 / duration**2,
+                dL * p3 / duration**3, dL * p4 / duration**4)
+    if kind == "exponential":
+        k = math.log(LF / L0) / duration
+        L = L0 * np.exp(k * t)
+        return L, k * L, k**2 * L, k**3 * L, k**4 * L
+    if kind == "constant_speed":
+        zero = np.zeros_like(t)
+        return L0 + dL * s, zero + dL / duration, zero, zero, zero
+    raise ScenarioError(f"law.kind = {kind!r} is not allowed: expected one of "
+                        + ", ".join(repr(k) for k in BASELINES) + " (a length program)")
+
+
+@dataclass(frozen=True)
+class ProgramDesign(Design):
+    """A baseline's design: a prescribed length program, its pitch, tension and reel.
+
+    The attributes of :class:`~tetherdeploy.feedforward.Design`, with ``coefficients``
+    NaN (no pitch polynomial: the pitch is integrated) and ``kind`` the baseline
+    (:data:`BASELINES`). The ``gravity_integral`` program is NaN: it belongs to the
+    paper's length law.
+    """
+
+    kind: str = "smoothstep"
+
+    def summary(self) -> dict[str, Any]:
+        """Return the diagnostics (SI units), the feasibility and the law's kind."""
+        out: dict[str, Any] = {k: float(self.scalars[k]) for k in SUMMARY_UNITS}
+        out["law"] = self.kind
+        out["feasible"] = self.feasible
+        out["violations"] = list(self.violations)
+        return out
+
+    def evaluate(self, t) -> dict[str, np.ndarray]:
+        """Return every program at times ``t`` in ``[0, T_F]`` (s).
+
+        The length programs in closed form; the others by the cubic Hermite
+        interpolant of their samples and derivatives (linear where no derivative is
+        sampled).
+        """
+        t = np.asarray(t, dtype=float)
+        T = self.scenario.deployment.duration
+        if np.any((t < 0) | (t > T)):
+            raise ValueError(f"t must lie in [0, {T:g}] s (the deployment)")
+        P = self.programs
+        L, Ld, Ldd, _, _ = length_program(self.kind, float(P["length"][0]),
+                                          float(P["length"][-1]), T, t)
+        slopes = {"pitch": "spin_rate", "spin_rate": "spin_accel", "tension": "tension_rate",
+                  "reel_length": "reel_speed", "reel_speed": "reel_accel"}
+        out = {"length": L, "length_rate": Ld, "length_accel": Ldd}
+        for name in self._program_names():
+            if name in out:
+                continue
+            if name in slopes:
+                out[name] = CubicHermiteSpline(self.t, P[name], P[slopes[name]])(t)
+            else:
+                out[name] = np.interp(t, self.t, P[name])
+        return out
+
+    def gravity_integral_at(self, t) -> np.ndarray:
+        """Refused: the gravity integral belongs to the paper's length law."""
+        raise ScenarioError(f"law.kind = {self.kind!r} is not allowed here: a length "
+                            "program has no gravity integral (it belongs to the paper's "
+                            "law, law.kind = 'paper')")
+
+
+def _pitch(kind: str, scenario: Scenario, LF: float, t: np.ndarray) -> np.ndarray:
+    """Integrate the in-plane pitch under the program; return ``(theta, theta')`` rows."""
+    dep = scenario.deployment
+    omega = scenario.orbit.rate
+    L0, TF = dep.initial_length, dep.duration
+
+    def rhs(time, y):
+        L, Ld, _, _, _ = length_program(kind, L0, LF, TF, time)
+        return (y[1], -2.0 * (omega + y[1]) * Ld / L
+                - 1.5 * omega**2 * math.sin(2.0 * y[0]))
+
+    sol = solve_ivp(rhs, (0.0, TF), [0.0, dep.initial_spin_rate], method="DOP853",
+                    t_eval=t, rtol=PITCH_RTOL, atol=PITCH_RTOL)
+    if sol.status != 0 or sol.y.shape[1] != t.size:
+        raise ScenarioError(f"law.kind = {kind!r} is not allowed with this scenario: the "
+                            f"pitch under its length program cannot be integrated "
+                            f"({sol.message})")
+    return sol.y
+
+
+def _baseline(kind: str, scenario: Scenario) -> ProgramDesign:
+    rho = scenario.tether.linear_density
+    if rho > 0.0:
+        raise ScenarioError(f"law.kind = {kind!r} is not allowed with "
+                            f"tether.linear_density = {rho:g} kg/m: the length programs are "
+                            "designed for a massless cable (expected law.kind = 'paper', or "
+                            "tether.linear_density = 0)")
+    paper = paper_design(paper_scenario(scenario))
+    t = paper.t
+    dep = scenario.deployment
+    LF = float(paper.scalars["final_length"])
+    omega = scenario.orbit.rate
+    m = scenario.tether.end_mass
+    ms = 0.5 * m  # the reduced mass of two equal end bodies
+    EF = scenario.tether.axial_stiffness
+    L, L1, L2, L3, L4 = length_program(kind, dep.initial_length, LF, dep.duration, t)
+    L[-1] = LF  # the program's end is the paper's L_F, not its rounding
+    with np.errstate(all="ignore"):
+        th, th1 = _pitch(kind, scenario, LF, t)
+        s2, c2 = np.sin(2.0 * th), np.cos(2.0 * th)
+        w = omega + th1
+        th2 = -2.0 * w * L1 / L - 1.5 * omega**2 * s2
+        th3 = (-2.0 * th2 * L1 / L - 2.0 * w * (L2 / L - (L1 / L) ** 2)
+               - 3.0 * omega**2 * c2 * th1)
+        # T = m* (L A - L''), A = w^2 + omega^2 (3 cos^2 theta - 1)
+        A = w**2 + omega**2 * (1.5 * (1.0 + c2) - 1.0)
+        A1 = 2.0 * w * th2 - 3.0 * omega**2 * s2 * th1
+        A2 = 2.0 * th2**2 + 2.0 * w * th3 - 3.0 * omega**2 * (2.0 * c2 * th1**2 + s2 * th2)
+        T = ms * (L * A - L2)
+        T1 = ms * (L1 * A + L * A1 - L3)
+        T2 = ms * (L2 * A + 2.0 * L1 * A1 + L * A2 - L4)
+        # l = L u, u = EF / (EF + T): the unstretched length this tension stretches to L
+        u = EF / (EF + T)
+        u1 = -EF * T1 / (EF + T) ** 2
+        u2 = -EF * T2 / (EF + T) ** 2 + 2.0 * EF * T1**2 / (EF + T) ** 3
+        reel = L * u
+        programs = {
+            "pitch": th, "spin_rate": th1, "spin_accel": th2,
+            "length": L, "length_rate": L1, "length_accel": L2,
+            "tension": T, "tension_rate": T1, "elongation": L - reel,
+            "reel_length": reel, "reel_speed": L1 * u + L * u1,
+            "reel_accel": L2 * u + 2.0 * L1 * u1 + L * u2,
+            "gravity_torque": -1.5 * omega**2 * ms * L**2 * s2,
+            "angular_momentum": ms * L**2 * w,
+            "gravity_integral": np.full(t.size, np.nan),
+        }
+    scalars = _scalars(t, programs, ms, EF)
+    problem = cable_model_problem(scenario, scalars)
+    if problem is not None:
+        raise CableModelError(f"law.kind = {kind!r}: {problem}", scalars)
+    bad = [k for k in SUMMARY_UNITS if not math.isfinite(scalars[k])]
+    if bad:
+        raise ScenarioError(f"law.kind = {kind!r} is not allowed with this scenario: its "
+                            f"{bad[0].replace('_', ' ')} is not finite; expected a scenario "
+                            "whose length program has finite tension and reel speed")
+    return ProgramDesign(scenario=scenario, t=t, programs=programs,
+                         coefficients=np.full(8, np.nan), scalars=scalars,
+                         violations=_violations(scenario, scalars), kind=kind)
+
+
+def _scalars(t: np.ndarray, P: dict, ms: float, EF: float) -> dict:
+    """The diagnostics of a sampled design by the paper's design's rules."""
+    L, Ld, T = P["length"], P["length_rate"], P["tension"]
+    out: dict[str, float] = {"final_length": float(L[-1]), "initial_tension": float(T[0]),
+                             "final_tension": float(T[-1])}
+    for key, value in (("min_tension", refined_min(t, T)), ("max_tension", refined_max(t, T)),
+                       ("max_elongation", refined_max(t, P["elongation"])),
+                       ("max_reel_speed", refined_max(t, np.abs(P["reel_speed"])))):
+        out[key], out[key + "_time"] = float(value[0]), float(value[1])
+    total, t0, t1 = retrieval_length(t, L, Ld)
+    out["retrieval_length"], out["retrieval_start"], out["retrieval_end"] = (
+        float(total), float(t0), float(t1))
+    top, top_t = hermite_max(t, L, Ld)
+    out["overshoot"], out["overshoot_time"] = max(float(top) - float(L[-1]), 0.0), float(top_t)
+    out["reel_work"] = float(simpson(T * Ld, x=t))
+    out["deployer_tension_max"] = out["max_tension"]
+    out["deployer_tension_max_time"] = out["max_tension_time"]
+    out["far_tension_max"] = out["max_tension"]
+    out["far_tension_max_time"] = out["max_tension_time"]
+    out["min_deployer_mass"] = 2.0 * ms
+    out["max_strain"] = out["max_tension"] / EF
+    return out
+
+
+def design_law(scenario: Scenario, *, samples: int | None = None) -> Design:
+    """Design the reel program that ``scenario.law.kind`` chooses.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    samples : int, optional
+        Samples of the programs over ``[0, T_F]`` (the paper's law only; a baseline
+        takes the paper's sample times).
+
+    Returns
+    -------
+    Design
+        The paper's :class:`~tetherdeploy.feedforward.Design` for ``"paper"``, else a
+        :class:`ProgramDesign` with the same diagnostics and feasibility.
+
+    Raises
+    ------
+    ScenarioError
+        A baseline on a cable with mass, or outside the cable model
+        (:class:`~tetherdeploy.feedforward.CableModelError`); as
+        :func:`~tetherdeploy.feedforward.design` for the paper's law (whose ``L_F`` a
+        baseline ends at).
+    SingularLawError
+        When the paper's law of the scenario is singular.
+    """
+    kind = scenario.law.kind
+    if kind == "paper":
+        return paper_design(scenario, samples=samples)
+    if samples is not None:
+        raise ScenarioError(f"samples = {samples!r} is not allowed with law.kind = "
+                            f"{kind!r}: a length program takes the paper's sample times "
+                            "(expected None)")
+    return _baseline(kind, scenario)
