@@ -74,9 +74,11 @@ nav:
       - montecarlo: commands/montecarlo.md
       - optimize: commands/optimize.md
       - pareto: commands/pareto.md
+      - compare: commands/compare.md
   - Scenario reference: scenario.md
   - Guide:
       - Inputs, outputs and exit codes: conventions.md
+      - Choosing a law: choosing-a-law.md
       - Cable limits and a cable with mass: cable.md
       - Simulation models, reel and closed loop: simulation.md
       - Studies, executors and resuming: studies.md

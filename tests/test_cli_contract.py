@@ -80,6 +80,8 @@ BAD_INPUTS = [
     # Commands added since (skipped where they are not registered yet).
     (["optimize", "--vary", "deployment.turns=45:90"], "--minimize"),
     (["pareto", "--vary", "deployment.turns=45:90", "--objectives", "a,b"], "--out"),
+    (["compare", "--laws", "paper,nope"], "--laws"),
+    (["compare", "--runs", "2"], "--seed"),
 ]
 
 
@@ -252,6 +254,7 @@ def _refusing_folder() -> Path | None:
 #: Per command: its output options, and whether each names a file or a folder.
 OUTPUTS = [
     ("run", [], "--out", "dir"),
+    ("compare", [], "--out", "dir"),
     ("figures", [], "--out", "dir"),
     ("report", [], "--out", "dir"),
     ("simulate", [], "--out", "file"),

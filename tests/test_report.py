@@ -33,7 +33,7 @@ class _Page(HTMLParser):
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    return write_report(BASE, out)
+    return write_report(BASE, out, compare=True)  # the comparison costs about a second
 
 
 def test_page_opens_and_names_every_section(report):
@@ -105,6 +105,22 @@ def test_markdown_and_its_figures(report):
         assert f"## {s}" in md
     for name in re.findall(r"\]\((report_figures/[^)]+)\)", md):
         assert (report.parent / name).stat().st_size > 5_000
+
+
+def test_the_comparison_of_laws_is_its_last_section(report):
+    from tetherdeploy.report import COMPARISON_HEADING
+
+    page = _Page()
+    page.feed(report.read_text(encoding="utf-8"))
+    assert page.h2[-1] == COMPARISON_HEADING == "Against simpler reel programs"
+    md = (report.parent / "report.md").read_text(encoding="utf-8")
+    section = md.split(f"## {COMPARISON_HEADING}")[1]
+    rows = [r for r in section.splitlines() if r.startswith("| ") and "---" not in r][1:]
+    assert [r.split(" | ")[0].strip("| ") for r in rows] == [
+        "paper", "smoothstep", "exponential", "constant_speed"]
+    angle = [abs(float(r.split(" | ")[1])) for r in rows]  # from the vertical at T_F
+    assert angle[0] < 0.01 and min(angle[1:]) > 0.1  # only the paper's law ends aligned
+    assert (report.parent / "report_figures" / "laws.png").stat().st_size > 5_000
 
 
 def test_infeasible_design_in_words(tmp_path):

@@ -32,12 +32,14 @@ _EXPORTS = {
     "StoreError": "tetherdeploy.errors",
     "TargetOutOfReachError": "tetherdeploy.errors",
     "TetherDeployError": "tetherdeploy.errors",
+    "compare_laws": "tetherdeploy.comparison",
     "make_executor": "tetherdeploy.executors",
     "SUMMARY_UNITS": "tetherdeploy.feedforward",
     "Design": "tetherdeploy.feedforward",
     "design": "tetherdeploy.feedforward",
     "design_batch": "tetherdeploy.feedforward",
     "ERROR_KEYS": "tetherdeploy.hardware",
+    "design_law": "tetherdeploy.laws",
     "SolveResult": "tetherdeploy.inverse_design",
     "solve_for": "tetherdeploy.inverse_design",
     "MonteCarloResult": "tetherdeploy.montecarlo",
@@ -88,9 +90,11 @@ __all__ = [
     "TetherDeployError",
     "Trajectory",
     "__version__",
+    "compare_laws",
     "comparison_table",
     "design",
     "design_batch",
+    "design_law",
     "load_montecarlo",
     "make_executor",
     "monte_carlo",
@@ -108,6 +112,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # what static tools see; at run time the names load on first use
+    from tetherdeploy.comparison import compare_laws
     from tetherdeploy.core.models.protocol import InitialConditions, Model
     from tetherdeploy.errors import (
         ExecutorError,
@@ -124,6 +129,7 @@ if TYPE_CHECKING:  # what static tools see; at run time the names load on first 
     from tetherdeploy.feedforward import SUMMARY_UNITS, Design, design, design_batch
     from tetherdeploy.hardware import ERROR_KEYS
     from tetherdeploy.inverse_design import SolveResult, solve_for
+    from tetherdeploy.laws import design_law
     from tetherdeploy.montecarlo import (
         MonteCarloResult,
         comparison_table,

@@ -373,6 +373,9 @@ class ReportData:
     tightest : str
         The constraint of the tightest limit: the smallest relative slack among the
         constraints with a limit (:func:`tightest_limit`); empty when none has one.
+    comparison : LawComparison or None
+        The paper's law against the simpler reel programs
+        (:func:`tetherdeploy.comparison.compare_laws`), with ``compare=True``.
     """
 
     scenario: Scenario
@@ -397,6 +400,7 @@ class ReportData:
     figures: ReportFigureData
     best_designs: tuple = ()
     tightest: str = ""
+    comparison: Any = None
 
 
 @dataclass(frozen=True)
@@ -796,7 +800,28 @@ def render_figures(data: ReportData) -> list[ReportFigure]:
             png_bytes(plot_spin_ripple(f.trajectory, summary=data.simulation))))
         figs.append(ReportFigure("trajectory_3d", "Simulated path of the upper end body.",
                                  png_bytes(plot_trajectory_3d(f.trajectory))))
+    if data.comparison is not None:
+        from tetherdeploy.plotting.comparison import plot_law_comparison
+
+        figs.append(ReportFigure(
+            "laws", "The paper's law against simpler reel programs (each from L0 to the "
+            "paper's L_F in T_F): length, spin rate and tension.",
+            png_bytes(plot_law_comparison(data.comparison))))
     return figs
+
+
+#: The heading of the report's comparison of laws (``compare=True``).
+COMPARISON_HEADING = "Against simpler reel programs"
+
+
+def _comparison_words(c) -> str:
+    skipped = "".join(f" Skipped {k}: {w}." for k, w in c.skipped.items())
+    return (f"Each law flown in the {c.model} model from the scenario's push-off (at its "
+            "program's initial length rate); the baselines go from L0 to the paper's "
+            "final length in the same T_F and hold it. 'from vertical' is the tether's "
+            "angle from the local vertical at T_F (rad, in (-pi, pi]); spin and length "
+            "errors are at T_F; the oscillation is half the peak-to-peak length after it. "
+            "'feasible' is the design's, against [limits]." + skipped)
 
 
 def _design_rows(data: ReportData) -> list[tuple[str, str, str]]:
@@ -943,6 +968,15 @@ def render_html(data: ReportData, figures: list[ReportFigure]) -> str:
         parts += [f"<tr><td>{e(q.label)}</td><td class='num'>{e(q.text())}</td></tr>"
                   for q in data.simulation_rows]
         parts.append("</table>")
+    if data.comparison is not None:
+        head, rows = data.comparison.table()
+        parts.append(f"<h2 id='laws'>{e(COMPARISON_HEADING)}</h2>"
+                     f"<p>{e(_comparison_words(data.comparison))}</p><table><tr>"
+                     + "".join(f"<th>{e(h)}</th>" for h in head) + "</tr>")
+        parts += ["<tr>" + f"<td>{e(r[0])}</td>"
+                  + "".join(f"<td class='num'>{e(c)}</td>" for c in r[1:]) + "</tr>"
+                  for r in rows]
+        parts.append("</table>")
     parts.append("</body></html>\n")
     return "\n".join(parts)
 
@@ -996,6 +1030,12 @@ def render_markdown(data: ReportData, figures: list[ReportFigure], fig_dir: str)
         lines += ["", "## Simulation", "", data.simulation_words, "",
                   "| quantity | value |", "| --- | ---: |"]
         lines += [f"| {q.label} | {q.text()} |" for q in data.simulation_rows]
+    if data.comparison is not None:
+        head, rows = data.comparison.table()
+        lines += ["", f"## {COMPARISON_HEADING}", "", _comparison_words(data.comparison),
+                  "", "| " + " | ".join(head) + " |",
+                  "| --- |" + " ---: |" * (len(head) - 1)]
+        lines += ["| " + " | ".join(r) + " |" for r in rows]
     lines.append("")
     return "\n".join(lines)
 
@@ -1009,6 +1049,7 @@ def write_report(
     executor=None,
     title: str | None = None,
     progress: ProgressCallback | bool | None = None,
+    compare: bool = False,
 ) -> Path:
     """Write ``report.html`` (self-contained) and ``report.md`` for one design.
 
@@ -1033,6 +1074,10 @@ def write_report(
         stage ``"report"`` (the data's :data:`DATA_STEPS`, the figures, the files), the
         first at once; True: the command line's :class:`~tetherdeploy.progress.ProgressReporter`.
         Default none.
+    compare : bool
+        Add the section "Against simpler reel programs": every law the elastic model
+        can fly, flown on ``scenario`` (:func:`tetherdeploy.comparison.compare_laws`;
+        a few seconds on the paper's baseline, so not by default).
 
     Returns
     -------
@@ -1047,6 +1092,14 @@ def write_report(
     progress = progress_callback(progress)
     data = report_data(scenario, design, trajectory, executor=executor, title=title,
                        progress=progress, _steps=DATA_STEPS + 2)
+    if compare not in (True, False):
+        from tetherdeploy.errors import ScenarioError
+
+        raise ScenarioError(f"compare = {compare!r} is not allowed: expected True or False")
+    if compare:
+        from tetherdeploy.comparison import compare_laws
+
+        data = dataclasses.replace(data, comparison=compare_laws(scenario))
     bar = ProgressStage(progress, "report", DATA_STEPS + 2, "step", initial=DATA_STEPS)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -26,6 +26,7 @@ _EXIT_INTERRUPTED, _EXIT_PIPE = 130, 141
 def command_modules() -> list:
     """Return the modules that each add their subcommands with ``register(subparsers)``."""
     from tetherdeploy.cli import (
+        compare_command,
         design_commands,
         montecarlo_command,
         optimize_command,
@@ -34,7 +35,7 @@ def command_modules() -> list:
     )
 
     return [design_commands, study_commands, simulate_command, montecarlo_command,
-            optimize_command]
+            optimize_command, compare_command]
 
 
 def build_parser():

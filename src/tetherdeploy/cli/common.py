@@ -107,6 +107,8 @@ FLAGS: dict[str, dict[str, str]] = {
               "parameter": "PARAM"},
     "solve": {"target": "--target", "parameter": "--for", "lower": "--from",
               "upper": "--to"},
+    "compare": {"laws": "--laws", "model": "--model", "runs": "--runs", "seed": "--seed",
+                "t_end": "--t-end"},
     "design": {}, "scenario": {}, "run": {},
 }
 

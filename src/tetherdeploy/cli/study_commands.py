@@ -170,7 +170,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
             traj = simulate(scenario, model=args.model,
                             ignore_cable_mass=args.ignore_cable_mass, progress=progress)
         page = write_report(scenario, args.out, design=d, trajectory=traj,
-                            progress=progress)
+                            progress=progress, compare=args.compare)
     print(f"wrote {page} and {page.with_suffix('.md')}")
     return EXIT_OK if d.feasible else EXIT_INFEASIBLE
 
@@ -217,6 +217,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_model_option(p, default=None, alias="--simulate",
                      help="add a simulation with MODEL (spin ripple, trajectory)")
     add_ignore_cable_mass_option(p, " (with --model)")
+    p.add_argument("--compare", action="store_true",
+                   help="add the section 'Against simpler reel programs': the paper's law "
+                   "and the simpler length programs flown in the elastic model")
     add_quiet_option(p)
     add_scenario_options(p)
     p.set_defaults(func=_cmd_report)

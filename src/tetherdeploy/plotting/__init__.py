@@ -7,6 +7,7 @@ that data and compute no physics:
 
 ========================  ==========================================================
 :mod:`.law`               ``law.png`` of ``tetherdeploy run``: L, L', theta', T against t
+:mod:`.comparison`        ``tetherdeploy compare``: each law's L, theta', T against t
 :mod:`.dynamics`          a simulated run: spin-rate ripple (Fig. 12), 3-D path (Fig. 13)
 :mod:`.region`            permissible-region maps and 1-D margins from ``region_map`` data
 :mod:`.montecarlo`        histograms and scatter plots of a Monte Carlo study
@@ -40,6 +41,7 @@ __all__ = [
     "caption",
     "histograms",
     "plot_law",
+    "plot_law_comparison",
     "plot_margins_1d",
     "plot_region",
     "plot_spin_ripple",
@@ -74,6 +76,7 @@ if _chosen_backend() is None and not _has_display():
 import matplotlib.pyplot as plt  # noqa: E402  (after the backend policy)
 
 from tetherdeploy.plotting._style import caption  # noqa: E402
+from tetherdeploy.plotting.comparison import plot_law_comparison  # noqa: E402
 from tetherdeploy.plotting.dynamics import plot_spin_ripple, plot_trajectory_3d  # noqa: E402
 from tetherdeploy.plotting.law import plot_law  # noqa: E402
 from tetherdeploy.plotting.montecarlo import histograms, save_figures, scatter  # noqa: E402

@@ -1,0 +1,319 @@
+"""compare_laws(scenario, ...) -> LawComparison: the paper's law against simpler programs.
+
+Each law of ``laws`` (:data:`~tetherdeploy.scenario.LAW_KINDS`) is designed by
+:func:`tetherdeploy.laws.design_law` and flown through the one flight path
+(:func:`tetherdeploy.simulation.simulate`) on the same scenario, model and push-off;
+the baselines end at the paper's ``L_F`` in the same ``T_F``. Per law (SI units):
+
+- ``pitch_at_end``: the tether's angle from the local vertical at ``T_F``, rad, wrapped
+  to ``(-pi, pi]`` (the paper's law ends on ``2 pi n``, so at 0);
+- ``spin_error``: the spin rate at ``T_F`` minus ``deployment.final_spin_rate``, rad/s;
+- ``final_length_error``: the length at ``T_F`` minus the paper's ``L_F``, m;
+- ``length_oscillation``: half the peak-to-peak length in the free phase, m;
+- ``max_tension`` N, ``max_reel_speed`` m/s (flown), ``slack_events``;
+- ``feasible``: the law's design within ``[limits]``.
+
+With ``runs``, every law flies the same Monte Carlo samples (:func:`~tetherdeploy.
+montecarlo.monte_carlo`, open loop, the same ``seed`` and ``[uncertainty]``) and gets
+the 99th percentiles of its runs' misses (:data:`PERCENTILE_KEYS`): ``|pitch|`` from
+the vertical at ``T_F``, ``|spin_rate_mean - wF|`` and ``|final_length_mean - L_F|``
+over each run's free phase, and its length oscillation.
+
+A law the model cannot fly (:func:`cannot_fly`) is refused when named in ``laws``; the
+default list skips it and says so (:attr:`LawComparison.skipped`).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tetherdeploy.errors import ScenarioError
+from tetherdeploy.scenario import LAW_KINDS, Scenario
+from tetherdeploy.simulation import MODELS, Trajectory, simulate
+
+__all__ = ["COLUMNS", "LAW_NUMBER_UNITS", "PERCENTILE_KEYS", "LawComparison", "cannot_fly",
+           "compare_laws", "wrap_angle"]
+
+#: The numbers of each law, with units, in the order of the table.
+LAW_NUMBER_UNITS = {
+    "pitch_at_end": "rad",
+    "spin_error": "rad/s",
+    "final_length_error": "m",
+    "length_oscillation": "m",
+    "max_tension": "N",
+    "max_reel_speed": "m/s",
+    "slack_events": "1",
+    "feasible": "",
+}
+
+#: With ``runs``: the 99th percentile of each miss over the Monte Carlo runs, with units.
+PERCENTILE_KEYS = {
+    "pitch_at_end_p99": "rad",
+    "spin_error_p99": "rad/s",
+    "final_length_error_p99": "m",
+    "length_oscillation_p99": "m",
+}
+
+
+#: How the table shows each number: (label, unit, format).
+COLUMNS = {
+    "pitch_at_end": ("from vertical", "rad", "+.3g"),
+    "spin_error": ("spin error", "rad/s", "+.2e"),
+    "final_length_error": ("length error", "m", "+.2e"),
+    "length_oscillation": ("oscillation", "m", ".2e"),
+    "max_tension": ("max tension", "N", ".5g"),
+    "max_reel_speed": ("max reel speed", "m/s", ".4g"),
+    "slack_events": ("slack", "", "d"),
+    "feasible": ("feasible", "", ""),
+    "pitch_at_end_p99": ("p99 |from vertical|", "rad", ".3g"),
+    "spin_error_p99": ("p99 |spin error|", "rad/s", ".2e"),
+    "final_length_error_p99": ("p99 |length error|", "m", ".2e"),
+    "length_oscillation_p99": ("p99 oscillation", "m", ".2e"),
+}
+
+
+def _cell(value, fmt: str) -> str:
+    if isinstance(value, bool) or not fmt:
+        return "yes" if value else "NO"
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan"
+    return format(value, fmt)
+
+
+def wrap_angle(angle: float) -> float:
+    """Return ``angle`` (rad) wrapped to ``(-pi, pi]``."""
+    a = math.remainder(float(angle), 2.0 * math.pi)  # in [-pi, pi]
+    return math.pi if a == -math.pi else a
+
+
+def cannot_fly(kind: str, model: str, scenario: Scenario) -> str | None:
+    """Return why ``model`` cannot fly law ``kind`` on ``scenario``, or None when it can.
+
+    The length programs are designed for a massless cable (so not in the bead model,
+    which flies a cable with mass) and in open loop (re-planning plans the paper's law).
+    """
+    if kind == "paper":
+        return None
+    if model == "beads" or scenario.tether.linear_density > 0.0:
+        return ("its length program is designed for a massless cable and the bead model "
+                "flies a cable with mass" if model == "beads" else
+                "its length program is designed for a massless cable "
+                f"(tether.linear_density = {scenario.tether.linear_density:g} kg/m)")
+    if scenario.control.mode == "closed":
+        return "closed-loop re-planning plans the paper's law (control.mode = 'closed')"
+    return None
+
+
+@dataclass(frozen=True)
+class LawComparison:
+    """The laws flown on one scenario and model, and their numbers.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        As given (its ``law.kind`` is replaced per law).
+    model : str
+    laws : dict of str to dict
+        Per law, the numbers of :data:`LAW_NUMBER_UNITS` (and with ``runs`` those of
+        :data:`PERCENTILE_KEYS`).
+    skipped : dict of str to str
+        The laws of the default list that the model cannot fly, with the reason.
+    trajectories : dict of str to Trajectory
+        The nominal run of each law.
+    runs, seed : int
+        The Monte Carlo runs per law (0: none) and their seed.
+    """
+
+    scenario: Scenario
+    model: str
+    laws: dict
+    skipped: dict = field(default_factory=dict)
+    trajectories: dict = field(default_factory=dict)
+    runs: int = 0
+    seed: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return ``{"laws": {law: {number: value}}, ...}`` (the ``--json`` output)."""
+        return {"laws": {k: dict(v) for k, v in self.laws.items()}, "model": self.model,
+                "skipped": dict(self.skipped), "runs": self.runs, "seed": self.seed,
+                "units": {**LAW_NUMBER_UNITS, **(PERCENTILE_KEYS if self.runs else {})}}
+
+    def columns(self) -> list[str]:
+        """Return the number keys of the table, in order."""
+        return [*LAW_NUMBER_UNITS, *(PERCENTILE_KEYS if self.runs else ())]
+
+    def table(self) -> tuple[list[str], list[list[str]]]:
+        """Return the table's header (labels with units) and one row of text per law."""
+        cols = self.columns()
+        head = ["law"] + [f"{COLUMNS[k][0]} [{COLUMNS[k][1]}]" if COLUMNS[k][1]
+                          else COLUMNS[k][0] for k in cols]
+        rows = [[law] + [_cell(n[k], COLUMNS[k][2]) for k in cols]
+                for law, n in self.laws.items()]
+        return head, rows
+
+    def to_csv(self, path: str | Path) -> None:
+        """Write the table as CSV: one row per law, units in the header."""
+        from tetherdeploy.output_files import open_for_writing
+
+        units = {**LAW_NUMBER_UNITS, **PERCENTILE_KEYS}
+        cols = self.columns()
+        with open_for_writing(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["law"] + [f"{c} [{units[c]}]" if units[c] else c for c in cols])
+            for law, numbers in self.laws.items():
+                w.writerow([law] + [repr(numbers[c]) if isinstance(numbers[c], float)
+                                    else numbers[c] for c in cols])
+
+
+def _laws_asked(laws: Sequence[str] | str | None, model: str, scenario: Scenario
+                ) -> tuple[list[str], dict[str, str]]:
+    """Return the laws to fly and the skipped ones of the default list (with reasons)."""
+    if laws is None:
+        fly = [k for k in LAW_KINDS if cannot_fly(k, model, scenario) is None]
+        return fly, {k: why for k in LAW_KINDS
+                     if (why := cannot_fly(k, model, scenario)) is not None}
+    names = [k.strip() for k in laws.split(",")] if isinstance(laws, str) else list(laws)
+    if not names or any(not isinstance(k, str) or not k for k in names):
+        raise ScenarioError(f"laws = {laws!r} is not allowed: expected a comma-separated "
+                            "list of " + ", ".join(LAW_KINDS))
+    import difflib
+
+    for k in names:
+        if k not in LAW_KINDS:
+            close = difflib.get_close_matches(k, LAW_KINDS, n=1, cutoff=0.6)
+            hint = f" did you mean {close[0]!r}?" if close else ""
+            raise ScenarioError(f"laws = {k!r} is not allowed:{hint} expected one of "
+                                + ", ".join(LAW_KINDS))
+        why = cannot_fly(k, model, scenario)
+        if why is not None:
+            raise ScenarioError(f"laws = {k!r} is not allowed with model = {model!r}: {why}")
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"laws = {laws!r} is not allowed: a law is named twice")
+    return names, {}
+
+
+def _numbers(tr: Trajectory, final_length: float) -> dict[str, Any]:
+    s = tr.scenario
+    dep = s.deployment
+    su = tr.summary()
+    i = int(np.searchsorted(tr.time, dep.duration))
+    theta = float(tr.pitch[i])
+    return {
+        "pitch_at_end": wrap_angle(theta),
+        "spin_error": float(tr.spin_rate[i]) - dep.final_spin_rate,
+        "final_length_error": float(tr.length[i]) - final_length,
+        "length_oscillation": float(su["final_length_amplitude"]),
+        "max_tension": float(su["max_tension"]),
+        "max_reel_speed": float(np.nanmax(np.abs(tr.reel_speed))),
+        "slack_events": int(su["slack_events"]),
+        "feasible": bool(tr.design.feasible),
+    }
+
+
+def _percentiles(scenario: Scenario, runs: int, seed: int, t_end, executor, progress
+                 ) -> dict:
+    from tetherdeploy.montecarlo import monte_carlo
+
+    r = monte_carlo(scenario, runs, seed, closed_loop=False, t_end=t_end, executor=executor,
+                    progress=progress)
+    o = r.loop("open")
+    dep = scenario.deployment
+    theta = np.asarray(o["pitch_error_at_end"], float) + 2.0 * math.pi * dep.turns
+    pitch = np.abs(np.remainder(theta + math.pi, 2.0 * math.pi) - math.pi)
+    misses = {
+        "pitch_at_end_p99": pitch,
+        "spin_error_p99": np.abs(np.asarray(o["spin_rate_mean"], float)
+                                 - dep.final_spin_rate),
+        "final_length_error_p99": np.abs(np.asarray(o["final_length_error"], float)),
+        "length_oscillation_p99": np.asarray(o["final_length_amplitude"], float),
+    }
+    # a run that could not be flown has NaN numbers: the percentile says so (NaN)
+    return {k: float(np.percentile(v, 99.0)) for k, v in misses.items()}
+
+
+def compare_laws(
+    scenario: Scenario,
+    laws: Sequence[str] | str | None = None,
+    model: str = "elastic",
+    runs: int = 0,
+    seed: int | None = None,
+    *,
+    t_end: float | None = None,
+    executor=None,
+    progress=None,
+) -> LawComparison:
+    """Fly the paper's law and the simpler reel programs on ``scenario``; compare them.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    laws : sequence of str or str, optional
+        Kinds of :data:`~tetherdeploy.scenario.LAW_KINDS` (or one comma-separated
+        text); default every law ``model`` can fly (the others are skipped and named).
+        A named law the model cannot fly is refused.
+    model : str
+        A model of :data:`~tetherdeploy.simulation.MODELS` (default ``"elastic"``,
+        with the reel model where ``[reel]`` needs one).
+    runs : int
+        Monte Carlo runs per law on the same samples (0: none; the runs fly the elastic
+        model).
+    seed : int, optional
+        Root seed of the runs (required with ``runs``).
+    t_end : float, optional
+        End of each run, s (default twice ``T_F``).
+    executor : optional
+        Executor of the Monte Carlo runs (default serial).
+    progress : callable or bool, optional
+        Passed to each law's :func:`~tetherdeploy.simulation.simulate` and
+        :func:`~tetherdeploy.montecarlo.monte_carlo` (one stage each).
+
+    Returns
+    -------
+    LawComparison
+
+    Raises
+    ------
+    ScenarioError
+        An unknown law or model, a law the model cannot fly, ``runs`` without ``seed``
+        or with a model other than ``"elastic"``, or what the simulation refuses.
+    """
+    if not isinstance(model, str) or model not in MODELS:
+        raise ScenarioError(f"model = {model!r} is not allowed: expected one of "
+                            + ", ".join(MODELS))
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 0:
+        raise ScenarioError(f"runs = {runs!r} is not allowed: expected an integer >= 0")
+    if runs and seed is None:
+        raise ScenarioError("runs is not allowed without seed: the laws fly the same "
+                            "samples, drawn by seed (expected an integer >= 0)")
+    if runs and model != "elastic":
+        raise ScenarioError(f"model = {model!r} is not allowed with runs = {runs}: the "
+                            "Monte Carlo runs fly the elastic model (expected 'elastic')")
+    names, skipped = _laws_asked(laws, model, scenario)
+    if not names:
+        raise ScenarioError(f"model = {model!r} is not allowed: it can fly none of the "
+                            "laws here (" + "; ".join(f"{k}: {w}" for k, w in skipped.items())
+                            + ")")
+    base = scenario.with_overrides({"law.kind": "paper"})
+    from tetherdeploy.laws import design_law
+
+    final_length = float(design_law(base).scalars["final_length"])
+    table: dict[str, dict] = {}
+    flown: dict[str, Trajectory] = {}
+    for kind in names:
+        s = base.with_overrides({"law.kind": kind})
+        tr = simulate(s, model=model, t_end=t_end, progress=progress)
+        flown[kind] = tr
+        table[kind] = _numbers(tr, final_length)
+        if runs:
+            table[kind].update(_percentiles(s, int(runs), int(seed), t_end, executor,
+                                            progress))
+    return LawComparison(scenario=scenario, model=model, laws=table, skipped=skipped,
+                         trajectories=flown, runs=int(runs),
+                         seed=int(seed) if seed is not None else 0)
