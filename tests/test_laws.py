@@ -142,6 +142,23 @@ def test_what_cannot_fly_a_baseline_refuses_it():
         design_law(s.with_overrides({"tether.linear_density": 0.01}))
 
 
+def test_the_studies_of_the_papers_law_refuse_a_baseline():
+    import tetherdeploy as td
+
+    s = _law("smoothstep")
+    calls = [lambda: td.permissible_ranges(s, "deployment.turns", 60, 80),
+             lambda: td.solve_for(s, "deployment.initial_length", "final_length", 16.0),
+             lambda: td.region_map(s, ("deployment.turns", [60, 70]),
+                                   ("deployment.duration", [40, 50])),
+             lambda: td.optimize(s, "max_tension", {"deployment.turns": (60, 80)}),
+             lambda: td.sweep(s, {"deployment.turns": [60, 70]}),
+             lambda: td.design_batch([BASE, s])]
+    for call in calls:
+        with pytest.raises(ScenarioError, match=r"law\.kind = 'smoothstep' is not allowed "
+                                                "here: this designs the paper's law only"):
+            call()
+
+
 @pytest.mark.parametrize("command", [["range", "deployment.turns", "--from", "60", "--to",
                                       "80"], ["report"], ["solve", "--target", "final_length=16",
                                                       "--for", "deployment.initial_length"]])

@@ -210,6 +210,9 @@ def solve_for(
         beyond it, a refused design, the bounds) and, for ``final_length``, what the
         target needs by angular momentum (:func:`momentum_needs`).
     """
+    from tetherdeploy.feedforward import refuse_baseline
+
+    refuse_baseline(scenario)  # a study of the paper's law: law.kind = "paper"
     if target not in SUMMARY_UNITS:
         raise ScenarioError(
             f"target = {target!r} is not allowed: choose one of {', '.join(SUMMARY_UNITS)}"

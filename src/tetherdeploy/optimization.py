@@ -791,6 +791,9 @@ def optimize(scenario: Scenario, objective: str, vary, sense: str = "min",
         the grid): the message names the interval reached, why its ends end, and what
         a final length needs by angular momentum (exit code 1 on the command line).
     """
+    from tetherdeploy.feedforward import refuse_baseline
+
+    refuse_baseline(scenario)  # a study of the paper's law: law.kind = "paper"
     sign = _check_sense(sense)
     keys, lo, hi = _check_vary(scenario, vary)
     objective = _check_objective(objective, keys)
@@ -917,6 +920,9 @@ def pareto(scenario: Scenario, objectives: Sequence[str], vary, targets=None, *,
     TargetOutOfReachError
         A target out of reach of the box, before any other work (as :func:`optimize`).
     """
+    from tetherdeploy.feedforward import refuse_baseline
+
+    refuse_baseline(scenario)  # a study of the paper's law: law.kind = "paper"
     import xarray as xr
 
     if isinstance(objectives, str):

@@ -384,6 +384,10 @@ def write_figures(
     ScenarioError
         When ``model`` is not a dynamics model (the message names ``model``).
     """
+    from tetherdeploy.feedforward import refuse_baseline
+
+    if scenario is not None:  # the paper's figures are of its law: law.kind = "paper"
+        refuse_baseline(scenario)
     progress = progress_callback(progress)
     data = figure_data(scenario, executor=executor, model=model, turns=turns, r0=r0,
                        progress=progress)

@@ -134,6 +134,9 @@ def permissible_ranges(
     -------
     RangeResult
     """
+    from tetherdeploy.feedforward import refuse_baseline
+
+    refuse_baseline(scenario)  # a study of the paper's law: law.kind = "paper"
     lo = parse_number(f"range of {key} (lower)", lower)
     hi = parse_number(f"range of {key} (upper)", upper)
     scenario.get(key)  # unknown keys fail here with the list of valid ones

@@ -552,6 +552,9 @@ def sweep(
         Workers died or were lost running some points (an ExecutorError): the finished
         points are saved, and the same call again completes the sweep.
     """
+    from tetherdeploy.feedforward import refuse_baseline
+
+    refuse_baseline(scenario)  # a study of the paper's law: law.kind = "paper"
     from tetherdeploy.executors import auto_batch_size
     from tetherdeploy.result_store import ResultStore, run_batched
 
