@@ -174,3 +174,11 @@ def test_design_honours_the_kind(capsys):
     assert main(["design", "--json", "--set", "law.kind=constant_speed"]) == 0
     out = capsys.readouterr().out
     assert '"law": "constant_speed"' in out
+
+
+def test_the_law_figure_names_a_baseline():
+    from tetherdeploy.plotting import plot_law, plt
+
+    fig = plot_law(design_law(_law("exponential")))
+    assert "law.kind = 'exponential'" in fig._suptitle.get_text()
+    plt.close(fig)

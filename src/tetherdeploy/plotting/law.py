@@ -151,6 +151,9 @@ def plot_law(design, fig=None):
     for ax in axes[1]:
         ax.set_xlabel("time t [s]")
     state = "feasible" if design.feasible else "INFEASIBLE"
-    fig.suptitle(f"Feedforward deployment law ({state}); dotted: the limits\n"
+    kind = design.scenario.law.kind
+    name = ("Feedforward deployment law" if kind == "paper"
+            else f"Length program law.kind = {kind!r} (not the paper's law)")
+    fig.suptitle(f"{name} ({state}); dotted: the limits\n"
                  f"{caption(design.scenario)}", fontsize=10)
     return fig
