@@ -75,6 +75,7 @@ nav:
       - optimize: commands/optimize.md
       - pareto: commands/pareto.md
       - compare: commands/compare.md
+      - export: commands/export.md
   - Scenario reference: scenario.md
   - Guide:
       - Inputs, outputs and exit codes: conventions.md

@@ -75,6 +75,7 @@ def no_work(monkeypatch):
     import tetherdeploy.sweeps
     from tetherdeploy.cli import (
         design_commands,
+        export_command,
         montecarlo_command,
         optimize_command,
         simulate_command,
@@ -92,6 +93,7 @@ def no_work(monkeypatch):
         (tetherdeploy.simulation, "simulate"), (tetherdeploy.montecarlo, "monte_carlo"),
         (tetherdeploy.optimization, "pareto"),
         (tetherdeploy.permissible, "permissible_ranges"),
+        (export_command, "design"), (export_command, "simulate"),
     ]
     # The package resolves its exports lazily and keeps what it found: patch those first
     # (monkeypatch resolves and records the real function), so that a patched function

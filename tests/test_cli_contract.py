@@ -82,6 +82,8 @@ BAD_INPUTS = [
     (["pareto", "--vary", "deployment.turns=45:90", "--objectives", "a,b"], "--out"),
     (["compare", "--laws", "paper,nope"], "--laws"),
     (["compare", "--runs", "2"], "--seed"),
+    (["export", "--reel-table", "x.csv", "--rate", "-1"], "--rate"),
+    (["export", "--oem", "o", "--set", "orbit.epoch=noon"], "orbit.epoch"),
 ]
 
 

@@ -28,6 +28,7 @@ def command_modules() -> list:
     from tetherdeploy.cli import (
         compare_command,
         design_commands,
+        export_command,
         montecarlo_command,
         optimize_command,
         simulate_command,
@@ -35,7 +36,7 @@ def command_modules() -> list:
     )
 
     return [design_commands, study_commands, simulate_command, montecarlo_command,
-            optimize_command, compare_command]
+            optimize_command, compare_command, export_command]
 
 
 def build_parser():
