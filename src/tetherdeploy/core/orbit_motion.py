@@ -1,0 +1,121 @@
+"""Kepler motion of the centre of mass: ``r(t)``, ``nu(t)`` and their derivatives.
+
+The centre of mass flies the Kepler ellipse of semi-major axis ``a``, eccentricity
+``e`` (``0 <= e < 1``) and gravitational parameter ``mu``, at true anomaly ``nu0`` at
+``t = 0``. Kepler's equation ``E - e sin E = M`` is solved by Newton's method; the true
+anomaly follows from ``nu = E + 2 atan2(beta sin E, 1 - beta cos E)``,
+``beta = e / (1 + sqrt(1 - e^2))``, continuous in ``E`` (no branch cut at apoapsis), so
+``nu(t) - nu0`` is the angle swept, not its value modulo ``2 pi``.
+
+Derivatives come from the conservation laws, not from differencing:
+``nu' = h / r^2`` with ``h = sqrt(mu a (1 - e^2))``, ``r' = (mu / h) e sin nu``,
+``r'' = (mu / h) e cos nu nu'``, ``nu'' = -2 nu' r' / r`` and
+``nu''' = -2 (nu'' r' + nu' r'') / r + 2 nu' r'^2 / r^2``. On a circle (``e = 0``)
+``nu' = sqrt(mu / a^3)`` exactly as :meth:`tetherdeploy.scenario.Orbit.rate` computes
+it, and the higher derivatives are zero.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["OrbitState", "eccentric_anomaly", "orbit_state"]
+
+#: Newton iterations of Kepler's equation at most (from Danby's start it converges
+#: for every e < 1, quadratically near the root).
+_NEWTON_MAX = 50
+
+
+@dataclass(frozen=True)
+class OrbitState:
+    """The orbit at the times asked for (arrays of one shape, SI units)."""
+
+    r: np.ndarray  #: distance of the centre of mass from the body's centre, m
+    nu: np.ndarray  #: true anomaly, rad (continuous: nu0 plus the angle swept)
+    nu_dot: np.ndarray  #: nu', rad/s (the rate of the orbital frame)
+    nu_ddot: np.ndarray  #: nu'', rad/s^2
+    nu_dddot: np.ndarray  #: nu''', rad/s^3
+    r_dot: np.ndarray  #: r', m/s
+    r_ddot: np.ndarray  #: r'', m/s^2
+    gradient: np.ndarray  #: mu / r^3, 1/s^2 (the gravity-gradient factor)
+
+
+def eccentric_anomaly(mean_anomaly, eccentricity: float) -> np.ndarray:
+    """Solve Kepler's equation ``E - e sin E = M`` by Newton's method (rad).
+
+    ``M`` is not reduced modulo ``2 pi``: ``E`` grows with it, one turn per turn.
+    """
+    M = np.asarray(mean_anomaly, dtype=float)
+    e = float(eccentricity)
+    if e == 0.0:
+        return M.copy()
+    # Newton on the reduced anomaly m in [-pi, pi) from Danby's start E = m + 0.85 e
+    # sign(m) (converges for every e < 1); the turns are added back after.
+    turns = np.floor((M + np.pi) / (2.0 * np.pi))
+    m = M - 2.0 * np.pi * turns
+    E = m + 0.85 * e * np.sign(m)
+    for _ in range(_NEWTON_MAX):
+        step = (E - e * np.sin(E) - m) / (1.0 - e * np.cos(E))
+        E = E - step
+        if np.all(np.abs(step) <= 4.0 * np.finfo(float).eps * (1.0 + np.abs(E))):
+            break
+    E = E + 2.0 * np.pi * turns
+    return E
+
+
+def _mean_anomaly_at_start(e: float, nu0: float) -> float:
+    """Mean anomaly of the true anomaly ``nu0`` (rad), on the same turn as ``nu0``."""
+    turns = math.floor((nu0 + math.pi) / (2.0 * math.pi))
+    nu = nu0 - 2.0 * math.pi * turns  # in [-pi, pi)
+    E = 2.0 * math.atan2(math.sqrt(1.0 - e) * math.sin(nu / 2.0),
+                         math.sqrt(1.0 + e) * math.cos(nu / 2.0))
+    return E - e * math.sin(E) + 2.0 * math.pi * turns
+
+
+def orbit_state(t, *, semi_major_axis: float, eccentricity: float, mu: float,
+                true_anomaly: float = 0.0) -> OrbitState:
+    """Return the Kepler orbit's state at the times ``t`` (s after push-off).
+
+    Parameters
+    ----------
+    t : array_like
+        Times, s.
+    semi_major_axis : float
+        ``a``, m (the radius of a circular orbit).
+    eccentricity : float
+        ``e``, in ``[0, 1)``.
+    mu : float
+        Gravitational parameter of the central body, m^3/s^2.
+    true_anomaly : float
+        ``nu0`` at ``t = 0``, rad.
+    """
+    t = np.asarray(t, dtype=float)
+    a, e, mu, nu0 = float(semi_major_axis), float(eccentricity), float(mu), float(true_anomaly)
+    if not 0.0 <= e < 1.0:
+        raise ValueError(f"eccentricity = {e!r} is not allowed; expected 0 <= e < 1")
+    if e == 0.0:  # the circle, with the rate of Orbit.rate(), bit for bit
+        rate = math.sqrt(mu / a**3)
+        zero = np.zeros_like(t)
+        return OrbitState(r=np.full_like(t, a), nu=nu0 + rate * t, nu_dot=np.full_like(t, rate),
+                          nu_ddot=zero, nu_dddot=zero.copy(), r_dot=zero.copy(),
+                          r_ddot=zero.copy(), gradient=np.full_like(t, rate * rate))
+    n = math.sqrt(mu / a**3)
+    E = eccentric_anomaly(_mean_anomaly_at_start(e, nu0) + n * t, e)
+    beta = e / (1.0 + math.sqrt(1.0 - e * e))
+    nu_E = E + 2.0 * np.arctan2(beta * np.sin(E), 1.0 - beta * np.cos(E))
+    # the turn of nu0 is the turn of nu_E at t = 0 (both continuous in E)
+    E_start = eccentric_anomaly(np.array(_mean_anomaly_at_start(e, nu0)), e)
+    nu_start = E_start + 2.0 * np.arctan2(beta * np.sin(E_start), 1.0 - beta * np.cos(E_start))
+    nu = nu_E - nu_start + nu0
+    r = a * (1.0 - e * np.cos(E))
+    h = math.sqrt(mu * a * (1.0 - e * e))
+    nu1 = h / (r * r)
+    r1 = (mu / h) * e * np.sin(nu)
+    r2 = (mu / h) * e * np.cos(nu) * nu1
+    nu2 = -2.0 * nu1 * r1 / r
+    nu3 = -2.0 * (nu2 * r1 + nu1 * r2) / r + 2.0 * nu1 * r1 * r1 / (r * r)
+    return OrbitState(r=r, nu=nu, nu_dot=nu1, nu_ddot=nu2, nu_dddot=nu3, r_dot=r1, r_ddot=r2,
+                      gradient=mu / r**3)

@@ -1,0 +1,91 @@
+"""Kepler propagation (core/orbit_motion.py) against SciPy's integration of the two-body
+problem, and its derivatives against differences of its own r(t), nu(t)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from tetherdeploy.core.orbit_motion import eccentric_anomaly, orbit_state
+
+MU = 3.986004418e14
+A = 7.0e6
+
+
+def _two_body(e: float, nu0: float, t: np.ndarray):
+    """Cartesian two-body motion from the state at true anomaly ``nu0`` (DOP853)."""
+    p = A * (1 - e * e)
+    r0 = p / (1 + e * math.cos(nu0))
+    vr, vt = math.sqrt(MU / p) * e * math.sin(nu0), math.sqrt(MU / p) * (1 + e * math.cos(nu0))
+    c, s = math.cos(nu0), math.sin(nu0)
+    y0 = [r0 * c, r0 * s, vr * c - vt * s, vr * s + vt * c]
+
+    def rhs(_t, y):
+        k = -MU / math.hypot(y[0], y[1]) ** 3
+        return [y[2], y[3], k * y[0], k * y[1]]
+
+    sol = solve_ivp(rhs, (0.0, t[-1]), y0, method="DOP853", t_eval=t, rtol=1e-13, atol=1e-6)
+    x, y, vx, vy = sol.y
+    r = np.hypot(x, y)
+    return r, np.unwrap(np.arctan2(y, x)), (x * vx + y * vy) / r, (x * vy - y * vx) / r**2
+
+
+@pytest.mark.parametrize("e, nu0", [(0.0, 0.7), (0.05, 0.0), (0.05, 2.5), (0.3, -3.0),
+                                    (0.7, 3.1)])
+def test_kepler_matches_the_integrated_two_body_problem(e, nu0):
+    t = np.linspace(0.0, 1.6 * 2 * math.pi * math.sqrt(A**3 / MU), 400)  # 1.6 orbits
+    s = orbit_state(t, semi_major_axis=A, eccentricity=e, mu=MU, true_anomaly=nu0)
+    r, nu, r_dot, nu_dot = _two_body(e, nu0, t)
+    # DOP853 at rtol 1e-13 over 1.6 orbits: ~1e-10 relative (measured 2e-11 on r)
+    assert np.max(np.abs(s.r - r) / A) < 1e-9
+    assert np.max(np.abs(s.nu - (nu - nu[0] + nu0))) < 1e-9
+    assert abs(s.nu[0] - nu0) < 1e-14
+    assert np.max(np.abs(s.r_dot - r_dot)) < 1e-9 * math.sqrt(MU / A)
+    assert np.max(np.abs(s.nu_dot - nu_dot) / nu_dot) < 1e-9
+    np.testing.assert_allclose(s.gradient, MU / s.r**3, rtol=1e-15)
+
+
+@pytest.mark.parametrize("e", [0.05, 0.6])
+def test_derivatives_match_differences_of_the_orbit(e):
+    """nu'', nu''', r'' against 4th-order central differences of nu', r' (h = 1 s: the
+    truncation ~ h^4 f^(5) is 1e-17 rad/s^3 here, the rounding ~ eps nu' / h ~ 1e-19)."""
+    t = np.linspace(0.0, 6000.0, 13)
+    h = 1.0
+    kw = dict(semi_major_axis=A, eccentricity=e, mu=MU, true_anomaly=0.4)
+    s = orbit_state(t, **kw)
+    at = [orbit_state(t + k * h, **kw) for k in (-2, -1, 1, 2)]
+
+    def diff(name):
+        f = [getattr(x, name) for x in at]
+        return (f[0] - 8 * f[1] + 8 * f[2] - f[3]) / (12 * h)
+
+    scale = math.sqrt(MU / A**3)
+    np.testing.assert_allclose(diff("nu"), s.nu_dot, rtol=1e-9)
+    np.testing.assert_allclose(diff("nu_dot"), s.nu_ddot, atol=1e-9 * scale**2)
+    np.testing.assert_allclose(diff("nu_ddot"), s.nu_dddot, atol=1e-9 * scale**3)
+    np.testing.assert_allclose(diff("r"), s.r_dot, atol=1e-9 * A * scale)
+    np.testing.assert_allclose(diff("r_dot"), s.r_ddot, atol=1e-9 * A * scale**2)
+
+
+def test_circle_is_the_orbital_rate_of_today():
+    s = orbit_state(np.array([0.0, 10.0]), semi_major_axis=A, eccentricity=0.0, mu=MU,
+                    true_anomaly=1.0)
+    rate = math.sqrt(MU / A**3)
+    assert np.all(s.nu_dot == rate) and np.all(s.gradient == rate * rate)
+    assert np.all(s.nu_ddot == 0) and np.all(s.nu_dddot == 0) and np.all(s.r == A)
+
+
+def test_kepler_equation_is_solved():
+    M = np.linspace(-20.0, 20.0, 1001)
+    for e in (0.0, 0.1, 0.9, 0.99):
+        E = eccentric_anomaly(M, e)
+        assert np.max(np.abs(E - e * np.sin(E) - M)) < 1e-13
+        assert np.all(np.diff(E) > 0)
+
+
+def test_eccentricity_outside_the_ellipse_is_refused():
+    with pytest.raises(ValueError, match="eccentricity = 1.0"):
+        orbit_state(0.0, semi_major_axis=A, eccentricity=1.0, mu=MU)
