@@ -78,6 +78,28 @@ def boundary_conditions(w0, wF, turns, omega) -> tuple[tuple, tuple]:
     return start, end
 
 
+def orbit_boundary_conditions(w0, wF, turns, start, end) -> tuple[tuple, tuple]:
+    """Return the start and end states ``(theta, theta', theta'', theta''')`` in an orbit.
+
+    ``L' = L'' = 0`` at both ends of the law in a Kepler orbit
+    (``L'/L = -(2 nu'' + 2 theta'' + 3 (mu/r^3) sin 2theta) / (4 (nu' + theta'))``,
+    docs/method.md) ask for ``theta'' = -nu''`` and
+    ``theta''' = -nu''' - 3 (mu/r^3) theta'`` there (``sin 2theta = 0`` at both ends).
+    On a circle the values are those of :func:`boundary_conditions`.
+
+    Parameters
+    ----------
+    w0, wF, turns : float
+        As :func:`closed_form_coefficients`.
+    start, end : tuple of 3 float
+        ``(nu'', nu''', mu / r^3)`` of the orbit at ``t = 0`` and at ``t = T``:
+        rad/s^2, rad/s^3, 1/s^2.
+    """
+    (a2, a3, k0), (b2, b3, kF) = start, end
+    return ((0.0, float(w0), -a2, -a3 - 3 * k0 * w0),
+            (2 * np.pi * float(turns), float(wF), -b2, -b3 - 3 * kF * wF))
+
+
 def _condition_matrix() -> np.ndarray:
     """Return the 8x8 matrix of d^k/dtau^k tau^i at tau = 0 and tau = 1."""
     A = np.zeros((8, 8))
