@@ -13,8 +13,9 @@ import pytest
 NUMERIC_MODULES = frozenset({
     "test_cable_mass", "test_closed_loop_compiled", "test_design", "test_dop853_vs_scipy",
     "test_executors", "test_integrate", "test_integrate_speed", "test_law_kernel",
-    "test_length_program", "test_pitch_program", "test_ranges_and_solve", "test_replan",
-    "test_run_speedups", "test_segment_law", "test_uncertainty",
+    "test_length_program", "test_orbit_law", "test_orbit_motion", "test_pitch_program",
+    "test_ranges_and_solve", "test_replan", "test_run_speedups", "test_segment_law",
+    "test_uncertainty",
 })
 
 
