@@ -79,6 +79,7 @@ nav:
       - Inputs, outputs and exit codes: conventions.md
       - Cable limits and a cable with mass: cable.md
       - Simulation models, reel and closed loop: simulation.md
+      - Orbits: orbits.md
       - Studies, executors and resuming: studies.md
       - Compiled kernels and their cache: compile-cache.md
   - Method: method.md

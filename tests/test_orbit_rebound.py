@@ -28,11 +28,12 @@ SLOW = dict(initial_length=10.0, initial_spin_rate=0.02, final_spin_rate=0.004, 
             mu=MU)
 
 
-def fly(law: OrbitLaw, e: float, nu0: float, dt: float = 0.25) -> tuple[float, float]:
+def fly(law: OrbitLaw, e: float, nu0: float, dt: float = 0.25) -> tuple[float, float, float]:
     """Fly the law's reel program in the orbit (a, e) from true anomaly ``nu0``.
 
-    Returns the distance between the bodies (m) and the angle of the tether from the
-    local vertical (rad, in (-pi, pi]) at ``T_F``.
+    Returns, at ``T_F``, the distance between the bodies (m), the angle of the tether
+    from the local vertical (rad, in (-pi, pi]) and its spin rate relative to the
+    orbital frame (rad/s: the line's rate less the centre of mass's ``nu'``).
     """
     T = law.duration
     grid = np.linspace(0.0, T, 15001)  # quintic spline: error ~ h^6 l^(6), below 1e-15 m
@@ -72,9 +73,13 @@ def fly(law: OrbitLaw, e: float, nu0: float, dt: float = 0.25) -> tuple[float, f
     sim.integrate(T, exact_finish_time=1)
     ps = sim.particles
     x1, x2 = np.array([ps[1].x, ps[1].y]), np.array([ps[2].x, ps[2].y])
+    v1, v2 = np.array([ps[1].vx, ps[1].vy]), np.array([ps[2].vx, ps[2].vy])
     centre, d = (x1 + x2) / 2, x1 - x2
+    vc, vd = (v1 + v2) / 2, v1 - v2
     angle = math.atan2(centre[0] * d[1] - centre[1] * d[0], centre @ d)
-    return float(np.linalg.norm(d)), angle
+    spin = ((d[0] * vd[1] - d[1] * vd[0]) / (d @ d)
+            - (centre[0] * vc[1] - centre[1] * vc[0]) / (centre @ centre))
+    return float(np.linalg.norm(d)), angle, float(spin)
 
 
 @pytest.mark.slow
@@ -82,13 +87,14 @@ def test_designed_law_ends_aligned_in_rebound_and_the_circular_law_misses():
     e, nu0 = 0.05, 2.0
     law = orbit_law(eccentricity=e, true_anomaly=nu0, **SLOW)
     L_F = float(law.evaluate(np.array([law.duration]))["length"][0])
-    length, angle = fly(law, e, nu0)
-    # measured: 2e-9 m and 1e-9 rad
+    length, angle, spin = fly(law, e, nu0)
+    # measured: 2e-9 m, 1e-9 rad and 5e-14 rad/s
     assert abs(length - L_F) < 1e-6
     assert abs(angle) < 1e-6
+    assert abs(spin - SLOW["final_spin_rate"]) < 1e-8
     # the law written for the circle of the same semi-major axis, in the same orbit:
     # measured 0.090 rad off the vertical and 0.113 m short
     circular = orbit_law(eccentricity=0.0, true_anomaly=nu0, **SLOW)
-    length, angle = fly(circular, e, nu0)
+    length, angle, _ = fly(circular, e, nu0)
     assert abs(angle) > 0.05
     assert abs(length - L_F) > 0.05
