@@ -22,7 +22,7 @@ SLOW = dict(initial_length=10.0, initial_spin_rate=0.02, final_spin_rate=0.004, 
             duration=1500.0, reduced_mass=5.0, axial_stiffness=2.6e5, semi_major_axis=A,
             mu=MU)
 NAMES = ("pitch", "spin_rate", "spin_accel", "length", "length_rate", "length_accel",
-         "tension", "reel_length")
+         "tension", "tension_rate", "reel_length", "reel_speed", "reel_accel")
 
 
 @pytest.fixture(scope="module")
@@ -114,10 +114,29 @@ def test_elliptic_law_is_its_angular_momentum_balance():
                                atol=1e-9 * np.max(np.abs(p["length_rate"])))
     np.testing.assert_allclose(diff([a["length_rate"] for a in at]), p["length_accel"],
                                atol=1e-8 * np.max(np.abs(p["length_accel"])))
+    for value, rate in (("tension", "tension_rate"), ("reel_length", "reel_speed"),
+                        ("reel_speed", "reel_accel")):
+        np.testing.assert_allclose(diff([a[value] for a in at]), p[rate],
+                                   atol=1e-8 * np.max(np.abs(p[rate])), err_msg=rate)
     K = [a["length"] ** 2 * (a["orbit_rate"] + a["spin_rate"]) for a in at]
     k = MU / orbit_state(t, semi_major_axis=A, eccentricity=0.05, mu=MU, true_anomaly=2.0).r ** 3
     torque = -1.5 * k * L**2 * np.sin(2 * p["pitch"])
     np.testing.assert_allclose(diff(K), torque, atol=1e-8 * np.max(np.abs(torque)))
+
+
+def test_orbit_jets_are_the_kepler_derivatives():
+    """The jet recurrence of r'' = h^2/r^3 - mu/r^2 against orbit_motion's closed forms."""
+    law = orbit_law(eccentricity=0.3, true_anomaly=1.0, **SLOW)
+    t = np.linspace(0.0, 1500.0, 7)
+    nu1, k = law._orbit_jets(t, 4)
+    o = orbit_state(t, semi_major_axis=A, eccentricity=0.3, mu=MU, true_anomaly=1.0)
+    np.testing.assert_allclose(nu1[0], o.nu_dot, rtol=1e-14)
+    np.testing.assert_allclose(nu1[1], o.nu_ddot, rtol=1e-12)
+    np.testing.assert_allclose(2 * nu1[2], o.nu_dddot, rtol=1e-11,
+                               atol=1e-12 * np.max(np.abs(o.nu_dddot)))
+    np.testing.assert_allclose(k[0], o.gradient, rtol=1e-14)
+    np.testing.assert_allclose(k[1], -3 * o.gradient * o.r_dot / o.r, rtol=1e-12,
+                               atol=1e-14 * np.max(np.abs(o.gradient * o.r_dot / o.r)))
 
 
 def test_singular_law_is_refused():

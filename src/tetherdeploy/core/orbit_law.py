@@ -16,6 +16,9 @@ equals the compiled law's (:mod:`tetherdeploy.core.deployment_law`) to its round
 
 ``G_g`` is tabulated by composite 8-node Gauss-Legendre quadrature (exact to degree 15
 on each interval) on intervals no wider than an eighth of a period of ``sin 2theta``.
+The derivatives (``L'`` to ``L''''``, ``T'``, ``l'``, ``l''``) come from jets
+(truncated Taylor series) of these formulas, the orbit's from the jet of
+``r'' = h^2/r^3 - mu/r^2``: no differencing.
 """
 
 from __future__ import annotations
@@ -75,34 +78,104 @@ class OrbitLaw:
 
         Keys: ``pitch`` (rad), ``spin_rate`` (rad/s, relative to the orbital frame),
         ``spin_accel`` (rad/s^2), ``length`` (m), ``length_rate`` (m/s),
-        ``length_accel`` (m/s^2), ``tension`` (N), ``elongation`` (m),
-        ``reel_length`` (m, the unstretched length ``L / (1 + T/EF)``),
-        ``true_anomaly`` (rad), ``orbit_rate`` (``nu'``, rad/s),
-        ``gravity_integral``.
+        ``length_accel`` (m/s^2), ``tension`` (N), ``tension_rate`` (N/s),
+        ``elongation`` (m), ``reel_length`` (m, the unstretched length
+        ``L / (1 + T/EF)``), ``reel_speed`` (m/s), ``reel_accel`` (m/s^2),
+        ``true_anomaly`` (rad), ``orbit_rate`` (``nu'``, rad/s), ``gravity_integral``.
+        The derivatives come from the jets (truncated Taylor series) of the law's
+        formulas, not from differences.
         """
         t = np.asarray(t, dtype=float)
         if np.any((t < 0) | (t > self.duration)):
             raise ValueError(f"t must lie in [0, {self.duration:g}] s (the deployment)")
-        th = pitch_jet(self.coefficients, t, 3)
-        th1, th2, th3 = th[1], 2.0 * th[2], 6.0 * th[3]  # theta', theta'', theta'''
-        o = self._orbit(t)
-        p1, p2, p3 = o.nu_dot + th1, o.nu_ddot + th2, o.nu_dddot + th3  # psi', '', '''
-        k = o.gradient
-        k1 = -3.0 * k * o.r_dot / o.r
-        s2, c2 = np.sin(2.0 * th[0]), np.cos(2.0 * th[0])
+        K = _ORDER
+        th = pitch_jet(self.coefficients, t, K + 1)  # theta^(k)/k!
+        nu1, k = self._orbit_jets(t, K)
+        psi1 = [nu1[j] + (j + 1) * th[j + 1] for j in range(K + 1)]  # psi'
+        sin2, cos2 = _sin_cos([2.0 * th[j] for j in range(K + 1)])
+        f = _mul([0.75 * x for x in k], _div(sin2, psi1))  # G_g'
         G = self.gravity_integral(t)
-        psi0 = float(self.coefficients[1]) + float(self._orbit(0.0).nu_dot)
-        L = self.initial_length * np.sqrt(psi0 / p1) * np.exp(-G)
-        g = (2.0 * p2 + 3.0 * k * s2) / (4.0 * p1)
-        g1 = (2.0 * p3 + 3.0 * k1 * s2 + 6.0 * k * th1 * c2) / (4.0 * p1) - g * p2 / p1
-        L1 = -g * L
-        L2 = (g * g - g1) * L
-        T = self.reduced_mass * (-L2 + L * (p1 * p1 + k * (1.5 * (1.0 + c2) - 1.0)))
-        reel = L / (1.0 + T / self.axial_stiffness)
-        return {"pitch": th[0], "spin_rate": th1, "spin_accel": th2, "length": L,
-                "length_rate": L1, "length_accel": L2, "tension": T, "elongation": L - reel,
-                "reel_length": reel, "true_anomaly": o.nu, "orbit_rate": o.nu_dot,
-                "gravity_integral": G}
+        G_jet = [-G] + [-f[j - 1] / j for j in range(1, K + 1)]
+        psi0 = float(self.coefficients[1]) + float(self._orbit_jets(np.zeros(1), 0)[0][0][0])
+        C = self.initial_length * math.sqrt(psi0)
+        L = [C * x for x in _mul(_power(psi1, -0.5), _exp(G_jet))]
+        B = _add(_mul(psi1, psi1), _mul(k, [0.5 + 1.5 * cos2[0]] + [1.5 * x for x in cos2[1:]]))
+        LB = _mul(L, B)
+        T = [self.reduced_mass * (-(j + 1) * (j + 2) * L[j + 2] + LB[j]) for j in range(K - 1)]
+        inv_EF = 1.0 / self.axial_stiffness
+        reel = _div(L[:K - 1], [1.0 + T[0] * inv_EF] + [x * inv_EF for x in T[1:]])
+        nu = self._orbit(t).nu
+        return {"pitch": th[0], "spin_rate": th[1], "spin_accel": 2.0 * th[2], "length": L[0],
+                "length_rate": L[1], "length_accel": 2.0 * L[2], "tension": T[0],
+                "tension_rate": T[1], "elongation": L[0] - reel[0], "reel_length": reel[0],
+                "reel_speed": reel[1], "reel_accel": 2.0 * reel[2], "true_anomaly": nu,
+                "orbit_rate": nu1[0], "gravity_integral": G}
+
+    def _orbit_jets(self, t: np.ndarray, K: int) -> tuple[list, list]:
+        """Jets of ``nu'`` and ``k = mu/r^3`` to order ``K`` at the times ``t``.
+
+        ``r`` from its equation of motion ``r'' = h^2/r^3 - mu/r^2`` (a jet recurrence
+        from ``r``, ``r'`` of the Kepler solution); ``nu' = h/r^2``. On a circle the
+        rate of :meth:`tetherdeploy.scenario.Orbit.rate`, constant.
+        """
+        o = self._orbit(t)
+        if self.eccentricity == 0.0:
+            zero = np.zeros_like(t)
+            return ([o.nu_dot] + [zero] * K, [o.gradient] + [zero] * K)
+        a, e, mu = self.semi_major_axis, self.eccentricity, self.mu
+        h2 = mu * a * (1.0 - e * e)
+        r = [o.r, o.r_dot]
+        for j in range(K - 1):
+            p3, p2 = _power(r[:j + 1], -3.0)[j], _power(r[:j + 1], -2.0)[j]
+            r.append((h2 * p3 - mu * p2) / ((j + 2) * (j + 1)))
+        r = r[:K + 1]
+        return ([math.sqrt(h2) * x for x in _power(r, -2.0)], [mu * x for x in _power(r, -3.0)])
+
+
+#: Order of the length jet: the tension takes L'', its rate and the reel's
+#: acceleration the fourth derivative.
+_ORDER = 4
+
+
+# --- jets: lists of Taylor coefficients f^(k)/k! (Griewank & Walther, ch. 13) ---------
+def _add(f: list, g: list) -> list:
+    return [x + y for x, y in zip(f, g, strict=False)]
+
+
+def _mul(f: list, g: list) -> list:
+    n = min(len(f), len(g))
+    return [sum(f[j] * g[k - j] for j in range(k + 1)) for k in range(n)]
+
+
+def _div(f: list, g: list) -> list:
+    n = min(len(f), len(g))
+    q: list = []
+    for k in range(n):
+        q.append((f[k] - sum(g[j] * q[k - j] for j in range(1, k + 1))) / g[0])
+    return q
+
+
+def _power(f: list, a: float) -> list:
+    h = [f[0] ** a]
+    for k in range(1, len(f)):
+        h.append(sum((a * j - (k - j)) * f[j] * h[k - j] for j in range(1, k + 1))
+                 / (k * f[0]))
+    return h
+
+
+def _exp(f: list) -> list:
+    h = [np.exp(f[0])]
+    for k in range(1, len(f)):
+        h.append(sum(j * f[j] * h[k - j] for j in range(1, k + 1)) / k)
+    return h
+
+
+def _sin_cos(f: list) -> tuple[list, list]:
+    s, c = [np.sin(f[0])], [np.cos(f[0])]
+    for k in range(1, len(f)):
+        s.append(sum(j * f[j] * c[k - j] for j in range(1, k + 1)) / k)
+        c.append(-sum(j * f[j] * s[k - j] for j in range(1, k + 1)) / k)
+    return s, c
 
 
 def _integrand(law: OrbitLaw, x: np.ndarray) -> np.ndarray:
