@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tetherdeploy.core.orbit_motion import eccentric_anomaly, orbit_state
+from tetherdeploy.core.orbit_motion import (
+    eccentric_anomaly,
+    kepler_frame,
+    mean_anomaly_at,
+    orbit_state,
+)
 
 MU = 3.986004418e14
 A = 7.0e6
@@ -89,3 +94,24 @@ def test_kepler_equation_is_solved():
 def test_eccentricity_outside_the_ellipse_is_refused():
     with pytest.raises(ValueError, match="eccentricity = 1.0"):
         orbit_state(0.0, semi_major_axis=A, eccentricity=1.0, mu=MU)
+
+
+@pytest.mark.parametrize("e, nu0", [(0.05, 2.0), (0.3, -3.0), (0.9, 0.5)])
+def test_compiled_frame_is_the_kepler_orbit(e, nu0):
+    """kepler_frame (the compiled right-hand sides' orbit) against orbit_state."""
+    n = math.sqrt(MU / A**3)
+    M0 = mean_anomaly_at(e, nu0)
+    t = np.linspace(0.0, 9000.0, 37)
+    s = orbit_state(t, semi_major_axis=A, eccentricity=e, mu=MU, true_anomaly=nu0)
+    got = np.array([kepler_frame(x, e, n, M0) for x in t]).T
+    assert abs(got[0][0] - nu0) < 1e-12
+    np.testing.assert_allclose(got[0], s.nu, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got[1], s.nu_dot, rtol=1e-13)
+    np.testing.assert_allclose(got[2], s.nu_ddot, rtol=1e-12, atol=1e-14 * n * n)
+    np.testing.assert_allclose(got[3], s.gradient, rtol=1e-13)
+
+
+def test_compiled_frame_of_a_circle_is_todays_rate_bit_for_bit():
+    n = math.sqrt(MU / A**3)
+    nu, nu1, nu2, k = kepler_frame(123.0, 0.0, n, 0.7)
+    assert nu1 == n and k == n * n and nu2 == 0.0 and nu == 0.7 + n * 123.0

@@ -20,9 +20,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-__all__ = ["OrbitState", "eccentric_anomaly", "orbit_state"]
+__all__ = ["OrbitState", "eccentric_anomaly", "kepler_frame", "mean_anomaly_at",
+           "orbit_state"]
 
 #: Newton iterations of Kepler's equation at most (from Danby's start it converges
 #: for every e < 1, quadratically near the root).
@@ -119,3 +121,40 @@ def orbit_state(t, *, semi_major_axis: float, eccentricity: float, mu: float,
     nu3 = -2.0 * (nu2 * r1 + nu1 * r2) / r + 2.0 * nu1 * r1 * r1 / (r * r)
     return OrbitState(r=r, nu=nu, nu_dot=nu1, nu_ddot=nu2, nu_dddot=nu3, r_dot=r1, r_ddot=r2,
                       gradient=mu / r**3)
+
+
+def mean_anomaly_at(eccentricity: float, true_anomaly: float) -> float:
+    """Mean anomaly ``M0`` (rad) of the true anomaly ``nu0`` on the same turn: the
+    parameter :func:`kepler_frame` takes for the orbit's phase at ``t = 0``."""
+    return _mean_anomaly_at_start(float(eccentricity), float(true_anomaly))
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def kepler_frame(t, e, n, M0):
+    """The orbital frame at time ``t`` (s), for compiled right-hand sides.
+
+    The orbit as plain numbers: eccentricity ``e`` in ``[0, 1)``, mean motion
+    ``n = sqrt(mu / a^3)`` (rad/s) and mean anomaly ``M0`` at ``t = 0``
+    (:func:`mean_anomaly_at`). Returns ``(nu, nu', nu'', mu/r^3)``: rad, rad/s,
+    rad/s^2, 1/s^2, from ``r/a = 1 - e cos E``, ``nu' = n sqrt(1 - e^2) / (r/a)^2``,
+    ``mu/r^3 = n^2 / (r/a)^3`` and ``nu'' = -2 nu' r'/r`` with
+    ``r'/r = n e sin E / (1 - e cos E)^2``. With ``e = 0`` it is ``(M0 + n t, n, -0.0,
+    n * n)`` exactly: the circular orbit's rate and gradient, bit for bit.
+    """
+    M = M0 + n * t
+    if e == 0.0:
+        return M, n, -0.0, n * n
+    turns = math.floor((M + math.pi) / (2.0 * math.pi))
+    m = M - 2.0 * math.pi * turns
+    E = m + 0.85 * e * (1.0 if m > 0.0 else (-1.0 if m < 0.0 else 0.0))
+    for _ in range(_NEWTON_MAX):
+        step = (E - e * math.sin(E) - m) / (1.0 - e * math.cos(E))
+        E -= step
+        if abs(step) <= 4.0 * 2.220446049250313e-16 * (1.0 + abs(E)):
+            break
+    E += 2.0 * math.pi * turns
+    beta = e / (1.0 + math.sqrt(1.0 - e * e))
+    nu = E + 2.0 * math.atan2(beta * math.sin(E), 1.0 - beta * math.cos(E))
+    q = 1.0 - e * math.cos(E)  # r / a
+    nu1 = n * math.sqrt(1.0 - e * e) / (q * q)
+    return nu, nu1, -2.0 * nu1 * (n * e * math.sin(E) / (q * q)), n * n / (q * q * q)
