@@ -144,6 +144,20 @@ def _value_of(scenario: Scenario, key: str) -> str:
     return f"{key} = {float(scenario.get(key)):g}"
 
 
+def orbit_problem(scenario: Scenario) -> str | None:
+    """Return why the tool cannot fly the scenario's orbit yet, or None.
+
+    The compiled law, the models and the studies take a circular orbit; an eccentricity
+    above 0 is refused (the law for an ellipse is :mod:`tetherdeploy.core.orbit_law`).
+    """
+    e = scenario.orbit.eccentricity
+    if e == 0.0:
+        return None
+    return (f"orbit.eccentricity = {e!r} is not flown yet: the designs, simulations and "
+            f"studies take a circular orbit (the law for an ellipse is "
+            f"tetherdeploy.core.orbit_law, docs/orbits.md); expected 0")
+
+
 def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = None,
                        coeffs: np.ndarray | None = None) -> list:
     """Return, per scenario, why its pitch program cannot be computed accurately, or None.
@@ -175,6 +189,9 @@ def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = 
         limit = np.where(E1[1] > 0, (PITCH_RTOL * Om - E0[1]) / E1[1], np.inf)
     out: list = [None] * len(scenarios)
     for i, s in enumerate(scenarios):
+        out[i] = orbit_problem(s)
+        if out[i] is not None:
+            continue
         if not finite[i]:
             key = _culprit(s)
             out[i] = (f"{_value_of(s, key)} is not allowed: the pitch program's "
@@ -473,11 +490,15 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     ScenarioError
         When the pitch program cannot be computed to the accuracy the law needs
         (:func:`precision_problems`: too many turns for the duration), or a number of
-        the law overflows (the message names the key that makes it so).
+        the law overflows (the message names the key that makes it so), or the orbit is
+        elliptic (:func:`orbit_problem`: not flown yet).
     CableModelError
         A :class:`ScenarioError` too: the tension reaches ``EF`` (or ``-EF``), outside
         the linear-elastic cable model (:func:`cable_model_problem`).
     """
+    problem = orbit_problem(scenario)
+    if problem is not None:
+        raise ScenarioError(problem)
     p = law_parameters([scenario])
     dep = scenario.deployment
     args = (dep.initial_spin_rate, dep.final_spin_rate, dep.turns, dep.duration,

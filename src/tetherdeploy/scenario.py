@@ -53,6 +53,7 @@ _CHECKS = {
     "real": (lambda v: math.isfinite(v), "a finite number"),
     "positive_or_inf": (lambda v: not math.isnan(v) and v > 0, "a number > 0 (inf allowed)"),
     "count": (lambda v: math.isfinite(v) and v == int(v) and v >= 1, "an integer >= 1"),
+    "eccentricity": (lambda v: math.isfinite(v) and 0 <= v < 1, "a number >= 0 and < 1"),
 }
 
 
@@ -228,22 +229,31 @@ class Tether:
 
 @dataclass(frozen=True)
 class Orbit:
-    """The circular orbit of the centre of mass.
+    """The Kepler orbit of the centre of mass.
 
     Attributes
     ----------
     radius : float
-        Orbit radius ``R``, m.
+        Semi-major axis ``a`` of the orbit, m (the radius ``R`` of a circular orbit).
     mu : float
         Gravitational parameter of the central body, m^3/s^2 (0 switches gravity off).
     body_radius : float
         Radius of the central body, m (default the Earth's equatorial radius, WGS 84);
-        the orbit must lie outside it.
+        the orbit, its perigee included, must lie outside it.
+    eccentricity : float
+        Eccentricity ``e`` of the orbit, in ``[0, 1)`` (default 0: a circle). The law for
+        an ellipse is :mod:`tetherdeploy.core.orbit_law`; the designs, simulations and
+        studies take a circular orbit so far and refuse ``e > 0``.
+    true_anomaly : float
+        True anomaly ``nu0`` of the centre of mass at push-off, rad (any finite angle;
+        no effect on a circle).
     """
 
-    radius: float = _param(7.0e6, "m", "circular orbit", "positive")
+    radius: float = _param(7.0e6, "m", "semi-major axis (a circle's radius)", "positive")
     mu: float = _param(3.986004418e14, "m^3/s^2", "gravitational parameter", "nonnegative")
     body_radius: float = _param(6378137.0, "m", "radius of the central body", "positive")
+    eccentricity: float = _param(0.0, "1", "eccentricity (0: a circle)", "eccentricity")
+    true_anomaly: float = _param(0.0, "rad", "true anomaly at push-off")
 
     def __post_init__(self) -> None:
         _validate_section("orbit", self)
@@ -253,12 +263,31 @@ class Orbit:
                 f"central body (orbit.body_radius = {self.body_radius!r} m); expected a radius"
                 f" above orbit.body_radius (m)"
             )
+        perigee = self.radius * (1.0 - self.eccentricity)
+        if not perigee > self.body_radius:
+            raise ScenarioError(
+                f"orbit.eccentricity = {self.eccentricity!r} is not allowed with orbit.radius"
+                f" = {self.radius!r} m: the perigee, {perigee:.7g} m from the centre, lies "
+                f"inside the central body (orbit.body_radius = {self.body_radius!r} m); "
+                f"expected an eccentricity below 1 - body_radius / radius = "
+                f"{1.0 - self.body_radius / self.radius:.6g}"
+            )
         if not math.isfinite(self.rate):
             raise ScenarioError(
                 f"orbit.radius = {self.radius!r} is not allowed with orbit.mu = {self.mu!r}:"
                 f" the orbital rate sqrt(mu / R^3) overflows; expected a radius for which it"
                 f" is finite (m)"
             )
+
+    @property
+    def perigee_altitude(self) -> float:
+        """Altitude of the perigee above ``body_radius``, ``a (1 - e) - body_radius``, m."""
+        return self.radius * (1.0 - self.eccentricity) - self.body_radius
+
+    @property
+    def apogee_altitude(self) -> float:
+        """Altitude of the apogee above ``body_radius``, ``a (1 + e) - body_radius``, m."""
+        return self.radius * (1.0 + self.eccentricity) - self.body_radius
 
     @property
     def rate(self) -> float:

@@ -75,7 +75,7 @@ from tetherdeploy.core.run_reductions import reel_reductions
 from tetherdeploy.core.sampled import gradient, program_values
 from tetherdeploy.core.spectrum import detrended_windowed, padded_dft_magnitudes
 from tetherdeploy.errors import ScenarioError
-from tetherdeploy.feedforward import Design
+from tetherdeploy.feedforward import Design, orbit_problem
 from tetherdeploy.feedforward import design as _design
 from tetherdeploy.hardware import Plant, build_plant, separation_unit_vector
 from tetherdeploy.progress import ProgressCallback, ProgressStage
@@ -649,6 +649,8 @@ def prepare_flight(
     SingularLawError
         When the law of the scenario is singular.
     """
+    if (problem := orbit_problem(scenario)) is not None:  # a given design too
+        raise ScenarioError(problem)
     spec = _model(model)
     mode_given = mode is not None
     mode = scenario.control.mode if mode is None else mode

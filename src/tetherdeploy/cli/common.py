@@ -171,9 +171,15 @@ def load_scenario(args: argparse.Namespace) -> Scenario:
                                 "SECTION.KEY=VALUE")
         overrides[key.strip()] = value.strip()  # text: read as a number where one goes
     try:
-        return scenario.with_overrides(overrides)
+        scenario = scenario.with_overrides(overrides)
     except OverflowError:  # a number beyond any float
         raise ScenarioError("--set: a value is too large: expected a finite number") from None
+    from tetherdeploy.feedforward import orbit_problem  # the law's modules: on first use
+
+    problem = orbit_problem(scenario)  # refused before any study reads it as infeasible
+    if problem is not None:
+        raise ScenarioError(problem)
+    return scenario
 
 
 def _read_config(path_text: str) -> Scenario:
