@@ -84,6 +84,7 @@ nav:
       - Simulation models, reel and closed loop: simulation.md
       - "Models: capabilities and invariants": models.md
       - Adding a model: adding-a-model.md
+      - Orbits: orbits.md
       - Studies, executors and resuming: studies.md
       - Compiled kernels and their cache: compile-cache.md
   - Method: method.md

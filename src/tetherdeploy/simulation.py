@@ -75,7 +75,7 @@ from tetherdeploy.core.run_reductions import reel_reductions
 from tetherdeploy.core.sampled import gradient, program_values
 from tetherdeploy.core.spectrum import detrended_windowed, padded_dft_magnitudes
 from tetherdeploy.errors import ScenarioError
-from tetherdeploy.feedforward import Design
+from tetherdeploy.feedforward import Design, orbit_problem
 from tetherdeploy.feedforward import design as _design
 from tetherdeploy.hardware import Plant, build_plant, separation_unit_vector
 from tetherdeploy.laws import design_law
@@ -684,6 +684,8 @@ def prepare_flight(
     SingularLawError
         When the law of the scenario is singular.
     """
+    if (problem := orbit_problem(scenario)) is not None:  # a given design too
+        raise ScenarioError(problem)
     o = _flight_options(options, settings)
     model, t_end, compensate, damping, rtol, atol = (o.model, o.t_end, o.compensate,
                                                      o.damping, o.rtol, o.atol)

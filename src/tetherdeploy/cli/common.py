@@ -177,6 +177,11 @@ def load_scenario(args: argparse.Namespace) -> Scenario:
     except OverflowError:  # a number beyond any float
         raise ScenarioError("--set: a value is too large: expected a finite number") from None
     _refuse_baseline(scenario, getattr(args, "command", None))
+    from tetherdeploy.feedforward import orbit_problem  # the law's modules: on first use
+
+    problem = orbit_problem(scenario)  # refused before any study reads it as infeasible
+    if problem is not None:
+        raise ScenarioError(problem)
     return scenario
 
 
