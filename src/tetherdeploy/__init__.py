@@ -21,8 +21,10 @@ from typing import TYPE_CHECKING
 
 #: Public name -> the module that defines it.
 _EXPORTS = {
+    "Capabilities": "tetherdeploy.core.models.protocol",
     "InitialConditions": "tetherdeploy.core.models.protocol",
     "Model": "tetherdeploy.core.models.protocol",
+    "CableModelError": "tetherdeploy.errors",
     "ExecutorError": "tetherdeploy.errors",
     "InfrastructureError": "tetherdeploy.errors",
     "ScenarioError": "tetherdeploy.errors",
@@ -32,6 +34,7 @@ _EXPORTS = {
     "StoreError": "tetherdeploy.errors",
     "TargetOutOfReachError": "tetherdeploy.errors",
     "TetherDeployError": "tetherdeploy.errors",
+    "compare_laws": "tetherdeploy.comparison",
     "make_executor": "tetherdeploy.executors",
     "SUMMARY_UNITS": "tetherdeploy.feedforward",
     "Design": "tetherdeploy.feedforward",
@@ -43,6 +46,7 @@ _EXPORTS = {
     "write_oem": "tetherdeploy.flight_products",
     "write_reel_table": "tetherdeploy.flight_products",
     "ERROR_KEYS": "tetherdeploy.hardware",
+    "design_law": "tetherdeploy.laws",
     "SolveResult": "tetherdeploy.inverse_design",
     "solve_for": "tetherdeploy.inverse_design",
     "MonteCarloResult": "tetherdeploy.montecarlo",
@@ -59,6 +63,7 @@ _EXPORTS = {
     "write_report": "tetherdeploy.report",
     "Scenario": "tetherdeploy.scenario",
     "valid_keys": "tetherdeploy.scenario",
+    "FlightOptions": "tetherdeploy.simulation",
     "MODELS": "tetherdeploy.simulation",
     "SIMULATION_SUMMARY_UNITS": "tetherdeploy.simulation",
     "Trajectory": "tetherdeploy.simulation",
@@ -69,9 +74,12 @@ _EXPORTS = {
 }
 
 __all__ = [
+    "CableModelError",
+    "Capabilities",
     "Design",
     "ERROR_KEYS",
     "ExecutorError",
+    "FlightOptions",
     "InfrastructureError",
     "InitialConditions",
     "MODELS",
@@ -94,9 +102,11 @@ __all__ = [
     "TetherDeployError",
     "Trajectory",
     "__version__",
+    "compare_laws",
     "comparison_table",
     "design",
     "design_batch",
+    "design_law",
     "load_montecarlo",
     "make_executor",
     "monte_carlo",
@@ -118,8 +128,10 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # what static tools see; at run time the names load on first use
-    from tetherdeploy.core.models.protocol import InitialConditions, Model
+    from tetherdeploy.comparison import compare_laws
+    from tetherdeploy.core.models.protocol import Capabilities, InitialConditions, Model
     from tetherdeploy.errors import (
+        CableModelError,
         ExecutorError,
         InfrastructureError,
         ScenarioError,
@@ -141,6 +153,7 @@ if TYPE_CHECKING:  # what static tools see; at run time the names load on first 
     )
     from tetherdeploy.hardware import ERROR_KEYS
     from tetherdeploy.inverse_design import SolveResult, solve_for
+    from tetherdeploy.laws import design_law
     from tetherdeploy.montecarlo import (
         MonteCarloResult,
         comparison_table,
@@ -153,7 +166,13 @@ if TYPE_CHECKING:  # what static tools see; at run time the names load on first 
     from tetherdeploy.region import region_map
     from tetherdeploy.report import write_report
     from tetherdeploy.scenario import Scenario, valid_keys
-    from tetherdeploy.simulation import MODELS, SIMULATION_SUMMARY_UNITS, Trajectory, simulate
+    from tetherdeploy.simulation import (
+        MODELS,
+        SIMULATION_SUMMARY_UNITS,
+        FlightOptions,
+        Trajectory,
+        simulate,
+    )
     from tetherdeploy.sweeps import open_sweep, sweep
     from tetherdeploy.uncertainty import REFERENCE_SET
 
