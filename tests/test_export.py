@@ -34,11 +34,11 @@ from tetherdeploy.flight_products import (
 from tetherdeploy.run_metrics import LENGTH_TOLERANCE
 
 ORIENT = ["--set", "orbit.inclination=0.9", "--set", "orbit.raan=0.4",
-          "--set", "orbit.argument_of_periapsis=1.1",
+          "--set", "orbit.argument_of_periapsis=1.1", "--set", "orbit.true_anomaly=0.3",
           "--set", "orbit.epoch=2026-03-20T06:30:00Z"]
 SCENARIO = Scenario.default().with_overrides({
     "orbit.inclination": 0.9, "orbit.raan": 0.4, "orbit.argument_of_periapsis": 1.1,
-    "orbit.epoch": "2026-03-20T06:30:00Z"})
+    "orbit.true_anomaly": 0.3, "orbit.epoch": "2026-03-20T06:30:00Z"})
 D = design(SCENARIO)
 T_F = SCENARIO.deployment.duration
 
@@ -183,9 +183,9 @@ def test_oem_bodies_at_the_simulated_distance_and_on_the_orbit(exported):
     angle = np.unwrap(np.arctan2(np.einsum("ij,ij->i", np.cross(c[:1], c), normal[None]),
                                  c @ c[0]))
     np.testing.assert_allclose(angle, SCENARIO.orbit.rate * t, rtol=0, atol=1e-11)
-    # at t = 0 the centre is at the argument of latitude argp + nu0 = 1.1 from the node
+    # at t = 0 the centre is at the argument of latitude argp + nu0 = 1.4 from the node
     node = np.array([math.cos(raan), math.sin(raan), 0.0])
-    assert math.acos(c[0] @ node / a) == pytest.approx(1.1, abs=1e-12)
+    assert math.acos(c[0] @ node / a) == pytest.approx(1.1 + 0.3, abs=1e-12)
     # the velocities are the derivative of the positions: the three-point derivative on
     # uneven steps h1, h2 errs by |r'''| h1 h2 / 6, and |r'''| is the body's circular
     # motion about the centre, (spin + omega)^3 L / 2, to 10 % (the terms in L' and

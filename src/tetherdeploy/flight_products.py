@@ -282,16 +282,14 @@ def read_reel_table(path: str | Path) -> dict:
 def orbit_elements(scenario: Scenario) -> kepler.Elements:
     """Return the Kepler elements of the centre of mass from ``[orbit]``.
 
-    ``orbit.radius`` is the semi-major axis. A scenario without ``eccentricity`` and
-    ``true_anomaly`` keys has a circular orbit starting at the node line's periapsis
-    direction (both 0).
+    ``orbit.radius`` is the semi-major axis; ``eccentricity`` and ``true_anomaly`` (at
+    push-off) as the scenario gives them.
     """
     o = scenario.orbit
     return kepler.Elements(
-        semi_major_axis=o.radius,
-        eccentricity=float(getattr(o, "eccentricity", 0.0)),
-        inclination=o.inclination, raan=o.raan, argument_of_periapsis=o.argument_of_periapsis,
-        true_anomaly=float(getattr(o, "true_anomaly", 0.0)), mu=o.mu)
+        semi_major_axis=o.radius, eccentricity=o.eccentricity, inclination=o.inclination,
+        raan=o.raan, argument_of_periapsis=o.argument_of_periapsis,
+        true_anomaly=o.true_anomaly, mu=o.mu)
 
 
 def check_exportable_orbit(scenario: Scenario) -> None:
