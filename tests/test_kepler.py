@@ -11,14 +11,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tetherdeploy.core.kepler import (
-    Elements,
-    eccentric_from_mean,
-    frame_rate,
-    mean_from_true,
-    orbital_frames,
-    states,
-)
+from tetherdeploy.core.kepler import Elements, frame_rate, orbital_frames, states
 
 MU = 3.986004418e14
 
@@ -69,15 +62,3 @@ def test_invariants_and_elements(e):
     np.testing.assert_allclose(np.linalg.det(Q), 1.0, atol=1e-14)
     np.testing.assert_allclose(Q[:, :, 0].T, r / rn, atol=1e-15)
     np.testing.assert_allclose(frame_rate(r, v), h / rn**2, rtol=1e-15)
-
-
-@pytest.mark.parametrize("e", [0.0, 0.2, 0.7, 0.99])
-def test_kepler_equation_is_solved_to_rounding(e):
-    M = np.linspace(-30.0, 30.0, 4001)
-    E = eccentric_from_mean(M, e)
-    assert np.max(np.abs(E - e * np.sin(E) - M)) <= 8 * np.finfo(float).eps * 30.0
-    nu = np.linspace(-7.0, 7.0, 101)
-    M = mean_from_true(nu, e)
-    E = eccentric_from_mean(M, e)
-    back = 2 * np.arctan2(np.sqrt(1 + e) * np.sin(E / 2), np.sqrt(1 - e) * np.cos(E / 2))
-    np.testing.assert_allclose(np.angle(np.exp(1j * (back - nu))), 0.0, atol=1e-9)

@@ -3,23 +3,21 @@
 Elements: semi-major axis ``a`` (m), eccentricity ``e`` in ``[0, 1)``, inclination
 ``i``, right ascension of the ascending node ``raan``, argument of periapsis ``argp``
 and the true anomaly ``nu0`` at ``t = 0`` (rad), gravitational parameter ``mu``
-(m^3/s^2). The mean anomaly grows at the mean motion ``n = sqrt(mu / a^3)``; Kepler's
-equation ``M = E - e sin E`` is solved for the eccentric anomaly ``E`` by Newton's
-method (to the rounding of ``E``), and
+(m^3/s^2). The motion in the orbit's plane, ``r(t)`` and ``nu(t)`` by Kepler's
+equation, is that of :mod:`tetherdeploy.core.orbit_motion` (the one the simulations
+fly); in the perifocal frame
 
-    r_pf = a (cos E - e, sqrt(1 - e^2) sin E, 0),
-    v_pf = sqrt(mu a) / r (-sin E, sqrt(1 - e^2) cos E, 0),   r = a (1 - e cos E)
+    r_pf = r (cos nu, sin nu, 0),   v_pf = r' (cos nu, sin nu, 0) + r nu' (-sin nu, cos nu, 0),
 
-in the perifocal frame, turned into the inertial frame by
-``Rz(raan) Rx(i) Rz(argp)``. The orbital frame is that of the simulations: ``x``
-along the radius (local vertical, up), ``z`` along the orbit normal (the angular
-momentum), ``y = z x x`` (along the velocity on a circle); it turns about ``z`` at the
-true anomaly's rate ``nu' = h / r^2`` with ``h = sqrt(mu a (1 - e^2))``.
+turned into the inertial frame by ``Rz(raan) Rx(i) Rz(argp)``. The orbital frame is
+that of the simulations: ``x`` along the radius (local vertical, up), ``z`` along the
+orbit normal (the angular momentum), ``y = z x x`` (along the velocity on a circle); it
+turns about ``z`` at the true anomaly's rate ``nu' = h / r^2`` with ``h = sqrt(mu a (1 - e^2))``.
 
 References
 ----------
 .. [1] D. A. Vallado, *Fundamentals of Astrodynamics and Applications*, 4th ed. (2013),
-       algorithms 2 (KepEqtnE) and 10 (COE2RV).
+       algorithm 10 (COE2RV).
 """
 
 from __future__ import annotations
@@ -28,12 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Elements", "eccentric_from_mean", "frame_rate", "mean_from_true",
-           "orbital_frames", "rotation", "states"]
+from tetherdeploy.core.orbit_motion import orbit_state
 
-#: Most Newton iterations on Kepler's equation (quadratic convergence from the start
-#: below needs fewer than 10 for any e < 1 to double precision).
-_NEWTON_MAX = 60
+__all__ = ["Elements", "frame_rate", "orbital_frames", "rotation", "states"]
 
 
 @dataclass(frozen=True)
@@ -54,29 +49,6 @@ class Elements:
         return float(np.sqrt(self.mu / self.semi_major_axis**3))
 
 
-def mean_from_true(nu, e: float) -> np.ndarray:
-    """Return the mean anomaly of the true anomaly ``nu`` (rad), same branch of 2 pi."""
-    nu = np.asarray(nu, dtype=float)
-    E = 2.0 * np.arctan2(np.sqrt(1.0 - e) * np.sin(0.5 * nu),
-                         np.sqrt(1.0 + e) * np.cos(0.5 * nu))
-    # arctan2 gives E in (-pi, pi]: put it on nu's turn
-    E = E + 2.0 * np.pi * np.round((nu - E) / (2.0 * np.pi))
-    return E - e * np.sin(E)
-
-
-def eccentric_from_mean(M, e: float) -> np.ndarray:
-    """Solve Kepler's equation ``M = E - e sin E`` for ``E`` (rad), by Newton's method."""
-    M = np.asarray(M, dtype=float)
-    # Vallado's start: M + e sin M, or M +- e for a high eccentricity
-    E = M + e * np.sin(M) if e < 0.8 else M + e * np.where(np.sin(M) >= 0.0, 1.0, -1.0)
-    for _ in range(_NEWTON_MAX):
-        step = (E - e * np.sin(E) - M) / (1.0 - e * np.cos(E))
-        E = E - step
-        if np.all(np.abs(step) <= 4.0 * np.finfo(float).eps * np.maximum(1.0, np.abs(E))):
-            break
-    return E
-
-
 def rotation(el: Elements) -> np.ndarray:
     """Return ``Rz(raan) Rx(i) Rz(argp)``: perifocal -> inertial (3, 3)."""
     def rz(a: float) -> np.ndarray:
@@ -89,17 +61,20 @@ def rotation(el: Elements) -> np.ndarray:
 
 
 def states(el: Elements, t) -> tuple[np.ndarray, np.ndarray]:
-    """Return the inertial position (m) and velocity (m/s) at times ``t`` (s), each (3, n)."""
+    """Return the inertial position (m) and velocity (m/s) at times ``t`` (s), each (3, n).
+
+    The in-plane motion ``r(t)``, ``nu(t)`` and their rates are those the simulations
+    fly (:func:`tetherdeploy.core.orbit_motion.orbit_state`, Kepler's equation by
+    Newton's method): in the perifocal frame ``r (cos nu, sin nu, 0)`` and
+    ``r' (cos nu, sin nu, 0) + r nu' (-sin nu, cos nu, 0)``.
+    """
     t = np.atleast_1d(np.asarray(t, dtype=float))
-    e, a = el.eccentricity, el.semi_major_axis
-    M = mean_from_true(el.true_anomaly, e) + el.mean_motion * t
-    E = eccentric_from_mean(M, e)
-    cE, sE = np.cos(E), np.sin(E)
-    q = np.sqrt(1.0 - e * e)
-    r = a * (1.0 - e * cE)
-    zero = np.zeros_like(E)
-    pos = np.stack([a * (cE - e), a * q * sE, zero])
-    vel = (np.sqrt(el.mu * a) / r) * np.stack([-sE, q * cE, zero])
+    o = orbit_state(t, semi_major_axis=el.semi_major_axis, eccentricity=el.eccentricity,
+                    mu=el.mu, true_anomaly=el.true_anomaly)
+    c, s = np.cos(o.nu), np.sin(o.nu)
+    zero = np.zeros_like(c)
+    pos = o.r * np.stack([c, s, zero])
+    vel = o.r_dot * np.stack([c, s, zero]) + o.r * o.nu_dot * np.stack([-s, c, zero])
     R = rotation(el)
     return R @ pos, R @ vel
 
