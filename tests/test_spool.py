@@ -104,3 +104,15 @@ def test_payout_on_a_cable_with_mass_and_in_a_mixed_batch():
     assert abs(d.scalars["payout"] - (rl.max() - rl[0])) <= 1e-9 * rl.max()
     out = design_batch([heavy, BASE], programs=False)
     np.testing.assert_allclose(out["payout"], [d.scalars["payout"], PAYOUT], rtol=1e-12)
+
+
+def test_a_baseline_law_has_its_payout_and_the_spool_limit():
+    from tetherdeploy.laws import design_law
+
+    d = design_law(BASE.with_overrides({"law.kind": "smoothstep"}))
+    rl = d.programs["reel_length"]
+    assert abs(d.scalars["payout"] - (rl.max() - rl[0])) <= 1e-9 * rl.max()
+    short = BASE.with_overrides({"law.kind": "smoothstep",
+                                 "reel.capacity": d.scalars["payout"] * (1 - 1e-6)})
+    refused = design_law(short)
+    assert not refused.feasible and any("reel.capacity" in v for v in refused.violations)

@@ -260,6 +260,8 @@ def _scalars(t: np.ndarray, P: dict, ms: float, EF: float) -> dict:
     top, top_t = hermite_max(t, L, Ld)
     out["overshoot"], out["overshoot_time"] = max(float(top) - float(L[-1]), 0.0), float(top_t)
     out["reel_work"] = float(simpson(T * Ld, x=t))
+    top, top_t = refined_max(t, P["reel_length"])  # the kernel's payout, by its rule
+    out["payout"], out["payout_time"] = float(top) - float(P["reel_length"][0]), float(top_t)
     out["deployer_tension_max"] = out["max_tension"]
     out["deployer_tension_max_time"] = out["max_tension_time"]
     out["far_tension_max"] = out["max_tension"]
