@@ -240,7 +240,7 @@ def test_epoch_forms(tmp_path):
     base = Scenario.default()
     assert base.with_overrides({"orbit.epoch": "2026-03-20T06:30:00"}).orbit.epoch == \
         "2026-03-20T06:30:00"  # no offset: read as UTC
-    base.with_overrides({"orbit.epoch": "2026-03-20T06:30:00.25+00:00"})
+    base.with_overrides({"orbit.epoch": "2026-03-20T06:30:00.250+00:00"})
     for bad in ("2026-03-20T06:30:00+02:00", "2026-03-20T23:59:60Z", "20 March", ""):
         with pytest.raises(ScenarioError, match="orbit.epoch"):
             base.with_overrides({"orbit.epoch": bad})
