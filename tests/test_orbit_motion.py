@@ -115,3 +115,20 @@ def test_compiled_frame_of_a_circle_is_todays_rate_bit_for_bit():
     n = math.sqrt(MU / A**3)
     nu, nu1, nu2, k = kepler_frame(123.0, 0.0, n, 0.7)
     assert nu1 == n and k == n * n and nu2 == 0.0 and nu == 0.7 + n * 123.0
+
+
+@pytest.mark.parametrize("e, nu0", [(0.0, 1.0), (0.05, 2.0), (0.6, -2.5)])
+def test_orbit_motion_agrees_with_the_export_kepler_module(e, nu0):
+    """Two Kepler solvers of the package (core/kepler.py, Cartesian states for the
+    ephemerides; core/orbit_motion.py, the frame for the law) on the same orbit."""
+    from tetherdeploy.core import kepler
+
+    el = kepler.Elements(semi_major_axis=A, eccentricity=e, inclination=0.0, raan=0.0,
+                         argument_of_periapsis=0.0, true_anomaly=nu0, mu=MU)
+    t = np.linspace(0.0, 8000.0, 41)
+    pos, vel = kepler.states(el, t)
+    s = orbit_state(t, semi_major_axis=A, eccentricity=e, mu=MU, true_anomaly=nu0)
+    np.testing.assert_allclose(np.linalg.norm(pos, axis=0), s.r, rtol=1e-13)
+    nu = np.unwrap(np.arctan2(pos[1], pos[0]))
+    np.testing.assert_allclose(nu - nu[0] + nu0, s.nu, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(kepler.frame_rate(pos, vel), s.nu_dot, rtol=1e-12)

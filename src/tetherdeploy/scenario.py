@@ -295,8 +295,9 @@ class Orbit:
     raan : float
         Right ascension of the ascending node in EME2000, rad (any finite angle).
     argument_of_periapsis : float
-        Angle from the ascending node to the periapsis, rad (any finite angle); on a
-        circular orbit, where the centre of mass is at push-off.
+        Angle from the ascending node to the periapsis, rad (any finite angle); the
+        centre of mass is at ``argument_of_periapsis + true_anomaly`` from the node at
+        push-off (on a circle, where the periapsis is only a reference direction).
     """
 
     radius: float = _param(7.0e6, "m", "semi-major axis (a circle's radius)", "positive")
