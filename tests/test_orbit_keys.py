@@ -73,3 +73,13 @@ def test_the_library_refuses_an_ellipse_it_cannot_fly():
     assert "orbit.eccentricity = 0.01 is not flown yet" in out["reason"][1]
     with pytest.raises(ScenarioError, match="orbit.eccentricity = 0.01 is not flown yet"):
         td.simulate(ellipse, design=td.design(base))  # a circular design given: refused
+
+
+def test_the_design_summary_prints_the_orbit(capsys):
+    code, out, _ = run(capsys, "design", "--set", "deployment.duration=20",
+                       "--set", "deployment.turns=25", "--set", "orbit.true_anomaly=1")
+    assert code == 0
+    line = out.splitlines()[1]
+    assert line == ("Orbit: semi-major axis 7000000 m, eccentricity 0, orbital rate "
+                    f"{Scenario.default().orbit.rate:.6g} rad/s, perigee and apogee altitudes "
+                    "621863 m and 621863 m")

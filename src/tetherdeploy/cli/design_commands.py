@@ -45,6 +45,10 @@ def summary_text(d) -> str:
         f"{name}: L0 = {s.initial_length:g} m, w0 = {s.initial_spin_rate:g} rad/s"
         f" -> wF = {s.final_spin_rate:g} rad/s, {s.turns:g} turns in {s.duration:g} s"
     )
+    o = d.scenario.orbit
+    head += (f"\nOrbit: semi-major axis {o.radius:.7g} m, eccentricity {o.eccentricity:g},"
+             f" orbital rate {o.rate:.6g} rad/s, perigee and apogee altitudes"
+             f" {o.perigee_altitude:.7g} m and {o.apogee_altitude:.7g} m")
     verdict = (
         "FEASIBLE: the reel only pays out, the cable stays taut and within its limits."
         if d.feasible
