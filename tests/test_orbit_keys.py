@@ -83,3 +83,22 @@ def test_the_design_summary_prints_the_orbit(capsys):
     assert line == ("Orbit: semi-major axis 7000000 m, eccentricity 0, orbital rate "
                     f"{Scenario.default().orbit.rate:.6g} rad/s, perigee and apogee altitudes "
                     "621863 m and 621863 m")
+
+
+def test_altitude_may_stand_for_the_radius(capsys, tmp_path):
+    s = Scenario.default().with_overrides({"orbit.altitude": "550e3"})
+    assert s.orbit.radius == 6378137.0 + 550e3 and s.get("orbit.altitude") == 550e3
+    moon = Scenario.from_dict({"orbit": {"altitude": 1e5, "body_radius": 1737400.0}})
+    assert moon.orbit.radius == 1837400.0
+    assert "altitude" not in moon.to_toml()  # the radius is written, not the alias
+    code, out, _ = run(capsys, "design", "--set", "deployment.duration=20",
+                       "--set", "deployment.turns=25", "--set", "orbit.altitude=550e3")
+    assert code == 0 and "semi-major axis 6928137 m" in out
+    both = tmp_path / "both.toml"
+    both.write_text("[orbit]\nradius = 7.0e6\naltitude = 5.0e5\n")
+    for argv, needle in ((["--config", str(both)],
+                          "orbit.altitude and orbit.radius are both given"),
+                         (["--set", "orbit.altitude=0"], "orbit.altitude = 0.0 is not allowed"),
+                         (["--set", "orbit.altitude=abc"], "orbit.altitude = 'abc' is not a")):
+        code, _, err = run(capsys, "design", *argv)
+        assert code == 2 and len(err.strip().splitlines()) == 1 and needle in err, err

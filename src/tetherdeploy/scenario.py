@@ -335,6 +335,12 @@ class Orbit:
             )
 
     @property
+    def altitude(self) -> float:
+        """Altitude of the semi-major axis above ``body_radius``, ``a - body_radius``, m
+        (the input key ``orbit.altitude``)."""
+        return self.radius - self.body_radius
+
+    @property
     def perigee_altitude(self) -> float:
         """Altitude of the perigee above ``body_radius``, ``a (1 - e) - body_radius``, m."""
         return self.radius * (1.0 - self.eccentricity) - self.body_radius
@@ -631,8 +637,21 @@ SECTIONS: dict[str, type] = {
 }
 
 
+#: Keys read on input only, each standing for a field: ``orbit.altitude`` (above
+#: ``orbit.body_radius``) sets ``orbit.radius = body_radius + altitude``. They are not
+#: stored, written or listed by :func:`valid_keys`; :meth:`Scenario.get` reads them from
+#: the fields (``Orbit.altitude``). Giving one with the field it stands for is refused.
+INPUT_KEYS: dict[str, tuple[str, dataclasses.Field]] = {
+    "orbit.altitude": ("orbit.radius", _param(
+        621863.0, "m", "altitude of the semi-major axis above body_radius (instead of "
+        "radius)", "positive")),
+}
+
+
 def _field(key: str) -> dataclasses.Field:
     section, name = _split_key(key)
+    if f"{section}.{name}" in INPUT_KEYS:
+        return INPUT_KEYS[f"{section}.{name}"][1]
     return next(f for f in dataclasses.fields(SECTIONS[section]) if f.name == name)
 
 
@@ -676,6 +695,8 @@ def _split_key(key: str) -> tuple[str, str]:
     section, _, name = str(key).partition(".")
     cls = SECTIONS.get(section)
     if cls is not None and name in {f.name for f in dataclasses.fields(cls)}:
+        return section, name
+    if str(key) in INPUT_KEYS:
         return section, name
     keys = valid_keys()
     by_name = {k.partition(".")[2]: k for k in reversed(keys)}
@@ -920,6 +941,7 @@ class Scenario:
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
         """Return a copy with ``{"section.key": value}`` replaced (values may be strings)."""
+        overrides = self._resolve_input_keys(overrides)
         grouped: dict[str, dict[str, Any]] = {}
         for key, value in overrides.items():
             section, name = _split_key(key)
@@ -929,6 +951,26 @@ class Scenario:
             for section, values in grouped.items()
         }
         return dataclasses.replace(self, **changes)
+
+    def _resolve_input_keys(self, overrides: Mapping[str, Any]) -> Mapping[str, Any]:
+        """Replace each of :data:`INPUT_KEYS` by the field it stands for."""
+        given = {str(k).strip(): k for k in overrides}
+        if not any(k in INPUT_KEYS for k in given):
+            return overrides
+        out = dict(overrides)
+        for alias, (target, _) in INPUT_KEYS.items():
+            if alias not in given:
+                continue
+            if target in given:
+                raise ScenarioError(
+                    f"{alias} and {target} are both given: give one ({target} is the "
+                    f"semi-major axis, {alias} = {target} - orbit.body_radius)")
+            altitude = _parse_value(alias, out.pop(given[alias]))
+            _validate_number(alias, INPUT_KEYS[alias][1], altitude)
+            body = (_parse_value("orbit.body_radius", out[given["orbit.body_radius"]])
+                    if "orbit.body_radius" in given else self.orbit.body_radius)
+            out[target] = body + altitude
+        return out
 
     def get(self, key: str) -> Any:
         """Return the value of a ``section.key``."""
