@@ -295,8 +295,9 @@ class Orbit:
     raan : float
         Right ascension of the ascending node in EME2000, rad (any finite angle).
     argument_of_periapsis : float
-        Angle from the ascending node to the periapsis, rad (any finite angle); on a
-        circular orbit, where the centre of mass is at push-off.
+        Angle from the ascending node to the periapsis, rad (any finite angle); the
+        centre of mass is at ``argument_of_periapsis + true_anomaly`` from the node at
+        push-off (on a circle, where the periapsis is only a reference direction).
     """
 
     radius: float = _param(7.0e6, "m", "semi-major axis (a circle's radius)", "positive")
@@ -332,6 +333,12 @@ class Orbit:
                 f" the orbital rate sqrt(mu / R^3) overflows; expected a radius for which it"
                 f" is finite (m)"
             )
+
+    @property
+    def altitude(self) -> float:
+        """Altitude of the semi-major axis above ``body_radius``, ``a - body_radius``, m
+        (the input key ``orbit.altitude``)."""
+        return self.radius - self.body_radius
 
     @property
     def perigee_altitude(self) -> float:
@@ -630,8 +637,21 @@ SECTIONS: dict[str, type] = {
 }
 
 
+#: Keys read on input only, each standing for a field: ``orbit.altitude`` (above
+#: ``orbit.body_radius``) sets ``orbit.radius = body_radius + altitude``. They are not
+#: stored, written or listed by :func:`valid_keys`; :meth:`Scenario.get` reads them from
+#: the fields (``Orbit.altitude``). Giving one with the field it stands for is refused.
+INPUT_KEYS: dict[str, tuple[str, dataclasses.Field]] = {
+    "orbit.altitude": ("orbit.radius", _param(
+        621863.0, "m", "altitude of the semi-major axis above body_radius (instead of "
+        "radius)", "positive")),
+}
+
+
 def _field(key: str) -> dataclasses.Field:
     section, name = _split_key(key)
+    if f"{section}.{name}" in INPUT_KEYS:
+        return INPUT_KEYS[f"{section}.{name}"][1]
     return next(f for f in dataclasses.fields(SECTIONS[section]) if f.name == name)
 
 
@@ -675,6 +695,8 @@ def _split_key(key: str) -> tuple[str, str]:
     section, _, name = str(key).partition(".")
     cls = SECTIONS.get(section)
     if cls is not None and name in {f.name for f in dataclasses.fields(cls)}:
+        return section, name
+    if str(key) in INPUT_KEYS:
         return section, name
     keys = valid_keys()
     by_name = {k.partition(".")[2]: k for k in reversed(keys)}
@@ -919,6 +941,7 @@ class Scenario:
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
         """Return a copy with ``{"section.key": value}`` replaced (values may be strings)."""
+        overrides = self._resolve_input_keys(overrides)
         grouped: dict[str, dict[str, Any]] = {}
         for key, value in overrides.items():
             section, name = _split_key(key)
@@ -928,6 +951,26 @@ class Scenario:
             for section, values in grouped.items()
         }
         return dataclasses.replace(self, **changes)
+
+    def _resolve_input_keys(self, overrides: Mapping[str, Any]) -> Mapping[str, Any]:
+        """Replace each of :data:`INPUT_KEYS` by the field it stands for."""
+        given = {str(k).strip(): k for k in overrides}
+        if not any(k in INPUT_KEYS for k in given):
+            return overrides
+        out = dict(overrides)
+        for alias, (target, _) in INPUT_KEYS.items():
+            if alias not in given:
+                continue
+            if target in given:
+                raise ScenarioError(
+                    f"{alias} and {target} are both given: give one ({target} is the "
+                    f"semi-major axis, {alias} = {target} - orbit.body_radius)")
+            altitude = _parse_value(alias, out.pop(given[alias]))
+            _validate_number(alias, INPUT_KEYS[alias][1], altitude)
+            body = (_parse_value("orbit.body_radius", out[given["orbit.body_radius"]])
+                    if "orbit.body_radius" in given else self.orbit.body_radius)
+            out[target] = body + altitude
+        return out
 
     def get(self, key: str) -> Any:
         """Return the value of a ``section.key``."""
