@@ -24,25 +24,34 @@ def _law() -> None:
 
 
 def _models(*names: str) -> None:
-    from tetherdeploy.core import compile_cache, integrate
+    from tetherdeploy.core import integrate
+    from tetherdeploy.core.models import get_model
 
     for name in names:
-        spec = compile_cache._model(name)
+        spec = get_model(name)  # the bead chain: its one kernel for any number of segments
         integrate.compile_kernel(spec.rhs, spec.monitor, n_states=spec.size, wait=False)
 
 
-def _closed_loop_and_summary() -> None:
-    from tetherdeploy.core import closed_loop, compile_cache
+def _closed_loop(name: str) -> None:
+    from tetherdeploy.core import closed_loop
+    from tetherdeploy.core.models import get_model
 
-    spec = compile_cache._model("elastic")
+    spec = get_model(name)
     closed_loop.compile_kernel(spec.rhs, spec.monitor, wait=False)
+
+
+def _summary() -> None:
+    from tetherdeploy.core import compile_cache
+
     compile_cache.warm_summary()
 
 
-#: Groups of about equal cold compile time (compile_cache.COMPILE_SECONDS).
+#: Two groups of about equal cold compile time, measured on a loaded 2-core machine (a
+#: closed loop costs about four model kernels, the law about one).
 GROUPS = (
-    (_law, lambda: _models("rigid", "cartesian")),
-    (lambda: _models("elastic", "elastic_reel"), _closed_loop_and_summary),
+    (_law, lambda: _models("rigid", "cartesian"), lambda: _closed_loop("elastic")),
+    (lambda: _models("elastic", "elastic_reel", "beads"), lambda: _closed_loop("elastic_reel"),
+     _summary),
 )
 
 

@@ -926,7 +926,20 @@ class _SpecialisedCache(FunctionCache):
         return (*super()._index_key(sig, codegen), self._model_key, "keyed-data")
 
 
-@functools.cache
+#: The largest state vector compiled with its size as a constant. The massless models
+#: (4 to 8 states) gain from the unrolled loops; a bead chain's size changes with its
+#: number of segments (6 per node), and a kernel per size would cost a compile each for
+#: no gain: larger states share one kernel of any size.
+MAX_UNROLLED_STATES = 12
+
+
+def _size_constant(n_states):
+    """Return the state size a kernel is compiled for: ``n_states``, or None (any size)."""
+    if n_states is None or int(n_states) > MAX_UNROLLED_STATES:
+        return None
+    return int(n_states)
+
+
 def _specialise(rhs, monitor, n_states=None):
     """Return the kernel compiled for this ``rhs``, ``monitor`` and number of states, or None.
 
@@ -935,7 +948,12 @@ def _specialise(rhs, monitor, n_states=None):
     a kernel for any size. None (use the shared kernel) when either function has no
     source file to key its cache on, such as one defined interactively.
     """
-    n = -1 if n_states is None else int(n_states)
+    return _specialise_sized(rhs, monitor, _size_constant(n_states))
+
+
+@functools.cache
+def _specialise_sized(rhs, monitor, n_states):
+    n = -1 if n_states is None else n_states
     return specialise(_specialised_template, rhs, monitor, N_STATE=n)
 
 
