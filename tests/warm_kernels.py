@@ -40,6 +40,12 @@ def _closed_loop(name: str) -> None:
     closed_loop.compile_kernel(spec.rhs, spec.monitor, wait=False)
 
 
+def _shared_integrator() -> None:
+    from tetherdeploy.core import integrate
+
+    integrate.dop853  # noqa: B018 (compiled on first access: the tests' own right-hand sides)
+
+
 def _summary() -> None:
     from tetherdeploy.core import compile_cache
 
@@ -51,7 +57,7 @@ def _summary() -> None:
 GROUPS = (
     (_law, lambda: _models("rigid", "cartesian"), lambda: _closed_loop("elastic")),
     (lambda: _models("elastic", "elastic_reel", "beads"), lambda: _closed_loop("elastic_reel"),
-     _summary),
+     _summary, _shared_integrator),
 )
 
 
