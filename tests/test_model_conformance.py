@@ -5,9 +5,14 @@ covered here without a new line. Each run is short (the deployment of the defaul
 scenario, a 5-segment chain for the cable with mass).
 
 * Without gravity (``orbit.mu = 0``) the angular momentum about the centre of mass is
-  conserved: 1e-9 relative (the issue's requirement; measured 1e-12 to 8e-10).
+  conserved: 1e-9 relative (the issue's requirement), at ``rtol = atol = 1e-11``. The
+  drift is the integration's (the chain's node insertions give it back to 1e-12): at
+  the default 1e-10 it reaches 6.4e-10 on the chain (7.4e-10 on cartesian with a spin
+  error), too near the requirement; at 1e-11 it is 8.8e-11 on the chain, at most 7e-12
+  on the others (the push-off rolled).
 * The Jacobi-like energy is conserved in the free phase (constant unstretched length,
-  no damping): 1e-8 relative, about 3 times the largest measured (the chain's).
+  no damping): 1e-9 relative, about 5 times the largest measured (cartesian, 1.9e-10;
+  the chain 7e-13, the others 1e-11 to 2e-11).
 * The reel model and the closed loop fly where the capabilities say so, and are
   refused with one line naming the key where not.
 * A cable with mass: the trajectory's design tension is the design's own (the law with
@@ -36,7 +41,8 @@ def _scenario(name: str, overrides: dict) -> Scenario:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_angular_momentum_is_conserved_without_gravity(name):
-    r = simulate(_scenario(name, {"orbit.mu": 0.0}), model=name, t_end=T_F + 5.0)
+    r = simulate(_scenario(name, {"orbit.mu": 0.0, "initial_errors.spin_rate": 0.0}),
+                 model=name, t_end=T_F + 5.0, rtol=1e-11, atol=1e-11)
     K = r.angular_momentum()
     assert r.status == 0 and np.all(np.isfinite(K))
     assert np.max(np.abs(K / K[0] - 1.0)) < 1e-9
@@ -47,7 +53,7 @@ def test_jacobi_integral_is_conserved_in_the_free_phase(name):
     r = simulate(_scenario(name, {}), model=name, t_end=T_F + 10.0)
     J = r.jacobi_integral()[r.free_phase]
     assert r.status == 0 and J.size > 100
-    assert np.ptp(J) / abs(np.mean(J)) < 1e-8
+    assert np.ptp(J) / abs(np.mean(J)) < 1e-9
 
 
 @pytest.mark.parametrize("name", NAMES)
