@@ -34,12 +34,19 @@ _EXPORTS = {
     "StoreError": "tetherdeploy.errors",
     "TargetOutOfReachError": "tetherdeploy.errors",
     "TetherDeployError": "tetherdeploy.errors",
+    "compare_laws": "tetherdeploy.comparison",
     "make_executor": "tetherdeploy.executors",
     "SUMMARY_UNITS": "tetherdeploy.feedforward",
     "Design": "tetherdeploy.feedforward",
     "design": "tetherdeploy.feedforward",
     "design_batch": "tetherdeploy.feedforward",
+    "ReelTable": "tetherdeploy.flight_products",
+    "read_reel_table": "tetherdeploy.flight_products",
+    "reel_table": "tetherdeploy.flight_products",
+    "write_oem": "tetherdeploy.flight_products",
+    "write_reel_table": "tetherdeploy.flight_products",
     "ERROR_KEYS": "tetherdeploy.hardware",
+    "design_law": "tetherdeploy.laws",
     "SolveResult": "tetherdeploy.inverse_design",
     "solve_for": "tetherdeploy.inverse_design",
     "MonteCarloResult": "tetherdeploy.montecarlo",
@@ -81,6 +88,7 @@ __all__ = [
     "OptimizeResult",
     "REFERENCE_SET",
     "RangeResult",
+    "ReelTable",
     "SIMULATION_SUMMARY_UNITS",
     "SUMMARY_UNITS",
     "Scenario",
@@ -94,9 +102,11 @@ __all__ = [
     "TetherDeployError",
     "Trajectory",
     "__version__",
+    "compare_laws",
     "comparison_table",
     "design",
     "design_batch",
+    "design_law",
     "load_montecarlo",
     "make_executor",
     "monte_carlo",
@@ -104,16 +114,21 @@ __all__ = [
     "optimize",
     "pareto",
     "permissible_ranges",
+    "read_reel_table",
+    "reel_table",
     "region_map",
     "simulate",
     "solve_for",
     "sweep",
     "valid_keys",
     "write_figures",
+    "write_oem",
+    "write_reel_table",
     "write_report",
 ]
 
 if TYPE_CHECKING:  # what static tools see; at run time the names load on first use
+    from tetherdeploy.comparison import compare_laws
     from tetherdeploy.core.models.protocol import Capabilities, InitialConditions, Model
     from tetherdeploy.errors import (
         CableModelError,
@@ -129,8 +144,16 @@ if TYPE_CHECKING:  # what static tools see; at run time the names load on first 
     )
     from tetherdeploy.executors import make_executor
     from tetherdeploy.feedforward import SUMMARY_UNITS, Design, design, design_batch
+    from tetherdeploy.flight_products import (
+        ReelTable,
+        read_reel_table,
+        reel_table,
+        write_oem,
+        write_reel_table,
+    )
     from tetherdeploy.hardware import ERROR_KEYS
     from tetherdeploy.inverse_design import SolveResult, solve_for
+    from tetherdeploy.laws import design_law
     from tetherdeploy.montecarlo import (
         MonteCarloResult,
         comparison_table,

@@ -58,6 +58,7 @@ SUMMARY_UNITS = {
     "retrieval_length": "m",
     "overshoot": "m",
     "reel_work": "J",
+    "payout": "m",
 }
 
 #: Readable names of the summary keys, for tables.
@@ -76,6 +77,7 @@ SUMMARY_LABELS = {
     "retrieval_length": "cable to retrieve",
     "overshoot": "length overshoot",
     "reel_work": "reel work",
+    "payout": "cable paid out",
 }
 
 
@@ -144,6 +146,20 @@ def _value_of(scenario: Scenario, key: str) -> str:
     return f"{key} = {float(scenario.get(key)):g}"
 
 
+def orbit_problem(scenario: Scenario) -> str | None:
+    """Return why the tool cannot fly the scenario's orbit yet, or None.
+
+    The compiled law, the models and the studies take a circular orbit; an eccentricity
+    above 0 is refused (the law for an ellipse is :mod:`tetherdeploy.core.orbit_law`).
+    """
+    e = scenario.orbit.eccentricity
+    if e == 0.0:
+        return None
+    return (f"orbit.eccentricity = {e!r} is not flown yet: the designs, simulations and "
+            f"studies take a circular orbit (the law for an ellipse is "
+            f"tetherdeploy.core.orbit_law, docs/orbits.md); expected 0")
+
+
 def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = None,
                        coeffs: np.ndarray | None = None) -> list:
     """Return, per scenario, why its pitch program cannot be computed accurately, or None.
@@ -175,6 +191,9 @@ def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = 
         limit = np.where(E1[1] > 0, (PITCH_RTOL * Om - E0[1]) / E1[1], np.inf)
     out: list = [None] * len(scenarios)
     for i, s in enumerate(scenarios):
+        out[i] = orbit_problem(s)
+        if out[i] is not None:
+            continue
         if not finite[i]:
             key = _culprit(s)
             out[i] = (f"{_value_of(s, key)} is not allowed: the pitch program's "
@@ -252,6 +271,11 @@ def _violations(s: Scenario, d: dict) -> list[str]:
             f"t = {d['max_reel_speed_time']:.2f} s, above limits.max_reel_speed = "
             f"{lim.max_reel_speed:g} m/s"
         )
+    if d["payout"] > s.reel.capacity:
+        out.append(
+            f"the reel pays out {d['payout']:.6g} m of cable (by t = {d['payout_time']:.2f} s),"
+            f" more than the spool holds: reel.capacity = {s.reel.capacity:g} m"
+        )
     if d["max_strain"] > lim.max_strain:
         out.append(
             f"the cable strain T/EF reaches {d['max_strain']:.4g} ({d['max_strain']:.2%}) at "
@@ -316,7 +340,8 @@ def _programs_of(out: dict, i: int) -> dict:
 def limit_arrays(scenarios: Sequence[Scenario]) -> dict:
     """Return the ``[limits]`` of a batch of scenarios as arrays, with the cable's EF.
 
-    ``axial_stiffness`` (N) is what ``max_strain`` is measured against.
+    ``axial_stiffness`` (N) is what ``max_strain`` is measured against, ``capacity``
+    (m, ``[reel] capacity``) what the cable paid out is.
     """
     out = {
         k: np.array([getattr(s.limits, k) for s in scenarios], dtype=float)
@@ -325,6 +350,7 @@ def limit_arrays(scenarios: Sequence[Scenario]) -> dict:
     }
     out["axial_stiffness"] = np.array([s.tether.axial_stiffness for s in scenarios],
                                       dtype=float)
+    out["capacity"] = np.array([s.reel.capacity for s in scenarios], dtype=float)
     return out
 
 
@@ -436,6 +462,22 @@ class Design:
             w.writerows([[repr(float(v)) for v in row] for row in cols])
 
 
+def refuse_baseline(scenario: Scenario) -> None:
+    """Refuse a scenario whose ``law.kind`` is not the paper's law.
+
+    The closed form designed here, its batches, ranges, inverse design, sweeps and
+    optimisation are the paper's law; a baseline is designed by
+    :func:`tetherdeploy.laws.design_law` and flown by the simulation.
+    """
+    kind = scenario.law.kind
+    if kind != "paper":
+        raise ScenarioError(
+            f"law.kind = {kind!r} is not allowed here: this designs the paper's law only "
+            "(its permissible ranges, inverse design, sweeps and optimisation are the "
+            "paper's); expected 'paper', or fly the baseline with simulate, run, "
+            "montecarlo or compare")
+
+
 def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     """Design the feedforward law of ``scenario``.
 
@@ -457,11 +499,17 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     ScenarioError
         When the pitch program cannot be computed to the accuracy the law needs
         (:func:`precision_problems`: too many turns for the duration), or a number of
-        the law overflows (the message names the key that makes it so).
+        the law overflows (the message names the key that makes it so), or the orbit is
+        elliptic (:func:`orbit_problem`: not flown yet).
     CableModelError
         A :class:`ScenarioError` too: the tension reaches ``EF`` (or ``-EF``), outside
-        the linear-elastic cable model (:func:`cable_model_problem`).
+        the linear-elastic cable model (:func:`cable_model_problem`). A scenario whose
+        ``law.kind`` is not ``"paper"`` is refused (:func:`refuse_baseline`).
     """
+    refuse_baseline(scenario)
+    problem = orbit_problem(scenario)
+    if problem is not None:
+        raise ScenarioError(problem)
     p = law_parameters([scenario])
     dep = scenario.deployment
     args = (dep.initial_spin_rate, dep.final_spin_rate, dep.turns, dep.duration,
@@ -599,7 +647,14 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
         :data:`tetherdeploy.core.feasibility.CONSTRAINTS`),
         ``feasible`` (bool), ``status`` (:class:`~tetherdeploy.errors.Status`) and
         ``reason`` (str, empty when feasible).
+
+    Raises
+    ------
+    ScenarioError
+        A scenario whose ``law.kind`` is not ``"paper"`` (:func:`refuse_baseline`).
     """
+    for s in scenarios:
+        refuse_baseline(s)
     p = law_parameters(scenarios)
     with np.errstate(all="ignore"):
         coeffs = closed_form_coefficients(

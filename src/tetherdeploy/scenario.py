@@ -53,6 +53,7 @@ _CHECKS = {
     "real": (lambda v: math.isfinite(v), "a finite number"),
     "positive_or_inf": (lambda v: not math.isnan(v) and v > 0, "a number > 0 (inf allowed)"),
     "count": (lambda v: math.isfinite(v) and v == int(v) and v >= 1, "an integer >= 1"),
+    "eccentricity": (lambda v: math.isfinite(v) and 0 <= v < 1, "a number >= 0 and < 1"),
 }
 
 
@@ -122,6 +123,39 @@ def _choice(default: str, choices: tuple[str, ...], doc: str) -> Any:
         "allowed": "one of " + ", ".join(repr(c) for c in choices)})
 
 
+def _epoch(default: str, doc: str) -> Any:
+    """Declare a scenario field holding a UTC date and time in ISO 8601."""
+    return field(default=default, metadata={
+        "unit": "UTC", "doc": doc, "check": "epoch",
+        "allowed": "a UTC date and time in ISO 8601, e.g. '2026-03-20T12:00:00Z' (no offset "
+                   "but Z or +00:00; no leap second)"})
+
+
+def parse_epoch(key: str, value: Any):
+    """Return the UTC ``datetime`` of an ISO 8601 text, or raise a ScenarioError naming `key`.
+
+    A text without an offset is read as UTC; ``Z`` and ``+00:00`` are UTC; any other
+    offset is refused (the key is a UTC epoch), and so is a leap second (``:60``).
+    """
+    from datetime import datetime, timezone
+
+    allowed = _epoch("", "").metadata["allowed"]
+    text = value.strip() if isinstance(value, str) else None
+    try:
+        if text is None or len(text) > 64:
+            raise ValueError
+        when = datetime.fromisoformat(text[:-1] + "+00:00" if text.endswith(("Z", "z"))
+                                      else text)
+    except ValueError:
+        raise ScenarioError(f"{key} = {echo(value)} is not allowed: expected {allowed}") \
+            from None
+    offset = when.utcoffset()
+    if offset is not None and offset.total_seconds() != 0:
+        raise ScenarioError(f"{key} = {echo(value)} is not allowed: its offset is not UTC; "
+                            f"expected {allowed}")
+    return when.replace(tzinfo=timezone.utc)
+
+
 def _distribution(default: str, unit: str, doc: str, *, nonnegative: bool = False) -> Any:
     """Declare a scenario field holding a probability distribution (see uncertainty.py).
 
@@ -174,10 +208,15 @@ def _validate_section(section: str, obj: Any) -> None:
         kind = f.metadata["check"]
         if kind == "choice":
             if value not in f.metadata["choices"]:
+                choices = list(f.metadata["choices"])
+                hint = _suggest(str(value), choices) if isinstance(value, str) else ""
                 raise ScenarioError(
                     f"{key} = {echo(value)} is not allowed: choose one of "
-                    + ", ".join(repr(c) for c in f.metadata["choices"])
+                    + ", ".join(repr(c) for c in choices) + (f";{hint}" if hint else "")
                 )
+            continue
+        if kind == "epoch":
+            parse_epoch(key, value)
             continue
         if kind == "distribution":
             from tetherdeploy.uncertainty import parse_distribution
@@ -228,22 +267,47 @@ class Tether:
 
 @dataclass(frozen=True)
 class Orbit:
-    """The circular orbit of the centre of mass.
+    """The Kepler orbit of the centre of mass.
 
     Attributes
     ----------
     radius : float
-        Orbit radius ``R``, m.
+        Semi-major axis ``a`` of the orbit, m (the radius ``R`` of a circular orbit).
     mu : float
         Gravitational parameter of the central body, m^3/s^2 (0 switches gravity off).
     body_radius : float
         Radius of the central body, m (default the Earth's equatorial radius, WGS 84);
-        the orbit must lie outside it.
+        the orbit, its perigee included, must lie outside it.
+    eccentricity : float
+        Eccentricity ``e`` of the orbit, in ``[0, 1)`` (default 0: a circle). The law for
+        an ellipse is :mod:`tetherdeploy.core.orbit_law`; the designs, simulations and
+        studies take a circular orbit so far and refuse ``e > 0``.
+    true_anomaly : float
+        True anomaly ``nu0`` of the centre of mass at push-off, rad (any finite angle;
+        no effect on a circle).
+    epoch : str
+        UTC date and time of push-off (``t = 0``), ISO 8601 (default J2000,
+        ``2000-01-01T12:00:00Z``): the time origin of exported files.
+    inclination : float
+        Inclination of the orbit to the EME2000 equator (J2000 mean equator and
+        equinox), rad (any finite angle). Only exported ephemerides (``export --oem``)
+        use the orientation: the relative motion does not depend on it.
+    raan : float
+        Right ascension of the ascending node in EME2000, rad (any finite angle).
+    argument_of_periapsis : float
+        Angle from the ascending node to the periapsis, rad (any finite angle); on a
+        circular orbit, where the centre of mass is at push-off.
     """
 
-    radius: float = _param(7.0e6, "m", "circular orbit", "positive")
+    radius: float = _param(7.0e6, "m", "semi-major axis (a circle's radius)", "positive")
     mu: float = _param(3.986004418e14, "m^3/s^2", "gravitational parameter", "nonnegative")
     body_radius: float = _param(6378137.0, "m", "radius of the central body", "positive")
+    eccentricity: float = _param(0.0, "1", "eccentricity (0: a circle)", "eccentricity")
+    true_anomaly: float = _param(0.0, "rad", "true anomaly at push-off")
+    epoch: str = _epoch("2000-01-01T12:00:00Z", "push-off time, ISO 8601")
+    inclination: float = _param(0.0, "rad", "inclination (EME2000)")
+    raan: float = _param(0.0, "rad", "right ascension of the ascending node (EME2000)")
+    argument_of_periapsis: float = _param(0.0, "rad", "argument of periapsis")
 
     def __post_init__(self) -> None:
         _validate_section("orbit", self)
@@ -253,12 +317,31 @@ class Orbit:
                 f"central body (orbit.body_radius = {self.body_radius!r} m); expected a radius"
                 f" above orbit.body_radius (m)"
             )
+        perigee = self.radius * (1.0 - self.eccentricity)
+        if not perigee > self.body_radius:
+            raise ScenarioError(
+                f"orbit.eccentricity = {self.eccentricity!r} is not allowed with orbit.radius"
+                f" = {self.radius!r} m: the perigee, {perigee:.7g} m from the centre, lies "
+                f"inside the central body (orbit.body_radius = {self.body_radius!r} m); "
+                f"expected an eccentricity below 1 - body_radius / radius = "
+                f"{1.0 - self.body_radius / self.radius:.6g}"
+            )
         if not math.isfinite(self.rate):
             raise ScenarioError(
                 f"orbit.radius = {self.radius!r} is not allowed with orbit.mu = {self.mu!r}:"
                 f" the orbital rate sqrt(mu / R^3) overflows; expected a radius for which it"
                 f" is finite (m)"
             )
+
+    @property
+    def perigee_altitude(self) -> float:
+        """Altitude of the perigee above ``body_radius``, ``a (1 - e) - body_radius``, m."""
+        return self.radius * (1.0 - self.eccentricity) - self.body_radius
+
+    @property
+    def apogee_altitude(self) -> float:
+        """Altitude of the apogee above ``body_radius``, ``a (1 + e) - body_radius``, m."""
+        return self.radius * (1.0 + self.eccentricity) - self.body_radius
 
     @property
     def rate(self) -> float:
@@ -400,6 +483,10 @@ class Reel:
         Largest reel acceleration, m/s^2 (``inf``: no limit).
     dead_band : float
         Length error the reel servo ignores, m (0: none).
+    capacity : float
+        Cable on the spool, m of unstretched cable (``inf``: no limit): a design that
+        pays out more (its largest reel length less the one at push-off) is infeasible,
+        constraint ``spool``.
     """
 
     lag: float = _param(0.0, "s", "first-order lag time constant (0: ideal)", "nonnegative",
@@ -407,6 +494,8 @@ class Reel:
     max_speed: float = _param(math.inf, "m/s", "reel speed limit", "positive_or_inf")
     max_accel: float = _param(math.inf, "m/s^2", "reel acceleration limit", "positive_or_inf")
     dead_band: float = _param(0.0, "m", "length error the servo ignores", "nonnegative")
+    capacity: float = _param(math.inf, "m", "cable on the spool", "positive_or_inf",
+                             low=1e-6)
 
     def __post_init__(self) -> None:
         _validate_section("reel", self)
@@ -501,6 +590,31 @@ class Uncertainty:
         _validate_section("uncertainty", self)
 
 
+#: The reel programs ``law.kind`` chooses from: the paper's law and the simpler length
+#: programs it is compared with (:mod:`tetherdeploy.laws`, docs/choosing-a-law.md).
+LAW_KINDS = ("paper", "smoothstep", "exponential", "constant_speed")
+
+
+@dataclass(frozen=True)
+class Law:
+    """Which reel program is designed and flown.
+
+    Attributes
+    ----------
+    kind : str
+        ``"paper"`` (default): the paper's feedforward law. The baselines go from ``L0``
+        to the paper's ``L_F`` of the same scenario in the same ``T_F`` and hold the
+        length after it: ``"smoothstep"`` (``L0 + (L_F - L0)(10 s^3 - 15 s^4 + 6 s^5)``,
+        ``s = t / T_F``), ``"exponential"`` (``L0 (L_F / L0)^(t / T_F)``) and
+        ``"constant_speed"`` (``L0 + (L_F - L0) t / T_F``).
+    """
+
+    kind: str = _choice("paper", LAW_KINDS, "the reel program (the paper's law or a baseline)")
+
+    def __post_init__(self) -> None:
+        _validate_section("law", self)
+
+
 #: Section name -> dataclass, in the order they are written.
 SECTIONS: dict[str, type] = {
     "tether": Tether,
@@ -512,6 +626,7 @@ SECTIONS: dict[str, type] = {
     "reel": Reel,
     "control": Control,
     "uncertainty": Uncertainty,
+    "law": Law,
 }
 
 
@@ -740,6 +855,7 @@ class Scenario:
     reel: Reel = field(default_factory=Reel)
     control: Control = field(default_factory=Control)
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    law: Law = field(default_factory=Law)
 
     def __post_init__(self) -> None:
         noise, shortest = self.control.noise_length, self.deployment.initial_length
