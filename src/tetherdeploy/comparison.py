@@ -101,9 +101,10 @@ def cannot_fly(kind: str, model: str, scenario: Scenario) -> str | None:
     """
     if kind == "paper":
         return None
-    if model == "beads" or scenario.tether.linear_density > 0.0:
-        return ("its length program is designed for a massless cable and the bead model "
-                "flies a cable with mass" if model == "beads" else
+    massive = model in MODELS and MODELS[model].capabilities.cable_mass
+    if massive or scenario.tether.linear_density > 0.0:
+        return ("its length program is designed for a massless cable and model = "
+                f"{model!r} flies a cable with mass" if massive else
                 "its length program is designed for a massless cable "
                 f"(tether.linear_density = {scenario.tether.linear_density:g} kg/m)")
     if scenario.control.mode == "closed":

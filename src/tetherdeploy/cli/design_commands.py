@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from tetherdeploy import SUMMARY_UNITS, design, permissible_ranges, solve_for
+from tetherdeploy import MODELS, SUMMARY_UNITS, design, permissible_ranges, solve_for
 from tetherdeploy.cli.common import (
     EXIT_INFEASIBLE,
     EXIT_OK,
@@ -142,8 +142,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     # A cable with mass is flown as the bead chain (as the elastic cable, its mass
     # ignored, with --ignore-cable-mass); the massless one as the elastic cable.
     massive = scenario.tether.linear_density > 0
-    model = "beads" if massive and not args.ignore_cable_mass else "elastic"
-    cable = "bead-chain" if model == "beads" else (
+    chain = massive and not args.ignore_cable_mass  # the model that carries the mass
+    model = (next(n for n, m in MODELS.items() if m.capabilities.cable_mass) if chain
+             else "elastic")  # the command line's default model
+    cable = "bead-chain" if chain else (
         "elastic, its mass ignored" if massive else "elastic")
     print(f"\nSimulating the design ({cable} cable, {2 * scenario.deployment.duration:g} s)"
           " ...", flush=True)
