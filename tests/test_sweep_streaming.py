@@ -48,10 +48,11 @@ def _gathered_file(tmp_path, name: str, **kwargs):
 
 def _assert_same_file(streamed, gathered_ds, gathered_path):
     back = open_sweep(streamed)
+    gathered = open_sweep(gathered_path)  # once: each opening reads every variable
     xr.testing.assert_identical(back, gathered_ds)
-    xr.testing.assert_identical(back, open_sweep(gathered_path))
+    xr.testing.assert_identical(back, gathered)
     for name in back.variables:
-        assert back[name].dtype == open_sweep(gathered_path)[name].dtype, name
+        assert back[name].dtype == gathered[name].dtype, name
     assert _h5_layout(streamed) == _h5_layout(gathered_path)
 
 
