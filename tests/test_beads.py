@@ -194,7 +194,7 @@ def test_simulate_beads_summary(density_runs):
     b, _ = density_runs[0.05]
     assert b["model"] == "beads" and b["status"] == 0
     assert 0.0 < b["max_transverse_deflection"] < 0.5
-    assert abs(b["final_length_error"]) < 0.01
+    assert abs(b["final_length_error"]) < 2e-4  # m (measured -1.9e-5; ten times that)
 
 
 def test_beads_refused_without_cable_mass():

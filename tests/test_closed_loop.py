@@ -56,7 +56,7 @@ def test_hold_length_with_a_spin_error():
     w0 = 15.0 * 1.01
     f = simulate(CLOSED, errors={"spin_rate": 0.01}, design=D)
     s = f.summary()
-    assert abs(s["final_length_error"]) < 1e-3  # m (measured: 1e-7)
+    assert abs(s["final_length_error"]) < 1e-6  # m (measured: 1e-7; ten times that)
     expect = final_spin_for_length(w0, 4.0, D.scalars["final_length"], OM, G_TOTAL)
     assert s["final_spin_target"] == pytest.approx(expect, abs=1e-7)
     assert abs(s["spin_rate_mean"] - expect) < 1e-4  # rad/s (ripple ~1e-6)

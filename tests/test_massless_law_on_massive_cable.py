@@ -39,9 +39,11 @@ def test_the_cable_law_ends_far_closer_than_the_massless_law(flown):
     assert own["design_final_length"] == light["design_final_length"] == L_own
     assert own["law"] == "cable" and light["law"] == "massless"
     wF = CABLE.deployment.final_spin_rate
-    # Measured 7.3e-6 m and 5.2e-4 rad/s (the law of this cable) ...
-    assert abs(own["final_length_error"]) < 5e-5
-    assert abs(own["spin_rate_mean"] - wF) < 2e-3
+    # Measured -5.4e-6 m and -1.01e-3 rad/s (the law of this cable): the spin misses
+    # SPIN_RATE_TOLERANCE (1e-3) by 1 %, the ten-segment chain's lumping (it falls as
+    # segments^-2, tests/test_beads.py); the bounds are 1.5 times the measured values ...
+    assert abs(own["final_length_error"]) < 8e-6
+    assert abs(own["spin_rate_mean"] - wF) < 1.5e-3
     # ... against -0.1594 m and +0.0210 rad/s (the massless law): a straight cable would
     # end at the massless law's L_F, 0.15955 m short; the chain ends 0.12 mm from it.
     assert light["final_length_error"] == pytest.approx(L_light - L_own, abs=2e-3)
