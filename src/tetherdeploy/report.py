@@ -429,14 +429,14 @@ def _best_designs(s: Scenario) -> tuple:
     from tetherdeploy.optimization import best_designs
 
     if s.tether.linear_density > 0:
-        # The law of a cable with mass costs about 13 ms a design against 0.07 ms (the
-        # per-sample solve): the two searches would take minutes, measured 194 s.
+        # The two searches on a cable with mass: 207 s against 9 s without its mass
+        # (measured on the baseline at 0.05 kg/m, a loaded 2-core machine; a design costs
+        # 7 to 8 times the massless one, benchmarks/bench_cable_mass_law.py).
         return (BestDesign(
             title="best designs within these limits", value=math.nan, unit="",
             parameters=(), binding="", feasible=False,
-            reason="not searched for a cable with mass (tether.linear_density > 0), whose "
-                   "law costs about 200 times more a design; run tetherdeploy optimize "
-                   "for one"),)
+            reason="not searched for a cable with mass (tether.linear_density > 0): the "
+                   "two searches take minutes on one; run tetherdeploy optimize for one"),)
     rows = []
     for b in best_designs(s):
         params = tuple((k, float(v), b.get("units", {}).get(k, ""))
