@@ -144,8 +144,9 @@ def test_a_spin_error_ends_aligned_at_the_designed_length(runs, case):
     assert cl["status"] == 0 and cl["slack_events"] == 0 and cl["replans"] > 0
     # measured: pitch 1.3e-5 rad (open loop 1.45 rad), length 1.8e-5 m ("spin");
     # 5.5e-5 rad (open 1.73 rad) and -3.8e-6 m ("lag")
-    assert abs(cl["pitch_error_at_end"]) < 0.01 < 1.0 < abs(op["pitch_error_at_end"])
-    assert abs(cl["final_length_error"]) < 3e-3
+    # Bounds: ten times the larger measured value.
+    assert abs(cl["pitch_error_at_end"]) < 6e-4 < 1.0 < abs(op["pitch_error_at_end"])
+    assert abs(cl["final_length_error"]) < 2e-4
 
 
 def test_the_reel_lag_is_identified(runs):
@@ -182,9 +183,9 @@ def test_cli_refuses_what_the_closed_loop_cannot_fly(capsys, args, key):
 def test_the_measured_length_rate_is_fed_through_the_massive_pitch_equation():
     s = BASE.with_overrides({"control.mode": "closed", "initial_errors.spin_rate": 0.15})
     sm = simulate(s, model="beads", t_end=60.0, length_rate="measured").summary()
-    # measured: pitch 9.7e-5 rad, length 2.0e-5 m
+    # measured: pitch 9.7e-5 rad, length 2.0e-5 m (bounds: ten times those)
     assert sm["status"] == 0 and sm["slack_events"] == 0
-    assert abs(sm["pitch_error_at_end"]) < 0.01 and abs(sm["final_length_error"]) < 3e-3
+    assert abs(sm["pitch_error_at_end"]) < 1e-3 and abs(sm["final_length_error"]) < 2e-4
 
 
 def test_mesh_parameters_equal_to_the_table_change_nothing():
