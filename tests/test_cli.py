@@ -119,12 +119,13 @@ def test_a_massive_cable_in_a_massless_model_advises_the_option(capsys, tmp_path
     code, _, err = run(capsys, "simulate", *MASSIVE)
     assert code == 2 and err.count("\n") == 1
     assert "(--ignore-cable-mass)" in err and "ignore_cable_mass" not in err
-    # Monte Carlo flies the massless elastic model only: its refusal names the command
-    # line that flies the cable with mass, in options, never in Python syntax.
+    # Monte Carlo of the massless elastic model: its refusal names the options that fly
+    # the cable with mass, never Python syntax.
     code, _, err = run(capsys, "montecarlo", "--runs", "2", "--seed", "1", "--out",
                        str(tmp_path / "mc.nc"), *MASSIVE)
     assert code == 2 and err.count("\n") == 1
-    assert "simulate --model beads" in err and "ignore_cable_mass" not in err
+    assert "--model beads" in err and "--ignore-cable-mass" in err
+    assert "ignore_cable_mass" not in err
 
 
 def test_simulate_ignore_cable_mass_flies_the_massless_approximation(capsys):

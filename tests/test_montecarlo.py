@@ -334,7 +334,7 @@ def test_the_dataset_holds_the_verdict_and_the_limits(tmp_path):
 
 def test_a_cable_with_mass_is_refused_with_the_key_and_the_way_to_fly_it():
     with pytest.raises(ScenarioError, match=r"tether.linear_density = 0.001 is not allowed "
-                       r"in a Monte Carlo study.*simulate --model beads") as info:
+                       r"in a Monte Carlo study of the elastic model.*--model beads") as info:
         monte_carlo(BASE.with_overrides({"tether.linear_density": 0.001}), 2, seed=1)
     assert "\n" not in str(info.value) and "ignore_cable_mass" not in str(info.value)
 
@@ -465,3 +465,28 @@ def test_histograms_draw_the_limits_and_their_ticks_never_collide():
     first, second = (t.get_window_extent() for t in ax.texts)
     assert not first.overlaps(second)
     plt.close(fig)
+
+
+def test_a_cable_with_mass_flies_the_bead_chain():
+    """The bead chain flies the dispersed runs of a cable with mass; without a model
+    that has its mass, the study is refused, naming the options that fly it."""
+    heavy = BASE.with_overrides({"tether.linear_density": 0.05, "tether.segments": 3})
+    with pytest.raises(ScenarioError, match=r"tether.linear_density = 0.05 is not allowed"
+                                            r".*--model beads.*--ignore-cable-mass"):
+        monte_carlo(heavy, 1, seed=0, t_end=50.0)
+    # No dispersion: each run is the nominal bead run, to the bit.
+    with pytest.warns(UserWarning, match="same plant"):
+        r = monte_carlo(heavy, 2, seed=0, t_end=50.0, model="beads")
+    ref = simulate(heavy, model="beads", t_end=50.0).summary()
+    assert r.model == "beads" and np.all(r.status == 0)
+    assert "cable with mass (the bead model, 3 segments" in r.summary_text()
+    run = r.loop("open")
+    shared = [k for k in RUN_KEYS if k in ref]
+    assert len(shared) >= 17
+    for k in shared:
+        for i in range(2):
+            got, want = float(run[k][i]), float(ref[k])
+            assert got == want or (math.isnan(got) and math.isnan(want)), k
+    # The massless approximation, said so.
+    r2 = monte_carlo(heavy, 1, seed=0, t_end=50.0, ignore_cable_mass=True)
+    assert r2.model == "elastic" and "is ignored (--ignore-cable-mass)" in r2.summary_text()

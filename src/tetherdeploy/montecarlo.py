@@ -24,9 +24,10 @@ and the sampled errors beside them (``error_<key>``).
 The verdict of a study is :meth:`MonteCarloResult.runs_within_limits`: the fraction of
 runs that were flown to the end and pass every check of :data:`LIMIT_CHECKS` (every
 ``[limits]`` constraint a run can break, and the tolerances by which
-:func:`~tetherdeploy.simulate` says a run misses the design). Every run flies the
-elastic model, whose cable is massless: a study of a cable with mass
-(``tether.linear_density > 0``) is refused (fly it with ``simulate --model beads``).
+:func:`~tetherdeploy.simulate` says a run misses the design). The runs fly the elastic
+model (``model=``, default), whose cable is massless: a study of a cable with mass
+(``tether.linear_density > 0``) flies the bead chain (``model="beads"``), or the
+massless approximation with ``ignore_cable_mass=True``; it is refused otherwise.
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ from tetherdeploy.uncertainty import SAMPLE_BYTES_PER_RUN, check_runs_and_seed, 
 
 __all__ = [
     "CABLE_MODEL",
+    "cable_model",
     "COMPARED",
     "LIMIT_CHECKS",
     "identical_runs_warning",
@@ -135,9 +137,21 @@ LIMIT_CHECKS = {
                         f"{PITCH_TOLERANCE:g} rad",
 }
 
-#: What the runs of a study fly (every study: the elastic model's massless cable).
+#: What the runs of a study of the elastic model fly: its massless cable.
 CABLE_MODEL = ("massless cable (the elastic model, tether.linear_density = 0): the "
-               "massless approximation is flown; montecarlo refuses a cable with mass")
+               "massless approximation is flown; a cable with mass flies --model beads")
+
+
+def cable_model(model: str, scenario: Scenario) -> str:
+    """Return the line that says which cable the runs of a study of ``model`` fly."""
+    rho = scenario.tether.linear_density
+    if model == "beads":
+        return (f"cable with mass (the bead model, {int(scenario.tether.segments)} segments, "
+                f"tether.linear_density = {rho:g} kg/m)")
+    if rho > 0:
+        return (f"massless cable (the {model} model): the cable's mass "
+                f"(tether.linear_density = {rho:g} kg/m) is ignored (--ignore-cable-mass)")
+    return CABLE_MODEL if model == "elastic" else f"massless cable (the {model} model)"
 
 #: The counts of :meth:`MonteCarloResult.statistics` (``failures``) in words.
 COUNT_LABELS = {
@@ -286,6 +300,8 @@ class MonteCarloResult:
     design_final_length: float = math.nan
     design_final_spin_rate: float = math.nan
     settings: dict = field(default_factory=dict)
+    #: The model the runs flew (:data:`tetherdeploy.MODELS`).
+    model: str = "elastic"
 
     def loop(self, mode: str) -> dict[str, np.ndarray]:
         """Return the per-run summary of one loop, each array of shape ``(runs,)``."""
@@ -483,7 +499,8 @@ class MonteCarloResult:
             "elapsed": float(self.elapsed),
             "scenario": self.scenario.to_toml(),
             "runs_within_limits": self.runs_within_limits(),
-            "cable_model": CABLE_MODEL,
+            "cable_model": cable_model(self.model, self.scenario),
+            "model": self.model,
         })
         for k, v in self.settings.items():
             ds.attrs[k] = v
@@ -503,7 +520,7 @@ class MonteCarloResult:
         lines = [f"Monte Carlo: {self.runs} runs, seed {self.seed}, sampling "
                  f"{self.scenario.uncertainty.sampling}, loops {', '.join(self.modes)}, "
                  f"{self.elapsed:.1f} s",
-                 f"cable: {CABLE_MODEL}"]
+                 f"cable: {cable_model(self.model, self.scenario)}"]
         for mode in self.modes:
             lines.append(f"\n{mode} loop: mean, std, 1st, 50th, 99th percentile (SI units)")
             for k in RUN_KEYS:
@@ -576,6 +593,8 @@ def monte_carlo(
     replan_stop: float = REPLAN_STOP,
     rtol: float = 1e-10,
     atol: float = 1e-10,
+    model: str = "elastic",
+    ignore_cable_mass: bool = False,
 ) -> MonteCarloResult:
     """Fly ``runs`` deployments of ``scenario`` with hardware drawn from ``[uncertainty]``.
 
@@ -606,6 +625,12 @@ def monte_carlo(
         command line's :class:`~tetherdeploy.progress.ProgressReporter`. Default none.
     t_end, samples, replan_stop, rtol, atol
         Passed to :func:`tetherdeploy.simulation.prepare_flight`.
+    model : str
+        The model every run flies (default ``"elastic"``, massless cable; ``"beads"``:
+        the cable with mass), as for :func:`~tetherdeploy.simulate`.
+    ignore_cable_mass : bool
+        Fly a cable with mass in a massless ``model`` anyway (the massless
+        approximation); a cable with mass is refused in one without it.
 
     Returns
     -------
@@ -624,11 +649,14 @@ def monte_carlo(
         raise ScenarioError(f"seed = {seed!r} is not allowed: expected an integer >= 0")
     runs, seed = int(runs), int(seed)
     rho = scenario.tether.linear_density
-    if rho > 0:
+    name = model if isinstance(model, str) else getattr(model, "name", str(model))
+    if rho > 0 and name != "beads" and not ignore_cable_mass:
         raise ScenarioError(
-            f"tether.linear_density = {rho:g} is not allowed in a Monte Carlo study: its "
-            "runs fly the elastic model, whose cable is massless; expected 0 (fly the "
-            "cable with mass with simulate --model beads)")
+            f"tether.linear_density = {rho:g} is not allowed in a Monte Carlo study of "
+            f"the {name} model, whose cable is massless; expected 0, or fly the cable "
+            "with mass with --model beads (its massless approximation: "
+            "--ignore-cable-mass)")
+    flight = {"model": model, "ignore_cable_mass": bool(ignore_cable_mass)}
     # Up front: the draws, two loops' per-run results and their gathered copy.
     check_runs_and_seed(runs, seed, SAMPLE_BYTES_PER_RUN
                         + 2 * (8 * (2 * len(RUN_KEYS) + len(ERROR_KEYS)) + 4 * 3 + 8))
@@ -637,10 +665,12 @@ def monte_carlo(
     # explicit loop flies the closed-loop keys of [control] in the closed loop only.
     given = compare or closed_loop is not None
     first = prepare_flight(scenario, mode=modes[0] if given else None, t_end=t_end,
-                           samples=samples, rtol=rtol, atol=atol, replan_stop=replan_stop)
+                           samples=samples, rtol=rtol, atol=atol, replan_stop=replan_stop,
+                           **flight)
     plans = (first, *(prepare_flight(scenario, mode=m, t_end=t_end, samples=samples,
                                      rtol=rtol, atol=atol, replan_stop=replan_stop,
-                                     design=first.design) for m in modes[1:]))
+                                     design=first.design, **flight) for m in modes[1:]))
+    name = first.model.name
     errors = sample(scenario.uncertainty, runs, seed)
     warning = identical_runs_warning(scenario, errors, modes, runs)
     if warning:
@@ -650,9 +680,13 @@ def monte_carlo(
     if output is not None:
         store = ResultStore(output, fingerprint(
             "montecarlo", scenario, runs, seed, list(modes), first.t_eval, replan_stop,
-            float(rtol), float(atol), _version()), restart=restart)
+            float(rtol), float(atol), _version(),
+            *(() if name == "elastic" and not ignore_cable_mass
+              else (name, bool(ignore_cable_mass)))), restart=restart)
     workers = getattr(executor, "workers", 1) or 1
-    item_seconds = max(_RUN_SECONDS[m] for m in modes) * len(modes)
+    # a bead run costs about 200 elastic runs (docs/simulation.md)
+    item_seconds = max(_RUN_SECONDS[m] for m in modes) * len(modes) * (
+        200.0 if name == "beads" else 1.0)
     size = batch_size or auto_batch_size(runs, workers, item_seconds=item_seconds)
     arrays = run_batched(fn, runs, executor=executor, store=store, batch_size=size,
                          progress=progress, desc="montecarlo", unit="run",
@@ -677,6 +711,7 @@ def monte_carlo(
         settings={"replan_stop": float(replan_stop), "rtol": float(rtol),
                   "atol": float(atol), "t_end": float(first.t_eval[-1]),
                   **({"warning": warning} if warning else {})},
+        model=name,
     )
     if store is not None:
         data = encode_netcdf(result.to_xarray())  # in memory: a full disk cannot crash HDF5
@@ -708,7 +743,7 @@ def load_montecarlo(path: str | Path) -> MonteCarloResult:
             reason=ds["reason"].values.astype(str), elapsed=float(ds.attrs["elapsed"]),
             design_final_length=float(ds.attrs["design_final_length"]),
             design_final_spin_rate=float(ds.attrs["design_final_spin_rate"]),
-            settings=settings)
+            settings=settings, model=str(ds.attrs.get("model", "elastic")))
 
 
 def _version() -> str:

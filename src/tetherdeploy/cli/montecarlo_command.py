@@ -21,6 +21,7 @@ from tetherdeploy.cli.common import (
     EXIT_OK,
     MAX_SEED,
     NETCDF_SUFFIXES,
+    add_ignore_cable_mass_option,
     add_quiet_option,
     add_scenario_options,
     check_output_dir,
@@ -37,6 +38,10 @@ from tetherdeploy.cli.study_commands import (
 )
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.scenario import parse_number
+
+#: The models a Monte Carlo study flies: those with the reel of ``[reel]`` and every
+#: dispersed error (``elastic`` for a massless cable, ``beads`` for one with mass).
+MONTECARLO_MODELS = ("elastic", "beads")
 
 
 def _positive_int(name: str, text: str) -> int:
@@ -93,7 +98,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
                 scenario, runs, seed, closed_loop=True if args.closed_loop else None,
                 compare=args.compare, executor=executor, output=args.out,
                 restart=args.restart, batch_size=args.batch_size, progress=progress,
-                **options)
+                model=args.model, ignore_cable_mass=args.ignore_cable_mass, **options)
         for w in caught:  # one line each, as every message of the tool
             sys.stderr.write(f"tetherdeploy montecarlo: warning: {w.message}\n")
     except KeyboardInterrupt:
@@ -109,7 +114,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
 
         written += [str(p) for p in save_figures(result, figures)]
     stats = result.statistics()
-    from tetherdeploy.montecarlo import CABLE_MODEL
+    from tetherdeploy.montecarlo import cable_model
 
     failed = sum(stats[m]["failures"]["not_flown"] for m in result.modes)
     fraction = result.runs_within_limits()
@@ -118,7 +123,8 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
                     "elapsed": result.elapsed, "runs_within_limits": fraction,
                     "runs_within_limits_by_loop": {m: result.runs_within_limits(m)
                                                    for m in result.modes},
-                    "require": require, "cable_model": CABLE_MODEL,
+                    "require": require, "model": result.model,
+                    "cable_model": cable_model(result.model, result.scenario),
                     "statistics": stats, "written": written})
     else:
         print(result.summary_text())
@@ -136,7 +142,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "montecarlo",
         help="fly the design with dispersed hardware ([uncertainty]), open or closed loop",
-        description="N simulations (elastic model with the reel of [reel]) with the errors "
+        description="N simulations (the elastic model with the reel of [reel], or --model) "
+        "with the errors "
         "of [uncertainty] drawn by seed; per-run summary and statistics to netCDF. "
         "Resumable: run the same command again after an interruption.",
     )
@@ -157,6 +164,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="end of each run, s, >= deployment.duration (default twice it)")
     p.add_argument("--replan-stop", metavar="S", default=None,
                    help="no re-planning in the last S seconds of the deployment (default 1)")
+    p.add_argument("--model", default="elastic", choices=MONTECARLO_MODELS,
+                   help="the model every run flies: elastic (massless cable, default) or "
+                   "beads (the cable with mass of tether.linear_density)")
+    add_ignore_cable_mass_option(p, " (with the elastic model)")
     add_scenario_options(p)
     add_executor_options(p)
     p.add_argument("--require", metavar="P", default=None,
