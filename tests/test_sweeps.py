@@ -325,3 +325,19 @@ def test_unknown_model_is_refused():
         sweep(BASE, {"deployment.turns": [70.0]}, simulate="nope", progress=False)
     with pytest.raises(ScenarioError, match="grid is empty"):
         sweep(BASE, {}, progress=False)
+
+
+def test_sweep_flies_a_cable_with_mass_in_the_bead_chain():
+    """Each point of a cable with mass: its own law, flown in the bead chain (3 segments:
+    the chain's lumping keeps the miss within the tolerance of the summary)."""
+    from tetherdeploy import simulate
+
+    heavy = BASE.with_overrides({"tether.linear_density": 0.05, "tether.segments": 3})
+    ds = sweep(heavy, {"deployment.turns": [68.0, 70.0]}, simulate="beads", programs=False,
+               progress=False, executor=SerialExecutor())
+    assert np.all(ds["status"].values == Status.OK)
+    point = ds.sel({"deployment.turns": 70.0})
+    ref = simulate(heavy, model="beads").summary()  # the same point, alone
+    for key in ("final_length_error", "spin_rate_mean", "final_length_mean"):
+        assert float(point[key]) == ref[key], key
+    assert abs(float(point["final_length_error"])) < 1e-3  # LENGTH_TOLERANCE (4.4e-5)
