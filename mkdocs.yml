@@ -74,11 +74,17 @@ nav:
       - montecarlo: commands/montecarlo.md
       - optimize: commands/optimize.md
       - pareto: commands/pareto.md
+      - compare: commands/compare.md
+      - export: commands/export.md
   - Scenario reference: scenario.md
   - Guide:
       - Inputs, outputs and exit codes: conventions.md
+      - Choosing a law: choosing-a-law.md
       - Cable limits and a cable with mass: cable.md
       - Simulation models, reel and closed loop: simulation.md
+      - "Models: capabilities and invariants": models.md
+      - Adding a model: adding-a-model.md
+      - Orbits: orbits.md
       - Studies, executors and resuming: studies.md
       - Compiled kernels and their cache: compile-cache.md
   - Method: method.md

@@ -21,8 +21,10 @@ from typing import TYPE_CHECKING
 
 #: Public name -> the module that defines it.
 _EXPORTS = {
+    "Capabilities": "tetherdeploy.core.models.protocol",
     "InitialConditions": "tetherdeploy.core.models.protocol",
     "Model": "tetherdeploy.core.models.protocol",
+    "CableModelError": "tetherdeploy.errors",
     "ExecutorError": "tetherdeploy.errors",
     "InfrastructureError": "tetherdeploy.errors",
     "ScenarioError": "tetherdeploy.errors",
@@ -32,12 +34,19 @@ _EXPORTS = {
     "StoreError": "tetherdeploy.errors",
     "TargetOutOfReachError": "tetherdeploy.errors",
     "TetherDeployError": "tetherdeploy.errors",
+    "compare_laws": "tetherdeploy.comparison",
     "make_executor": "tetherdeploy.executors",
     "SUMMARY_UNITS": "tetherdeploy.feedforward",
     "Design": "tetherdeploy.feedforward",
     "design": "tetherdeploy.feedforward",
     "design_batch": "tetherdeploy.feedforward",
+    "ReelTable": "tetherdeploy.flight_products",
+    "read_reel_table": "tetherdeploy.flight_products",
+    "reel_table": "tetherdeploy.flight_products",
+    "write_oem": "tetherdeploy.flight_products",
+    "write_reel_table": "tetherdeploy.flight_products",
     "ERROR_KEYS": "tetherdeploy.hardware",
+    "design_law": "tetherdeploy.laws",
     "SolveResult": "tetherdeploy.inverse_design",
     "solve_for": "tetherdeploy.inverse_design",
     "MonteCarloResult": "tetherdeploy.montecarlo",
@@ -54,6 +63,7 @@ _EXPORTS = {
     "write_report": "tetherdeploy.report",
     "Scenario": "tetherdeploy.scenario",
     "valid_keys": "tetherdeploy.scenario",
+    "FlightOptions": "tetherdeploy.simulation",
     "MODELS": "tetherdeploy.simulation",
     "SIMULATION_SUMMARY_UNITS": "tetherdeploy.simulation",
     "Trajectory": "tetherdeploy.simulation",
@@ -64,9 +74,12 @@ _EXPORTS = {
 }
 
 __all__ = [
+    "CableModelError",
+    "Capabilities",
     "Design",
     "ERROR_KEYS",
     "ExecutorError",
+    "FlightOptions",
     "InfrastructureError",
     "InitialConditions",
     "MODELS",
@@ -75,6 +88,7 @@ __all__ = [
     "OptimizeResult",
     "REFERENCE_SET",
     "RangeResult",
+    "ReelTable",
     "SIMULATION_SUMMARY_UNITS",
     "SUMMARY_UNITS",
     "Scenario",
@@ -88,9 +102,11 @@ __all__ = [
     "TetherDeployError",
     "Trajectory",
     "__version__",
+    "compare_laws",
     "comparison_table",
     "design",
     "design_batch",
+    "design_law",
     "load_montecarlo",
     "make_executor",
     "monte_carlo",
@@ -98,18 +114,24 @@ __all__ = [
     "optimize",
     "pareto",
     "permissible_ranges",
+    "read_reel_table",
+    "reel_table",
     "region_map",
     "simulate",
     "solve_for",
     "sweep",
     "valid_keys",
     "write_figures",
+    "write_oem",
+    "write_reel_table",
     "write_report",
 ]
 
 if TYPE_CHECKING:  # what static tools see; at run time the names load on first use
-    from tetherdeploy.core.models.protocol import InitialConditions, Model
+    from tetherdeploy.comparison import compare_laws
+    from tetherdeploy.core.models.protocol import Capabilities, InitialConditions, Model
     from tetherdeploy.errors import (
+        CableModelError,
         ExecutorError,
         InfrastructureError,
         ScenarioError,
@@ -122,8 +144,16 @@ if TYPE_CHECKING:  # what static tools see; at run time the names load on first 
     )
     from tetherdeploy.executors import make_executor
     from tetherdeploy.feedforward import SUMMARY_UNITS, Design, design, design_batch
+    from tetherdeploy.flight_products import (
+        ReelTable,
+        read_reel_table,
+        reel_table,
+        write_oem,
+        write_reel_table,
+    )
     from tetherdeploy.hardware import ERROR_KEYS
     from tetherdeploy.inverse_design import SolveResult, solve_for
+    from tetherdeploy.laws import design_law
     from tetherdeploy.montecarlo import (
         MonteCarloResult,
         comparison_table,
@@ -136,7 +166,13 @@ if TYPE_CHECKING:  # what static tools see; at run time the names load on first 
     from tetherdeploy.region import region_map
     from tetherdeploy.report import write_report
     from tetherdeploy.scenario import Scenario, valid_keys
-    from tetherdeploy.simulation import MODELS, SIMULATION_SUMMARY_UNITS, Trajectory, simulate
+    from tetherdeploy.simulation import (
+        MODELS,
+        SIMULATION_SUMMARY_UNITS,
+        FlightOptions,
+        Trajectory,
+        simulate,
+    )
     from tetherdeploy.sweeps import open_sweep, sweep
     from tetherdeploy.uncertainty import REFERENCE_SET
 

@@ -68,8 +68,8 @@ from tetherdeploy.core.pitch_program import closed_form_coefficients
 __all__ = [
     "ARRAYS", "CABLE_MASS_PROGRAM_UNITS", "CABLE_MASS_SCALARS", "DEFAULT_NODES",
     "PROGRAM_UNITS", "SCALARS", "SEGMENT_ROWS", "LawParameters", "default_samples",
-    "gravity_integral_at", "law_arrays", "law_batch", "massless_cable_scalars",
-    "segment_law", "segment_programs",
+    "gravity_integral_at", "inertia_factor", "law_arrays", "law_batch",
+    "massless_cable_scalars", "segment_law", "segment_programs",
 ]
 
 #: Programme arrays of a design, with their units.
@@ -133,7 +133,7 @@ SCALARS = (
     "min_tension", "min_tension_time", "max_tension", "max_tension_time",
     "max_elongation", "max_elongation_time", "max_reel_speed", "max_reel_speed_time",
     "retrieval_length", "retrieval_start", "retrieval_end",
-    "overshoot", "overshoot_time", "reel_work",
+    "overshoot", "overshoot_time", "reel_work", "payout", "payout_time",
 )
 
 #: Rows of :func:`segment_law`'s output, with their units.
@@ -157,7 +157,7 @@ assert ARRAYS == ("t", "pitch", "spin_rate", "spin_accel", "length", "length_rat
                   "gravity_integral")
 
 (_FINAL_L, _T0, _TF, _TMIN, _TMIN_T, _TMAX, _TMAX_T, _EMAX, _EMAX_T, _VMAX, _VMAX_T,
- _RETR, _RETR_0, _RETR_1, _OVER, _OVER_T, _WORK) = range(17)
+ _RETR, _RETR_0, _RETR_1, _OVER, _OVER_T, _WORK, _PAY, _PAY_T) = range(19)
 
 #: Samples between two library evaluations of ``sin 2theta``, ``cos 2theta`` and
 #: ``exp(-G_g)``; each step between them adds about one rounding.
@@ -755,6 +755,7 @@ def _diagnostics(t, out, r, scal, i):
     scal[_OVER, i] = max(Lmax - L[n - 1], 0.0)
     scal[_OVER_T, i] = Lmax_t
     scal[_WORK, i] = _reel_work(t, T, Ld)
+    _payout(t, out, r, scal, i)
 
 
 @_jit_pass
@@ -770,6 +771,15 @@ def _reel_work(t, T, Ld):
         work += ((5.0 / 12.0) * (T[n - 1] * Ld[n - 1]) + (4.0 / 6.0) * (T[n - 2] * Ld[n - 2])
                  - (1.0 / 12.0) * (T[n - 3] * Ld[n - 3]))
     return work * (t[1] - t[0])
+
+
+@_jit_pass
+def _payout(t, out, r, scal, i):
+    """Cable paid out off the spool: the largest reel length less the one at push-off, m."""
+    rl = out[_RL, r]
+    top, when = _refined_max(t, rl, 0)
+    scal[_PAY, i] = top - rl[0]
+    scal[_PAY_T, i] = when
 
 
 @_jit_pass
@@ -823,6 +833,7 @@ def _diagnostics_exact(t, out, r, scal, i):
     scal[_OVER, i] = max(Lmax - L[n - 1], 0.0)
     scal[_OVER_T, i] = Lmax_t
     scal[_WORK, i] = _reel_work(t, T, Ld)
+    _payout(t, out, r, scal, i)
 
 
 @_jit_pass
@@ -1108,6 +1119,24 @@ def _inertia_factor(m, rho, l0, inv_M, l):
     m1 = m - rho * (l - l0)
     mc = rho * l
     return (m1 * m + (m1 + m) * mc / 3.0 + mc * mc / 12.0) * inv_M
+
+
+def inertia_factor(l: float, *, end_mass: float, linear_density: float,
+                   initial_paid_out: float) -> tuple[float, float]:
+    """Return ``J(l)`` (kg) and ``dJ/dl`` (kg/m) of ``I = L^2 J`` (docs/method.md).
+
+    ``J = [m1 m2 + (m1 + m2) m_c/3 + m_c^2/12] / M`` with ``m1 = m - rho (l - l(0))``,
+    ``m2 = m``, ``m_c = rho l``, ``M = 2 m + rho l(0)``: the compiled law's
+    :func:`_inertia_factor`, and its derivative.
+    """
+    m, rho = end_mass, linear_density
+    M = 2.0 * m + rho * initial_paid_out
+    J = _inertia_factor.py_func(m, rho, initial_paid_out, 1.0 / M, l)
+    m1 = m - rho * (l - initial_paid_out)
+    mc = rho * l
+    # dm1/dl = -rho, dmc/dl = rho
+    dJ = (-rho * m + (-rho) * mc / 3.0 + (m1 + m) * rho / 3.0 + mc * rho / 6.0) / M
+    return J, dJ
 
 
 @_jit_inline
