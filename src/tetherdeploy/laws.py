@@ -27,6 +27,22 @@ follow the rules of the paper's design (:mod:`tetherdeploy.core.extrema`,
 :class:`~tetherdeploy.feedforward.Design`. Its derivatives (tension rate, reel
 acceleration) are in closed form from the pitch equation, not finite differences.
 
+Two kinds prescribe the tension, not the length (:data:`TENSION_LAWS`,
+:mod:`tetherdeploy.core.tension_law`): the cable pays out under the law's tension from
+the push-off of the paper's law (its ``L'(0)``) and stops at ``L_F`` at ``T_F``:
+
+- ``friction``: the passive brake ``T = T_c + c L'``, ``(T_c, c)`` fitted by least
+  squares so that ``L(T_F) = L_F`` and ``L'(T_F) = 0``;
+- ``tension``: ``T = k1 (L - L_F) + k2 L' + m* L [(omega + theta')^2 + omega^2 (3 cos^2
+  theta - 1)]``, critically damped (``k1 = m* w_n^2``, ``k2 = 2 m* w_n``), ``w_n`` the
+  smallest that brings the closed-form length error at ``T_F`` within
+  ``LENGTH_TOLERANCE / 10``.
+
+Their design (:class:`TensionDesign`) integrates the in-plane pitch and length
+equations under the law, with the same diagnostics and feasibility; a brake that cannot
+stop the cable at ``L_F`` at ``T_F`` (within ``LENGTH_TOLERANCE``, and ``|L'(T_F)| T_F``
+within it) is infeasible, with that reason. They fly in the ``payout`` model.
+
 The baselines are designed for a massless cable (``tether.linear_density = 0``).
 """
 
@@ -41,6 +57,14 @@ from scipy.integrate import simpson, solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
 from tetherdeploy.core.extrema import hermite_max, refined_max, refined_min, retrieval_length
+from tetherdeploy.core.tension_law import (
+    TENSION_KINDS,
+    PlanarStart,
+    TensionLaw,
+    brake_law,
+    fly_planar,
+    tension_gains,
+)
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import (
     SUMMARY_UNITS,
@@ -50,13 +74,17 @@ from tetherdeploy.feedforward import (
     cable_model_problem,
 )
 from tetherdeploy.feedforward import design as paper_design
+from tetherdeploy.run_metrics import LENGTH_TOLERANCE
 from tetherdeploy.scenario import LAW_KINDS, Scenario
 
-__all__ = ["BASELINES", "LAW_KINDS", "PITCH_RTOL", "ProgramDesign", "design_law",
-           "length_program", "paper_scenario"]
+__all__ = ["BASELINES", "LAW_KINDS", "PITCH_RTOL", "TENSION_LAWS", "ProgramDesign",
+           "TensionDesign", "design_law", "length_program", "paper_scenario"]
 
-#: The length programs (every kind but the paper's law).
-BASELINES = tuple(k for k in LAW_KINDS if k != "paper")
+#: The kinds whose output is the tension (the cable pays out against it).
+TENSION_LAWS = TENSION_KINDS
+
+#: The length programs (every kind but the paper's law and the tension laws).
+BASELINES = tuple(k for k in LAW_KINDS if k != "paper" and k not in TENSION_LAWS)
 
 #: Relative (and, in rad and rad/s, absolute) tolerance of the pitch integration of a
 #: baseline's design. Its error over the paper's 70 turns is then about 1e-9 rad
@@ -165,6 +193,54 @@ class ProgramDesign(Design):
                             "law, law.kind = 'paper')")
 
 
+@dataclass(frozen=True)
+class TensionDesign(ProgramDesign):
+    """The design of a law whose output is the tension (``friction`` or ``tension``).
+
+    The attributes of :class:`ProgramDesign`, with ``law`` the fitted
+    :class:`~tetherdeploy.core.tension_law.TensionLaw` (its constants in SI units).
+    """
+
+    law: TensionLaw | None = None
+
+    @property
+    def law_constants(self) -> tuple:
+        """``(T0 N, k1 N/m, k2 N s/m, L_F m, feed-forward 1 or 0, T_F s)``: what the
+        ``payout`` model flies."""
+        w = self.law
+        return (float(w.offset), float(w.stiffness), float(w.damping),
+                float(w.final_length), 1.0 if w.feed_forward else 0.0,
+                float(self.scenario.deployment.duration))
+
+    def summary(self) -> dict[str, Any]:
+        """Return the diagnostics, the feasibility, the kind and the law's constants."""
+        out = super().summary()
+        out["law_offset"] = float(self.law.offset)
+        out["law_stiffness"] = float(self.law.stiffness)
+        out["law_damping"] = float(self.law.damping)
+        return out
+
+    def evaluate(self, t) -> dict[str, np.ndarray]:
+        """Return every program at times ``t`` in ``[0, T_F]`` (s): the cubic Hermite
+        interpolant of the samples and their derivatives (linear where none is
+        sampled)."""
+        t = np.asarray(t, dtype=float)
+        T = self.scenario.deployment.duration
+        if np.any((t < 0) | (t > T)):
+            raise ValueError(f"t must lie in [0, {T:g}] s (the deployment)")
+        P = self.programs
+        slopes = {"pitch": "spin_rate", "spin_rate": "spin_accel", "tension": "tension_rate",
+                  "reel_length": "reel_speed", "reel_speed": "reel_accel",
+                  "length": "length_rate", "length_rate": "length_accel"}
+        out = {}
+        for name in self._program_names():
+            if name in slopes:
+                out[name] = CubicHermiteSpline(self.t, P[name], P[slopes[name]])(t)
+            else:
+                out[name] = np.interp(t, self.t, P[name])
+        return out
+
+
 def _pitch(kind: str, scenario: Scenario, LF: float, t: np.ndarray) -> np.ndarray:
     """Integrate the in-plane pitch under the program; return ``(theta, theta')`` rows."""
     dep = scenario.deployment
@@ -185,13 +261,17 @@ def _pitch(kind: str, scenario: Scenario, LF: float, t: np.ndarray) -> np.ndarra
     return sol.y
 
 
-def _baseline(kind: str, scenario: Scenario) -> ProgramDesign:
+def _massless_only(kind: str, scenario: Scenario) -> None:
     rho = scenario.tether.linear_density
     if rho > 0.0:
         raise ScenarioError(f"law.kind = {kind!r} is not allowed with "
                             f"tether.linear_density = {rho:g} kg/m: the length programs are "
                             "designed for a massless cable (expected law.kind = 'paper', or "
                             "tether.linear_density = 0)")
+
+
+def _baseline(kind: str, scenario: Scenario) -> ProgramDesign:
+    _massless_only(kind, scenario)
     paper = paper_design(paper_scenario(scenario))
     t = paper.t
     dep = scenario.deployment
@@ -245,6 +325,80 @@ def _baseline(kind: str, scenario: Scenario) -> ProgramDesign:
                          violations=_violations(scenario, scalars), kind=kind)
 
 
+def _tension_design(kind: str, scenario: Scenario) -> TensionDesign:
+    _massless_only(kind, scenario)
+    paper = paper_design(paper_scenario(scenario))
+    t = paper.t
+    dep = scenario.deployment
+    LF = float(paper.scalars["final_length"])
+    omega = scenario.orbit.rate
+    ms = 0.5 * scenario.tether.end_mass  # the reduced mass of two equal end bodies
+    EF = scenario.tether.axial_stiffness
+    TF = dep.duration
+    start = PlanarStart(omega=omega, reduced_mass=ms, initial_length=dep.initial_length,
+                        initial_length_rate=float(paper.programs["length_rate"][0]),
+                        initial_spin_rate=dep.initial_spin_rate, final_length=LF,
+                        duration=TF)
+    extra = []
+    try:
+        if kind == "tension":
+            law = tension_gains(start, LENGTH_TOLERANCE)
+        else:
+            fit = brake_law(start, LENGTH_TOLERANCE)
+            law = fit.law
+            if not (abs(fit.length_miss) <= LENGTH_TOLERANCE
+                    and abs(fit.rate_miss) * TF <= LENGTH_TOLERANCE):
+                extra.append(f"no brake stops the cable at L_F = {LF:.6g} m at T_F = "
+                             f"{TF:g} s: the best (T_c = {law.offset:.4g} N, c = "
+                             f"{law.damping:.4g} N s/m) ends {fit.length_miss:+.3g} m off "
+                             f"at {fit.rate_miss:+.3g} m/s (allowed {LENGTH_TOLERANCE:g} m, "
+                             f"and {LENGTH_TOLERANCE / TF:.3g} m/s)")
+        th, th1, L, L1 = fly_planar(start, law, t, rtol=PITCH_RTOL, atol=PITCH_RTOL)
+    except ValueError as exc:
+        raise ScenarioError(f"law.kind = {kind!r} is not allowed with this scenario: "
+                            f"{exc}") from None
+    with np.errstate(all="ignore"):
+        s2, c2 = np.sin(2.0 * th), np.cos(2.0 * th)
+        w = omega + th1
+        A = w**2 + omega**2 * (1.5 * (1.0 + c2) - 1.0)  # the feed-forward's bracket
+        T = law.tension(th, th1, L, L1, omega, ms)
+        th2 = -2.0 * w * L1 / L - 1.5 * omega**2 * s2
+        L2 = L * A - T / ms
+        A1 = 2.0 * w * th2 - 3.0 * omega**2 * s2 * th1
+        T1 = law.stiffness * L1 + law.damping * L2
+        if law.feed_forward:
+            T1 = T1 + ms * (L1 * A + L * A1)
+        # the tension's second derivative (for the reel's acceleration) from T1's samples
+        T2 = np.gradient(T1, t)
+        u = EF / (EF + T)
+        u1 = -EF * T1 / (EF + T) ** 2
+        u2 = -EF * T2 / (EF + T) ** 2 + 2.0 * EF * T1**2 / (EF + T) ** 3
+        reel = L * u
+        programs = {
+            "pitch": th, "spin_rate": th1, "spin_accel": th2,
+            "length": L, "length_rate": L1, "length_accel": L2,
+            "tension": T, "tension_rate": T1, "elongation": L - reel,
+            "reel_length": reel, "reel_speed": L1 * u + L * u1,
+            "reel_accel": L2 * u + 2.0 * L1 * u1 + L * u2,
+            "gravity_torque": -1.5 * omega**2 * ms * L**2 * s2,
+            "angular_momentum": ms * L**2 * w,
+            "gravity_integral": np.full(t.size, np.nan),
+        }
+    scalars = _scalars(t, programs, ms, EF)
+    problem = cable_model_problem(scenario, scalars)
+    if problem is not None:
+        raise CableModelError(f"law.kind = {kind!r}: {problem}", scalars)
+    bad = [k for k in SUMMARY_UNITS if not math.isfinite(scalars[k])]
+    if bad:
+        raise ScenarioError(f"law.kind = {kind!r} is not allowed with this scenario: its "
+                            f"{bad[0].replace('_', ' ')} is not finite; expected a scenario "
+                            "whose law has finite tension and reel speed")
+    return TensionDesign(scenario=scenario, t=t, programs=programs,
+                         coefficients=np.full(8, np.nan), scalars=scalars,
+                         violations=extra + _violations(scenario, scalars), kind=kind,
+                         law=law)
+
+
 def _scalars(t: np.ndarray, P: dict, ms: float, EF: float) -> dict:
     """The diagnostics of a sampled design by the paper's design's rules."""
     L, Ld, T = P["length"], P["length_rate"], P["tension"]
@@ -260,6 +414,10 @@ def _scalars(t: np.ndarray, P: dict, ms: float, EF: float) -> dict:
     top, top_t = hermite_max(t, L, Ld)
     out["overshoot"], out["overshoot_time"] = max(float(top) - float(L[-1]), 0.0), float(top_t)
     out["reel_work"] = float(simpson(T * Ld, x=t))
+    # cable paid out off the spool: the largest reel length less the one at push-off
+    top, top_t = refined_max(t, P["reel_length"])
+    out["payout"] = float(top) - float(P["reel_length"][0])
+    out["payout_time"] = float(top_t)
     out["deployer_tension_max"] = out["max_tension"]
     out["deployer_tension_max_time"] = out["max_tension_time"]
     out["far_tension_max"] = out["max_tension"]
@@ -302,4 +460,6 @@ def design_law(scenario: Scenario, *, samples: int | None = None) -> Design:
         raise ScenarioError(f"samples = {samples!r} is not allowed with law.kind = "
                             f"{kind!r}: a length program takes the paper's sample times "
                             "(expected None)")
+    if kind in TENSION_LAWS:
+        return _tension_design(kind, scenario)
     return _baseline(kind, scenario)
