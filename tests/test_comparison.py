@@ -17,6 +17,7 @@ from tetherdeploy.comparison import (
     wrap_angle,
 )
 from tetherdeploy.errors import ScenarioError
+from tetherdeploy.laws import BASELINES, TENSION_LAWS
 from tetherdeploy.run_metrics import LENGTH_TOLERANCE
 from tetherdeploy.scenario import LAW_KINDS, Scenario
 from tetherdeploy.simulation import PITCH_TOLERANCE, SPIN_RATE_TOLERANCE
@@ -34,11 +35,12 @@ def test_wrap_angle_is_in_minus_pi_to_pi():
 
 def test_the_paper_law_ends_aligned_and_the_baselines_do_not():
     c = compare_laws(BASE, model="rigid")
-    assert list(c.laws) == list(LAW_KINDS) and not c.skipped
+    flown = [k for k in LAW_KINDS if k not in TENSION_LAWS]
+    assert list(c.laws) == flown and set(c.skipped) == set(TENSION_LAWS)
     paper = c.laws["paper"]
     assert abs(paper["pitch_at_end"]) < PITCH_TOLERANCE
     assert abs(paper["spin_error"]) < SPIN_RATE_TOLERANCE
-    for kind in LAW_KINDS:
+    for kind in flown:
         n = c.laws[kind]
         assert set(n) == set(LAW_NUMBER_UNITS)
         assert -math.pi < n["pitch_at_end"] <= math.pi
@@ -53,8 +55,10 @@ def test_the_paper_law_ends_aligned_and_the_baselines_do_not():
 
 def test_a_law_the_model_cannot_fly_is_skipped_by_default_and_refused_when_named():
     massive = BASE.with_overrides({"tether.linear_density": 0.01})
-    for kind in LAW_KINDS[1:]:
+    for kind in BASELINES:
         assert "massless cable" in cannot_fly(kind, "beads", massive)
+    for kind in TENSION_LAWS:
+        assert "its output is the tension" in cannot_fly(kind, "beads", massive)
     assert cannot_fly("paper", "beads", massive) is None
     closed = BASE.with_overrides({"control.mode": "closed"})
     assert "closed-loop" in cannot_fly("smoothstep", "elastic", closed)

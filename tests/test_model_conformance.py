@@ -30,7 +30,10 @@ CABLE = {"tether.linear_density": 0.05, "tether.segments": 5}
 
 
 def _scenario(name: str, overrides: dict) -> Scenario:
-    extra = CABLE if get_model(name).capabilities.cable_mass else {}
+    caps = get_model(name).capabilities
+    extra = CABLE if caps.cable_mass else {}
+    if caps.tension_law:  # it flies a law whose output is the tension
+        extra = {**extra, "law.kind": "tension"}
     return BASE.with_overrides({**PERTURBED, **extra, **overrides})
 
 

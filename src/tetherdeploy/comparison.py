@@ -97,8 +97,20 @@ def cannot_fly(kind: str, model: str, scenario: Scenario) -> str | None:
     """Return why ``model`` cannot fly law ``kind`` on ``scenario``, or None when it can.
 
     The length programs are designed for a massless cable (so not in the bead model,
-    which flies a cable with mass) and in open loop (re-planning plans the paper's law).
+    which flies a cable with mass) and in open loop (re-planning plans the paper's law);
+    the laws whose output is the tension fly only in a model whose length is a state
+    (``capabilities.tension_law``, the ``payout`` model), which flies nothing else.
     """
+    from tetherdeploy.laws import TENSION_LAWS
+
+    tension_model = MODELS[model].capabilities.tension_law
+    if tension_model and kind not in TENSION_LAWS:
+        return (f"the {model} model flies a law whose output is the tension, not a length "
+                "program")
+    if kind in TENSION_LAWS and not tension_model:
+        payout = next(m.name for m in MODELS.values() if m.capabilities.tension_law)
+        return (f"its output is the tension (the cable pays out against it) and the {model} "
+                f"model flies a length program (the {payout} model flies it)")
     if kind == "paper":
         return None
     if model == "beads" or scenario.tether.linear_density > 0.0:

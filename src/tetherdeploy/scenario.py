@@ -590,9 +590,11 @@ class Uncertainty:
         _validate_section("uncertainty", self)
 
 
-#: The reel programs ``law.kind`` chooses from: the paper's law and the simpler length
-#: programs it is compared with (:mod:`tetherdeploy.laws`, docs/choosing-a-law.md).
-LAW_KINDS = ("paper", "smoothstep", "exponential", "constant_speed")
+#: The reel programs ``law.kind`` chooses from: the paper's law, the simpler length
+#: programs it is compared with, and the laws whose output is the tension (the cable
+#: pays out against a brake or a tension controller) (:mod:`tetherdeploy.laws`,
+#: docs/choosing-a-law.md).
+LAW_KINDS = ("paper", "smoothstep", "exponential", "constant_speed", "friction", "tension")
 
 
 @dataclass(frozen=True)
@@ -606,7 +608,10 @@ class Law:
         to the paper's ``L_F`` of the same scenario in the same ``T_F`` and hold the
         length after it: ``"smoothstep"`` (``L0 + (L_F - L0)(10 s^3 - 15 s^4 + 6 s^5)``,
         ``s = t / T_F``), ``"exponential"`` (``L0 (L_F / L0)^(t / T_F)``) and
-        ``"constant_speed"`` (``L0 + (L_F - L0) t / T_F``).
+        ``"constant_speed"`` (``L0 + (L_F - L0) t / T_F``). Two prescribe the tension,
+        not the length, and stop at ``L_F`` at ``T_F``: ``"friction"`` (a passive brake
+        ``T = T_c + c L'``) and ``"tension"`` (``T = k1 (L - L_F) + k2 L'`` with a
+        feed-forward); they fly in the ``payout`` model.
     """
 
     kind: str = _choice("paper", LAW_KINDS, "the reel program (the paper's law or a baseline)")

@@ -768,6 +768,7 @@ def prepare_flight(
     target = _design(scenario) if law == "massless" else None
     law_scenario = (scenario.with_overrides({"tether.linear_density": 0.0})
                     if law == "massless" else scenario)
+    _check_kind_flown(scenario.law.kind, spec)
     if scenario.law.kind != "paper" and (mode == "closed" or law != "cable"):
         why = ("closed-loop re-planning plans with the paper's law (expected "
                "control.mode = 'open')" if mode == "closed" else
@@ -816,6 +817,24 @@ def prepare_flight(
                       int(max_steps), tuple(float(x) for x in direction),
                       bool(ignore_cable_mass and rho > 0 and not massive),
                       law, target)
+
+
+def _check_kind_flown(kind: str, spec: Model) -> None:
+    """Refuse a law of ``law.kind`` whose command the model does not fly: a tension law
+    (the cable pays out under its tension) needs a model whose length is its state, a
+    length program one that prescribes or pays it out."""
+    from tetherdeploy.laws import TENSION_LAWS
+
+    tension_model = spec.capabilities.tension_law
+    if (kind in TENSION_LAWS) == tension_model:
+        return
+    if tension_model:
+        why = (f"model = {spec.name!r} flies a law whose output is the tension (expected "
+               "law.kind = " + " or ".join(repr(k) for k in TENSION_LAWS) + ")")
+    else:
+        why = (f"its output is the tension, not a length, and model = {spec.name!r} flies "
+               f"a length program; expected model = {_first_model(tension_law=True)!r}")
+    raise _refuse("law.kind", kind, why)
 
 
 def _check_law(law: Any, rho: float, spec: Model) -> None:
@@ -981,7 +1000,8 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         command_start=(float(P[start][0]), float(P[rate][0])),
         linear_density=s.tether.linear_density, segments=int(s.tether.segments),
         deployer_mass=plant.mass_lower, far_mass=plant.mass_upper,
-        closed_loop=plan.mode == "closed"))
+        closed_loop=plan.mode == "closed",
+        law=tuple(getattr(plan.design, "law_constants", ()))))
     outputs = spec.outputs_at
     T_F = s.deployment.duration
     t = plan.t_eval
@@ -1039,7 +1059,12 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
             f"of this cable (final length "
             f"{float(plan.target.scalars['final_length']):.6f} m) and "
             f"deployment.final_spin_rate = {s.deployment.final_spin_rate:g} rad/s")
-    if s.law.kind != "paper":
+    if plan.model.capabilities.tension_law:
+        notes.append(f"flown: law.kind = {s.law.kind!r}, the cable paying out under the "
+                     "law's tension, not the paper's law: the pitch is free "
+                     f"(pitch_error_at_end is its miss of the paper's {s.deployment.turns:g}"
+                     " turns)")
+    elif s.law.kind != "paper":
         notes.append(f"flown: law.kind = {s.law.kind!r}, a length program from L0 to the "
                      "paper's final length in T_F, not the paper's law: the pitch is free "
                      f"(pitch_error_at_end is its miss of the paper's {s.deployment.turns:g}"

@@ -19,7 +19,7 @@ from tetherdeploy.cli.common import (
 )
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import SUMMARY_LABELS
-from tetherdeploy.laws import design_law
+from tetherdeploy.laws import TENSION_LAWS, design_law
 from tetherdeploy.netcdf_files import write_netcdf
 from tetherdeploy.output_files import save_figure, write_text
 from tetherdeploy.scenario import is_numeric, valid_keys
@@ -40,7 +40,9 @@ def summary_text(d) -> str:
     s = d.scenario.deployment
     rows = [(SUMMARY_LABELS[k], f"{d.scalars[k]:.6g}", SUMMARY_UNITS[k]) for k in SUMMARY_UNITS]
     kind = d.scenario.law.kind
-    name = "Deployment law" if kind == "paper" else f"Length program law.kind = {kind!r}"
+    name = ("Deployment law" if kind == "paper" else
+            f"Tension law law.kind = {kind!r}" if kind in TENSION_LAWS else
+            f"Length program law.kind = {kind!r}")
     head = (
         f"{name}: L0 = {s.initial_length:g} m, w0 = {s.initial_spin_rate:g} rad/s"
         f" -> wF = {s.final_spin_rate:g} rad/s, {s.turns:g} turns in {s.duration:g} s"

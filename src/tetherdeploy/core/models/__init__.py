@@ -18,7 +18,7 @@ from typing import Any
 __all__ = ["NAMES", "REGISTRY", "get_model", "models"]
 
 #: The module of each model, in the registry's order (``module.MODEL`` is the model).
-_MODULES = ("rigid", "elastic", "cartesian", "elastic_reel", "beads")
+_MODULES = ("rigid", "elastic", "cartesian", "elastic_reel", "beads", "payout")
 
 _built: dict = {}
 

@@ -170,6 +170,10 @@ class Capabilities:
         fly away from 0, each with the words that say why (after "the NAME model").
     reel_always : bool
         The reel servo is always among its states (``elastic_reel``), ideal or not.
+    tension_law : bool
+        The length is a state paid out under the tension of a law (``law.kind`` of
+        :data:`tetherdeploy.core.tension_law.TENSION_KINDS`): it flies those laws and
+        no length program; the others fly length programs only.
     """
 
     reel_model: bool = True
@@ -182,6 +186,7 @@ class Capabilities:
     compiled_ahead: bool = True
     refused_errors: tuple[tuple[str, str], ...] = ()
     reel_always: bool = False
+    tension_law: bool = False
 
     def table(self) -> dict[str, Any]:
         """Return the capabilities by name (the docs' capability table)."""
@@ -214,6 +219,10 @@ class FlightSetup:
         The lower (deployer) and upper end bodies, kg.
     closed_loop : bool
         Whether the run re-plans (each re-planned interval has its own table).
+    law : tuple of float
+        The constants of a law whose output is the tension (``TensionDesign.
+        law_constants``: ``T0`` N, ``k1`` N/m, ``k2`` N s/m, ``L_F`` m, feed-forward
+        1 or 0, ``T_F`` s); empty for a length program.
     """
 
     base: np.ndarray
@@ -226,6 +235,7 @@ class FlightSetup:
     deployer_mass: float
     far_mass: float
     closed_loop: bool = False
+    law: tuple = ()
 
 
 def command_outputs(model: Model, t, Y, params, table) -> dict:
