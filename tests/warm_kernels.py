@@ -41,7 +41,7 @@ def _closed_loop_and_summary() -> None:
 
 #: Groups of about equal cold compile time (compile_cache.COMPILE_SECONDS).
 GROUPS = (
-    (_law, lambda: _models("rigid", "cartesian")),
+    (_law, lambda: _models("rigid", "cartesian", "payout")),
     (lambda: _models("elastic", "elastic_reel"), _closed_loop_and_summary),
 )
 

@@ -81,6 +81,7 @@ COMPILE_SECONDS = {
     "elastic_reel": 10.0,
     "rigid": 7.0,
     "cartesian": 7.0,
+    "payout": 7.0,  # 0.85 x rigid's, cold in the same run (21.7 s vs 25.7 s, loaded)
     "closed_loop": 14.0,
 }
 
