@@ -129,3 +129,17 @@ def test_a_length_model_refuses_a_tension_law_and_the_payout_model_a_length_prog
     assert cannot_fly("tension", "elastic", BASE) is not None
     assert cannot_fly("smoothstep", "payout", BASE) is not None
     assert cannot_fly("friction", "payout", BASE) is None
+
+
+def test_the_tension_law_lands_the_length_despite_a_push_off_rate_error():
+    """The feed-forward cancels the forcing: the flown length error is the closed form
+    ``(x0 + (v0 + w_n x0) t) exp(-w_n t)`` with the perturbed ``v0``."""
+    s = BASE.with_overrides({"law.kind": "tension", "initial_errors.length_rate": 0.01})
+    d = design_law(s)
+    r = simulate(s, model="payout", design=d, t_end=s.deployment.duration)
+    t, wn, LF = r.time, d.law.natural_frequency, d.law.final_length
+    x0 = s.deployment.initial_length - LF
+    closed = (x0 + (0.01 + wn * x0) * t) * np.exp(-wn * t)
+    assert r.length_rate[0] == pytest.approx(0.01, rel=1e-12)
+    assert np.max(np.abs(r.length - LF - closed)) < 1e-6
+    assert abs(r.length[-1] - LF) <= LENGTH_TOLERANCE

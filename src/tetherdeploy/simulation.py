@@ -409,8 +409,11 @@ def _check_honoured(scenario: Scenario, spec: Model, mode: str, mode_given: bool
             raise _refuse("control.tension_feedback", control.tension_feedback,
                           f"{other} for the reel's tension feedback (expected 0 here)")
     if not caps.stretch:
-        why = f"the {name} model prescribes the length"
-        if scenario.initial_errors.length_rate != 0.0:
+        # the payout model's length is a state (its rate at push-off may be perturbed),
+        # but its cable is inextensible
+        why = (f"the {name} model's cable is inextensible" if caps.tension_law else
+               f"the {name} model prescribes the length")
+        if scenario.initial_errors.length_rate != 0.0 and not caps.tension_law:
             raise _refuse("initial_errors.length_rate", scenario.initial_errors.length_rate,
                           f"{why}, so its rate cannot be perturbed (expected 0 with "
                           f"model = {name!r})")
