@@ -55,7 +55,7 @@ def _summary() -> None:
 #: Two groups of about equal cold compile time, measured on a loaded 2-core machine (a
 #: closed loop costs about four model kernels, the law about one).
 GROUPS = (
-    (_law, lambda: _models("rigid", "cartesian"), lambda: _closed_loop("elastic")),
+    (_law, lambda: _models("rigid", "cartesian", "payout"), lambda: _closed_loop("elastic")),
     (lambda: _models("elastic", "elastic_reel", "beads"), lambda: _closed_loop("elastic_reel"),
      _summary, _shared_integrator),
 )
