@@ -66,8 +66,7 @@ def test_a_circle_at_any_true_anomaly_is_todays_design_bit_for_bit():
 def test_the_library_refuses_an_ellipse_it_cannot_fly():
     base = Scenario.default().with_overrides(SHORT)
     ellipse = base.with_overrides({"orbit.eccentricity": 0.01})
-    with pytest.raises(ScenarioError, match="orbit.eccentricity = 0.01 is not flown yet"):
-        td.design(ellipse)
+    assert td.design(ellipse).orbit_law is not None  # designed (tests/test_orbit_design.py)
     out = td.design_batch([base, ellipse], programs=False)
     assert list(out["status"]) == [Status.OK, Status.INVALID]
     assert "orbit.eccentricity = 0.01 is not flown yet" in out["reason"][1]

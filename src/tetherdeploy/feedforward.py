@@ -160,6 +160,20 @@ def orbit_problem(scenario: Scenario) -> str | None:
             f"tetherdeploy.core.orbit_law, docs/orbits.md); expected 0")
 
 
+def orbit_cable_problem(scenario: Scenario) -> str | None:
+    """Return why the scenario's orbit and cable cannot be designed together, or None.
+
+    The law of a cable with mass is written for a circular orbit; in an elliptic one
+    only the massless cable's law (:mod:`tetherdeploy.core.orbit_law`) is designed.
+    """
+    e, rho = scenario.orbit.eccentricity, scenario.tether.linear_density
+    if e == 0.0 or rho == 0.0:
+        return None
+    return (f"tether.linear_density = {rho:g} kg/m is not allowed with orbit.eccentricity = "
+            f"{e!r}: the law of a cable with mass is written for a circular orbit; expected "
+            f"tether.linear_density = 0 (a massless cable) or orbit.eccentricity = 0")
+
+
 def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = None,
                        coeffs: np.ndarray | None = None) -> list:
     """Return, per scenario, why its pitch program cannot be computed accurately, or None.
@@ -385,6 +399,9 @@ class Design:
     coefficients: np.ndarray
     scalars: dict
     violations: list = field(default_factory=list)
+    #: the law in an elliptic orbit (:class:`tetherdeploy.core.orbit_law.OrbitLaw`) that
+    #: :meth:`evaluate` calls; None on a circle (the compiled law)
+    orbit_law: Any = field(default=None, repr=False, compare=False)
 
     @property
     def feasible(self) -> bool:
@@ -411,11 +428,15 @@ class Design:
         T = self.scenario.deployment.duration
         if np.any((t < 0) | (t > T)):
             raise ValueError(f"t must lie in [0, {T:g}] s (the deployment)")
+        if self.orbit_law is not None:
+            return orbit_programs(self.orbit_law, t)
         return law_arrays(law_parameters([self.scenario]), self.coefficients, t,
                           self.gravity_integral_at(t))
 
     def gravity_integral_at(self, t) -> np.ndarray:
         """Return the gravity part ``G_g(t)`` of the length-law integral (dimensionless)."""
+        if self.orbit_law is not None:
+            return self.orbit_law.gravity_integral(t)
         return gravity_integral_at(
             np.asarray(t, dtype=float), self.t, self.programs["gravity_integral"],
             self.coefficients, self.scenario.orbit.rate,
@@ -500,16 +521,20 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
         When the pitch program cannot be computed to the accuracy the law needs
         (:func:`precision_problems`: too many turns for the duration), or a number of
         the law overflows (the message names the key that makes it so), or the orbit is
-        elliptic (:func:`orbit_problem`: not flown yet).
+        elliptic on a cable with mass (:func:`orbit_cable_problem`). An elliptic orbit
+        on a massless cable is designed by :mod:`tetherdeploy.core.orbit_law`
+        (:func:`elliptic_design`).
     CableModelError
         A :class:`ScenarioError` too: the tension reaches ``EF`` (or ``-EF``), outside
         the linear-elastic cable model (:func:`cable_model_problem`). A scenario whose
         ``law.kind`` is not ``"paper"`` is refused (:func:`refuse_baseline`).
     """
     refuse_baseline(scenario)
-    problem = orbit_problem(scenario)
+    problem = orbit_cable_problem(scenario)
     if problem is not None:
         raise ScenarioError(problem)
+    if scenario.orbit.eccentricity > 0.0:
+        return elliptic_design(scenario, samples=samples)
     p = law_parameters([scenario])
     dep = scenario.deployment
     args = (dep.initial_spin_rate, dep.final_spin_rate, dep.turns, dep.duration,
@@ -554,6 +579,102 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
         scalars=scalars,
         violations=_violations(scenario, scalars),
     )
+
+
+def orbit_programs(law, t) -> dict[str, np.ndarray]:
+    """Every program of :data:`PROGRAM_UNITS` of an elliptic-orbit law at ``t`` (s).
+
+    :meth:`~tetherdeploy.core.orbit_law.OrbitLaw.evaluate`'s, with the gravity-gradient
+    torque ``-3 (mu/r^3) m* L^2 sin theta cos theta`` (N m) and the angular momentum
+    ``m* L^2 (nu' + theta')`` (kg m^2/s) of the circle's law with ``mu/r^3`` and ``nu'``.
+    """
+    from tetherdeploy.core.orbit_motion import orbit_state
+
+    ev = law.evaluate(t)
+    k = orbit_state(t, semi_major_axis=law.semi_major_axis, eccentricity=law.eccentricity,
+                    mu=law.mu, true_anomaly=law.true_anomaly).gradient
+    L2 = ev["length"] ** 2
+    out = {name: ev[name] for name in PROGRAM_UNITS if name in ev}
+    out["gravity_torque"] = -1.5 * k * law.reduced_mass * L2 * np.sin(2.0 * ev["pitch"])
+    out["angular_momentum"] = law.reduced_mass * L2 * (ev["orbit_rate"] + ev["spin_rate"])
+    return out
+
+
+def sampled_scalars(t: np.ndarray, P: dict, reduced_mass: float, stiffness: float) -> dict:
+    """The diagnostics of a sampled massless-cable design (SI units), by the rules of the
+    compiled law's (:mod:`tetherdeploy.core.extrema`: refined extrema, the retrieval, the
+    overshoot, Simpson's reel work, the payout off the spool)."""
+    from scipy.integrate import simpson
+
+    from tetherdeploy.core.extrema import hermite_max, refined_max, refined_min, retrieval_length
+
+    L, Ld, T = P["length"], P["length_rate"], P["tension"]
+    out: dict[str, float] = {"final_length": float(L[-1]), "initial_tension": float(T[0]),
+                             "final_tension": float(T[-1])}
+    for key, value in (("min_tension", refined_min(t, T)), ("max_tension", refined_max(t, T)),
+                       ("max_elongation", refined_max(t, P["elongation"])),
+                       ("max_reel_speed", refined_max(t, np.abs(P["reel_speed"])))):
+        out[key], out[key + "_time"] = float(value[0]), float(value[1])
+    total, t0, t1 = retrieval_length(t, L, Ld)
+    out["retrieval_length"], out["retrieval_start"], out["retrieval_end"] = (
+        float(total), float(t0), float(t1))
+    top, top_t = hermite_max(t, L, Ld)
+    out["overshoot"], out["overshoot_time"] = max(float(top) - float(L[-1]), 0.0), float(top_t)
+    out["reel_work"] = float(simpson(T * Ld, x=t))
+    pay, pay_t = refined_max(t, P["reel_length"])
+    out["payout"], out["payout_time"] = float(pay) - float(P["reel_length"][0]), float(pay_t)
+    for end in ("deployer", "far"):
+        out[f"{end}_tension_max"] = out["max_tension"]
+        out[f"{end}_tension_max_time"] = out["max_tension_time"]
+    out["min_deployer_mass"] = 2.0 * reduced_mass
+    out["max_strain"] = out["max_tension"] / stiffness
+    return out
+
+
+def elliptic_design(scenario: Scenario, *, samples: int | None = None) -> Design:
+    """Design the massless-cable law of ``scenario`` in its elliptic orbit.
+
+    The law of :func:`tetherdeploy.core.orbit_law.orbit_law` (docs/method.md, "The law
+    in an elliptic orbit"), sampled as :func:`design` samples the circle's, with the
+    same diagnostics, limits and refusals. ``samples`` as for :func:`design`.
+    """
+    from tetherdeploy.core.orbit_law import orbit_law
+
+    o, dep, tt = scenario.orbit, scenario.deployment, scenario.tether
+    with np.errstate(all="ignore"):
+        try:
+            law = orbit_law(initial_length=dep.initial_length,
+                            initial_spin_rate=dep.initial_spin_rate,
+                            final_spin_rate=dep.final_spin_rate, turns=dep.turns,
+                            duration=dep.duration, reduced_mass=tt.end_mass / 2.0,
+                            axial_stiffness=tt.axial_stiffness, semi_major_axis=o.radius,
+                            eccentricity=o.eccentricity, mu=o.mu, true_anomaly=o.true_anomaly)
+        except ValueError as exc:  # the absolute spin nu' + theta' reaches zero
+            raise SingularLawError(
+                f"deployment.turns = {dep.turns:g} with deployment.initial_spin_rate = "
+                f"{dep.initial_spin_rate:g} rad/s and deployment.final_spin_rate = "
+                f"{dep.final_spin_rate:g} rad/s in orbit.eccentricity = {o.eccentricity!r} "
+                f"make the length law singular: {exc}") from None
+        if not np.all(np.isfinite(law.coefficients)):
+            key = _culprit(scenario)
+            raise ScenarioError(f"{_value_of(scenario, key)} is not allowed: the pitch "
+                                f"program's coefficients overflow; expected values for which "
+                                f"they stay finite")
+        n = int(samples or default_samples(law_parameters([scenario])))
+        if n < 3:
+            raise ValueError(f"samples = {n} is too few for the law: at least 3")
+        t = dep.duration * np.linspace(0.0, 1.0, n)
+        programs = orbit_programs(law, t)
+        programs["gravity_integral"] = law.gravity_integral(t)
+        scalars = sampled_scalars(t, programs, tt.end_mass / 2.0, tt.axial_stiffness)
+    problem = overflow_problem(scenario, scalars, programs)
+    if problem is not None:
+        raise ScenarioError(problem)
+    problem = cable_model_problem(scenario, scalars)
+    if problem is not None:
+        raise CableModelError(problem, scalars)
+    return Design(scenario=scenario, t=t, programs=programs, coefficients=law.coefficients,
+                  scalars=scalars, violations=_violations(scenario, scalars), orbit_law=law)
 
 
 def _singular_times(coeffs: np.ndarray, omega: np.ndarray, duration: np.ndarray) -> list:
