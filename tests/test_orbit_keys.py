@@ -70,7 +70,7 @@ def test_the_library_refuses_an_ellipse_it_cannot_fly():
     out = td.design_batch([base, ellipse], programs=False)
     assert list(out["status"]) == [Status.OK, Status.INVALID]
     assert "orbit.eccentricity = 0.01 is not flown yet" in out["reason"][1]
-    with pytest.raises(ScenarioError, match="orbit.eccentricity = 0.01 is not flown yet"):
+    with pytest.raises(ScenarioError, match="design is not allowed: it was made for another"):
         td.simulate(ellipse, design=td.design(base))  # a circular design given: refused
 
 

@@ -186,7 +186,11 @@ def _pitch(kind: str, scenario: Scenario, LF: float, t: np.ndarray) -> np.ndarra
 
 
 def _baseline(kind: str, scenario: Scenario) -> ProgramDesign:
-    rho = scenario.tether.linear_density
+    rho, e = scenario.tether.linear_density, scenario.orbit.eccentricity
+    if e > 0.0:  # the pitch and tension below are the circular orbit's
+        raise ScenarioError(f"law.kind = {kind!r} is not allowed with orbit.eccentricity = "
+                            f"{e!r}: the length programs are designed for a circular orbit "
+                            "(expected law.kind = 'paper', or orbit.eccentricity = 0)")
     if rho > 0.0:
         raise ScenarioError(f"law.kind = {kind!r} is not allowed with "
                             f"tether.linear_density = {rho:g} kg/m: the length programs are "

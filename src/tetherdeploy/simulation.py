@@ -71,11 +71,12 @@ from tetherdeploy.core.models.protocol import (
     spherical_jacobi_integral,
 )
 from tetherdeploy.core.models.reel_table import build_table, programs_at
+from tetherdeploy.core.orbit_motion import mean_anomaly_at
 from tetherdeploy.core.run_reductions import reel_reductions
 from tetherdeploy.core.sampled import gradient, program_values
 from tetherdeploy.core.spectrum import detrended_windowed, padded_dft_magnitudes
 from tetherdeploy.errors import ScenarioError
-from tetherdeploy.feedforward import Design, orbit_problem
+from tetherdeploy.feedforward import Design, orbit_cable_problem
 from tetherdeploy.feedforward import design as _design
 from tetherdeploy.hardware import Plant, build_plant, separation_unit_vector
 from tetherdeploy.laws import design_law
@@ -650,6 +651,31 @@ class FlightOptions:
     law: str = "cable"
 
 
+def flight_orbit_problem(scenario: Scenario, spec: Model, mode: str) -> str | None:
+    """Return why the flight cannot fly the scenario's elliptic orbit, or None.
+
+    The models fly the Kepler orbit (their frame turns at ``nu'(t)``, their gradient is
+    ``mu / r(t)^3``), the open loop flies any design in it; the closed loop re-plans
+    with the circular orbit's segment law, and the bead chain carries a cable with
+    mass, whose law is written for a circular orbit only.
+    """
+    e = scenario.orbit.eccentricity
+    if e == 0.0:
+        return None
+    if (problem := orbit_cable_problem(scenario)) is not None:
+        return problem
+    if mode == "closed":
+        return (f"control.mode = 'closed' is not allowed with orbit.eccentricity = {e!r}: "
+                f"the closed loop re-plans with the circular orbit's segment law; expected "
+                f"control.mode = 'open' or orbit.eccentricity = 0")
+    if spec.capabilities.cable_mass:
+        return (f"model = {spec.name!r} is not allowed with orbit.eccentricity = {e!r}: it "
+                f"flies a cable with mass, whose law is written for a circular orbit; "
+                f"expected a massless model (rigid, elastic, elastic_reel, cartesian) or "
+                f"orbit.eccentricity = 0")
+    return None
+
+
 def _flight_options(options: FlightOptions | None, settings: dict) -> FlightOptions:
     """Return ``options`` (default :class:`FlightOptions`) with ``settings`` replacing
     its fields; an unknown keyword is a TypeError, as for any function."""
@@ -684,8 +710,6 @@ def prepare_flight(
     SingularLawError
         When the law of the scenario is singular.
     """
-    if (problem := orbit_problem(scenario)) is not None:  # a given design too
-        raise ScenarioError(problem)
     o = _flight_options(options, settings)
     model, t_end, compensate, damping, rtol, atol = (o.model, o.t_end, o.compensate,
                                                      o.damping, o.rtol, o.atol)
@@ -698,6 +722,8 @@ def prepare_flight(
     mode = scenario.control.mode if mode is None else mode
     if mode not in ("open", "closed"):
         raise ScenarioError(f"mode = {mode!r} is not allowed: expected 'open' or 'closed'")
+    if (problem := flight_orbit_problem(scenario, spec, mode)) is not None:
+        raise ScenarioError(problem)  # a given design too
     T_F = scenario.deployment.duration
     t_end = check_t_end(t_end, scenario)
     damping = _positive_finite("damping", damping, "N s/m", zero=True)
@@ -967,7 +993,9 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     _check_errors_honoured(plan.model, plant)
     reel = _uses_reel(plan, plant)
     base = model_parameters(s.orbit.rate, plant.reduced_mass, plant.axial_stiffness,
-                            plan.damping, plan.grid)
+                            plan.damping, plan.grid, eccentricity=s.orbit.eccentricity,
+                            mean_anomaly=mean_anomaly_at(s.orbit.eccentricity,
+                                                         s.orbit.true_anomaly))
     ic = plant.initial
     P = plan.design.programs
     r = s.reel
@@ -1581,7 +1609,8 @@ def _design_programs_at(d: Design, t: np.ndarray, dep: np.ndarray) -> dict:
         (P["pitch"], P["spin_rate"], P["spin_accel"]),
         (P["reel_length"], P["reel_speed"], P["reel_accel"]),
     ]
-    if massive:  # the law's own tension: (20) holds for a massless cable only
+    if massive or d.scenario.orbit.eccentricity > 0.0:  # the law's own tension: (20)
+        # holds for a massless cable in a circular orbit only
         programs.append((P["tension"], P["tension_rate"], gradient(P["tension_rate"], d.t)))
     table, grid = build_table(d.t, programs)
     inside = t[dep]

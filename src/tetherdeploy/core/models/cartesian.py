@@ -3,12 +3,17 @@
 An independent check of the spherical models, free of their singularity at
 ``phi = +-90 deg``: the vector ``r = (x, y, z)`` from the lower to the upper body in
 the orbital frame (x local vertical, y along the velocity, z orbit normal, turning at
-``omega``), with the full Coriolis and gravity-gradient terms of the linearised
-(Clohessy-Wiltshire / Hill) relative motion and the same cable as the elastic model::
+``nu'(t)``), with the full Coriolis, Euler and gravity-gradient terms of the linearised
+relative motion in a Kepler orbit (``k = mu / r(t)^3``,
+:func:`tetherdeploy.core.orbit_motion.kepler_frame`) and the same cable as the elastic
+model::
 
-    x'' =  2 omega y' + 3 omega^2 x - T x / (m* L)
-    y'' = -2 omega x'               - T y / (m* L)
-    z'' =            -   omega^2 z  - T z / (m* L)
+    x'' =  2 nu' y' + nu'' y + (nu'^2 + 2 k) x - T x / (m* L)
+    y'' = -2 nu' x' - nu'' x + (nu'^2 -   k) y - T y / (m* L)
+    z'' =                            -   k  z  - T z / (m* L)
+
+On a circle (``nu' = omega``, ``nu'' = 0``, ``k = omega^2``) these are the
+Clohessy-Wiltshire / Hill equations: ``3 omega^2 x``, nothing in ``y``.
 
 with ``L = |r|`` and ``T`` the unilateral, damped spring of
 :func:`tetherdeploy.core.models.elastic.cable_tension`. In spherical coordinates
@@ -31,8 +36,10 @@ import numpy as np
 from tetherdeploy.core.models.elastic import cable_tension, tension_of_length
 from tetherdeploy.core.models.protocol import (
     P_DAMPING,
+    P_ECCENTRICITY,
     P_EF,
     P_H,
+    P_MEAN_ANOMALY,
     P_NODES,
     P_OMEGA,
     P_REDUCED_MASS,
@@ -42,6 +49,7 @@ from tetherdeploy.core.models.protocol import (
     Model,
 )
 from tetherdeploy.core.models.reel_table import program_at
+from tetherdeploy.core.orbit_motion import kepler_frame
 
 __all__ = ["MODEL", "monitor", "rhs"]
 
@@ -50,7 +58,8 @@ __all__ = ["MODEL", "monitor", "rhs"]
 def rhs(t, y, params, table, dydt):
     """Write the derivative of ``(x, y, z, x', y', z')`` at ``t`` (s) into ``dydt``."""
     l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
-    omega = params[P_OMEGA]
+    _, omega, omega_d, g = kepler_frame(t, params[P_ECCENTRICITY], params[P_OMEGA],
+                                        params[P_MEAN_ANOMALY])
     x = y[0]
     yy = y[1]
     z = y[2]
@@ -65,9 +74,10 @@ def rhs(t, y, params, table, dydt):
     dydt[0] = vx
     dydt[1] = vy
     dydt[2] = vz
-    dydt[3] = 2.0 * omega * vy + 3.0 * oo * x - k * x
-    dydt[4] = -2.0 * omega * vx - k * yy
-    dydt[5] = -oo * z - k * z
+    # centrifugal nu'^2 plus gradient: 3 omega^2 (x) and exactly 0 (y) on a circle
+    dydt[3] = 2.0 * omega * vy + (oo + 2.0 * g) * x - k * x + omega_d * yy
+    dydt[4] = -2.0 * omega * vx + (oo - g) * yy - k * yy - omega_d * x
+    dydt[5] = -g * z - k * z
 
 
 @numba.njit(cache=True, error_model="numpy")

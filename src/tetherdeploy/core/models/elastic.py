@@ -10,10 +10,14 @@ with ``EF`` the axial stiffness (N) and ``c`` the damping coefficient (N s/m) ac
 the stretch rate ``L' - l'`` while the cable is taut. The 3-D equations of docs/method.md are
 integrated in ``(L, L', theta, theta', phi, phi')``::
 
-    L''     = L [phi'^2 + (theta' + omega)^2 cos^2 phi
-                 + omega^2 (3 cos^2 theta cos^2 phi - 1)] - T / m*
-    theta'' = -2 (theta' + omega) (L'/L - phi' tan phi) - 3 omega^2 sin theta cos theta
-    phi''   = -2 (L'/L) phi' - [(theta' + omega)^2 + 3 omega^2 cos^2 theta] sin phi cos phi
+    L''     = L [phi'^2 + (theta' + nu')^2 cos^2 phi
+                 + k (3 cos^2 theta cos^2 phi - 1)] - T / m*
+    theta'' = -2 (theta' + nu') (L'/L - phi' tan phi) - 3 k sin theta cos theta - nu''
+    phi''   = -2 (L'/L) phi' - [(theta' + nu')^2 + 3 k cos^2 theta] sin phi cos phi
+
+with the orbital frame turning at ``nu'(t)`` and the gravity gradient ``k = mu / r(t)^3``
+of the Kepler orbit (:func:`tetherdeploy.core.orbit_motion.kepler_frame`); on a circle
+``nu' = omega``, ``nu'' = 0`` and ``k = omega^2``, the equations of docs/method.md.
 
 The monitor is the stretch ``L - l`` (m): it reaching zero is a slack event. Singular at
 ``phi = +-90 deg`` like every spherical model; see the cartesian model.
@@ -33,8 +37,10 @@ import numpy as np
 
 from tetherdeploy.core.models.protocol import (
     P_DAMPING,
+    P_ECCENTRICITY,
     P_EF,
     P_H,
+    P_MEAN_ANOMALY,
     P_NODES,
     P_OMEGA,
     P_REDUCED_MASS,
@@ -45,6 +51,7 @@ from tetherdeploy.core.models.protocol import (
     Model,
 )
 from tetherdeploy.core.models.reel_table import program_at
+from tetherdeploy.core.orbit_motion import kepler_frame
 
 __all__ = ["MODEL", "cable_tension", "monitor", "rhs", "spherical", "spherical_rates"]
 
@@ -72,11 +79,13 @@ def cable_tension(L, Ld, l, ld, stiffness, damping):
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def spherical_rates(y, omega, T, reduced_mass, dydt):
+def spherical_rates(y, omega, omega_d, oo, T, reduced_mass, dydt):
     """Write the derivative of ``(L, L', theta, theta', phi, phi')``, the first six of ``y``.
 
-    The 3-D equations of motion above under the cable tension ``T`` (N), with the orbit
-    rate ``omega`` (rad/s) and the reduced mass ``m*`` (kg); into ``dydt[:6]``.
+    The 3-D equations of motion above under the cable tension ``T`` (N), with the
+    orbital frame's rate ``omega`` (``nu'``, rad/s) and acceleration ``omega_d``
+    (``nu''``, rad/s^2), the gravity gradient ``oo`` (``mu / r^3``, 1/s^2) and the
+    reduced mass ``m*`` (kg); into ``dydt[:6]``.
     """
     L = y[0]
     Ld = y[1]
@@ -88,12 +97,11 @@ def spherical_rates(y, omega, T, reduced_mass, dydt):
     sp = math.sin(y[4])
     cp = math.cos(y[4])
     rate = Ld / L
-    oo = omega * omega
     dydt[0] = Ld
     dydt[1] = (L * (phi_d * phi_d + w * w * cp * cp + oo * (3.0 * ct * ct * cp * cp - 1.0))
                - T / reduced_mass)
     dydt[2] = theta_d
-    dydt[3] = -2.0 * w * (rate - phi_d * sp / cp) - 3.0 * oo * st * ct
+    dydt[3] = -2.0 * w * (rate - phi_d * sp / cp) - 3.0 * oo * st * ct - omega_d
     dydt[4] = phi_d
     dydt[5] = -2.0 * rate * phi_d - (w * w + 3.0 * oo * ct * ct) * sp * cp
 
@@ -103,7 +111,9 @@ def rhs(t, y, params, table, dydt):
     """Write the derivative of ``(L, L', theta, theta', phi, phi')`` at ``t`` (s)."""
     l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
     T = cable_tension(y[0], y[1], l, ld, params[P_EF], params[P_DAMPING])
-    spherical_rates(y, params[P_OMEGA], T, params[P_REDUCED_MASS], dydt)
+    _, nu1, nu2, k = kepler_frame(t, params[P_ECCENTRICITY], params[P_OMEGA],
+                                  params[P_MEAN_ANOMALY])
+    spherical_rates(y, nu1, nu2, k, T, params[P_REDUCED_MASS], dydt)
 
 
 @numba.njit(cache=True, error_model="numpy")

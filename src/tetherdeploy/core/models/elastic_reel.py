@@ -66,8 +66,10 @@ from tetherdeploy.core.models.elastic import cable_tension, spherical, spherical
 from tetherdeploy.core.models.protocol import (
     N_PARAMS,
     P_DAMPING,
+    P_ECCENTRICITY,
     P_EF,
     P_H,
+    P_MEAN_ANOMALY,
     P_NODES,
     P_OMEGA,
     P_REDUCED_MASS,
@@ -78,6 +80,7 @@ from tetherdeploy.core.models.protocol import (
     Model,
 )
 from tetherdeploy.core.models.reel_table import program_at
+from tetherdeploy.core.orbit_motion import kepler_frame
 
 __all__ = [
     "LAG_FLOOR",
@@ -232,7 +235,9 @@ def rhs(t, y, params, table, dydt):
     """Write the derivative of ``(L, L', theta, theta', phi, phi', l, v)`` at ``t`` (s)."""
     ld, vd, _, _, _, _ = _reel(t, y, params, table)
     T = cable_tension(y[0], y[1], y[6], ld, params[P_EF], params[P_DAMPING])
-    spherical_rates(y, params[P_OMEGA], T, params[P_REDUCED_MASS], dydt)
+    _, nu1, nu2, k = kepler_frame(t, params[P_ECCENTRICITY], params[P_OMEGA],
+                                  params[P_MEAN_ANOMALY])
+    spherical_rates(y, nu1, nu2, k, T, params[P_REDUCED_MASS], dydt)
     dydt[6] = ld
     dydt[7] = vd
 

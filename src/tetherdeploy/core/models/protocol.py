@@ -29,8 +29,10 @@ import numpy as np
 __all__ = [
     "N_PARAMS",
     "P_DAMPING",
+    "P_ECCENTRICITY",
     "P_EF",
     "P_H",
+    "P_MEAN_ANOMALY",
     "P_NODES",
     "P_OMEGA",
     "P_REDUCED_MASS",
@@ -55,7 +57,9 @@ P_DAMPING = 3  #: viscous damping of the cable stretch rate, N s/m
 P_T_FIRST = 4  #: first node of the command table, s
 P_H = 5  #: node spacing of the command table, s
 P_NODES = 6  #: number of nodes of the command table (as a float)
-N_PARAMS = 7
+P_ECCENTRICITY = 7  #: eccentricity e of the orbit of the centre of mass (0: a circle)
+P_MEAN_ANOMALY = 8  #: its mean anomaly M0 at t = 0, rad (P_OMEGA is the mean motion n)
+N_PARAMS = 9
 
 #: The common spherical view of a state, with units (docs/method.md's L, theta, phi).
 SPHERICAL_UNITS = {
@@ -83,14 +87,15 @@ def common_parameters(base: np.ndarray) -> np.ndarray:
 
 
 def model_parameters(
-    omega: float, reduced_mass: float, axial_stiffness: float, damping: float, grid
+    omega: float, reduced_mass: float, axial_stiffness: float, damping: float, grid,
+    *, eccentricity: float = 0.0, mean_anomaly: float = 0.0,
 ) -> np.ndarray:
     """Return the ``params`` vector every model reads.
 
     Parameters
     ----------
     omega : float
-        Orbital rate, rad/s.
+        Orbital rate, rad/s: the mean motion ``n = sqrt(mu / a^3)`` of an elliptic orbit.
     reduced_mass : float
         ``m*``, kg.
     axial_stiffness : float
@@ -100,8 +105,17 @@ def model_parameters(
     grid : array_like, shape (3,)
         ``t_first`` (s), ``h`` (s) and node count of the command table, from
         :func:`tetherdeploy.core.models.reel_table.build_table`.
+    eccentricity : float
+        Of the orbit, in ``[0, 1)``; the models' orbital frame turns at ``nu'(t)`` and
+        their gravity gradient is ``mu / r(t)^3``
+        (:func:`tetherdeploy.core.orbit_motion.kepler_frame`).
+    mean_anomaly : float
+        ``M0`` at ``t = 0``, rad (:func:`tetherdeploy.core.orbit_motion.mean_anomaly_at`
+        of the true anomaly at push-off).
     """
     p = np.empty(N_PARAMS)
+    p[P_ECCENTRICITY] = eccentricity
+    p[P_MEAN_ANOMALY] = mean_anomaly
     p[P_OMEGA] = omega
     p[P_REDUCED_MASS] = reduced_mass
     p[P_EF] = axial_stiffness
@@ -242,14 +256,26 @@ def command_outputs(model: Model, t, Y, params, table) -> dict:
             "accel_saturated": np.zeros(t.size, bool)}
 
 
-def spherical_angular_momentum(variables: dict, omega: float, mass: float) -> np.ndarray:
+def spherical_angular_momentum(variables: dict, omega, mass: float) -> np.ndarray:
     """Return ``K = m* L^2 cos^2(phi) (omega + theta')``, kg m^2/s, of two bodies.
 
     The inertial angular momentum about the orbit normal of the two end bodies about
-    their centre of mass (``mass`` the reduced mass ``m*``, kg; ``omega`` rad/s).
+    their centre of mass (``mass`` the reduced mass ``m*``, kg; ``omega`` the orbital
+    frame's rate, rad/s: ``nu'`` at the samples in an elliptic orbit).
     """
     cp = np.cos(variables["roll"])
     return mass * variables["length"] ** 2 * cp**2 * (omega + variables["spin_rate"])
+
+
+def frame_rate(t, params) -> np.ndarray | float:
+    """Return the orbital frame's rate ``nu'`` at the times ``t`` (rad/s) of a run's
+    ``params``: the orbital rate on a circle, :func:`kepler_frame`'s on an ellipse."""
+    if params[P_ECCENTRICITY] == 0.0:
+        return params[P_OMEGA]
+    from tetherdeploy.core.orbit_motion import kepler_frame
+
+    e, n, M0 = (float(params[i]) for i in (P_ECCENTRICITY, P_OMEGA, P_MEAN_ANOMALY))
+    return np.array([kepler_frame(float(x), e, n, M0)[1] for x in np.ravel(t)])
 
 
 def spherical_jacobi_integral(variables: dict, omega: float, mass: float,
@@ -382,14 +408,15 @@ class Model:
         hook; default :func:`spherical_angular_momentum`). Conserved without gravity."""
         if self.angular_momentum is not None:
             return self.angular_momentum(t, Y, params, table, variables)
-        return spherical_angular_momentum(variables, params[P_OMEGA],
+        return spherical_angular_momentum(variables, frame_rate(t, params),
                                           params[P_REDUCED_MASS])
 
     def jacobi_integral_at(self, t, Y, params, table, variables: dict) -> np.ndarray:
         """Return the Jacobi-like energy at the samples, J (``jacobi_integral`` hook;
         default :func:`spherical_jacobi_integral`, the spring term with
         ``capabilities.stretch``). Conserved at a constant unstretched length without
-        damping."""
+        damping, in a circular orbit (it takes the orbital rate ``P_OMEGA``: an elliptic
+        orbit, whose frame rate and gradient change with time, has no such invariant)."""
         if self.jacobi_integral is not None:
             return self.jacobi_integral(t, Y, params, table, variables)
         stiffness = params[P_EF] if self.capabilities.stretch else None

@@ -28,7 +28,9 @@ import numba
 import numpy as np
 
 from tetherdeploy.core.models.protocol import (
+    P_ECCENTRICITY,
     P_H,
+    P_MEAN_ANOMALY,
     P_NODES,
     P_OMEGA,
     P_REDUCED_MASS,
@@ -38,6 +40,7 @@ from tetherdeploy.core.models.protocol import (
     Model,
 )
 from tetherdeploy.core.models.reel_table import program_at
+from tetherdeploy.core.orbit_motion import kepler_frame
 
 __all__ = ["MODEL", "monitor", "rhs"]
 
@@ -46,7 +49,10 @@ __all__ = ["MODEL", "monitor", "rhs"]
 def rhs(t, y, params, table, dydt):
     """Write the derivative of ``(theta, theta', phi, phi')`` at ``t`` (s) into ``dydt``."""
     L, Ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
-    omega = params[P_OMEGA]
+    # the orbital frame's rate nu', its rate nu'' and the gradient mu/r^3 (omega, 0 and
+    # omega^2 exactly on a circle)
+    _, omega, omega_d, oo = kepler_frame(t, params[P_ECCENTRICITY], params[P_OMEGA],
+                                         params[P_MEAN_ANOMALY])
     theta_d = y[1]
     phi_d = y[3]
     w = theta_d + omega
@@ -56,20 +62,21 @@ def rhs(t, y, params, table, dydt):
     cp = math.cos(y[2])
     rate = Ld / L
     dydt[0] = theta_d
-    dydt[1] = -2.0 * w * (rate - phi_d * sp / cp) - 3.0 * omega * omega * st * ct
+    dydt[1] = -2.0 * w * (rate - phi_d * sp / cp) - 3.0 * oo * st * ct - omega_d
     dydt[2] = phi_d
-    dydt[3] = -2.0 * rate * phi_d - (w * w + 3.0 * omega * omega * ct * ct) * sp * cp
+    dydt[3] = -2.0 * rate * phi_d - (w * w + 3.0 * oo * ct * ct) * sp * cp
 
 
 @numba.njit(cache=True, error_model="numpy")
 def constraint_tension(t, y, params, table):
     """Return the tension that keeps the distance on its program, N (may be < 0)."""
     L, _, Ldd = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
-    omega = params[P_OMEGA]
+    _, omega, _, oo = kepler_frame(t, params[P_ECCENTRICITY], params[P_OMEGA],
+                                   params[P_MEAN_ANOMALY])
     w = y[1] + omega
     ct = math.cos(y[0])
     cp = math.cos(y[2])
-    centrifugal = y[3] * y[3] + w * w * cp * cp + omega * omega * (3.0 * ct * ct * cp * cp - 1.0)
+    centrifugal = y[3] * y[3] + w * w * cp * cp + oo * (3.0 * ct * ct * cp * cp - 1.0)
     return params[P_REDUCED_MASS] * (L * centrifugal - Ldd)
 
 
