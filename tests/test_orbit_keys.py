@@ -1,5 +1,5 @@
-"""[orbit] eccentricity and true_anomaly: validated, refused where the tool cannot fly
-them yet (e > 0), and without effect on today's numbers on a circle."""
+"""[orbit] eccentricity and true_anomaly: validated, refused where the tool cannot take
+them (the batch designs at e > 0), and without effect on today's numbers on a circle."""
 
 from __future__ import annotations
 
@@ -29,7 +29,6 @@ def run(capsys, *argv):
     ("orbit.eccentricity=0.1", ("orbit.eccentricity = 0.1 is not allowed with orbit.radius",
                                 "perigee", "below 1 - body_radius / radius = 0.0888376")),
     ("orbit.true_anomaly=inf", ("orbit.true_anomaly = inf is not allowed", "finite")),
-    ("orbit.eccentricity=0.01", ("orbit.eccentricity = 0.01 is not flown yet", "expected 0")),
 ])
 @pytest.mark.parametrize("command", [["design"], ["range", "deployment.turns", "--from", "50",
                                                   "--to", "90"]])
@@ -39,6 +38,16 @@ def test_bad_orbits_are_refused_in_one_line(command, setting, needles, capsys, n
     assert len(err.strip().splitlines()) == 1, err
     for needle in needles:
         assert needle in err, err
+
+
+def test_design_flies_an_ellipse_and_the_batch_studies_refuse_it(capsys):
+    code, out, err = run(capsys, "design", "--set", "orbit.eccentricity=0.01",
+                         *(f"--set={k}={v}" for k, v in SHORT.items()))
+    assert code == 0 and "eccentricity 0.01" in out, err
+    code, _, err = run(capsys, "range", "deployment.turns", "--from", "50", "--to", "90",
+                       "--set", "orbit.eccentricity=0.01")
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "orbit.eccentricity = 0.01 is not allowed here" in err and "expected 0" in err
 
 
 def test_the_orbit_keys_and_their_altitudes():
@@ -69,7 +78,7 @@ def test_the_library_refuses_an_ellipse_it_cannot_fly():
     assert td.design(ellipse).orbit_law is not None  # designed (tests/test_orbit_design.py)
     out = td.design_batch([base, ellipse], programs=False)
     assert list(out["status"]) == [Status.OK, Status.INVALID]
-    assert "orbit.eccentricity = 0.01 is not flown yet" in out["reason"][1]
+    assert "orbit.eccentricity = 0.01 is not allowed here" in out["reason"][1]
     with pytest.raises(ScenarioError, match="design is not allowed: it was made for another"):
         td.simulate(ellipse, design=td.design(base))  # a circular design given: refused
 

@@ -146,18 +146,25 @@ def _value_of(scenario: Scenario, key: str) -> str:
     return f"{key} = {float(scenario.get(key)):g}"
 
 
-def orbit_problem(scenario: Scenario) -> str | None:
-    """Return why the tool cannot fly the scenario's orbit yet, or None.
+#: What flies an elliptic orbit (massless cable, open loop): the single design and the
+#: flight; the batch designs and the studies built on them take a circular orbit.
+ORBIT_FLOWN = "design, simulate, run, montecarlo, compare and export fly it"
 
-    The compiled law, the models and the studies take a circular orbit; an eccentricity
-    above 0 is refused (the law for an ellipse is :mod:`tetherdeploy.core.orbit_law`).
+
+def orbit_problem(scenario: Scenario) -> str | None:
+    """Return why a batch design (:func:`design_batch`) cannot take the scenario's
+    orbit, or None.
+
+    The compiled law of the batches (ranges, sweeps, maps, inverse design, the
+    optimiser) takes a circular orbit; :func:`design` and the flight take an elliptic
+    one (:mod:`tetherdeploy.core.orbit_law`).
     """
     e = scenario.orbit.eccentricity
     if e == 0.0:
         return None
-    return (f"orbit.eccentricity = {e!r} is not flown yet: the designs, simulations and "
-            f"studies take a circular orbit (the law for an ellipse is "
-            f"tetherdeploy.core.orbit_law, docs/orbits.md); expected 0")
+    return (f"orbit.eccentricity = {e!r} is not allowed here: the batch designs (ranges, "
+            f"sweeps, maps, inverse design, optimisation) take a circular orbit; expected 0"
+            f" ({ORBIT_FLOWN})")
 
 
 def orbit_cable_problem(scenario: Scenario) -> str | None:

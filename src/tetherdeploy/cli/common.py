@@ -177,12 +177,18 @@ def load_scenario(args: argparse.Namespace) -> Scenario:
     except OverflowError:  # a number beyond any float
         raise ScenarioError("--set: a value is too large: expected a finite number") from None
     _refuse_baseline(scenario, getattr(args, "command", None))
-    from tetherdeploy.feedforward import orbit_problem  # the law's modules: on first use
+    if getattr(args, "command", None) not in ORBIT_COMMANDS:
+        from tetherdeploy.feedforward import orbit_problem  # the law's modules: on first use
 
-    problem = orbit_problem(scenario)  # refused before any study reads it as infeasible
-    if problem is not None:
-        raise ScenarioError(problem)
+        problem = orbit_problem(scenario)  # refused before a study reads it as infeasible
+        if problem is not None:
+            raise ScenarioError(problem)
     return scenario
+
+
+#: The commands that fly an elliptic orbit (a single design and its flight); the others
+#: study the batch designs, which take a circular orbit.
+ORBIT_COMMANDS = ("scenario", "design", "run", "simulate", "montecarlo", "compare", "export")
 
 
 #: The commands that design and fly any ``law.kind``; the others study the paper's law.
