@@ -44,10 +44,10 @@ def test_design_flies_an_ellipse_and_the_batch_studies_refuse_it(capsys):
     code, out, err = run(capsys, "design", "--set", "orbit.eccentricity=0.01",
                          *(f"--set={k}={v}" for k, v in SHORT.items()))
     assert code == 0 and "eccentricity 0.01" in out, err
-    code, _, err = run(capsys, "range", "deployment.turns", "--from", "50", "--to", "90",
-                       "--set", "orbit.eccentricity=0.01")
-    assert code == 2 and len(err.strip().splitlines()) == 1, err
-    assert "orbit.eccentricity = 0.01 is not allowed here" in err and "expected 0" in err
+    for command in (["range", "deployment.turns", "--from", "50", "--to", "90"], ["run"]):
+        code, _, err = run(capsys, *command, "--set", "orbit.eccentricity=0.01")
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert "orbit.eccentricity = 0.01 is not allowed here" in err and "expected 0" in err
 
 
 def test_the_orbit_keys_and_their_altitudes():

@@ -148,7 +148,7 @@ def _value_of(scenario: Scenario, key: str) -> str:
 
 #: What flies an elliptic orbit (massless cable, open loop): the single design and the
 #: flight; the batch designs and the studies built on them take a circular orbit.
-ORBIT_FLOWN = "design, simulate, run, montecarlo, compare and export fly it"
+ORBIT_FLOWN = "design, simulate, montecarlo and export fly it"
 
 
 def orbit_problem(scenario: Scenario) -> str | None:
@@ -163,8 +163,8 @@ def orbit_problem(scenario: Scenario) -> str | None:
     if e == 0.0:
         return None
     return (f"orbit.eccentricity = {e!r} is not allowed here: the batch designs (ranges, "
-            f"sweeps, maps, inverse design, optimisation) take a circular orbit; expected 0"
-            f" ({ORBIT_FLOWN})")
+            f"sweeps, maps, inverse design, optimisation, the report's ranges) take a "
+            f"circular orbit; expected 0 ({ORBIT_FLOWN})")
 
 
 def orbit_cable_problem(scenario: Scenario) -> str | None:

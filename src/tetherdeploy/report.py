@@ -726,12 +726,18 @@ def report_data(
     ------
     SingularLawError
         When the law of ``scenario`` is singular.
+    ScenarioError
+        An elliptic orbit (:func:`~tetherdeploy.feedforward.orbit_problem`): the
+        ranges and the region map are batch designs, which take a circular orbit.
     """
     import tetherdeploy
     from tetherdeploy.core.feasibility import CONSTRAINTS
-    from tetherdeploy.feedforward import design_batch
+    from tetherdeploy.errors import ScenarioError
+    from tetherdeploy.feedforward import design_batch, orbit_problem
     from tetherdeploy.region import margins, region_map
 
+    if (problem := orbit_problem(scenario)) is not None:  # its ranges are batch designs
+        raise ScenarioError(problem)
     d = design if design is not None else _design(scenario)
     s = d.scenario
     bar = ProgressStage(progress, "report", _steps or DATA_STEPS, "step")

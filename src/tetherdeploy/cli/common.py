@@ -187,8 +187,9 @@ def load_scenario(args: argparse.Namespace) -> Scenario:
 
 
 #: The commands that fly an elliptic orbit (a single design and its flight); the others
-#: study the batch designs, which take a circular orbit.
-ORBIT_COMMANDS = ("scenario", "design", "run", "simulate", "montecarlo", "compare", "export")
+#: study the batch designs, which take a circular orbit (``run`` too: its report gives
+#: the permissible ranges and the region map).
+ORBIT_COMMANDS = ("scenario", "design", "simulate", "montecarlo", "compare", "export")
 
 
 #: The commands that design and fly any ``law.kind``; the others study the paper's law.
