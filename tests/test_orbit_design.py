@@ -10,7 +10,7 @@ import pytest
 
 import tetherdeploy as td
 from tetherdeploy.core.orbit_law import orbit_law
-from tetherdeploy.errors import ScenarioError
+from tetherdeploy.errors import ScenarioError, Status
 from tetherdeploy.scenario import Scenario
 
 #: the slow deployment of issue 17 (10 m -> 21 m, 0.02 -> 0.004 rad/s in 1500 s)
@@ -79,3 +79,32 @@ def test_the_elliptic_design_reports_violated_limits():
     d = td.design(s, samples=501)
     assert not d.feasible
     assert any("limits.max_tension = 0.01 N" in v for v in d.violations)
+
+
+def test_a_batch_designs_its_elliptic_points_as_design_does():
+    base = Scenario.default().with_overrides(SLOW)
+    points = [base, base.with_overrides({"orbit.eccentricity": 0.05, "orbit.true_anomaly": 2.0}),
+              base.with_overrides({"orbit.eccentricity": 0.01, "tether.linear_density": 1e-3}),
+              base.with_overrides({"orbit.eccentricity": 0.01, "deployment.turns": 0,
+                                   "deployment.initial_spin_rate": -0.0015})]
+    out = td.design_batch(points, samples=501)
+    assert list(out["status"]) == [Status.OK, Status.OK, Status.INVALID, Status.SINGULAR]
+    one = td.design(points[1], samples=501)
+    assert out["final_length"][1] == one.scalars["final_length"]
+    assert np.array_equal(out["tension"][1], one.programs["tension"])
+    assert np.array_equal(out["coefficients"][:, 1], one.coefficients)
+    assert out["margin"][1] > 0 and out["reason"][1] == ""
+    assert "tether.linear_density = 0.001 kg/m is not allowed" in out["reason"][2]
+    assert "singular" in out["reason"][3] and "nu' + theta'" in out["reason"][3]
+    assert np.isnan(out["final_length"][2]) and np.isnan(out["final_length"][3])
+
+
+def test_a_sweep_varies_the_eccentricity_and_the_true_anomaly():
+    base = Scenario.default().with_overrides(SLOW)
+    ds = td.sweep(base, {"orbit.eccentricity": [0.0, 0.05], "orbit.true_anomaly": [0.0, 2.0]},
+                  programs=False, samples=501)
+    L = ds["final_length"].values
+    assert L[0, 0] == L[0, 1]  # a circle: the true anomaly changes nothing
+    one = td.design(base.with_overrides({"orbit.eccentricity": 0.05,
+                                         "orbit.true_anomaly": 2.0}), samples=501)
+    assert L[1, 1] == one.scalars["final_length"] and abs(L[1, 1] - L[0, 0]) > 0.05

@@ -72,13 +72,12 @@ def test_a_circle_at_any_true_anomaly_is_todays_design_bit_for_bit():
     assert all(np.array_equal(v, d1.scalars[k], equal_nan=True) for k, v in d0.scalars.items())
 
 
-def test_the_library_refuses_an_ellipse_it_cannot_fly():
+def test_the_library_designs_an_ellipse_and_refuses_a_circles_design_for_it():
     base = Scenario.default().with_overrides(SHORT)
     ellipse = base.with_overrides({"orbit.eccentricity": 0.01})
     assert td.design(ellipse).orbit_law is not None  # designed (tests/test_orbit_design.py)
     out = td.design_batch([base, ellipse], programs=False)
-    assert list(out["status"]) == [Status.OK, Status.INVALID]
-    assert "orbit.eccentricity = 0.01 is not allowed here" in out["reason"][1]
+    assert list(out["status"]) == [Status.OK, Status.OK] and out["reason"][1] == ""
     with pytest.raises(ScenarioError, match="design is not allowed: it was made for another"):
         td.simulate(ellipse, design=td.design(base))  # a circular design given: refused
 

@@ -146,25 +146,28 @@ def _value_of(scenario: Scenario, key: str) -> str:
     return f"{key} = {float(scenario.get(key)):g}"
 
 
-#: What flies an elliptic orbit (massless cable, open loop): the single design and the
-#: flight; the batch designs and the studies built on them take a circular orbit.
-ORBIT_FLOWN = "design, simulate, montecarlo and export fly it"
+#: What takes an elliptic orbit (massless cable, open loop): the designs, single and in
+#: batches, the flight and the sweeps; the studies built on searches over the batch
+#: designs (ranges, maps, inverse design, optimisation, reports) are not checked in one.
+ORBIT_FLOWN = ("design, sweep, simulate, montecarlo and export take it; a sweep may vary "
+               "orbit.eccentricity")
 
 
 def orbit_problem(scenario: Scenario) -> str | None:
-    """Return why a batch design (:func:`design_batch`) cannot take the scenario's
+    """Return why the studies that search over designs cannot take the scenario's
     orbit, or None.
 
-    The compiled law of the batches (ranges, sweeps, maps, inverse design, the
-    optimiser) takes a circular orbit; :func:`design` and the flight take an elliptic
-    one (:mod:`tetherdeploy.core.orbit_law`).
+    :func:`design`, :func:`design_batch` (so the sweeps) and the flight take an elliptic
+    orbit (:mod:`tetherdeploy.core.orbit_law`); the permissible ranges, the region
+    maps, the inverse design, the optimiser and the reports (whose ranges and maps they
+    are) take a circular one.
     """
     e = scenario.orbit.eccentricity
     if e == 0.0:
         return None
-    return (f"orbit.eccentricity = {e!r} is not allowed here: the batch designs (ranges, "
-            f"sweeps, maps, inverse design, optimisation, the report's ranges) take a "
-            f"circular orbit; expected 0 ({ORBIT_FLOWN})")
+    return (f"orbit.eccentricity = {e!r} is not allowed here: the permissible ranges, "
+            f"maps, inverse design, optimisation and reports take a circular orbit; "
+            f"expected 0 ({ORBIT_FLOWN})")
 
 
 def orbit_cable_problem(scenario: Scenario) -> str | None:
@@ -212,9 +215,9 @@ def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = 
         limit = np.where(E1[1] > 0, (PITCH_RTOL * Om - E0[1]) / E1[1], np.inf)
     out: list = [None] * len(scenarios)
     for i, s in enumerate(scenarios):
-        out[i] = orbit_problem(s)
-        if out[i] is not None:
-            continue
+        out[i] = orbit_cable_problem(s)
+        if out[i] is not None or s.orbit.eccentricity > 0.0:
+            continue  # an ellipse's coefficients come from a linear solve, checked there
         if not finite[i]:
             key = _culprit(s)
             out[i] = (f"{_value_of(s, key)} is not allowed: the pitch program's "
@@ -747,6 +750,34 @@ def design_batch_groups(scenarios: Sequence[Scenario], where: Sequence, **kwargs
         return groups, failures
 
 
+def _elliptic_points(scenarios, points, samples: int, programs: bool, out: dict,
+                     problems: list, invalid: np.ndarray, singular: np.ndarray) -> dict:
+    """Design the batch's points in an elliptic orbit (:func:`elliptic_design`) into
+    ``out``; mark the refused ones ``invalid`` (their reason in ``problems``) and the
+    singular ones ``singular``. Returns the singular points' reasons by index."""
+    reasons = {}
+    names = (*SCALARS, *CABLE_MASS_SCALARS, "max_strain")
+    for i in points:
+        try:
+            d = elliptic_design(scenarios[i], samples=samples)
+        except SingularLawError as exc:
+            singular[i] = True
+            reasons[int(i)] = str(exc)
+            continue
+        except ScenarioError as exc:  # CableModelError too
+            problems[i] = str(exc)
+            invalid[i] = True
+            continue
+        for k in names:
+            out[k][i] = d.scalars[k]
+        out["coefficients"][:, i] = d.coefficients
+        if programs:
+            out["t"][i] = d.t
+            for k in (*PROGRAM_UNITS, "gravity_integral"):
+                out[k][i] = d.programs[k]
+    return reasons
+
+
 def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
                  programs: bool = True) -> dict:
     """Design many scenarios at once, never raising for one bad point.
@@ -791,6 +822,8 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
     problems = precision_problems(scenarios, p, coeffs)
     invalid = np.array([m is not None for m in problems], dtype=bool)
     valid = np.flatnonzero(~invalid)
+    # designed one by one by elliptic_design (the compiled law takes a circle)
+    elliptic = np.array([s.orbit.eccentricity > 0.0 for s in scenarios], dtype=bool) & ~invalid
     # One sample count for the whole batch, as if it were computed in one block (from
     # the points that can be designed: a refused one may hold an infinite rate).
     if not samples:
@@ -798,14 +831,17 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
             f.name: np.asarray(getattr(p, f.name))[valid] for f in dataclasses.fields(p)
         })) if valid.size else 3
     t_sing: list = [None] * len(scenarios)
-    for i, ts in zip(valid, _singular_times(coeffs[:, valid], p.omega[valid],
-                                            p.duration[valid]), strict=True):
+    circle = np.flatnonzero(~invalid & ~elliptic)
+    for i, ts in zip(circle, _singular_times(coeffs[:, circle], p.omega[circle],
+                                             p.duration[circle]), strict=True):
         t_sing[i] = ts
     singular = np.array([ts is not None for ts in t_sing], dtype=bool)
     with np.errstate(all="ignore"):
-        out = law_batch(p, samples, skip=singular | invalid, programs=programs)
+        out = law_batch(p, samples, skip=singular | invalid | elliptic, programs=programs)
         massless_cable_scalars(out, p.reduced_mass)
         out["max_strain"] = out["max_tension"] / p.axial_stiffness
+    singular_reasons = _elliptic_points(scenarios, np.flatnonzero(elliptic), samples,
+                                        programs, out, problems, invalid, singular)
     for i in np.flatnonzero(~singular & ~invalid):
         problem = cable_supply_problem(scenarios[i], {"min_deployer_mass":
                                                       out["min_deployer_mass"][i]})
@@ -844,7 +880,7 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
         if invalid[i]:
             reasons.append(problems[i])
         elif singular[i]:
-            reasons.append(singular_message(s, t_sing[i]))
+            reasons.append(singular_reasons.get(i) or singular_message(s, t_sing[i]))
         else:
             reasons.append("; ".join(_violations(s, {k: c[i] for k, c in columns.items()})))
     out["reason"] = np.array(reasons, dtype=object)

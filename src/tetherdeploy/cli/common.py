@@ -186,10 +186,11 @@ def load_scenario(args: argparse.Namespace) -> Scenario:
     return scenario
 
 
-#: The commands that fly an elliptic orbit (a single design and its flight); the others
-#: study the batch designs, which take a circular orbit (``run`` too: its report gives
-#: the permissible ranges and the region map).
-ORBIT_COMMANDS = ("scenario", "design", "simulate", "montecarlo", "compare", "export")
+#: The commands that take an elliptic orbit (the designs, the sweeps, the flight); the
+#: others search over designs in a circular orbit (``run`` too: its report gives the
+#: permissible ranges and the region map).
+ORBIT_COMMANDS = ("scenario", "design", "sweep", "simulate", "montecarlo", "compare",
+                  "export")
 
 
 #: The commands that design and fly any ``law.kind``; the others study the paper's law.
