@@ -23,13 +23,15 @@ ELLIPSE = {**SLOW, "orbit.eccentricity": 0.05, "orbit.true_anomaly": 2.0}
 TIGHT = dict(t_end=1500.0, rtol=1e-10, atol=1e-12)
 
 
-@pytest.mark.parametrize("model", ["elastic", "cartesian"])
-def test_the_orbit_law_flown_in_the_orbit_ends_aligned_at_the_design_length(model):
+@pytest.mark.parametrize("model, rtol", [("elastic", 1e-10), ("cartesian", 1e-10),
+                                         ("rigid", 1e-12)])
+def test_the_orbit_law_flown_in_the_orbit_ends_aligned_at_the_design_length(model, rtol):
     s = Scenario.default().with_overrides(ELLIPSE)
     d = td.design(s)
-    end = td.simulate(s, model=model, **TIGHT).variables
-    # measured: elastic 5e-14 rad, 2e-11 m; cartesian 3e-12 rad, 3e-13 m (REBOUND's
-    # bound in test_orbit_rebound is 1e-6; the integrator's tolerance sets these)
+    end = td.simulate(s, model=model, **{**TIGHT, "rtol": rtol, "atol": 1e-14}).variables
+    # measured: elastic 5e-14 rad, 2e-11 m; cartesian 3e-12 rad, 3e-13 m; rigid 7e-11
+    # rad (2e-8 at rtol 1e-10, as on a circle: the integrator's tolerance sets these;
+    # REBOUND's bound in test_orbit_rebound is 1e-6)
     assert abs(end["pitch"][-1] - 6.0 * math.pi) < 1e-8
     assert abs(end["length"][-1] - d.scalars["final_length"]) < 1e-8
     assert abs(end["spin_rate"][-1] - 0.004) < 1e-10
