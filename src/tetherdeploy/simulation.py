@@ -665,9 +665,11 @@ def flight_orbit_problem(scenario: Scenario, spec: Model, mode: str) -> str | No
     if (problem := orbit_cable_problem(scenario)) is not None:
         return problem
     if mode == "closed":
-        return (f"control.mode = 'closed' is not allowed with orbit.eccentricity = {e!r}: "
-                f"the closed loop re-plans with the circular orbit's segment law; expected "
-                f"control.mode = 'open' or orbit.eccentricity = 0")
+        how = ("control.mode = 'closed'" if scenario.control.mode == "closed" else
+               "mode = 'closed' (montecarlo --closed-loop or --compare)")
+        return (f"{how} is not allowed with orbit.eccentricity = {e!r}: the closed loop "
+                f"re-plans with the circular orbit's segment law; expected the open loop or "
+                f"orbit.eccentricity = 0")
     if spec.capabilities.cable_mass:
         return (f"model = {spec.name!r} is not allowed with orbit.eccentricity = {e!r}: it "
                 f"flies a cable with mass, whose law is written for a circular orbit; "
