@@ -146,18 +146,42 @@ def _value_of(scenario: Scenario, key: str) -> str:
     return f"{key} = {float(scenario.get(key)):g}"
 
 
-def orbit_problem(scenario: Scenario) -> str | None:
-    """Return why the tool cannot fly the scenario's orbit yet, or None.
+#: What takes an elliptic orbit (massless cable, open loop): the designs, single and in
+#: batches, the flight and the sweeps; the studies built on searches over the batch
+#: designs (ranges, maps, inverse design, optimisation, reports) are not checked in one.
+ORBIT_FLOWN = ("design, sweep, simulate, montecarlo and export take it; a sweep may vary "
+               "orbit.eccentricity")
 
-    The compiled law, the models and the studies take a circular orbit; an eccentricity
-    above 0 is refused (the law for an ellipse is :mod:`tetherdeploy.core.orbit_law`).
+
+def orbit_problem(scenario: Scenario) -> str | None:
+    """Return why the studies that search over designs cannot take the scenario's
+    orbit, or None.
+
+    :func:`design`, :func:`design_batch` (so the sweeps) and the flight take an elliptic
+    orbit (:mod:`tetherdeploy.core.orbit_law`); the permissible ranges, the region
+    maps, the inverse design, the optimiser and the reports (whose ranges and maps they
+    are) take a circular one.
     """
     e = scenario.orbit.eccentricity
     if e == 0.0:
         return None
-    return (f"orbit.eccentricity = {e!r} is not flown yet: the designs, simulations and "
-            f"studies take a circular orbit (the law for an ellipse is "
-            f"tetherdeploy.core.orbit_law, docs/orbits.md); expected 0")
+    return (f"orbit.eccentricity = {e!r} is not allowed here: the permissible ranges, "
+            f"maps, inverse design, optimisation and reports take a circular orbit; "
+            f"expected 0 ({ORBIT_FLOWN})")
+
+
+def orbit_cable_problem(scenario: Scenario) -> str | None:
+    """Return why the scenario's orbit and cable cannot be designed together, or None.
+
+    The law of a cable with mass is written for a circular orbit; in an elliptic one
+    only the massless cable's law (:mod:`tetherdeploy.core.orbit_law`) is designed.
+    """
+    e, rho = scenario.orbit.eccentricity, scenario.tether.linear_density
+    if e == 0.0 or rho == 0.0:
+        return None
+    return (f"tether.linear_density = {rho:g} kg/m is not allowed with orbit.eccentricity = "
+            f"{e!r}: the law of a cable with mass is written for a circular orbit; expected "
+            f"tether.linear_density = 0 (a massless cable) or orbit.eccentricity = 0")
 
 
 def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = None,
@@ -191,9 +215,9 @@ def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = 
         limit = np.where(E1[1] > 0, (PITCH_RTOL * Om - E0[1]) / E1[1], np.inf)
     out: list = [None] * len(scenarios)
     for i, s in enumerate(scenarios):
-        out[i] = orbit_problem(s)
-        if out[i] is not None:
-            continue
+        out[i] = orbit_cable_problem(s)
+        if out[i] is not None or s.orbit.eccentricity > 0.0:
+            continue  # an ellipse's coefficients come from a linear solve, checked there
         if not finite[i]:
             key = _culprit(s)
             out[i] = (f"{_value_of(s, key)} is not allowed: the pitch program's "
@@ -385,6 +409,9 @@ class Design:
     coefficients: np.ndarray
     scalars: dict
     violations: list = field(default_factory=list)
+    #: the law in an elliptic orbit (:class:`tetherdeploy.core.orbit_law.OrbitLaw`) that
+    #: :meth:`evaluate` calls; None on a circle (the compiled law)
+    orbit_law: Any = field(default=None, repr=False, compare=False)
 
     @property
     def feasible(self) -> bool:
@@ -411,11 +438,15 @@ class Design:
         T = self.scenario.deployment.duration
         if np.any((t < 0) | (t > T)):
             raise ValueError(f"t must lie in [0, {T:g}] s (the deployment)")
+        if self.orbit_law is not None:
+            return orbit_programs(self.orbit_law, t)
         return law_arrays(law_parameters([self.scenario]), self.coefficients, t,
                           self.gravity_integral_at(t))
 
     def gravity_integral_at(self, t) -> np.ndarray:
         """Return the gravity part ``G_g(t)`` of the length-law integral (dimensionless)."""
+        if self.orbit_law is not None:
+            return self.orbit_law.gravity_integral(t)
         return gravity_integral_at(
             np.asarray(t, dtype=float), self.t, self.programs["gravity_integral"],
             self.coefficients, self.scenario.orbit.rate,
@@ -500,16 +531,20 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
         When the pitch program cannot be computed to the accuracy the law needs
         (:func:`precision_problems`: too many turns for the duration), or a number of
         the law overflows (the message names the key that makes it so), or the orbit is
-        elliptic (:func:`orbit_problem`: not flown yet).
+        elliptic on a cable with mass (:func:`orbit_cable_problem`). An elliptic orbit
+        on a massless cable is designed by :mod:`tetherdeploy.core.orbit_law`
+        (:func:`elliptic_design`).
     CableModelError
         A :class:`ScenarioError` too: the tension reaches ``EF`` (or ``-EF``), outside
         the linear-elastic cable model (:func:`cable_model_problem`). A scenario whose
         ``law.kind`` is not ``"paper"`` is refused (:func:`refuse_baseline`).
     """
     refuse_baseline(scenario)
-    problem = orbit_problem(scenario)
+    problem = orbit_cable_problem(scenario)
     if problem is not None:
         raise ScenarioError(problem)
+    if scenario.orbit.eccentricity > 0.0:
+        return elliptic_design(scenario, samples=samples)
     p = law_parameters([scenario])
     dep = scenario.deployment
     args = (dep.initial_spin_rate, dep.final_spin_rate, dep.turns, dep.duration,
@@ -554,6 +589,102 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
         scalars=scalars,
         violations=_violations(scenario, scalars),
     )
+
+
+def orbit_programs(law, t) -> dict[str, np.ndarray]:
+    """Every program of :data:`PROGRAM_UNITS` of an elliptic-orbit law at ``t`` (s).
+
+    :meth:`~tetherdeploy.core.orbit_law.OrbitLaw.evaluate`'s, with the gravity-gradient
+    torque ``-3 (mu/r^3) m* L^2 sin theta cos theta`` (N m) and the angular momentum
+    ``m* L^2 (nu' + theta')`` (kg m^2/s) of the circle's law with ``mu/r^3`` and ``nu'``.
+    """
+    from tetherdeploy.core.orbit_motion import orbit_state
+
+    ev = law.evaluate(t)
+    k = orbit_state(t, semi_major_axis=law.semi_major_axis, eccentricity=law.eccentricity,
+                    mu=law.mu, true_anomaly=law.true_anomaly).gradient
+    L2 = ev["length"] ** 2
+    out = {name: ev[name] for name in PROGRAM_UNITS if name in ev}
+    out["gravity_torque"] = -1.5 * k * law.reduced_mass * L2 * np.sin(2.0 * ev["pitch"])
+    out["angular_momentum"] = law.reduced_mass * L2 * (ev["orbit_rate"] + ev["spin_rate"])
+    return out
+
+
+def sampled_scalars(t: np.ndarray, P: dict, reduced_mass: float, stiffness: float) -> dict:
+    """The diagnostics of a sampled massless-cable design (SI units), by the rules of the
+    compiled law's (:mod:`tetherdeploy.core.extrema`: refined extrema, the retrieval, the
+    overshoot, Simpson's reel work, the payout off the spool)."""
+    from scipy.integrate import simpson
+
+    from tetherdeploy.core.extrema import hermite_max, refined_max, refined_min, retrieval_length
+
+    L, Ld, T = P["length"], P["length_rate"], P["tension"]
+    out: dict[str, float] = {"final_length": float(L[-1]), "initial_tension": float(T[0]),
+                             "final_tension": float(T[-1])}
+    for key, value in (("min_tension", refined_min(t, T)), ("max_tension", refined_max(t, T)),
+                       ("max_elongation", refined_max(t, P["elongation"])),
+                       ("max_reel_speed", refined_max(t, np.abs(P["reel_speed"])))):
+        out[key], out[key + "_time"] = float(value[0]), float(value[1])
+    total, t0, t1 = retrieval_length(t, L, Ld)
+    out["retrieval_length"], out["retrieval_start"], out["retrieval_end"] = (
+        float(total), float(t0), float(t1))
+    top, top_t = hermite_max(t, L, Ld)
+    out["overshoot"], out["overshoot_time"] = max(float(top) - float(L[-1]), 0.0), float(top_t)
+    out["reel_work"] = float(simpson(T * Ld, x=t))
+    pay, pay_t = refined_max(t, P["reel_length"])
+    out["payout"], out["payout_time"] = float(pay) - float(P["reel_length"][0]), float(pay_t)
+    for end in ("deployer", "far"):
+        out[f"{end}_tension_max"] = out["max_tension"]
+        out[f"{end}_tension_max_time"] = out["max_tension_time"]
+    out["min_deployer_mass"] = 2.0 * reduced_mass
+    out["max_strain"] = out["max_tension"] / stiffness
+    return out
+
+
+def elliptic_design(scenario: Scenario, *, samples: int | None = None) -> Design:
+    """Design the massless-cable law of ``scenario`` in its elliptic orbit.
+
+    The law of :func:`tetherdeploy.core.orbit_law.orbit_law` (docs/method.md, "The law
+    in an elliptic orbit"), sampled as :func:`design` samples the circle's, with the
+    same diagnostics, limits and refusals. ``samples`` as for :func:`design`.
+    """
+    from tetherdeploy.core.orbit_law import orbit_law
+
+    o, dep, tt = scenario.orbit, scenario.deployment, scenario.tether
+    with np.errstate(all="ignore"):
+        try:
+            law = orbit_law(initial_length=dep.initial_length,
+                            initial_spin_rate=dep.initial_spin_rate,
+                            final_spin_rate=dep.final_spin_rate, turns=dep.turns,
+                            duration=dep.duration, reduced_mass=tt.end_mass / 2.0,
+                            axial_stiffness=tt.axial_stiffness, semi_major_axis=o.radius,
+                            eccentricity=o.eccentricity, mu=o.mu, true_anomaly=o.true_anomaly)
+        except ValueError as exc:  # the absolute spin nu' + theta' reaches zero
+            raise SingularLawError(
+                f"deployment.turns = {dep.turns:g} with deployment.initial_spin_rate = "
+                f"{dep.initial_spin_rate:g} rad/s and deployment.final_spin_rate = "
+                f"{dep.final_spin_rate:g} rad/s in orbit.eccentricity = {o.eccentricity!r} "
+                f"make the length law singular: {exc}") from None
+        if not np.all(np.isfinite(law.coefficients)):
+            key = _culprit(scenario)
+            raise ScenarioError(f"{_value_of(scenario, key)} is not allowed: the pitch "
+                                f"program's coefficients overflow; expected values for which "
+                                f"they stay finite")
+        n = int(samples or default_samples(law_parameters([scenario])))
+        if n < 3:
+            raise ValueError(f"samples = {n} is too few for the law: at least 3")
+        t = dep.duration * np.linspace(0.0, 1.0, n)
+        programs = orbit_programs(law, t)
+        programs["gravity_integral"] = law.gravity_integral(t)
+        scalars = sampled_scalars(t, programs, tt.end_mass / 2.0, tt.axial_stiffness)
+    problem = overflow_problem(scenario, scalars, programs)
+    if problem is not None:
+        raise ScenarioError(problem)
+    problem = cable_model_problem(scenario, scalars)
+    if problem is not None:
+        raise CableModelError(problem, scalars)
+    return Design(scenario=scenario, t=t, programs=programs, coefficients=law.coefficients,
+                  scalars=scalars, violations=_violations(scenario, scalars), orbit_law=law)
 
 
 def _singular_times(coeffs: np.ndarray, omega: np.ndarray, duration: np.ndarray) -> list:
@@ -619,6 +750,34 @@ def design_batch_groups(scenarios: Sequence[Scenario], where: Sequence, **kwargs
         return groups, failures
 
 
+def _elliptic_points(scenarios, points, samples: int, programs: bool, out: dict,
+                     problems: list, invalid: np.ndarray, singular: np.ndarray) -> dict:
+    """Design the batch's points in an elliptic orbit (:func:`elliptic_design`) into
+    ``out``; mark the refused ones ``invalid`` (their reason in ``problems``) and the
+    singular ones ``singular``. Returns the singular points' reasons by index."""
+    reasons = {}
+    names = (*SCALARS, *CABLE_MASS_SCALARS, "max_strain")
+    for i in points:
+        try:
+            d = elliptic_design(scenarios[i], samples=samples)
+        except SingularLawError as exc:
+            singular[i] = True
+            reasons[int(i)] = str(exc)
+            continue
+        except ScenarioError as exc:  # CableModelError too
+            problems[i] = str(exc)
+            invalid[i] = True
+            continue
+        for k in names:
+            out[k][i] = d.scalars[k]
+        out["coefficients"][:, i] = d.coefficients
+        if programs:
+            out["t"][i] = d.t
+            for k in (*PROGRAM_UNITS, "gravity_integral"):
+                out[k][i] = d.programs[k]
+    return reasons
+
+
 def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
                  programs: bool = True) -> dict:
     """Design many scenarios at once, never raising for one bad point.
@@ -663,6 +822,8 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
     problems = precision_problems(scenarios, p, coeffs)
     invalid = np.array([m is not None for m in problems], dtype=bool)
     valid = np.flatnonzero(~invalid)
+    # designed one by one by elliptic_design (the compiled law takes a circle)
+    elliptic = np.array([s.orbit.eccentricity > 0.0 for s in scenarios], dtype=bool) & ~invalid
     # One sample count for the whole batch, as if it were computed in one block (from
     # the points that can be designed: a refused one may hold an infinite rate).
     if not samples:
@@ -670,14 +831,17 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
             f.name: np.asarray(getattr(p, f.name))[valid] for f in dataclasses.fields(p)
         })) if valid.size else 3
     t_sing: list = [None] * len(scenarios)
-    for i, ts in zip(valid, _singular_times(coeffs[:, valid], p.omega[valid],
-                                            p.duration[valid]), strict=True):
+    circle = np.flatnonzero(~invalid & ~elliptic)
+    for i, ts in zip(circle, _singular_times(coeffs[:, circle], p.omega[circle],
+                                             p.duration[circle]), strict=True):
         t_sing[i] = ts
     singular = np.array([ts is not None for ts in t_sing], dtype=bool)
     with np.errstate(all="ignore"):
-        out = law_batch(p, samples, skip=singular | invalid, programs=programs)
+        out = law_batch(p, samples, skip=singular | invalid | elliptic, programs=programs)
         massless_cable_scalars(out, p.reduced_mass)
         out["max_strain"] = out["max_tension"] / p.axial_stiffness
+    singular_reasons = _elliptic_points(scenarios, np.flatnonzero(elliptic), samples,
+                                        programs, out, problems, invalid, singular)
     for i in np.flatnonzero(~singular & ~invalid):
         problem = cable_supply_problem(scenarios[i], {"min_deployer_mass":
                                                       out["min_deployer_mass"][i]})
@@ -716,7 +880,7 @@ def design_batch(scenarios: Sequence[Scenario], *, samples: int | None = None,
         if invalid[i]:
             reasons.append(problems[i])
         elif singular[i]:
-            reasons.append(singular_message(s, t_sing[i]))
+            reasons.append(singular_reasons.get(i) or singular_message(s, t_sing[i]))
         else:
             reasons.append("; ".join(_violations(s, {k: c[i] for k, c in columns.items()})))
     out["reason"] = np.array(reasons, dtype=object)

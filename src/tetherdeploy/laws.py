@@ -262,7 +262,12 @@ def _pitch(kind: str, scenario: Scenario, LF: float, t: np.ndarray) -> np.ndarra
 
 
 def _massless_only(kind: str, scenario: Scenario) -> None:
-    rho = scenario.tether.linear_density
+    """Refuse what the baselines are not designed for: an ellipse, a cable with mass."""
+    rho, e = scenario.tether.linear_density, scenario.orbit.eccentricity
+    if e > 0.0:  # the pitch and tension of the baselines are the circular orbit's
+        raise ScenarioError(f"law.kind = {kind!r} is not allowed with orbit.eccentricity = "
+                            f"{e!r}: the baseline laws are designed for a circular orbit "
+                            "(expected law.kind = 'paper', or orbit.eccentricity = 0)")
     if rho > 0.0:
         raise ScenarioError(f"law.kind = {kind!r} is not allowed with "
                             f"tether.linear_density = {rho:g} kg/m: the length programs are "

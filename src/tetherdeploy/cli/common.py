@@ -177,12 +177,20 @@ def load_scenario(args: argparse.Namespace) -> Scenario:
     except OverflowError:  # a number beyond any float
         raise ScenarioError("--set: a value is too large: expected a finite number") from None
     _refuse_baseline(scenario, getattr(args, "command", None))
-    from tetherdeploy.feedforward import orbit_problem  # the law's modules: on first use
+    if getattr(args, "command", None) not in ORBIT_COMMANDS:
+        from tetherdeploy.feedforward import orbit_problem  # the law's modules: on first use
 
-    problem = orbit_problem(scenario)  # refused before any study reads it as infeasible
-    if problem is not None:
-        raise ScenarioError(problem)
+        problem = orbit_problem(scenario)  # refused before a study reads it as infeasible
+        if problem is not None:
+            raise ScenarioError(problem)
     return scenario
+
+
+#: The commands that take an elliptic orbit (the designs, the sweeps, the flight); the
+#: others search over designs in a circular orbit (``run`` too: its report gives the
+#: permissible ranges and the region map).
+ORBIT_COMMANDS = ("scenario", "design", "sweep", "simulate", "montecarlo", "compare",
+                  "export")
 
 
 #: The commands that design and fly any ``law.kind``; the others study the paper's law.
