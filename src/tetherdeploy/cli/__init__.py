@@ -115,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _main(argv)
     finally:
+        if previous is None:  # the entry point's handlers: from here a signal is late
+            interrupts.command_returned()
         interrupts.restore(previous)
 
 

@@ -134,6 +134,18 @@ def _flush() -> None:
             pass
 
 
+def command_returned() -> None:
+    """Say that the command has returned: a signal from now on is late.
+
+    Called by :func:`tetherdeploy.cli.main` as it returns under the entry point's
+    handlers, so that a signal in the moment before :func:`finish` takes over (the return
+    to the entry point, the call of :func:`finish`) is recorded and reported by
+    :func:`finish` in one line, instead of raised where nothing catches it any more.
+    """
+    if _state["pid"] == os.getpid() and signal.getsignal(signal.SIGTERM) is _handler:
+        _state["finishing"] = True
+
+
 def finish(code: int) -> NoReturn:
     """End the process with `code`, or 130/143 with one line if a signal came late.
 
