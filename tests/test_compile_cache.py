@@ -11,11 +11,11 @@ import textwrap
 import pytest
 
 import tetherdeploy
-from tetherdeploy.core import compile_cache
+from tetherdeploy import compile_cache
 
 _PROBE = (
-    "import json, numba, tetherdeploy.core.compile_cache as c; "
-    "print(json.dumps({'numba': numba.config.CACHE_DIR, **c.cache_dir()}))"
+    "import json, numba, tetherdeploy.compile_cache as c; d = c.cache_dir(); "
+    "print(json.dumps({'numba': numba.config.CACHE_DIR, **d}))"
 )
 
 
@@ -49,6 +49,20 @@ def test_tetherdeploy_cache_dir_overrides_everything(tmp_path):
 def test_a_users_numba_cache_dir_is_kept(tmp_path):
     got = _probe({"NUMBA_CACHE_DIR": str(tmp_path / "nb"), "XDG_CACHE_HOME": str(tmp_path)})
     assert got["numba"] == str(tmp_path / "nb") and got["source"] == "NUMBA_CACHE_DIR"
+
+
+def test_importing_a_core_module_configures_the_cache_and_the_package_stays_light(tmp_path):
+    # The hook of tetherdeploy/__init__.py runs configure() before the core imports Numba;
+    # the core itself imports nothing of compile_cache.
+    code = ("import json, sys, tetherdeploy; light = 'numba' not in sys.modules; "
+            "import tetherdeploy.core.models.elastic, numba; "
+            "print(json.dumps({'light': light, 'numba': numba.config.CACHE_DIR, "
+            "'hook_left': any(getattr(f, '__name__', '') == '_ConfigureCacheFirst' "
+            "for f in sys.meta_path), "
+            "'configured': 'tetherdeploy.compile_cache' in sys.modules}))")
+    got = _probe({compile_cache.OVERRIDE: str(tmp_path / "c")}, code)
+    assert got == {"light": True, "numba": str(tmp_path / "c"), "hook_left": False,
+                   "configured": True}
 
 
 def test_numba_imported_first_still_gets_the_directory(tmp_path):
@@ -106,7 +120,7 @@ def test_is_cached_reads_the_index(tmp_path):
     code = textwrap.dedent(f"""
         import json, sys
         sys.path.insert(0, {str(tmp_path)!r})
-        from tetherdeploy.core.compile_cache import is_cached
+        from tetherdeploy.compile_cache import is_cached
         import toy_kernel
         before = is_cached(toy_kernel.add)
         toy_kernel.add(1.0, 2.0)
@@ -143,9 +157,10 @@ def test_editing_a_helper_in_another_file_rebuilds_a_cached_kernel(tmp_path, sta
     code = textwrap.dedent(f"""
         import json, sys
         sys.path.insert(0, {str(tmp_path)!r})
-        from tetherdeploy.core import compile_cache
+        from tetherdeploy import compile_cache
         if {stamped!r}:
             compile_cache.STAMPED_TREES.append({str(tmp_path)!r})
+        compile_cache.configure()  # what importing the core does first
         import kern
         print(json.dumps(kern.run(1.0)))
     """)
@@ -170,7 +185,7 @@ def test_the_core_is_a_stamped_tree():
 
 
 def test_compile_plan_on_an_empty_cache_names_the_kernels(tmp_path):
-    code = ("import json; from tetherdeploy.core.compile_cache import compile_plan; "
+    code = ("import json; from tetherdeploy.compile_cache import compile_plan; "
             "p = compile_plan(models=['elastic', 'nonsense']); "
             "q = compile_plan(law=False, models=['rigid'], closed_loop=True); "
             "print(json.dumps([p.kernels, p.seconds, p.describe(), q.kernels]))")
@@ -190,7 +205,7 @@ def test_specialised_kernel_goes_to_the_cache_dir_without_generated_files(tmp_pa
     got = _probe({compile_cache.OVERRIDE: str(tmp_path)}, code)
     assert got["path"].startswith(str(tmp_path))
     assert got["file"] == os.path.abspath(os.path.join(
-        os.path.dirname(compile_cache.__file__), "integrate.py"))
+        os.path.dirname(compile_cache.__file__), "core", "integrate.py"))
 
 
 def _cli(args, cache):
@@ -225,6 +240,23 @@ def test_background_compile_can_be_switched_off(monkeypatch):
     from tetherdeploy.core.models import elastic
 
     compile_cache.wait_for_background(elastic.MODEL.rhs)  # nothing running: returns
+
+
+def test_starting_a_background_compile_sets_the_cores_waiter(monkeypatch):
+    # The core waits for a child through its own hook, which compile_cache sets.
+    from tetherdeploy.core import background
+
+    monkeypatch.setattr(background, "_waiter", [])
+    monkeypatch.setenv(compile_cache.BACKGROUND, "1")
+    monkeypatch.setattr(compile_cache, "_cpus", lambda: 2)
+    if not compile_cache.cache_dir()["writable"]:
+        pytest.skip("no writable cache directory: nothing starts in the background")
+    assert compile_cache.compile_in_background([]) == ()
+    assert background._waiter == [compile_cache.wait_for_background]
+    seen = []
+    monkeypatch.setattr(background, "_waiter", [seen.append])
+    background.wait_for("rhs")
+    assert seen == ["rhs"]
 
 
 def test_kernels_compiled_side_by_side_never_swap_their_code(tmp_path):

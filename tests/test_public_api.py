@@ -52,9 +52,10 @@ def test_no_module_is_shadowed_by_a_function():
 
 def test_import_is_light():
     """``import tetherdeploy`` loads none of the study libraries until a name is used
-    (Numba, which the compiled cache's set-up configures, brings NumPy and SciPy)."""
+    (nor Numba, whose cache directory is set just before the core is first imported)."""
     code = ("import sys, tetherdeploy; "
-            "print(sorted(m for m in ('xarray', 'dask', 'matplotlib', 'h5netcdf', 'tqdm') "
+            "print(sorted(m for m in ('xarray', 'dask', 'matplotlib', 'h5netcdf', 'tqdm', "
+            "'numba', 'numpy') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()

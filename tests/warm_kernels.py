@@ -47,7 +47,7 @@ def _shared_integrator() -> None:
 
 
 def _summary() -> None:
-    from tetherdeploy.core import compile_cache
+    from tetherdeploy import compile_cache
 
     compile_cache.warm_summary()
 

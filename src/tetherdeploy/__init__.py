@@ -13,11 +13,33 @@ command line that is interrupted or refused early never waits for them.
 from __future__ import annotations
 
 import importlib
+import sys
 from typing import TYPE_CHECKING
 
-# Only modules under tetherdeploy.core import Numba, and importing any of them runs
-# tetherdeploy/core/__init__.py first, which points Numba's cache at the per-user,
-# per-version directory (core/compile_cache.py) before Numba loads.
+
+class _ConfigureCacheFirst:
+    """Point Numba's cache at the per-user, per-version directory (compile_cache.py)
+    just before ``tetherdeploy.core`` is first imported.
+
+    Only modules under tetherdeploy.core import Numba, and importing any of them imports
+    that package first: this finder sees it, configures the cache, removes itself and
+    lets the ordinary finders import the package. The core itself imports nothing above
+    it, so it cannot configure the cache on its own.
+    """
+
+    @classmethod
+    def find_spec(cls, fullname, path=None, target=None):
+        if fullname == "tetherdeploy.core":
+            if cls in sys.meta_path:
+                sys.meta_path.remove(cls)
+            from tetherdeploy.compile_cache import configure
+
+            configure()
+        return None
+
+
+if "tetherdeploy.core" not in sys.modules and _ConfigureCacheFirst not in sys.meta_path:
+    sys.meta_path.insert(0, _ConfigureCacheFirst)
 
 #: Public name -> the module that defines it.
 _EXPORTS = {

@@ -65,7 +65,7 @@ def build_parser():
 
 def _compile_notice(args) -> None:
     """Say once on stderr, when compiling starts, what compiles and about how long."""
-    from tetherdeploy.core.compile_cache import cache_dir, notify_before_compiling
+    from tetherdeploy.compile_cache import cache_dir, notify_before_compiling
 
     def say(plan) -> None:
         sys.stderr.write(f"tetherdeploy {args.command}: compiling {plan.describe()} for the "

@@ -1,10 +1,7 @@
 """Pure NumPy and Numba functions on SI arrays: the law, the models, the integrator.
 
-Importing this package first points Numba's disk cache at tetherdeploy's per-user,
-per-version cache directory (:mod:`tetherdeploy.core.compile_cache`), before any of its
-modules imports Numba.
+The core imports nothing of tetherdeploy above it. Numba's disk cache is pointed at
+tetherdeploy's per-user, per-version directory before any core module imports Numba: by
+the import hook that ``import tetherdeploy`` installs (:mod:`tetherdeploy.compile_cache`),
+which runs just before this package is first imported.
 """
-
-from tetherdeploy.core.compile_cache import configure as _configure_cache
-
-_configure_cache()

@@ -84,6 +84,7 @@ import numpy as np
 
 # The segment law: ONE line, so that another compiled law with the same signature and
 # output rows (c, s, omega, L0, w0, m_star, EF, xq, wq, out) can replace it.
+from tetherdeploy.core import background
 from tetherdeploy.core.deployment_law import DEFAULT_NODES, segment_law
 from tetherdeploy.core.integrate import _dop853_inline, specialise
 from tetherdeploy.core.models.protocol import P_EF, P_H, P_NODES, P_T_FIRST
@@ -621,15 +622,13 @@ def compile_kernel(rhs, monitor, *, wait=True):
     The counterpart of :func:`tetherdeploy.core.integrate.compile_kernel`: call it
     before timing a closed-loop run, so that the time measured is the run's only. With
     ``wait``, a child process compiling this model's kernels
-    (:func:`tetherdeploy.core.compile_cache.compile_in_background`) is waited for first.
+    (:func:`tetherdeploy.compile_cache.compile_in_background`) is waited for first.
     Returns the kernel.
     """
     kernel = _kernel(rhs, monitor)
     if not kernel.overloads:
         if wait:
-            from tetherdeploy.core.compile_cache import wait_for_background
-
-            wait_for_background(rhs)
+            background.wait_for(rhs)
         kernel.compile(KERNEL_SIGNATURE)
     return kernel
 

@@ -67,7 +67,7 @@ detected by the caches: clear ``__pycache__/*.nb[ic]`` after such edits.
 Where the cache lives: every kernel, the specialised ones included (a specialised
 kernel is a copy of the template's code object, cached under the template's file; no
 source file is generated), goes to Numba's cache directory, which
-:mod:`tetherdeploy.core.compile_cache` points at a per-user, per-version folder.
+:mod:`tetherdeploy.compile_cache` points at a per-user, per-version folder.
 :func:`compile_kernel` compiles (or loads) the kernel of a model ahead of a timed run.
 
 Measured with ``benchmarks/bench_integrate.py --cache`` (2-core machine shared with
@@ -96,6 +96,8 @@ import numba
 import numpy as np
 from numba import types
 from numba.core.caching import FunctionCache, IndexDataCacheFile
+
+from tetherdeploy.core import background
 
 __all__ = [
     "MONITOR_SIGNATURE",
@@ -1021,7 +1023,7 @@ def compile_kernel(rhs, monitor, *, n_states=None, specialise=True, wait=True):
     the first call of a model on a machine compiles it (seconds), later processes load
     it (about 0.3 s), later calls in the same process return at once. With ``wait``, a
     child process compiling this kernel
-    (:func:`tetherdeploy.core.compile_cache.compile_in_background`) is waited for first,
+    (:func:`tetherdeploy.compile_cache.compile_in_background`) is waited for first,
     and the kernel is then loaded from the cache. Returns the kernel (the shared one
     where :func:`integrate` would use it).
     """
@@ -1032,9 +1034,7 @@ def compile_kernel(rhs, monitor, *, n_states=None, specialise=True, wait=True):
         return _kernel()
     if not kernel.overloads:
         if wait:
-            from tetherdeploy.core.compile_cache import wait_for_background
-
-            wait_for_background(rhs)
+            background.wait_for(rhs)
         kernel.compile(SPECIALISED_SIGNATURE)
     return kernel
 

@@ -100,7 +100,7 @@ reel's ``l`` in place of the command, and a node is inserted when that ``l`` rea
 ``(k + 3/2) ds`` (:func:`_flight_with_reel`). The cached functions of this file are
 rebuilt after an edit of the modules they inline (``elastic_reel``, ``elastic``,
 ``reel_table``): their source stamps carry every file of the core
-(:mod:`tetherdeploy.core.compile_cache`, "Source stamps").
+(:mod:`tetherdeploy.compile_cache`, "Source stamps").
 
 References
 ----------

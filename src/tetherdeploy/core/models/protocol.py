@@ -14,7 +14,7 @@ elastic ones.
 
 The indices are frozen into the compiled, disk-cached model functions; renumbering
 them (an edit of this file) rebuilds those, whose source stamps carry every file of
-the core (:mod:`tetherdeploy.core.compile_cache`, "Source stamps").
+the core (:mod:`tetherdeploy.compile_cache`, "Source stamps").
 """
 
 from __future__ import annotations

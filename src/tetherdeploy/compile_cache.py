@@ -17,9 +17,11 @@ reinstall into the same environment keeps). The choice, in order:
 2. ``NUMBA_CACHE_DIR``, if the user set it: left alone;
 3. the per-user directory above.
 
-:func:`configure` sets ``NUMBA_CACHE_DIR`` accordingly; ``tetherdeploy.core`` calls it
-on import, before any of its modules imports Numba (if Numba was imported earlier, its
-configuration is reloaded). Child processes (process pools, Dask workers started
+:func:`configure` sets ``NUMBA_CACHE_DIR`` accordingly; ``import tetherdeploy`` installs a
+hook that calls it just before ``tetherdeploy.core`` is first imported, so before any core
+module imports Numba (if Numba was imported earlier, its configuration is reloaded). The
+core imports nothing of this module: it is the machinery around the compiled core (child
+processes, Numba's internals), not part of it. Child processes (process pools, Dask workers started
 locally) inherit the variable. A directory that cannot be created or written is not
 used: Numba then caches next to the sources or in its own per-user folder, and where
 neither can be written :func:`configure` adds a last locator that caches in a private
@@ -103,8 +105,8 @@ def __getattr__(name: str):
 _state: dict = {"directory": None, "source": None, "writable": None}
 
 #: The source trees whose compiled functions carry the stamps of every file of their
-#: tree (their helpers live in the other files): this package.
-STAMPED_TREES: list[str] = [os.path.dirname(os.path.abspath(__file__))]
+#: tree (their helpers live in the other files): the compiled core.
+STAMPED_TREES: list[str] = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "core")]
 
 
 def _version() -> str:
@@ -431,17 +433,22 @@ def compile_in_background(models: Iterable[str]) -> tuple[str, ...]:
 
     Only where the cache can be written, there is a second CPU, and ``BACKGROUND`` is not
     ``0``. :func:`tetherdeploy.core.integrate.compile_kernel` waits for the child of its
-    model (then loads the kernel from the cache) instead of compiling it a second time.
+    model (then loads the kernel from the cache) instead of compiling it a second time:
+    the core calls :func:`wait_for_background` through the hook of
+    :mod:`tetherdeploy.core.background`, which this function sets.
     Children still running at exit are stopped (they write nothing half-done: Numba
     writes its cache files by rename). Returns the models started.
     """
     if os.environ.get(BACKGROUND, "1") == "0" or _cpus() < 2 or not cache_dir()["writable"]:
         return ()
+    from tetherdeploy.core import background
+
+    background.set_waiter(wait_for_background)
     started = []
     for name in models:
         if name not in _model_names() or name in _background:
             continue
-        code = ("from tetherdeploy.core.compile_cache import _compile_model; "
+        code = ("from tetherdeploy.compile_cache import _compile_model; "
                 f"_compile_model({name!r})")
         try:
             child = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
