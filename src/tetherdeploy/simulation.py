@@ -854,7 +854,8 @@ def _replan_settings(scenario: Scenario, d: Design, replan_stop: float, length_r
         design_coefficients=np.asarray(d.coefficients, dtype=float),
         gravity_total=float(P["gravity_integral"][-1]),
         gravity_at_replans=np.asarray(d.gravity_integral_at(times), dtype=float),
-        initial_reel_length=float(P["reel_length"][0]), reel_lag=scenario.reel.lag,
+        initial_reel_length=float(P["reel_length"][0]),
+        initial_reel_rate=float(P["reel_speed"][0]), reel_lag=scenario.reel.lag,
         length_rate=length_rate, length_source=length_source,
         initial_tension=float(P["tension"][0]),
         # the cable with mass (the bead chain's loop): its stretch is the mean tension's

@@ -87,7 +87,8 @@ import numpy as np
 from tetherdeploy.core import background
 from tetherdeploy.core.deployment_law import DEFAULT_NODES, segment_law
 from tetherdeploy.core.integrate import _dop853_inline, specialise
-from tetherdeploy.core.models.protocol import P_EF, P_H, P_NODES, P_T_FIRST
+from tetherdeploy.core.models.elastic import cable_tension
+from tetherdeploy.core.models.protocol import P_DAMPING, P_EF, P_H, P_NODES, P_T_FIRST
 from tetherdeploy.core.models.reel_table import fill_program, program_at
 from tetherdeploy.core.replan import replan_coefficients
 
@@ -128,6 +129,9 @@ class ReplanSettings:
         ``G_g(t_k)`` of the nominal design at :attr:`replan_times`.
     initial_reel_length : float
         Unstretched length paid out at push-off, m.
+    initial_reel_rate : float
+        Its rate at push-off, m/s (the design's): the load cell's damping term at the
+        first re-plan, before a command of the loop is in force.
     reel_lag : float
         The nominal reel lag, s: the lead of the command until the reel's own lag is
         identified.
@@ -162,6 +166,7 @@ class ReplanSettings:
     gravity_total: float
     gravity_at_replans: np.ndarray = field(repr=False)
     initial_reel_length: float = math.nan
+    initial_reel_rate: float = 0.0
     reel_lag: float = 0.0
     length_rate: str = "plan"
     length_source: str = "reel"
@@ -341,8 +346,8 @@ def _all_finite(x):
 
 # Entries of the settings vector of the compiled loop.
 _S_TURNS, _S_DURATION, _S_OMEGA, _S_WF, _S_LF, _S_MSTAR, _S_EF, _S_H = range(8)
-_S_SPEED_LIMIT, _S_GRAVITY, _S_REEL0, _S_LAG, _S_TENSION0 = range(8, 13)
-_N_SETTINGS = 13
+_S_SPEED_LIMIT, _S_GRAVITY, _S_REEL0, _S_LAG, _S_TENSION0, _S_REEL_RATE0 = range(8, 14)
+_N_SETTINGS = 14
 
 # Entries of the report vector (floats) returned by the compiled loop.
 _R_FIRST_REJECTED, _R_MAX_REJECTED, _R_MAX_PLAN, _R_LAST, _R_TARGET = range(5)
@@ -451,15 +456,25 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
             sp_m = y[3] + noise[k, 1]
             L_m = y[0] + noise[k, 2]
             Ld_m = y[1] + noise[k, 3]
-            # The reel knows what it paid out; the load cell gives the tension.
+            # The reel knows what it paid out (and at what rate); the load cell gives
+            # the tension of the cable at the reel, damping included (docs/simulation.md,
+            # "Load cell"): the plant's own cable_tension.
             if reel:
                 l_now = y[6]
+                if have_cmd:
+                    rhs(t_k, y, params, table, dydt)  # noqa: F821
+                    ld_now = dydt[6]
+                else:
+                    ld_now = settings[_S_REEL_RATE0]
             elif have_cmd:
                 l_now = cmd
+                _, ld_now, _ = program_at(table, 0, params[P_T_FIRST], params[P_H],
+                                          params[P_NODES], t_k)
             else:
                 l_now = settings[_S_REEL0]
-            x = params[P_EF] * (y[0] - l_now) / l_now
-            T_meas = 0.0 if 0.0 > x else x
+                ld_now = settings[_S_REEL_RATE0]
+            T_meas = cable_tension(y[0], y[1], l_now, ld_now, params[P_EF],
+                                   params[P_DAMPING])
             strain = (L_m - l_now) / l_now
             if strain > 0.0 and T_meas > 0.0:
                 sum_te += T_meas * strain
@@ -648,6 +663,7 @@ def _settings_vector(cfg: ReplanSettings) -> np.ndarray:
     s[_S_REEL0] = cfg.initial_reel_length
     s[_S_LAG] = cfg.reel_lag
     s[_S_TENSION0] = cfg.initial_tension
+    s[_S_REEL_RATE0] = cfg.initial_reel_rate
     return s
 
 
