@@ -1,4 +1,5 @@
-"""The compiled closed loop against the loop it replaced, flown in Python (the oracle).
+"""The compiled closed loop against the loop it replaced (the oracle), and against an
+independent route.
 
 ``tests/closed_loop_reference.py`` holds the segment-by-segment loop as it was before
 it moved into one compiled function (NumPy re-plan, Python measurement, identification
@@ -6,7 +7,10 @@ and refusals, the compiled segment law, table and integrator called from Python)
 compiled loop must reproduce it: same steps, same events, same report, and every output
 to 1e-12 relative (measured: bit for bit), on runs with push-off errors, a stiffness
 error, reel lag, tension feedback, measurement noise, a measured length source and
-plans refused at the reel's speed limit.
+plans refused at the reel's speed limit. That oracle shares the segment law, the
+integrator and the table with the loop; ``tests/closed_loop_independent.py`` shares
+nothing (NumPy and scipy on the equations of the docs) and must agree to the
+integrators' tolerances.
 """
 
 from __future__ import annotations
@@ -110,3 +114,47 @@ def test_identify_lag_equals_the_numpy_fit():
     lead = 0.02 * v + rng.normal(scale=1e-5, size=40)
     assert identify_lag(lead, v, 0.5) == reference.identify_lag(lead, v, 0.5)
     assert identify_lag(lead[:2], v[:2], 0.5) == 0.5
+
+
+# The independent route (tests/closed_loop_independent.py: NumPy re-planning, the 8x8
+# boundary conditions by numpy.linalg.solve, the massless law in closed form flown
+# untabulated, scipy's DOP853 between re-plans). Measured at rtol 1e-10 of the route
+# (2 Hz re-planning, 98 re-plans): 4.3e-7 m of length, 1.2e-9 rad of pitch, 5.6e-8 rad/s
+# of spin (1.6e-7 m at rtol 1e-11: the integrators' tolerances set it). Asserted: about
+# 20 times that, a hundredth of LENGTH_TOLERANCE and a thousandth of SPIN_RATE_TOLERANCE.
+INDEPENDENT = {"length": 1e-5, "pitch": 3e-8, "spin_rate": 1e-6}
+
+
+@pytest.mark.slow
+def test_compiled_loop_agrees_with_an_independent_route():
+    import closed_loop_independent as independent
+
+    from tetherdeploy.core.closed_loop import replan_times
+    from tetherdeploy.run_metrics import LENGTH_TOLERANCE
+    from tetherdeploy.simulation import REPLAN_STOP, SPIN_RATE_TOLERANCE
+
+    assert INDEPENDENT["length"] <= 0.01 * LENGTH_TOLERANCE
+    assert INDEPENDENT["spin_rate"] <= 1e-3 * SPIN_RATE_TOLERANCE
+    rate = 2.0
+    scenario = BASE.with_overrides({"control.replan_rate": rate})
+    T_F = scenario.deployment.duration
+    d = design(scenario)
+    errors = {"spin_rate": 0.01, "stiffness": 0.1}
+    run = fly(prepare_flight(scenario, mode="closed", design=d, model="elastic", t_end=T_F),
+              errors)
+    assert run.status == 0 and run.report.rejected == 0 and run.report.replans > 90
+    names = ["length", "length_rate", "pitch", "spin_rate", "roll", "roll_rate"]
+    y0 = np.array([run.states[n][0] for n in names])
+    m = scenario.tether.end_mass
+    pieces = independent.fly(
+        y0, times=replan_times(rate, T_F, REPLAN_STOP), T_F=T_F, omega=scenario.orbit.rate,
+        m_star=m / 2.0, EF=scenario.tether.axial_stiffness * (1.0 + errors["stiffness"]),
+        turns=scenario.deployment.turns, final_length=float(d.scalars["final_length"]),
+        design_coefficients=d.coefficients,
+        reel_length0=float(d.programs["reel_length"][0]),
+        tension0=float(d.programs["tension"][0]))
+    pick = np.linspace(0, run.time.size - 1, 200).astype(int)
+    want = independent.at(pieces, run.time[pick])
+    for i, name in ((0, "length"), (2, "pitch"), (3, "spin_rate")):
+        np.testing.assert_allclose(run.states[name][pick], want[:, i], rtol=0.0,
+                                   atol=INDEPENDENT[name], err_msg=name)

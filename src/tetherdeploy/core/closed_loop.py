@@ -11,7 +11,9 @@ of the free phase, and the refusals run in one compiled kernel, specialised per 
 and disk-cached as the integrator's kernels are
 (:func:`tetherdeploy.core.integrate.specialise`); only the model's ``outputs`` are
 evaluated afterwards, per segment. ``tests/closed_loop_reference.py`` keeps the former
-segment-by-segment Python loop as the test oracle (reproduced bit for bit).
+segment-by-segment Python loop as the test oracle (reproduced bit for bit), and
+``tests/closed_loop_independent.py`` an independent route (NumPy re-plans, the law in
+closed form, scipy's DOP853) that it meets to the integrators' tolerances.
 Everything below was chosen by flying the alternatives (``tests/test_closed_loop.py``
 and the README's comparison hold the numbers):
 
