@@ -11,7 +11,9 @@ of the free phase, and the refusals run in one compiled kernel, specialised per 
 and disk-cached as the integrator's kernels are
 (:func:`tetherdeploy.core.integrate.specialise`); only the model's ``outputs`` are
 evaluated afterwards, per segment. ``tests/closed_loop_reference.py`` keeps the former
-segment-by-segment Python loop as the test oracle (reproduced bit for bit).
+segment-by-segment Python loop as the test oracle (reproduced bit for bit), and
+``tests/closed_loop_independent.py`` an independent route (NumPy re-plans, the law in
+closed form, scipy's DOP853) that it meets to the integrators' tolerances.
 Everything below was chosen by flying the alternatives (``tests/test_closed_loop.py``
 and the README's comparison hold the numbers):
 
@@ -84,9 +86,11 @@ import numpy as np
 
 # The segment law: ONE line, so that another compiled law with the same signature and
 # output rows (c, s, omega, L0, w0, m_star, EF, xq, wq, out) can replace it.
+from tetherdeploy.core import background
 from tetherdeploy.core.deployment_law import DEFAULT_NODES, segment_law
 from tetherdeploy.core.integrate import _dop853_inline, specialise
-from tetherdeploy.core.models.protocol import P_EF, P_H, P_NODES, P_T_FIRST
+from tetherdeploy.core.models.elastic import cable_tension
+from tetherdeploy.core.models.protocol import P_DAMPING, P_EF, P_H, P_NODES, P_T_FIRST
 from tetherdeploy.core.models.reel_table import fill_program, program_at
 from tetherdeploy.core.replan import replan_coefficients
 
@@ -127,6 +131,9 @@ class ReplanSettings:
         ``G_g(t_k)`` of the nominal design at :attr:`replan_times`.
     initial_reel_length : float
         Unstretched length paid out at push-off, m.
+    initial_reel_rate : float
+        Its rate at push-off, m/s (the design's): the load cell's damping term at the
+        first re-plan, before a command of the loop is in force.
     reel_lag : float
         The nominal reel lag, s: the lead of the command until the reel's own lag is
         identified.
@@ -161,6 +168,7 @@ class ReplanSettings:
     gravity_total: float
     gravity_at_replans: np.ndarray = field(repr=False)
     initial_reel_length: float = math.nan
+    initial_reel_rate: float = 0.0
     reel_lag: float = 0.0
     length_rate: str = "plan"
     length_source: str = "reel"
@@ -340,8 +348,8 @@ def _all_finite(x):
 
 # Entries of the settings vector of the compiled loop.
 _S_TURNS, _S_DURATION, _S_OMEGA, _S_WF, _S_LF, _S_MSTAR, _S_EF, _S_H = range(8)
-_S_SPEED_LIMIT, _S_GRAVITY, _S_REEL0, _S_LAG, _S_TENSION0 = range(8, 13)
-_N_SETTINGS = 13
+_S_SPEED_LIMIT, _S_GRAVITY, _S_REEL0, _S_LAG, _S_TENSION0, _S_REEL_RATE0 = range(8, 14)
+_N_SETTINGS = 14
 
 # Entries of the report vector (floats) returned by the compiled loop.
 _R_FIRST_REJECTED, _R_MAX_REJECTED, _R_MAX_PLAN, _R_LAST, _R_TARGET = range(5)
@@ -450,15 +458,25 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
             sp_m = y[3] + noise[k, 1]
             L_m = y[0] + noise[k, 2]
             Ld_m = y[1] + noise[k, 3]
-            # The reel knows what it paid out; the load cell gives the tension.
+            # The reel knows what it paid out (and at what rate); the load cell gives
+            # the tension of the cable at the reel, damping included (docs/simulation.md,
+            # "Load cell"): the plant's own cable_tension.
             if reel:
                 l_now = y[6]
+                if have_cmd:
+                    rhs(t_k, y, params, table, dydt)  # noqa: F821
+                    ld_now = dydt[6]
+                else:
+                    ld_now = settings[_S_REEL_RATE0]
             elif have_cmd:
                 l_now = cmd
+                _, ld_now, _ = program_at(table, 0, params[P_T_FIRST], params[P_H],
+                                          params[P_NODES], t_k)
             else:
                 l_now = settings[_S_REEL0]
-            x = params[P_EF] * (y[0] - l_now) / l_now
-            T_meas = 0.0 if 0.0 > x else x
+                ld_now = settings[_S_REEL_RATE0]
+            T_meas = cable_tension(y[0], y[1], l_now, ld_now, params[P_EF],
+                                   params[P_DAMPING])
             strain = (L_m - l_now) / l_now
             if strain > 0.0 and T_meas > 0.0:
                 sum_te += T_meas * strain
@@ -621,15 +639,13 @@ def compile_kernel(rhs, monitor, *, wait=True):
     The counterpart of :func:`tetherdeploy.core.integrate.compile_kernel`: call it
     before timing a closed-loop run, so that the time measured is the run's only. With
     ``wait``, a child process compiling this model's kernels
-    (:func:`tetherdeploy.core.compile_cache.compile_in_background`) is waited for first.
+    (:func:`tetherdeploy.compile_cache.compile_in_background`) is waited for first.
     Returns the kernel.
     """
     kernel = _kernel(rhs, monitor)
     if not kernel.overloads:
         if wait:
-            from tetherdeploy.core.compile_cache import wait_for_background
-
-            wait_for_background(rhs)
+            background.wait_for(rhs)
         kernel.compile(KERNEL_SIGNATURE)
     return kernel
 
@@ -649,6 +665,7 @@ def _settings_vector(cfg: ReplanSettings) -> np.ndarray:
     s[_S_REEL0] = cfg.initial_reel_length
     s[_S_LAG] = cfg.reel_lag
     s[_S_TENSION0] = cfg.initial_tension
+    s[_S_REEL_RATE0] = cfg.initial_reel_rate
     return s
 
 
