@@ -148,8 +148,9 @@ def test_model_conforms_to_the_protocol(name, baseline):
     T = model.tension(t, Y, params, table)
     assert T.shape == t.shape and np.all(T > 0.0)
     # The state is off the design (pitch, roll and their rates): measured -4.4e-4 (beads)
-    # and -2.45e-3 (rigid) from the design's tension; 5e-15 on the others. Twice that.
-    off = {"beads": 1e-3, "rigid": 5e-3}.get(name, 1e-12)
+    # and -2.45e-3 (rigid, and the inextensible payout model) from the design's tension;
+    # 5e-15 on the others. Twice that.
+    off = {"beads": 1e-3, "rigid": 5e-3, "payout": 5e-3}.get(name, 1e-12)
     assert T[0] == pytest.approx(P["tension"][0], rel=off)
 
 
