@@ -9,9 +9,11 @@ loops), so that a tolerance that sits at one machine's rounding fails in CI.
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -58,6 +60,22 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if item.module is not None and item.module.__name__.rsplit(".", 1)[-1] in NUMERIC_MODULES:
             item.add_marker(pytest.mark.numeric)
+
+
+@pytest.fixture(autouse=True)
+def same_signal_handlers_for_every_test(request):
+    """Put back SIGINT's and SIGTERM's dispositions if a test changed them, and say so.
+
+    A disposition left behind is inherited by the processes later tests start: a
+    ``SIG_IGN`` left for SIGINT made a study started by a later test deaf to Ctrl-C.
+    """
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for signum, handler in before.items():
+        if signal.getsignal(signum) is not handler and handler is not None:
+            signal.signal(signum, handler)
+            warnings.warn(f"{request.node.nodeid} left {signal.Signals(signum).name}'s "
+                          "handler changed; put back", stacklevel=1)
 
 
 @pytest.fixture

@@ -29,7 +29,7 @@ from tetherdeploy.result_store import (
 # outcomes, a store next to the netCDF output, an executor, finalize() writing the file.
 STUDY = textwrap.dedent(
     """
-    import functools, os, sys, time, uuid
+    import functools, os, signal, sys, time, uuid
     from pathlib import Path
 
     import numpy as np
@@ -64,6 +64,8 @@ STUDY = textwrap.dedent(
 
 
     if __name__ == "__main__":
+        # Ctrl-C as a shell gives it, whatever the test process left to its children.
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         out, calls, pause = sys.argv[1], sys.argv[2], float(sys.argv[3])
         gate = sys.argv[4] if len(sys.argv) > 4 else ""
         fn = functools.partial(simulate, calls, pause, gate)
@@ -210,6 +212,7 @@ def test_ctrl_c_keeps_finished_batches_and_stops_the_workers(study, tmp_path):
 
 LARGE_STUDY = textwrap.dedent(
     """
+    import signal
     import sys
 
     import numpy as np
@@ -224,6 +227,7 @@ LARGE_STUDY = textwrap.dedent(
 
 
     if __name__ == "__main__":
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # as a shell gives it
         store = ResultStore(sys.argv[1], "large results")
         with ProcessExecutor(workers=2) as executor:
             run_batched(programs, 40, executor=executor, store=store, batch_size=1,
