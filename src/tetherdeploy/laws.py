@@ -53,10 +53,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.integrate import simpson, solve_ivp
+from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
-from tetherdeploy.core.extrema import hermite_max, refined_max, refined_min, retrieval_length
 from tetherdeploy.core.tension_law import (
     TENSION_KINDS,
     PlanarStart,
@@ -72,6 +71,7 @@ from tetherdeploy.feedforward import (
     Design,
     _violations,
     cable_model_problem,
+    sampled_scalars,
 )
 from tetherdeploy.feedforward import design as paper_design
 from tetherdeploy.run_metrics import LENGTH_TOLERANCE
@@ -301,30 +301,8 @@ def _baseline(kind: str, scenario: Scenario) -> ProgramDesign:
         T = ms * (L * A - L2)
         T1 = ms * (L1 * A + L * A1 - L3)
         T2 = ms * (L2 * A + 2.0 * L1 * A1 + L * A2 - L4)
-        # l = L u, u = EF / (EF + T): the unstretched length this tension stretches to L
-        u = EF / (EF + T)
-        u1 = -EF * T1 / (EF + T) ** 2
-        u2 = -EF * T2 / (EF + T) ** 2 + 2.0 * EF * T1**2 / (EF + T) ** 3
-        reel = L * u
-        programs = {
-            "pitch": th, "spin_rate": th1, "spin_accel": th2,
-            "length": L, "length_rate": L1, "length_accel": L2,
-            "tension": T, "tension_rate": T1, "elongation": L - reel,
-            "reel_length": reel, "reel_speed": L1 * u + L * u1,
-            "reel_accel": L2 * u + 2.0 * L1 * u1 + L * u2,
-            "gravity_torque": -1.5 * omega**2 * ms * L**2 * s2,
-            "angular_momentum": ms * L**2 * w,
-            "gravity_integral": np.full(t.size, np.nan),
-        }
-    scalars = _scalars(t, programs, ms, EF)
-    problem = cable_model_problem(scenario, scalars)
-    if problem is not None:
-        raise CableModelError(f"law.kind = {kind!r}: {problem}", scalars)
-    bad = [k for k in SUMMARY_UNITS if not math.isfinite(scalars[k])]
-    if bad:
-        raise ScenarioError(f"law.kind = {kind!r} is not allowed with this scenario: its "
-                            f"{bad[0].replace('_', ' ')} is not finite; expected a scenario "
-                            "whose length program has finite tension and reel speed")
+        programs = _reel_programs(th, th1, th2, L, L1, L2, T, T1, T2, omega, ms, EF)
+    scalars = _checked_scalars(kind, scenario, t, programs, "length program")
     return ProgramDesign(scenario=scenario, t=t, programs=programs,
                          coefficients=np.full(8, np.nan), scalars=scalars,
                          violations=_violations(scenario, scalars), kind=kind)
@@ -375,21 +353,43 @@ def _tension_design(kind: str, scenario: Scenario) -> TensionDesign:
             T1 = T1 + ms * (L1 * A + L * A1)
         # the tension's second derivative (for the reel's acceleration) from T1's samples
         T2 = np.gradient(T1, t)
-        u = EF / (EF + T)
-        u1 = -EF * T1 / (EF + T) ** 2
-        u2 = -EF * T2 / (EF + T) ** 2 + 2.0 * EF * T1**2 / (EF + T) ** 3
-        reel = L * u
-        programs = {
-            "pitch": th, "spin_rate": th1, "spin_accel": th2,
-            "length": L, "length_rate": L1, "length_accel": L2,
-            "tension": T, "tension_rate": T1, "elongation": L - reel,
-            "reel_length": reel, "reel_speed": L1 * u + L * u1,
-            "reel_accel": L2 * u + 2.0 * L1 * u1 + L * u2,
-            "gravity_torque": -1.5 * omega**2 * ms * L**2 * s2,
-            "angular_momentum": ms * L**2 * w,
-            "gravity_integral": np.full(t.size, np.nan),
-        }
-    scalars = _scalars(t, programs, ms, EF)
+        programs = _reel_programs(th, th1, th2, L, L1, L2, T, T1, T2, omega, ms, EF)
+    scalars = _checked_scalars(kind, scenario, t, programs, "law")
+    return TensionDesign(scenario=scenario, t=t, programs=programs,
+                         coefficients=np.full(8, np.nan), scalars=scalars,
+                         violations=extra + _violations(scenario, scalars), kind=kind,
+                         law=law)
+
+
+def _reel_programs(th, th1, th2, L, L1, L2, T, T1, T2, omega: float, ms: float,
+                   EF: float) -> dict:
+    """The programs of a sampled pitch, length and tension (SI units).
+
+    The reel pays out ``l = L u``, ``u = EF / (EF + T)``: the unstretched length this
+    tension stretches to ``L`` (the length programs are elasticity-compensated).
+    """
+    u = EF / (EF + T)
+    u1 = -EF * T1 / (EF + T) ** 2
+    u2 = -EF * T2 / (EF + T) ** 2 + 2.0 * EF * T1**2 / (EF + T) ** 3
+    reel = L * u
+    return {
+        "pitch": th, "spin_rate": th1, "spin_accel": th2,
+        "length": L, "length_rate": L1, "length_accel": L2,
+        "tension": T, "tension_rate": T1, "elongation": L - reel,
+        "reel_length": reel, "reel_speed": L1 * u + L * u1,
+        "reel_accel": L2 * u + 2.0 * L1 * u1 + L * u2,
+        "gravity_torque": -1.5 * omega**2 * ms * L**2 * np.sin(2.0 * th),
+        "angular_momentum": ms * L**2 * (omega + th1),
+        "gravity_integral": np.full(L.size, np.nan),
+    }
+
+
+def _checked_scalars(kind: str, scenario: Scenario, t: np.ndarray, programs: dict,
+                     what: str) -> dict:
+    """The design's diagnostics; a tension outside the cable model or a number that is not
+    finite refused, naming ``law.kind``."""
+    tt = scenario.tether
+    scalars = sampled_scalars(t, programs, tt.end_mass / 2.0, tt.axial_stiffness)
     problem = cable_model_problem(scenario, scalars)
     if problem is not None:
         raise CableModelError(f"law.kind = {kind!r}: {problem}", scalars)
@@ -397,39 +397,8 @@ def _tension_design(kind: str, scenario: Scenario) -> TensionDesign:
     if bad:
         raise ScenarioError(f"law.kind = {kind!r} is not allowed with this scenario: its "
                             f"{bad[0].replace('_', ' ')} is not finite; expected a scenario "
-                            "whose law has finite tension and reel speed")
-    return TensionDesign(scenario=scenario, t=t, programs=programs,
-                         coefficients=np.full(8, np.nan), scalars=scalars,
-                         violations=extra + _violations(scenario, scalars), kind=kind,
-                         law=law)
-
-
-def _scalars(t: np.ndarray, P: dict, ms: float, EF: float) -> dict:
-    """The diagnostics of a sampled design by the paper's design's rules."""
-    L, Ld, T = P["length"], P["length_rate"], P["tension"]
-    out: dict[str, float] = {"final_length": float(L[-1]), "initial_tension": float(T[0]),
-                             "final_tension": float(T[-1])}
-    for key, value in (("min_tension", refined_min(t, T)), ("max_tension", refined_max(t, T)),
-                       ("max_elongation", refined_max(t, P["elongation"])),
-                       ("max_reel_speed", refined_max(t, np.abs(P["reel_speed"])))):
-        out[key], out[key + "_time"] = float(value[0]), float(value[1])
-    total, t0, t1 = retrieval_length(t, L, Ld)
-    out["retrieval_length"], out["retrieval_start"], out["retrieval_end"] = (
-        float(total), float(t0), float(t1))
-    top, top_t = hermite_max(t, L, Ld)
-    out["overshoot"], out["overshoot_time"] = max(float(top) - float(L[-1]), 0.0), float(top_t)
-    out["reel_work"] = float(simpson(T * Ld, x=t))
-    # cable paid out off the spool: the largest reel length less the one at push-off
-    top, top_t = refined_max(t, P["reel_length"])
-    out["payout"] = float(top) - float(P["reel_length"][0])
-    out["payout_time"] = float(top_t)
-    out["deployer_tension_max"] = out["max_tension"]
-    out["deployer_tension_max_time"] = out["max_tension_time"]
-    out["far_tension_max"] = out["max_tension"]
-    out["far_tension_max_time"] = out["max_tension_time"]
-    out["min_deployer_mass"] = 2.0 * ms
-    out["max_strain"] = out["max_tension"] / EF
-    return out
+                            f"whose {what} has finite tension and reel speed")
+    return scalars
 
 
 def design_law(scenario: Scenario, *, samples: int | None = None) -> Design:
