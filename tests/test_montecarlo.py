@@ -45,17 +45,22 @@ def _same(a: dict, b: dict) -> None:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)  # NaN == NaN here
 
 
+def _assert_each_run_is(run, ref, runs: int) -> None:
+    """Every summary key the study shares with a single run is that run's, to the bit."""
+    shared = [k for k in RUN_KEYS if k in ref]
+    assert len(shared) >= 17
+    for k in shared:
+        for i in range(runs):
+            got, want = float(run[k][i]), float(ref[k])
+            assert got == want or (math.isnan(got) and math.isnan(want)), k
+
+
 def test_zero_uncertainty_reproduces_the_nominal_run_exactly():
     with pytest.warns(UserWarning, match="same plant"):
         r = monte_carlo(BASE, 2, seed=0)
     ref = simulate(BASE).summary()
     run = r.loop("open")
-    shared = [k for k in RUN_KEYS if k in ref]
-    assert len(shared) >= 17
-    for k in shared:
-        for i in range(2):
-            got, want = float(run[k][i]), float(ref[k])
-            assert got == want or (math.isnan(got) and math.isnan(want)), k
+    _assert_each_run_is(run, ref, runs=2)
     assert np.all(r.status == 0)
     assert all(np.all(v == 0) for v in r.errors.values())
 
@@ -481,12 +486,7 @@ def test_a_cable_with_mass_flies_the_bead_chain():
     assert r.model == "beads" and np.all(r.status == 0)
     assert "cable with mass (the bead model, 3 segments" in r.summary_text()
     run = r.loop("open")
-    shared = [k for k in RUN_KEYS if k in ref]
-    assert len(shared) >= 17
-    for k in shared:
-        for i in range(2):
-            got, want = float(run[k][i]), float(ref[k])
-            assert got == want or (math.isnan(got) and math.isnan(want)), k
+    _assert_each_run_is(run, ref, runs=2)
     # The massless approximation, said so.
     r2 = monte_carlo(heavy, 1, seed=0, t_end=50.0, ignore_cable_mass=True)
     assert r2.model == "elastic" and "is ignored (--ignore-cable-mass)" in r2.summary_text()

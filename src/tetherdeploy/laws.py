@@ -275,16 +275,19 @@ def _massless_only(kind: str, scenario: Scenario) -> None:
                             "tether.linear_density = 0)")
 
 
-def _baseline(kind: str, scenario: Scenario) -> ProgramDesign:
+def _against_the_paper(kind: str, scenario: Scenario) -> tuple:
+    """Return the paper's design of ``scenario`` (its samples and its ``L_F``: the fair end
+    of a baseline), ``L_F`` (m), the orbital rate (rad/s), the reduced mass m* of the two
+    equal end bodies (kg) and the axial stiffness EF (N)."""
     _massless_only(kind, scenario)
     paper = paper_design(paper_scenario(scenario))
-    t = paper.t
-    dep = scenario.deployment
-    LF = float(paper.scalars["final_length"])
-    omega = scenario.orbit.rate
-    m = scenario.tether.end_mass
-    ms = 0.5 * m  # the reduced mass of two equal end bodies
-    EF = scenario.tether.axial_stiffness
+    return (paper, float(paper.scalars["final_length"]), scenario.orbit.rate,
+            0.5 * scenario.tether.end_mass, scenario.tether.axial_stiffness)
+
+
+def _baseline(kind: str, scenario: Scenario) -> ProgramDesign:
+    paper, LF, omega, ms, EF = _against_the_paper(kind, scenario)
+    t, dep = paper.t, scenario.deployment
     L, L1, L2, L3, L4 = length_program(kind, dep.initial_length, LF, dep.duration, t)
     L[-1] = LF  # the program's end is the paper's L_F, not its rounding
     with np.errstate(all="ignore"):
@@ -309,14 +312,8 @@ def _baseline(kind: str, scenario: Scenario) -> ProgramDesign:
 
 
 def _tension_design(kind: str, scenario: Scenario) -> TensionDesign:
-    _massless_only(kind, scenario)
-    paper = paper_design(paper_scenario(scenario))
-    t = paper.t
-    dep = scenario.deployment
-    LF = float(paper.scalars["final_length"])
-    omega = scenario.orbit.rate
-    ms = 0.5 * scenario.tether.end_mass  # the reduced mass of two equal end bodies
-    EF = scenario.tether.axial_stiffness
+    paper, LF, omega, ms, EF = _against_the_paper(kind, scenario)
+    t, dep = paper.t, scenario.deployment
     TF = dep.duration
     start = PlanarStart(omega=omega, reduced_mass=ms, initial_length=dep.initial_length,
                         initial_length_rate=float(paper.programs["length_rate"][0]),
