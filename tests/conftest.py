@@ -46,10 +46,11 @@ def pytest_sessionstart(session: pytest.Session) -> None:
                                  stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                  stderr=subprocess.PIPE, text=True)
                 for group in range(2)]
-    failed = [err for err in (child.communicate()[1] for child in children) if err.strip()]
+    errors = [child.communicate()[1].strip() for child in children]
+    failed = [err for child, err in zip(children, errors, strict=True) if child.returncode]
     took = time.perf_counter() - start
     # A failed warm-up is not a test failure: the tests then compile what they need.
-    note = f"; failed: {failed[0].strip().splitlines()[-1]}" if failed else ""
+    note = f"; failed: {(failed[0].splitlines() or ['no message'])[-1]}" if failed else ""
     reporter = config.pluginmanager.get_plugin("terminalreporter")
     if reporter is not None:
         reporter.write_line(f"kernels compiled or loaded in {took:.0f} s before the workers"
@@ -67,7 +68,7 @@ def same_signal_handlers_for_every_test(request):
     """Put back SIGINT's and SIGTERM's dispositions if a test changed them, and say so.
 
     A disposition left behind is inherited by the processes later tests start: a
-    ``SIG_IGN`` left for SIGINT made a study started by a later test deaf to Ctrl-C.
+    ``SIG_IGN`` left for SIGINT would make a study started by a later test deaf to Ctrl-C.
     """
     before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     yield

@@ -24,12 +24,10 @@ def _law() -> None:
 
 
 def _models(*names: str) -> None:
-    from tetherdeploy.core import integrate
-    from tetherdeploy.core.models import get_model
+    from tetherdeploy.compile_cache import _compile_model
 
-    for name in names:
-        spec = get_model(name)  # the bead chain: its one kernel for any number of segments
-        integrate.compile_kernel(spec.rhs, spec.monitor, n_states=spec.size, wait=False)
+    for name in names:  # the bead chain: its one kernel for any number of segments
+        _compile_model(name)
 
 
 def _closed_loop(name: str) -> None:

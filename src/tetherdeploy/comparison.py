@@ -62,20 +62,21 @@ PERCENTILE_KEYS = {
 }
 
 
-#: How the table shows each number: (label, unit, format).
+#: How the table shows each number: (label, format); the unit is the
+#: number's own (:data:`LAW_NUMBER_UNITS`, :data:`PERCENTILE_KEYS`), none for a count.
 COLUMNS = {
-    "pitch_at_end": ("from vertical", "rad", "+.3g"),
-    "spin_error": ("spin error", "rad/s", "+.2e"),
-    "final_length_error": ("length error", "m", "+.2e"),
-    "length_oscillation": ("oscillation", "m", ".2e"),
-    "max_tension": ("max tension", "N", ".5g"),
-    "max_reel_speed": ("max reel speed", "m/s", ".4g"),
-    "slack_events": ("slack", "", "d"),
-    "feasible": ("feasible", "", ""),
-    "pitch_at_end_p99": ("p99 |from vertical|", "rad", ".3g"),
-    "spin_error_p99": ("p99 |spin error|", "rad/s", ".2e"),
-    "final_length_error_p99": ("p99 |length error|", "m", ".2e"),
-    "length_oscillation_p99": ("p99 oscillation", "m", ".2e"),
+    "pitch_at_end": ("from vertical", "+.3g"),
+    "spin_error": ("spin error", "+.2e"),
+    "final_length_error": ("length error", "+.2e"),
+    "length_oscillation": ("oscillation", ".2e"),
+    "max_tension": ("max tension", ".5g"),
+    "max_reel_speed": ("max reel speed", ".4g"),
+    "slack_events": ("slack", "d"),
+    "feasible": ("feasible", ""),
+    "pitch_at_end_p99": ("p99 |from vertical|", ".3g"),
+    "spin_error_p99": ("p99 |spin error|", ".2e"),
+    "final_length_error_p99": ("p99 |length error|", ".2e"),
+    "length_oscillation_p99": ("p99 oscillation", ".2e"),
 }
 
 
@@ -165,9 +166,10 @@ class LawComparison:
     def table(self) -> tuple[list[str], list[list[str]]]:
         """Return the table's header (labels with units) and one row of text per law."""
         cols = self.columns()
-        head = ["law"] + [f"{COLUMNS[k][0]} [{COLUMNS[k][1]}]" if COLUMNS[k][1]
+        units = {**LAW_NUMBER_UNITS, **PERCENTILE_KEYS}
+        head = ["law"] + [f"{COLUMNS[k][0]} [{units[k]}]" if units[k] not in ("", "1")
                           else COLUMNS[k][0] for k in cols]
-        rows = [[law] + [_cell(n[k], COLUMNS[k][2]) for k in cols]
+        rows = [[law] + [_cell(n[k], COLUMNS[k][1]) for k in cols]
                 for law, n in self.laws.items()]
         return head, rows
 

@@ -935,10 +935,10 @@ class _SpecialisedCache(FunctionCache):
 MAX_UNROLLED_STATES = 12
 
 
-def _size_constant(n_states):
-    """Return the state size a kernel is compiled for: ``n_states``, or None (any size)."""
+def _size_constant(n_states) -> int:
+    """Return the kernel's ``N_STATE`` for ``n_states``: the size, or -1 (any size)."""
     if n_states is None or int(n_states) > MAX_UNROLLED_STATES:
-        return None
+        return -1
     return int(n_states)
 
 
@@ -954,9 +954,8 @@ def _specialise(rhs, monitor, n_states=None):
 
 
 @functools.cache
-def _specialise_sized(rhs, monitor, n_states):
-    n = -1 if n_states is None else n_states
-    return specialise(_specialised_template, rhs, monitor, N_STATE=n)
+def _specialise_sized(rhs, monitor, n_state):
+    return specialise(_specialised_template, rhs, monitor, N_STATE=n_state)
 
 
 def specialise(template, rhs, monitor, **constants):
