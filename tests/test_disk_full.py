@@ -100,9 +100,9 @@ def fill_the_disk_at(monkeypatch, victim: str) -> None:
 
     real_open, real_fsync = open, os.fsync
 
-    def fake_open(fd, mode="r", *args, **kwargs):
-        fh = real_open(fd, mode, *args, **kwargs)
-        return HalfWritten(fh) if isinstance(fd, int) and is_victim(fd) else fh
+    def fake_open(file, mode="r", *args, **kwargs):
+        fh = real_open(file, mode, *args, **kwargs)
+        return HalfWritten(fh) if is_victim(fh.fileno()) else fh
 
     def fake_fsync(fd):
         if is_victim(fd):

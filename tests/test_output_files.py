@@ -89,6 +89,33 @@ def test_a_failed_writer_leaves_the_old_file_and_no_temporary(tmp_path):
         "report.md"]
 
 
+@pytest.mark.parametrize("mode", ["wb", "w"])
+def test_ctrl_c_right_after_the_temporary_opens_stays_a_ctrl_c(tmp_path, monkeypatch, mode):
+    """A KeyboardInterrupt the moment ``open`` returns (as a signal can land there):
+    the Ctrl-C escapes, the old file stays, no temporary is left, and the descriptor is
+    closed once, by the dropped file object (closing it again by hand raised "Bad file
+    descriptor" in place of the KeyboardInterrupt: a study's Ctrl-C then ended in a
+    StoreError)."""
+    target = tmp_path / "out.bin"
+    target.write_bytes(b"old")
+    real_open = open
+    opened = []
+
+    def interrupted_open(*args, **kwargs):
+        fh = real_open(*args, **kwargs)
+        opened.append(fh.fileno())
+        del fh  # dropped as the interpreter drops it: its descriptor is closed now
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(output_files, "open", interrupted_open, raising=False)
+    with pytest.raises(KeyboardInterrupt):
+        with output_files.open_for_writing(target, mode) as fh:
+            fh.write(b"new" if mode == "wb" else "new")
+    assert target.read_bytes() == b"old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.bin"]
+    assert len(opened) == 1
+
+
 def test_a_target_name_of_255_bytes_is_written(tmp_path):
     target = tmp_path / ("x" * 251 + ".csv")
     output_files.write_text(target, "ok")

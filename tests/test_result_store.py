@@ -237,10 +237,6 @@ LARGE_STUDY = textwrap.dedent(
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="known defect, not fixed: Ctrl-C while a worker's "
-                   "large result is being saved can end in a StoreError 'Bad file "
-                   "descriptor' on the partial folder instead of KeyboardInterrupt (1 of 3 "
-                   "full-suite runs); the source of the closed descriptor is not found")
 def test_ctrl_c_with_large_results_ends_within_seconds(tmp_path):
     """Ctrl-C while workers send large results: the process ends, every time."""
     script = tmp_path / "large.py"

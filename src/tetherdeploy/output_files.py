@@ -58,16 +58,33 @@ def _temporary_name(target: Path) -> str:
     return f".{stem}.{os.getpid()}.{secrets.token_hex(4)}{TEMPORARY_SUFFIX}"
 
 
-def _create_temporary(target: Path, folder: Path | None = None) -> tuple[int, Path]:
-    """Create a new empty file for `target` in `folder` (default: the target's own)."""
+def _create_temporary(target: Path, folder: Path | None = None, mode: str = "wb",
+                      encoding: str | None = None,
+                      newline: str | None = None) -> tuple[IO[Any], Path]:
+    """Create and open a new empty file for `target` in `folder` (default: its own).
+
+    The file object owns its descriptor from the moment it exists: a Ctrl-C that lands
+    right after ``open`` returns drops the object, which closes its own descriptor once.
+    (Opening a bare descriptor first and closing it by hand on failure closed it twice
+    then: the second close failed with "Bad file descriptor", which replaced the
+    KeyboardInterrupt, or closed a descriptor another thread had just been given.)
+    """
     folder = target.parent if folder is None else folder
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC | _BINARY
+
+    def opener(name: str, _flags: int) -> int:
+        return os.open(name, flags, 0o666)
+
+    text = {} if mode == "wb" else {"encoding": encoding or "utf-8", "newline": newline}
     for _ in range(100):
         tmp = folder / _temporary_name(target)
         try:
-            return os.open(tmp, flags, 0o666), tmp
+            return open(tmp, mode, opener=opener, **text), tmp  # noqa: SIM115
         except FileExistsError:
             continue
+        except BaseException:
+            _discard(tmp)
+            raise
     raise FileExistsError(errno.EEXIST, "no free temporary name", str(target))
 
 
@@ -143,18 +160,10 @@ def open_for_writing(path: str | os.PathLike, mode: str = "wb", *,
         raise ValueError(f"mode must be 'wb' or 'w', got {mode!r}")
     target = Path(path)
     try:
-        fd, tmp = _create_temporary(target, None if folder is None else Path(folder))
+        fh, tmp = _create_temporary(target, None if folder is None else Path(folder),
+                                    mode, encoding, newline)
     except OSError as exc:
         raise _named(exc, target) from None
-    try:
-        if mode == "w":
-            fh = open(fd, "w", encoding=encoding or "utf-8", newline=newline)  # noqa: SIM115
-        else:
-            fh = open(fd, "wb")  # noqa: SIM115
-    except BaseException:
-        os.close(fd)
-        _discard(tmp)
-        raise
     with _renamed_into_place(tmp, target), fh:
         yield fh
         fh.flush()
@@ -201,10 +210,10 @@ def temporary_path(path: str | os.PathLike, *,
     """
     target = Path(path)
     try:
-        fd, tmp = _create_temporary(target, None if folder is None else Path(folder))
+        fh, tmp = _create_temporary(target, None if folder is None else Path(folder))
     except OSError as exc:
         raise _named(exc, target) from None
-    os.close(fd)
+    fh.close()
     with _renamed_into_place(tmp, target):
         yield tmp
         fd = os.open(tmp, os.O_RDONLY | _NOFOLLOW | _CLOEXEC)
