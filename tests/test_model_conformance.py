@@ -104,3 +104,16 @@ def test_the_design_tension_of_a_cable_with_mass_is_the_laws_own():
     massless = m * (-P["length_accel"] + P["length"] * ((omega + P["spin_rate"]) ** 2
                     + 3 * omega**2 * np.cos(P["pitch"]) ** 2 - omega**2))
     assert np.max(np.abs(massless - P["tension"])) > 1e-4 * peak
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_extra_outputs_are_the_declared_keys(name):
+    """What ``extra_outputs`` returns is what ``extra_output_units`` declares (a sweep
+    stores the declared keys per point)."""
+    spec = get_model(name)
+    declared = dict(spec.extra_output_units)
+    if spec.extra_outputs is None:
+        assert declared == {}
+        return
+    variables = {"transverse_deflection": np.array([0.0, 2e-3, 1e-3])}
+    assert set(spec.extra_summary(variables)) == set(declared)

@@ -338,6 +338,9 @@ def test_sweep_flies_a_cable_with_mass_in_the_bead_chain():
     assert np.all(ds["status"].values == Status.OK)
     point = ds.sel({"deployment.turns": 70.0})
     ref = simulate(heavy, model="beads").summary()  # the same point, alone
-    for key in ("final_length_error", "spin_rate_mean", "final_length_mean"):
+    for key in ("final_length_error", "spin_rate_mean", "final_length_mean",
+                "max_transverse_deflection"):  # the model's own key, stored with its unit
         assert float(point[key]) == ref[key], key
+    assert point["max_transverse_deflection"].attrs["units"] == "m"
+    assert 0 < ref["max_transverse_deflection"] < 1.0
     assert abs(float(point["final_length_error"])) < 1e-3  # LENGTH_TOLERANCE (4.4e-5)

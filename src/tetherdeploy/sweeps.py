@@ -401,7 +401,8 @@ def simulation_keys(model: str) -> dict[str, str]:
     if model not in models:
         raise ScenarioError(f"model {model!r} is not allowed: choose one of "
                             + ", ".join(models))
-    return dict(simulate_module.SIMULATION_SUMMARY_UNITS)
+    # The model's own keys too (the chain's max_transverse_deflection, m).
+    return {**simulate_module.SIMULATION_SUMMARY_UNITS, **dict(models[model].extra_output_units)}
 
 
 def simulation_names(model: str) -> dict[str, str]:

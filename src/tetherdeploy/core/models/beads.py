@@ -1123,6 +1123,7 @@ def model_for(segments: int, reel: bool = False) -> Model:
         angular_momentum=angular_momentum,
         jacobi_integral=jacobi_integral,
         extra_outputs=extra_outputs,
+        extra_output_units=(("max_transverse_deflection", "m"),),
     )
 
 

@@ -371,6 +371,9 @@ class Model:
     extra_outputs : callable, optional
         ``f(variables) -> dict``: summary keys of its own (the chain's
         ``max_transverse_deflection``, m).
+    extra_output_units : tuple of (str, str), optional
+        The keys ``extra_outputs`` returns, with their units (what a sweep stores per
+        point): ``(("max_transverse_deflection", "m"),)``; default none.
     """
 
     name: str
@@ -393,6 +396,7 @@ class Model:
     angular_momentum: Callable[..., np.ndarray] | None = None
     jacobi_integral: Callable[..., np.ndarray] | None = None
     extra_outputs: Callable[[dict], dict] | None = None
+    extra_output_units: tuple[tuple[str, str], ...] = ()
 
     # The hooks' defaults: what a two-body model with a massless cable does.
     def prepare(self, setup: FlightSetup) -> tuple[Model, np.ndarray, np.ndarray]:
