@@ -1,5 +1,6 @@
 """[orbit] eccentricity and true_anomaly: validated, refused where the tool cannot take
-them (the batch designs at e > 0), and without effect on today's numbers on a circle."""
+them (a cable with mass in an ellipse), and without effect on today's numbers on a
+circle."""
 
 from __future__ import annotations
 
@@ -40,14 +41,22 @@ def test_bad_orbits_are_refused_in_one_line(command, setting, needles, capsys, n
         assert needle in err, err
 
 
-def test_design_flies_an_ellipse_and_the_batch_studies_refuse_it(capsys):
+def test_the_studies_take_an_ellipse_and_refuse_it_on_a_cable_with_mass(capsys):
     code, out, err = run(capsys, "design", "--set", "orbit.eccentricity=0.01",
                          *(f"--set={k}={v}" for k, v in SHORT.items()))
     assert code == 0 and "eccentricity 0.01" in out, err
-    for command in (["range", "deployment.turns", "--from", "50", "--to", "90"], ["run"]):
-        code, _, err = run(capsys, *command, "--set", "orbit.eccentricity=0.01")
+    code, out, err = run(capsys, "range", "deployment.turns", "--from", "50", "--to", "90",
+                         "--grid", "5", "--json", "--set", "orbit.eccentricity=0.01")
+    assert code in (0, 1) and "Traceback" not in err, err
+    assert '"parameter": "deployment.turns"' in out
+    for command in (["range", "deployment.turns", "--from", "50", "--to", "90"], ["run"],
+                    ["optimize", "--minimize", "max_reel_speed", "--vary",
+                     "deployment.turns=45:90"]):
+        code, _, err = run(capsys, *command, "--set", "orbit.eccentricity=0.01",
+                           "--set", "tether.linear_density=0.01")
         assert code == 2 and len(err.strip().splitlines()) == 1, err
-        assert "orbit.eccentricity = 0.01 is not allowed here" in err and "expected 0" in err
+        assert ("tether.linear_density = 0.01 kg/m is not allowed with orbit.eccentricity = "
+                "0.01") in err
 
 
 def test_the_orbit_keys_and_their_altitudes():

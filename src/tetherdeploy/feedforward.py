@@ -146,30 +146,6 @@ def _value_of(scenario: Scenario, key: str) -> str:
     return f"{key} = {float(scenario.get(key)):g}"
 
 
-#: What takes an elliptic orbit (massless cable, open loop): the designs, single and in
-#: batches, the flight and the sweeps; the studies built on searches over the batch
-#: designs (ranges, maps, inverse design, optimisation, reports) are not checked in one.
-ORBIT_FLOWN = ("design, sweep, simulate, montecarlo and export take it; a sweep may vary "
-               "orbit.eccentricity")
-
-
-def orbit_problem(scenario: Scenario) -> str | None:
-    """Return why the studies that search over designs cannot take the scenario's
-    orbit, or None.
-
-    :func:`design`, :func:`design_batch` (so the sweeps) and the flight take an elliptic
-    orbit (:mod:`tetherdeploy.core.orbit_law`); the permissible ranges, the region
-    maps, the inverse design, the optimiser and the reports (whose ranges and maps they
-    are) take a circular one.
-    """
-    e = scenario.orbit.eccentricity
-    if e == 0.0:
-        return None
-    return (f"orbit.eccentricity = {e!r} is not allowed here: the permissible ranges, "
-            f"maps, inverse design, optimisation and reports take a circular orbit; "
-            f"expected 0 ({ORBIT_FLOWN})")
-
-
 def orbit_cable_problem(scenario: Scenario) -> str | None:
     """Return why the scenario's orbit and cable cannot be designed together, or None.
 

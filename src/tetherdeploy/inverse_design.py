@@ -120,9 +120,11 @@ def momentum_needs(scenario: Scenario, value: float, keys=(), reached: float | N
                    ) -> str:
     """Return, in words, what a final length of ``value`` m needs by angular momentum.
 
-    A massless cable keeps the relative angular momentum ``K = m* L^2 (omega + theta')``
-    constant, so ``L_F = L0 sqrt((omega + w0)/(omega + wF))`` (``omega`` the orbital
-    rate; the gravity gradient and a cable's mass change it little). Each key of
+    A massless cable keeps the relative angular momentum ``K = m* L^2 (nu' + theta')``
+    constant, so ``L_F = L0 sqrt((nu'(0) + w0)/(nu'(T_F) + wF))`` (``nu'`` the orbital
+    frame's rate, rad/s: ``omega`` on a circle, the true anomaly's rate at push-off and
+    at ``T_F`` in an ellipse; the gravity gradient and a cable's mass change it
+    little). Each key of
     :data:`MOMENTUM_KEYS` among ``keys`` (all three when none is) gets the value it
     would need alone, the others held as ``scenario`` has them.
 
@@ -146,25 +148,50 @@ def momentum_needs(scenario: Scenario, value: float, keys=(), reached: float | N
     """
     v = float(value)
     d = scenario.deployment
-    om = scenario.orbit.rate
+    om0, omF = frame_rates(scenario)
     L0, w0, wF = d.initial_length, d.initial_spin_rate, d.final_spin_rate
-    a0, aF = om + w0, om + wF
+    a0, aF = om0 + w0, omF + wF
     if not (math.isfinite(v) and v > 0 and a0 * aF > 0):
         return ""
     L = float(reached) if reached is not None and reached > 0 else L0 * math.sqrt(a0 / aF)
     r = v / L
     needs = {
-        "deployment.initial_spin_rate": a0 * r * r - om,
+        "deployment.initial_spin_rate": a0 * r * r - om0,
         "deployment.initial_length": L0 * r,
-        "deployment.final_spin_rate": aF / (r * r) - om,
+        "deployment.final_spin_rate": aF / (r * r) - omF,
     }
     named = [k for k in keys if k in needs] or list(MOMENTUM_KEYS)
     parts = " or ".join(f"{k} near {needs[k]:.4g} {key_unit(k)}" for k in named)
     start = ", ".join(f"{k} = {scenario.get(k):.4g} {key_unit(k)}" for k in MOMENTUM_KEYS)
     alone = ", each alone" if len(named) > 1 else ""
-    return (f"by angular momentum (a massless cable keeps m* L^2 (omega + theta') constant, "
-            f"so L_F = L0 sqrt((omega + w0)/(omega + wF))) final_length = {v:g} m needs "
-            f"{parts} (from {start}, where L_F = {L:.6g} m{alone})")
+    if scenario.orbit.eccentricity == 0.0:
+        law = ("m* L^2 (omega + theta') constant, so L_F = L0 sqrt((omega + w0)/"
+               "(omega + wF))")
+    else:  # the frame turns at nu'(t): its rates at both ends
+        law = (f"m* L^2 (nu' + theta') constant, so L_F = L0 sqrt((nu'(0) + w0)/"
+               f"(nu'(T_F) + wF)) with the orbit's nu'(0) = {om0:.6g} rad/s and nu'(T_F) = "
+               f"{omF:.6g} rad/s")
+    return (f"by angular momentum (a massless cable keeps {law}) final_length = {v:g} m "
+            f"needs {parts} (from {start}, where L_F = {L:.6g} m{alone})")
+
+
+def frame_rates(scenario: Scenario) -> tuple[float, float]:
+    """Return the orbital frame's rate ``nu'`` at push-off and at ``T_F``, rad/s.
+
+    On a circle both are the orbital rate ``omega``
+    (:attr:`~tetherdeploy.scenario.Orbit.rate`), exactly; in an ellipse the true
+    anomaly's rate on the Kepler orbit
+    (:func:`~tetherdeploy.core.orbit_motion.orbit_state`).
+    """
+    o = scenario.orbit
+    if o.eccentricity == 0.0:
+        return o.rate, o.rate
+    from tetherdeploy.core.orbit_motion import orbit_state
+
+    rate = orbit_state([0.0, scenario.deployment.duration], semi_major_axis=o.radius,
+                       eccentricity=o.eccentricity, mu=o.mu,
+                       true_anomaly=o.true_anomaly).nu_dot
+    return float(rate[0]), float(rate[1])
 
 
 def solve_for(

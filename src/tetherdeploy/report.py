@@ -443,6 +443,15 @@ def _best_designs(s: Scenario) -> tuple:
             parameters=(), binding="", feasible=False,
             reason="not searched for a cable with mass (tether.linear_density > 0): the "
                    "two searches take minutes on one; run tetherdeploy optimize for one"),)
+    if s.orbit.eccentricity > 0:
+        # An elliptic design is the orbit law's NumPy route, about 150 times the compiled
+        # circle's (15 ms against 0.1 ms a design on a loaded 2-core machine): the two
+        # searches took 4.5 of a report's 5.5 minutes at e = 0.05.
+        return (BestDesign(
+            title="best designs within these limits", value=math.nan, unit="",
+            parameters=(), binding="", feasible=False,
+            reason="not searched in an elliptic orbit (orbit.eccentricity > 0): the two "
+                   "searches take minutes there; run tetherdeploy optimize for one"),)
     rows = []
     for b in best_designs(s):
         params = tuple((k, float(v), b.get("units", {}).get(k, ""))
@@ -727,17 +736,14 @@ def report_data(
     SingularLawError
         When the law of ``scenario`` is singular.
     ScenarioError
-        An elliptic orbit (:func:`~tetherdeploy.feedforward.orbit_problem`): the
-        ranges and the region map are batch designs, which take a circular orbit.
+        A scenario that does not design (an elliptic orbit with a cable with mass,
+        :func:`~tetherdeploy.feedforward.orbit_cable_problem`, among others).
     """
     import tetherdeploy
     from tetherdeploy.core.feasibility import CONSTRAINTS
-    from tetherdeploy.errors import ScenarioError
-    from tetherdeploy.feedforward import design_batch, orbit_problem
+    from tetherdeploy.feedforward import design_batch
     from tetherdeploy.region import margins, region_map
 
-    if (problem := orbit_problem(scenario)) is not None:  # its ranges are batch designs
-        raise ScenarioError(problem)
     d = design if design is not None else _design(scenario)
     s = d.scenario
     bar = ProgressStage(progress, "report", _steps or DATA_STEPS, "step")

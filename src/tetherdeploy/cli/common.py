@@ -178,17 +178,19 @@ def load_scenario(args: argparse.Namespace) -> Scenario:
         raise ScenarioError("--set: a value is too large: expected a finite number") from None
     _refuse_baseline(scenario, getattr(args, "command", None))
     if getattr(args, "command", None) not in ORBIT_COMMANDS:
-        from tetherdeploy.feedforward import orbit_problem  # the law's modules: on first use
+        from tetherdeploy.feedforward import orbit_cable_problem  # the law's modules: on use
 
-        problem = orbit_problem(scenario)  # refused before a study reads it as infeasible
+        problem = orbit_cable_problem(scenario)  # refused before a study reads it as infeasible
         if problem is not None:
             raise ScenarioError(problem)
     return scenario
 
 
-#: The commands that take an elliptic orbit (the designs, the sweeps, the flight); the
-#: others search over designs in a circular orbit (``run`` too: its report gives the
-#: permissible ranges and the region map).
+#: The commands that judge the scenario's orbit and cable themselves (the design refuses
+#: what it cannot design, a sweep marks such a point invalid with its reason, the flight
+#: refuses what it cannot fly); the others search over designs (``run`` too: its report
+#: gives the permissible ranges and the region map) and refuse at once an orbit and cable
+#: that no design takes (:func:`~tetherdeploy.feedforward.orbit_cable_problem`).
 ORBIT_COMMANDS = ("scenario", "design", "sweep", "simulate", "montecarlo", "compare",
                   "export")
 
