@@ -60,7 +60,7 @@ from tetherdeploy.core.closed_loop import compile_kernel as compile_closed_loop
 from tetherdeploy.core.closed_loop import replan_times as _replan_times
 from tetherdeploy.core.integrate import STATUS_MESSAGES, compile_kernel, integrate
 from tetherdeploy.core.models import elastic
-from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position
+from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position, kepler_drift
 from tetherdeploy.core.models.protocol import (
     SPHERICAL_UNITS,
     FlightSetup,
@@ -1078,7 +1078,9 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         variables.update(out)
         variables["clearance"] = clearance_series(
             t, variables["length"], variables["pitch"], variables["roll"],
-            plant.separation_velocity, s.orbit.rate, plant.mass_lower, plant.mass_upper)
+            plant.separation_velocity, s.orbit.rate, plant.mass_lower, plant.mass_upper,
+            centre=None if s.orbit.eccentricity == 0.0 else centre_drift(
+                t, plant.separation_velocity, s.orbit))
     bar.report(float(t[-1]))
     notes = []
     if plan.cable_mass_ignored:
@@ -1123,12 +1125,28 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
 # ---------------------------------------------------------------------------------
 # The result
 # ---------------------------------------------------------------------------------
+def centre_drift(t, velocity, orbit) -> np.ndarray:
+    """Return the drift of the centre of mass from the spacecraft, shape (3, m), m.
+
+    It leaves the spacecraft at push-off with ``velocity`` (m/s, orbital frame). On a
+    circle the Clohessy-Wiltshire solution at ``orbit.rate``; in an ellipse the
+    difference of the two Kepler orbits
+    (:func:`~tetherdeploy.core.models.centre_of_mass.kepler_drift`), in the
+    spacecraft's orbital frame (the one the models fly).
+    """
+    if orbit.eccentricity == 0.0:
+        return cw_position(t, np.zeros(3), np.asarray(velocity, dtype=float), orbit.rate)
+    return kepler_drift(t, velocity, semi_major_axis=orbit.radius,
+                        eccentricity=orbit.eccentricity, mu=orbit.mu,
+                        true_anomaly=orbit.true_anomaly)
+
+
 class _Variables(dict):
     """The variables of a run; the positions in the orbital frame come on first access."""
 
-    def __init__(self, values: dict, t: np.ndarray, plant: Plant, omega: float) -> None:
+    def __init__(self, values: dict, t: np.ndarray, plant: Plant, orbit) -> None:
         super().__init__(values)
-        self._t, self._plant, self._omega = t, plant, omega
+        self._t, self._plant, self._orbit = t, plant, orbit
 
     def __missing__(self, key: str) -> np.ndarray:
         if key not in _POSITION_VARIABLES:
@@ -1145,8 +1163,7 @@ class _Variables(dict):
         with np.errstate(all="ignore"):
             rel = np.stack([L * np.cos(ph) * np.cos(th), L * np.cos(ph) * np.sin(th),
                             L * np.sin(ph)])
-            centre = cw_position(self._t, np.zeros(3), np.asarray(p.separation_velocity),
-                                 self._omega)
+            centre = centre_drift(self._t, p.separation_velocity, self._orbit)
             lower, upper = body_positions(centre, rel, p.mass_lower, p.mass_upper)
         for i, axis in enumerate("xyz"):
             self[axis] = rel[i]
@@ -1266,7 +1283,7 @@ class Trajectory:
     def __post_init__(self) -> None:
         if self.plant is not None and not isinstance(self.variables, _Variables):
             object.__setattr__(self, "variables", _Variables(
-                self.variables, self.time, self.plant, self.scenario.orbit.rate))
+                self.variables, self.time, self.plant, self.scenario.orbit))
 
     def __getattr__(self, name: str) -> np.ndarray:
         variables = self.__dict__.get("variables", {})

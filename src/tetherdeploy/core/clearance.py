@@ -7,7 +7,9 @@ sample by sample without the temporaries of the vectorised form: a Monte Carlo r
 tens of thousands of samples and the vectorised form would cost more than the run's
 integration. The same formulas as the vectorised functions, without their zero terms
 (the centre starts at the spacecraft) and with one division by the orbit rate: the
-numbers agree to rounding (tests/test_simulate.py).
+numbers agree to rounding (tests/test_simulate.py). In an elliptic orbit the drift is
+given (:func:`~tetherdeploy.core.models.centre_of_mass.kepler_drift`, the difference
+of two Kepler orbits) and the distance is the vectorised one.
 """
 
 from __future__ import annotations
@@ -59,7 +61,7 @@ def _series(t, L, theta, phi, u0, v0, w0, n, m1, m2, out):
 
 
 def clearance_series(t, length, pitch, roll, velocity, omega: float, m1: float,
-                     m2: float) -> np.ndarray:
+                     m2: float, *, centre=None) -> np.ndarray:
     """Return the distance from the spacecraft to the tether at the samples, m.
 
     Parameters
@@ -76,7 +78,18 @@ def clearance_series(t, length, pitch, roll, velocity, omega: float, m1: float,
         Orbital rate, rad/s.
     m1, m2 : float
         Masses of the lower and upper body, kg.
+    centre : ndarray, shape (3, m), optional
+        The drift of the centre of mass from the spacecraft, m, where it is not the
+        Clohessy-Wiltshire one of ``velocity`` and ``omega`` (an elliptic orbit).
     """
+    if centre is not None:
+        from tetherdeploy.core.models.centre_of_mass import body_positions, segment_distance
+
+        L, th, ph = (np.asarray(x, dtype=float) for x in (length, pitch, roll))
+        rel = np.stack([L * np.cos(ph) * np.cos(th), L * np.cos(ph) * np.sin(th),
+                        L * np.sin(ph)])
+        lower, upper = body_positions(np.asarray(centre, dtype=float), rel, m1, m2)
+        return segment_distance(np.zeros(3), lower, upper)
     t = np.ascontiguousarray(t, dtype=float)
     out = np.empty(t.size)
     u0, v0, w0 = (float(x) for x in velocity)

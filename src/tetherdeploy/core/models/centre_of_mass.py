@@ -1,4 +1,5 @@
-"""Centre of mass: its Clohessy-Wiltshire drift from the spacecraft, and the clearance.
+"""Centre of mass: its drift from the spacecraft (Clohessy-Wiltshire on a circle, two
+Kepler orbits in an ellipse), and the clearance.
 
 The tether's centre of mass C leaves the spacecraft with the separation speed ``v0``
 along a chosen direction of the orbital frame (x local vertical, y along the velocity,
@@ -7,6 +8,13 @@ by the closed-form solution of the Clohessy-Wiltshire equations (the same linear
 relative motion as the cartesian model, without the cable)::
 
     x'' = 2 omega y' + 3 omega^2 x,   y'' = -2 omega x',   z'' = -omega^2 z
+
+In an elliptic orbit (:func:`kepler_drift`) the spacecraft flies the scenario's Kepler
+orbit and the centre of mass its own, from the same point with the separation velocity
+added: the drift is the difference of the two (exact two-body motion, the rounding of
+the difference of two positions of ``a`` metres: about ``1e-16 a``, 1e-9 m at 7000 km)
+in the spacecraft's orbital frame. On a circle the Clohessy-Wiltshire solution stays
+(today's numbers); the two differ by the linearisation, of order ``|drift|^2 / a``.
 
 The clearance is the distance from the spacecraft (the origin) to the straight segment
 joining the two end bodies, ``C - (m2 / M) r`` and ``C + (m1 / M) r`` with ``r`` the
@@ -20,9 +28,13 @@ References
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["body_positions", "clearance", "cw_position", "segment_distance"]
+from tetherdeploy.core.orbit_motion import eccentric_anomaly, orbit_state
+
+__all__ = ["body_positions", "clearance", "cw_position", "kepler_drift", "segment_distance"]
 
 
 def cw_position(t, position0, velocity0, omega: float) -> np.ndarray:
@@ -54,6 +66,62 @@ def cw_position(t, position0, velocity0, omega: float) -> np.ndarray:
          + v0 * (4.0 * s - 3.0 * n * t) / n)
     z = z0 * c + w0 * s / n
     return np.stack([x, y, z])
+
+
+def _kepler_positions(t: np.ndarray, r0: np.ndarray, v0: np.ndarray, mu: float) -> np.ndarray:
+    """Positions (3, m) at ``t`` of the Kepler orbit through ``r0``, ``v0`` (m, m/s).
+
+    Lagrange's ``f`` and ``g``: ``r(t) = f r0 + g v0`` with ``f = 1 - (a/r0)(1 - cos dE)``,
+    ``g = (a sigma0/sqrt(mu))(1 - cos dE) + r0 sqrt(a/mu) sin dE``, ``sigma0 = r0.v0 /
+    sqrt(mu)`` and ``dE`` the change of the eccentric anomaly, from Kepler's equation
+    (:func:`~tetherdeploy.core.orbit_motion.eccentric_anomaly`) with ``e cos E0 = 1 -
+    r0/a`` and ``e sin E0 = sigma0 / sqrt(a)`` (Battin, *An Introduction to the
+    Mathematics and Methods of Astrodynamics*, 1999, sec. 4.3).
+    """
+    rn = math.sqrt(float(r0 @ r0))
+    a = 1.0 / (2.0 / rn - float(v0 @ v0) / mu)
+    if not a > 0.0:
+        raise ValueError("the orbit is not closed (a hyperbolic separation)")
+    sigma0 = float(r0 @ v0) / math.sqrt(mu)
+    ec, es = 1.0 - rn / a, sigma0 / math.sqrt(a)
+    e = math.hypot(ec, es)
+    E0 = math.atan2(es, ec)
+    n = math.sqrt(mu / a**3)
+    dE = eccentric_anomaly(E0 - e * math.sin(E0) + n * t, e) - E0
+    omc = 2.0 * np.sin(0.5 * dE) ** 2  # 1 - cos dE, without cancellation
+    f = 1.0 - (a / rn) * omc
+    g = (a * sigma0 / math.sqrt(mu)) * omc + rn * math.sqrt(a / mu) * np.sin(dE)
+    return f * r0[:, None] + g * v0[:, None]
+
+
+def kepler_drift(t, velocity0, *, semi_major_axis: float, eccentricity: float, mu: float,
+                 true_anomaly: float = 0.0) -> np.ndarray:
+    """Return the drift of a body leaving the spacecraft, in the spacecraft's orbital
+    frame, shape ``(3, len(t))``, m: the difference of two Kepler orbits.
+
+    The spacecraft flies the orbit ``semi_major_axis`` (m), ``eccentricity``, ``mu``
+    (m^3/s^2), at ``true_anomaly`` (rad) at ``t = 0``; the body starts at it with
+    ``velocity0`` (m/s, in its orbital frame: x radial, y = z x x, z the orbit normal).
+    Both orbits by :func:`_kepler_positions` from the same point, so a body at rest
+    relative to the spacecraft drifts by exactly zero; the orbital frame at ``t`` is
+    that the models fly (:func:`~tetherdeploy.core.orbit_motion.orbit_state`).
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    a, e, mu = float(semi_major_axis), float(eccentricity), float(mu)
+    o = orbit_state(np.zeros(1), semi_major_axis=a, eccentricity=e, mu=mu,
+                    true_anomaly=true_anomaly)
+    nu0 = float(o.nu[0])
+    x0 = np.array([math.cos(nu0), math.sin(nu0), 0.0])
+    y0 = np.array([-math.sin(nu0), math.cos(nu0), 0.0])
+    r0 = float(o.r[0]) * x0
+    v0 = float(o.r_dot[0]) * x0 + float(o.r[0] * o.nu_dot[0]) * y0
+    u = np.asarray(velocity0, dtype=float)
+    dv = u[0] * x0 + u[1] * y0 + np.array([0.0, 0.0, u[2]])
+    rc = _kepler_positions(t, r0, v0, mu)
+    rel = _kepler_positions(t, r0, v0 + dv, mu) - rc
+    x = rc / np.sqrt(np.sum(rc * rc, axis=0))
+    y = np.stack([-x[1], x[0], np.zeros_like(x[0])])  # z x x, z = (0, 0, 1)
+    return np.stack([np.sum(rel * x, axis=0), np.sum(rel * y, axis=0), rel[2]])
 
 
 def body_positions(centre, relative, m1: float, m2: float):
