@@ -37,7 +37,14 @@ ERROR_KEYS = {
     "stiffness": "1",
     "mass_mismatch": "1",
     "reel_lag": "s",
+    "eccentricity": "1",
+    "true_anomaly": "rad",
+    "linear_density": "kg/m",
 }
+
+#: The dispersed quantities of the orbit (the law is written for the nominal orbit and
+#: flown in the dispersed one).
+ORBIT_ERROR_KEYS = ("eccentricity", "true_anomaly")
 
 
 @dataclass(frozen=True)
@@ -59,6 +66,11 @@ class Plant:
         (orbital frame: x local vertical, y along the velocity, z orbit normal).
     errors : dict of str to float
         The dispersed errors applied (every key of :data:`ERROR_KEYS`).
+    eccentricity, true_anomaly : float
+        The orbit flown: its eccentricity (1) and true anomaly at push-off (rad), the
+        scenario's plus the dispersed errors (the semi-major axis is the scenario's).
+    linear_density : float
+        The cable's linear density flown, kg/m.
     """
 
     initial: InitialConditions
@@ -68,6 +80,9 @@ class Plant:
     reel_lag: float
     separation_velocity: tuple
     errors: dict
+    eccentricity: float = 0.0
+    true_anomaly: float = 0.0
+    linear_density: float = 0.0
 
     @property
     def reduced_mass(self) -> float:
@@ -138,7 +153,9 @@ def build_plant(scenario: Scenario, design: Design, errors: Mapping[str, float] 
         axis (from the orbit normal towards the local vertical for the default
         direction); ``stiffness`` relative error of ``EF``; ``mass_mismatch``
         ``(m1 - m2) / m`` at constant total mass; ``reel_lag`` s, added to ``reel.lag``
-        (its magnitude: a lag is never negative).
+        (its magnitude: a lag is never negative); ``eccentricity`` (1) and
+        ``true_anomaly`` (rad) added to the orbit's (the orbit flown; the design is the
+        nominal orbit's); ``linear_density`` kg/m, added to ``tether.linear_density``.
     direction : sequence of 3 floats
         Nominal direction of the separation velocity (orbital frame).
 
@@ -175,4 +192,58 @@ def build_plant(scenario: Scenario, design: Design, errors: Mapping[str, float] 
     # Turned about the along-track axis y; for d = (0, 0, 1): (sin a, 0, cos a).
     velocity = (speed * (d[0] * ca + d[2] * sa), speed * d[1], speed * (d[2] * ca - d[0] * sa))
     lag = scenario.reel.lag + abs(e["reel_lag"])
-    return Plant(ic, EF, m1, m2, lag, tuple(float(v) for v in velocity), e)
+    ecc, nu0 = _flown_orbit(scenario, e)
+    rho = _flown_density(scenario, e)
+    return Plant(ic, EF, m1, m2, lag, tuple(float(v) for v in velocity), e,
+                 eccentricity=ecc, true_anomaly=nu0, linear_density=rho)
+
+
+def _flown_orbit(scenario: Scenario, e: Mapping[str, float]) -> tuple[float, float]:
+    """Return the eccentricity and true anomaly flown (the scenario's plus the errors).
+
+    Raises
+    ------
+    ScenarioError
+        An eccentricity outside ``[0, 1)``, or a perigee inside the body: the sample is
+        no orbit (the message names the error, its value and what is allowed).
+    """
+    o = scenario.orbit
+    if e["eccentricity"] == 0.0 and e["true_anomaly"] == 0.0:
+        return o.eccentricity, o.true_anomaly
+    ecc = o.eccentricity + e["eccentricity"]
+    if not 0.0 <= ecc < 1.0:
+        raise ScenarioError(f"errors.eccentricity = {e['eccentricity']!r} is not allowed: "
+                            f"the orbit flown would have the eccentricity {ecc:.6g} "
+                            f"(orbit.eccentricity = {o.eccentricity!r} plus the error); "
+                            f"expected one >= 0 and < 1")
+    perigee = o.radius * (1.0 - ecc)
+    if not perigee > o.body_radius:
+        raise ScenarioError(f"errors.eccentricity = {e['eccentricity']!r} is not allowed: "
+                            f"the orbit flown (eccentricity {ecc:.6g}) has its perigee "
+                            f"{perigee:.7g} m from the centre, inside orbit.body_radius = "
+                            f"{o.body_radius:g} m; expected an eccentricity below "
+                            f"{1.0 - o.body_radius / o.radius:.6g}")
+    return ecc, o.true_anomaly + e["true_anomaly"]
+
+
+def _flown_density(scenario: Scenario, e: Mapping[str, float]) -> float:
+    """Return the cable's linear density flown, kg/m (the scenario's plus the error).
+
+    Raises
+    ------
+    ScenarioError
+        A density error on a massless cable, or one that makes the density <= 0.
+    """
+    rho, d = scenario.tether.linear_density, e["linear_density"]
+    if d == 0.0:
+        return rho
+    if rho == 0.0:
+        raise ScenarioError(f"errors.linear_density = {d!r} is not allowed with "
+                            f"tether.linear_density = 0: a massless cable has no density "
+                            f"to disperse; expected 0, or a cable with mass")
+    if not rho + d > 0.0:
+        raise ScenarioError(f"errors.linear_density = {d!r} is not allowed: the cable flown"
+                            f" would have the density {rho + d:.6g} kg/m "
+                            f"(tether.linear_density = {rho:g} kg/m plus the error); "
+                            f"expected one > 0")
+    return rho + d

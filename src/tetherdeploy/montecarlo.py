@@ -32,6 +32,7 @@ massless approximation with ``ignore_cable_mass=True``; it is refused otherwise.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time
@@ -58,10 +59,16 @@ from tetherdeploy.simulation import (
     RUN_SUMMARY_UNITS,
     SPIN_RATE_TOLERANCE,
     FlightPlan,
+    flight_orbit_problem,
     fly,
     prepare_flight,
 )
-from tetherdeploy.uncertainty import SAMPLE_BYTES_PER_RUN, check_runs_and_seed, sample
+from tetherdeploy.uncertainty import (
+    SAMPLE_BYTES_PER_RUN,
+    check_runs_and_seed,
+    distributions,
+    sample,
+)
 
 __all__ = [
     "CABLE_MODEL",
@@ -176,6 +183,39 @@ COUNT_LABELS = {
     "missed_final_spin": f"missed the spin (> {SPIN_RATE_TOLERANCE:g} rad/s)",
     "missed_alignment": f"missed the alignment (> {PITCH_TOLERANCE:g} rad)",
 }
+
+
+def _check_dispersions_flown(scenario: Scenario, plan: FlightPlan) -> None:
+    """Refuse, before any run, a dispersion of the orbit or of the cable's density that
+    the flight of ``plan`` cannot honour (one line naming the ``[uncertainty]`` key)."""
+    dists = distributions(scenario.uncertainty)
+    u = scenario.uncertainty
+
+    def dispersed(key: str) -> bool:
+        d = dists[key]
+        return d.random or d.a != 0.0
+
+    if dispersed("linear_density"):
+        rho = scenario.tether.linear_density
+        if rho == 0.0:
+            raise ScenarioError(
+                f"uncertainty.linear_density = {u.linear_density!r} is not allowed with "
+                f"tether.linear_density = 0: a massless cable has no density to disperse; "
+                f"expected '0', or a cable with mass (model = 'beads')")
+        if not plan.model.capabilities.cable_mass:
+            raise ScenarioError(
+                f"uncertainty.linear_density = {u.linear_density!r} is not allowed with "
+                f"model = {plan.model.name!r}: it cannot honour it, its cable is massless; "
+                f"expected '0', or a model with a cable with mass (model = 'beads')")
+    if dispersed("eccentricity") and scenario.orbit.eccentricity == 0.0:
+        o = scenario.orbit
+        ellipse = dataclasses.replace(scenario, orbit=dataclasses.replace(
+            o, eccentricity=0.5 * (1.0 - o.body_radius / o.radius)))
+        problem = flight_orbit_problem(ellipse, plan.model, plan.mode)
+        if problem is not None:
+            raise ScenarioError(
+                f"uncertainty.eccentricity = {u.eccentricity!r} is not allowed here: its "
+                f"runs fly elliptic orbits, which this flight does not ({problem})")
 
 
 def _modes(scenario: Scenario, closed_loop: bool | None, compare: bool) -> tuple[str, ...]:
@@ -671,6 +711,8 @@ def monte_carlo(
                                      rtol=rtol, atol=atol, replan_stop=replan_stop,
                                      design=first.design, **flight) for m in modes[1:]))
     name = first.model.name
+    for plan in plans:
+        _check_dispersions_flown(scenario, plan)
     errors = sample(scenario.uncertainty, runs, seed)
     warning = identical_runs_warning(scenario, errors, modes, runs)
     if warning:
@@ -734,7 +776,9 @@ def load_montecarlo(path: str | Path) -> MonteCarloResult:
         scenario = Scenario.from_dict(tomllib.loads(ds.attrs["scenario"]))
         modes = tuple(str(m) for m in ds["loop"].values)
         results = {k: ds[k].values.copy() for k in [*RUN_KEYS, "loop_status"]}
-        errors = {k: ds["error_" + k].values.copy() for k in ERROR_KEYS}
+        n = int(ds.sizes["run"])  # a file from before the orbit's and density's errors
+        errors = {k: ds["error_" + k].values.copy() if "error_" + k in ds else np.zeros(n)
+                  for k in ERROR_KEYS}
         settings = {k: float(ds.attrs[k]) for k in ("replan_stop", "rtol", "atol", "t_end")
                     if k in ds.attrs}
         return MonteCarloResult(

@@ -577,6 +577,16 @@ class Uncertainty:
     reel_lag : str
         Reel lag time constant, s: a fixed value, a uniform's low end and a normal's mean
         must be >= 0 (the draws of a normal are folded to their absolute value).
+    eccentricity : str
+        Error of the orbit's eccentricity, added to ``orbit.eccentricity`` (1): each run
+        flies the nominal design in the dispersed orbit; a draw outside ``[0, 1)`` or
+        with the perigee inside ``orbit.body_radius`` makes the run invalid.
+    true_anomaly : str
+        Error of the true anomaly at push-off, added to ``orbit.true_anomaly``, rad.
+    linear_density : str
+        Error of the cable's linear density, added to ``tether.linear_density``, kg/m:
+        flown by a model with a cable with mass (``beads``); refused for a massless
+        cable or model; a draw that makes the density <= 0 makes the run invalid.
     sampling : str
         ``"random"``, ``"lhs"`` (Latin hypercube) or ``"sobol"``.
     """
@@ -591,6 +601,9 @@ class Uncertainty:
     stiffness: str = _distribution("0", "1", "relative stiffness error")
     mass_mismatch: str = _distribution("0", "1", "(m1 - m2) / m")
     reel_lag: str = _distribution("0", "s", "reel lag time constant", nonnegative=True)
+    eccentricity: str = _distribution("0", "1", "orbit eccentricity error")
+    true_anomaly: str = _distribution("0", "rad", "true anomaly error at push-off")
+    linear_density: str = _distribution("0", "kg/m", "cable linear-density error")
     sampling: str = _choice("random", ("random", "lhs", "sobol"), "sampling method")
 
     def __post_init__(self) -> None:

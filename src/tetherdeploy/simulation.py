@@ -458,8 +458,35 @@ def _check_cable_mass(scenario: Scenario, spec: Model) -> None:
         raise _refuse("tether.segments", n, "expected an integer from 1 to 400")
 
 
+def flown_orbit(scenario: Scenario, plant: Plant):
+    """Return the orbit a run flies: the scenario's, with the plant's eccentricity and
+    true anomaly (the dispersed ``[uncertainty]`` errors, checked by ``build_plant``)."""
+    o = scenario.orbit
+    if (plant.eccentricity, plant.true_anomaly) == (o.eccentricity, o.true_anomaly):
+        return o
+    return dataclasses.replace(o, eccentricity=plant.eccentricity,
+                               true_anomaly=plant.true_anomaly)
+
+
+def _check_dispersed_orbit(plan: FlightPlan, plant: Plant) -> None:
+    """Refuse a dispersed orbit that the flight cannot fly (as :func:`flight_orbit_problem`
+    refuses the scenario's own), naming the error."""
+    s = plan.scenario
+    if plant.eccentricity == s.orbit.eccentricity:
+        return
+    flown = dataclasses.replace(s, orbit=flown_orbit(s, plant))
+    problem = flight_orbit_problem(flown, plan.model, plan.mode)
+    if problem is not None:
+        raise ScenarioError(f"errors.eccentricity = {plant.errors['eccentricity']!r} is not "
+                            f"allowed here: the orbit flown is elliptic, and {problem}")
+
+
 def _check_errors_honoured(spec: Model, plant: Plant) -> None:
     """Refuse dispersed errors that ``spec`` cannot fly."""
+    if plant.errors["linear_density"] != 0.0 and not spec.capabilities.cable_mass:
+        raise _refuse("errors.linear_density", plant.errors["linear_density"],
+                      f"the {spec.name} model cannot honour it: its cable is massless (use "
+                      f"model = {_first_model(cable_mass=True)!r})")
     e = plant.errors
     for key, why in spec.capabilities.refused_errors:
         if e[key] != 0.0:
@@ -1016,11 +1043,12 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     s = plan.scenario
     plant = build_plant(s, plan.design, errors, plan.direction)
     _check_errors_honoured(plan.model, plant)
+    _check_dispersed_orbit(plan, plant)
     reel = _uses_reel(plan, plant)
     base = model_parameters(s.orbit.rate, plant.reduced_mass, plant.axial_stiffness,
-                            plan.damping, plan.grid, eccentricity=s.orbit.eccentricity,
-                            mean_anomaly=mean_anomaly_at(s.orbit.eccentricity,
-                                                         s.orbit.true_anomaly))
+                            plan.damping, plan.grid, eccentricity=plant.eccentricity,
+                            mean_anomaly=mean_anomaly_at(plant.eccentricity,
+                                                         plant.true_anomaly))
     ic = plant.initial
     P = plan.design.programs
     r = s.reel
@@ -1032,7 +1060,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
                   dead_band=r.dead_band, tension_gain=s.control.tension_feedback)
         if reel else None,
         command_start=(float(P[start][0]), float(P[rate][0])),
-        linear_density=s.tether.linear_density, segments=int(s.tether.segments),
+        linear_density=plant.linear_density, segments=int(s.tether.segments),
         deployer_mass=plant.mass_lower, far_mass=plant.mass_upper,
         closed_loop=plan.mode == "closed",
         law=tuple(getattr(plan.design, "law_constants", ()))))
@@ -1079,8 +1107,8 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         variables["clearance"] = clearance_series(
             t, variables["length"], variables["pitch"], variables["roll"],
             plant.separation_velocity, s.orbit.rate, plant.mass_lower, plant.mass_upper,
-            centre=None if s.orbit.eccentricity == 0.0 else centre_drift(
-                t, plant.separation_velocity, s.orbit))
+            centre=None if plant.eccentricity == 0.0 else centre_drift(
+                t, plant.separation_velocity, flown_orbit(s, plant)))
     bar.report(float(t[-1]))
     notes = []
     if plan.cable_mass_ignored:
@@ -1283,7 +1311,7 @@ class Trajectory:
     def __post_init__(self) -> None:
         if self.plant is not None and not isinstance(self.variables, _Variables):
             object.__setattr__(self, "variables", _Variables(
-                self.variables, self.time, self.plant, self.scenario.orbit))
+                self.variables, self.time, self.plant, flown_orbit(self.scenario, self.plant)))
 
     def __getattr__(self, name: str) -> np.ndarray:
         variables = self.__dict__.get("variables", {})

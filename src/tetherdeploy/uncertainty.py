@@ -106,6 +106,10 @@ def distributions(uncertainty) -> dict[str, Distribution]:
     }
 
 
+#: The ``[uncertainty]`` keys added after the others (the orbit's and the cable's
+#: density): drawn only when dispersed, after the others.
+LATER_KEYS = ("eccentricity", "true_anomaly", "linear_density")
+
 #: Seeds must be below this: ``numpy.random.SeedSequence`` takes larger ones, but a
 #: netCDF attribute holds at most an unsigned 64-bit integer (``2**64`` raises
 #: "Object dtype dtype('O') has no native HDF5 equivalent" when the study is written,
@@ -184,7 +188,9 @@ def sample(uncertainty, n: int, seed: int) -> dict[str, np.ndarray]:
         raise ScenarioError(f"runs = {n!r} is not allowed: expected an integer >= 1")
     check_runs_and_seed(int(n), int(seed), SAMPLE_BYTES_PER_RUN)
     dists = distributions(uncertainty)
-    names = list(dists)
+    # The keys added later draw only when dispersed: a study without them keeps every
+    # draw of before (the Latin hypercube and Sobol designs depend on the dimension).
+    names = [k for k in dists if k not in LATER_KEYS or dists[k].random]
     method = uncertainty.sampling
     if method == "random":
         children = np.random.SeedSequence(seed).spawn(n)
@@ -195,6 +201,9 @@ def sample(uncertainty, n: int, seed: int) -> dict[str, np.ndarray]:
         u = qmc.Sobol(d=len(names), scramble=True, seed=np.random.default_rng(seed)).random(n)
     u = np.clip(u, 1e-12, 1 - 1e-12)
     out = {name: dists[name].ppf(u[:, j]) for j, name in enumerate(names)}
+    for name in LATER_KEYS:  # fixed: the value, no draw
+        if name not in out:
+            out[name] = dists[name].ppf(np.full(n, 0.5))
     out["reel_lag"] = np.abs(out["reel_lag"])  # a lag cannot be negative: folded
     return out
 
