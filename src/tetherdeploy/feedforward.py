@@ -567,8 +567,9 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     )
 
 
-def orbit_programs(law, t) -> dict[str, np.ndarray]:
-    """Every program of :data:`PROGRAM_UNITS` of an elliptic-orbit law at ``t`` (s).
+def orbit_programs(law, t, *, gravity: bool = False) -> dict[str, np.ndarray]:
+    """Every program of :data:`PROGRAM_UNITS` of an elliptic-orbit law at ``t`` (s)
+    (with ``gravity``, the ``gravity_integral`` too: the law computes it on the way).
 
     :meth:`~tetherdeploy.core.orbit_law.OrbitLaw.evaluate`'s, with the gravity-gradient
     torque ``-3 (mu/r^3) m* L^2 sin theta cos theta`` (N m) and the angular momentum
@@ -581,6 +582,8 @@ def orbit_programs(law, t) -> dict[str, np.ndarray]:
                     mu=law.mu, true_anomaly=law.true_anomaly).gradient
     L2 = ev["length"] ** 2
     out = {name: ev[name] for name in PROGRAM_UNITS if name in ev}
+    if gravity:
+        out["gravity_integral"] = ev["gravity_integral"]
     out["gravity_torque"] = -1.5 * k * law.reduced_mass * L2 * np.sin(2.0 * ev["pitch"])
     out["angular_momentum"] = law.reduced_mass * L2 * (ev["orbit_rate"] + ev["spin_rate"])
     return out
@@ -650,8 +653,7 @@ def elliptic_design(scenario: Scenario, *, samples: int | None = None) -> Design
         if n < 3:
             raise ValueError(f"samples = {n} is too few for the law: at least 3")
         t = dep.duration * np.linspace(0.0, 1.0, n)
-        programs = orbit_programs(law, t)
-        programs["gravity_integral"] = law.gravity_integral(t)
+        programs = orbit_programs(law, t, gravity=True)  # G_g once: a third of the cost
         scalars = sampled_scalars(t, programs, tt.end_mass / 2.0, tt.axial_stiffness)
     problem = overflow_problem(scenario, scalars, programs)
     if problem is not None:
