@@ -445,8 +445,8 @@ def _best_designs(s: Scenario) -> tuple:
                    "two searches take minutes on one; run tetherdeploy optimize for one"),)
     if s.orbit.eccentricity > 0:
         # An elliptic design is the orbit law's NumPy route, about 150 times the compiled
-        # circle's (15 ms against 0.1 ms a design on a loaded 2-core machine): the two
-        # searches took 4.5 of a report's 5.5 minutes at e = 0.05.
+        # circle's (14 ms against 0.1 ms a design on a loaded 2-core machine): the
+        # baseline's report at e = 0.05 took 327 s with the two searches, 22 s without.
         return (BestDesign(
             title="best designs within these limits", value=math.nan, unit="",
             parameters=(), binding="", feasible=False,
