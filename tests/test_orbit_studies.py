@@ -124,3 +124,18 @@ def test_the_report_of_an_ellipse_does_not_search_its_best_designs():
     best = report._best_designs(s)
     assert len(best) == 1 and not best[0].feasible
     assert "orbit.eccentricity > 0" in best[0].reason and np.isnan(best[0].value)
+
+
+def test_a_range_of_the_eccentricity_itself_finds_where_the_orbit_makes_it_feasible():
+    """From the circle (the compiled law) into the ellipses (the orbit law): turns
+    between the circle's edge (2.7858) and that of e = 0.05 (2.7828) are infeasible on
+    the circle and feasible in the ellipse; the edge in e is where design() changes its
+    verdict (measured 0.0304)."""
+    s = Scenario.default().with_overrides({**SLOW, "deployment.turns": 2.784,
+                                           "orbit.true_anomaly": 2.0})
+    r = td.permissible_ranges(s, "orbit.eccentricity", 0.0, 0.08, grid=9)
+    assert len(r.edges) == 1 and r.intervals[0][1] == 0.08
+    edge, xtol = r.edges[0][0], 1e-6 * 0.08
+    assert 0.0 < edge < 0.05
+    for x, verdict in ((edge - 2 * xtol, False), (edge + 2 * xtol, True)):
+        assert td.design(s.with_overrides({"orbit.eccentricity": x})).feasible is verdict
