@@ -139,3 +139,15 @@ def test_a_range_of_the_eccentricity_itself_finds_where_the_orbit_makes_it_feasi
     assert 0.0 < edge < 0.05
     for x, verdict in ((edge - 2 * xtol, False), (edge + 2 * xtol, True)):
         assert td.design(s.with_overrides({"orbit.eccentricity": x})).feasible is verdict
+
+
+def test_fig11s_envelope_in_an_ellipse_is_the_gradient_of_the_day():
+    """The torque program takes mu / r(t)^3, so must its envelope: it bounds the torque
+    and touches it (with the circle's omega^2, 5 % off at nu0 = 2, it would not)."""
+    from tetherdeploy.paper_figures import gravity_torque
+
+    s = Scenario.default().with_overrides({"orbit.eccentricity": 0.05,
+                                           "orbit.true_anomaly": 2.0})
+    g = gravity_torque(td.design(s))
+    ratio = np.abs(g.torque) / g.envelope
+    assert np.all(ratio <= 1.0 + 1e-12) and np.max(ratio) > 0.999

@@ -90,9 +90,10 @@ class GravityTorque:
     t : ndarray
         s.
     torque : ndarray
-        ``M = -3 omega^2 m* L^2 sin theta cos theta``, N m.
+        ``M = -3 omega^2 m* L^2 sin theta cos theta``, N m (``mu / r(t)^3`` for
+        ``omega^2`` in an elliptic orbit).
     envelope : ndarray
-        ``1.5 omega^2 m* L^2``, the amplitude at every instant, N m.
+        ``1.5 omega^2 m* L^2``, the amplitude at every instant, N m (likewise).
     scenario : Scenario
     """
 
@@ -106,7 +107,15 @@ def gravity_torque(design) -> GravityTorque:
     """Return the data of Fig. 11 from a design (best sampled finely)."""
     s = design.scenario
     m_star = s.tether.end_mass / 2.0
-    envelope = 1.5 * s.orbit.rate**2 * m_star * design.programs["length"] ** 2
+    o = s.orbit
+    if o.eccentricity == 0.0:
+        gradient = o.rate**2
+    else:  # the gradient at the distance of the day, as the torque program has it
+        from tetherdeploy.core.orbit_motion import orbit_state
+
+        gradient = orbit_state(design.t, semi_major_axis=o.radius, eccentricity=o.eccentricity,
+                               mu=o.mu, true_anomaly=o.true_anomaly).gradient
+    envelope = 1.5 * gradient * m_star * design.programs["length"] ** 2
     return GravityTorque(t=design.t, torque=design.programs["gravity_torque"],
                          envelope=envelope, scenario=s)
 
