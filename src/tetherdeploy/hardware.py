@@ -80,9 +80,9 @@ class Plant:
     reel_lag: float
     separation_velocity: tuple
     errors: dict
-    eccentricity: float = 0.0
-    true_anomaly: float = 0.0
-    linear_density: float = 0.0
+    eccentricity: float
+    true_anomaly: float
+    linear_density: float
 
     @property
     def reduced_mass(self) -> float:
