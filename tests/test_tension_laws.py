@@ -119,7 +119,7 @@ def test_the_payout_model_flies_the_tension_law_like_solve_ivp():
 def test_a_length_model_refuses_a_tension_law_and_the_payout_model_a_length_program():
     with pytest.raises(ScenarioError, match=r"^law\.kind = 'friction' is not allowed: its "
                        r"output is the tension.*model = 'rigid'.*expected model = "
-                       r"'payout'") as info:
+                       r"'elastic_reel' or 'payout'") as info:
         simulate(BASE.with_overrides({"law.kind": "friction"}), model="rigid")
     assert "\n" not in str(info.value)
     with pytest.raises(ScenarioError, match=r"^law\.kind = 'paper' is not allowed: model "

@@ -41,7 +41,9 @@ the push-off of the paper's law (its ``L'(0)``) and stops at ``L_F`` at ``T_F``:
 Their design (:class:`TensionDesign`) integrates the in-plane pitch and length
 equations under the law, with the same diagnostics and feasibility; a brake that cannot
 stop the cable at ``L_F`` at ``T_F`` (within ``LENGTH_TOLERANCE``, and ``|L'(T_F)| T_F``
-within it) is infeasible, with that reason. They fly in the ``payout`` model.
+within it) is infeasible, with that reason. They fly in the ``payout`` model
+(inextensible) and in ``elastic_reel``, whose reel holds the elastic cable at the law's
+tension (its law mode).
 
 The baselines are designed for a massless cable (``tether.linear_density = 0``).
 """
@@ -206,7 +208,7 @@ class TensionDesign(ProgramDesign):
     @property
     def law_constants(self) -> tuple:
         """``(T0 N, k1 N/m, k2 N s/m, L_F m, feed-forward 1 or 0, T_F s)``: what the
-        ``payout`` model flies."""
+        ``payout`` and ``elastic_reel`` models fly."""
         w = self.law
         return (float(w.offset), float(w.stiffness), float(w.damping),
                 float(w.final_length), 1.0 if w.feed_forward else 0.0,

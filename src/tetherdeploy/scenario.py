@@ -618,7 +618,7 @@ class Law:
         ``"constant_speed"`` (``L0 + (L_F - L0) t / T_F``). Two prescribe the tension,
         not the length, and stop at ``L_F`` at ``T_F``: ``"friction"`` (a passive brake
         ``T = T_c + c L'``) and ``"tension"`` (``T = k1 (L - L_F) + k2 L'`` with a
-        feed-forward); they fly in the ``payout`` model.
+        feed-forward); they fly in the ``elastic_reel`` and ``payout`` models.
     """
 
     kind: str = _choice("paper", LAW_KINDS, "the reel program (the paper's law or a baseline)")

@@ -79,7 +79,7 @@ from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import Design, orbit_cable_problem
 from tetherdeploy.feedforward import design as _design
 from tetherdeploy.hardware import Plant, build_plant, separation_unit_vector
-from tetherdeploy.laws import design_law
+from tetherdeploy.laws import TENSION_LAWS, design_law
 from tetherdeploy.progress import ProgressCallback, ProgressStage
 from tetherdeploy.run_metrics import (
     LENGTH_TOLERANCE,
@@ -800,6 +800,7 @@ def prepare_flight(
     law_scenario = (scenario.with_overrides({"tether.linear_density": 0.0})
                     if law == "massless" else scenario)
     _check_kind_flown(scenario.law.kind, spec)
+    _check_tension_reel(scenario, spec, damping)
     if scenario.law.kind != "paper" and (mode == "closed" or law != "cable"):
         why = ("closed-loop re-planning plans with the paper's law (expected "
                "control.mode = 'open')" if mode == "closed" else
@@ -853,19 +854,40 @@ def prepare_flight(
 def _check_kind_flown(kind: str, spec: Model) -> None:
     """Refuse a law of ``law.kind`` whose command the model does not fly: a tension law
     (the cable pays out under its tension) needs a model whose length is its state, a
-    length program one that prescribes or pays it out."""
-    from tetherdeploy.laws import TENSION_LAWS
-
+    length program one that prescribes or pays it out (a model with a tension reel flies
+    both)."""
     tension_model = spec.capabilities.tension_law
-    if (kind in TENSION_LAWS) == tension_model:
+    if (kind in TENSION_LAWS) == tension_model or (
+            kind in TENSION_LAWS and spec.capabilities.tension_reel):
         return
     if tension_model:
         why = (f"model = {spec.name!r} flies a law whose output is the tension (expected "
                "law.kind = " + " or ".join(repr(k) for k in TENSION_LAWS) + ")")
     else:
         why = (f"its output is the tension, not a length, and model = {spec.name!r} flies "
-               f"a length program; expected model = {_first_model(tension_law=True)!r}")
+               f"a length program; expected model = {_first_model(tension_reel=True)!r} "
+               f"or {_first_model(tension_law=True)!r}")
     raise _refuse("law.kind", kind, why)
+
+
+def _check_tension_reel(scenario: Scenario, spec: Model, damping: float) -> None:
+    """Refuse what a reel holding the cable at a tension law's tension cannot honour:
+    its servo settings (it is the law's ideal tension servo) and a damped cable."""
+    kind = scenario.law.kind
+    if kind not in TENSION_LAWS or not spec.capabilities.tension_reel:
+        return
+    why = (f"with law.kind = {kind!r} the {spec.name} model's reel holds the cable at the "
+           "law's tension (an ideal tension servo)")
+    r = scenario.reel
+    for key, value, default in (("reel.lag", r.lag, 0.0), ("reel.max_speed", r.max_speed,
+                                math.inf), ("reel.max_accel", r.max_accel, math.inf),
+                                ("reel.dead_band", r.dead_band, 0.0),
+                                ("control.tension_feedback",
+                                 scenario.control.tension_feedback, 0.0)):
+        if value != default:
+            raise _refuse(key, value, f"{why}; expected {default:g} here")
+    if damping != 0.0:
+        raise _refuse("damping", damping, f"{why} of an undamped cable; expected 0 here")
 
 
 def _check_law(law: Any, rho: float, spec: Model) -> None:
@@ -1093,7 +1115,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
             f"of this cable (final length "
             f"{float(plan.target.scalars['final_length']):.6f} m) and "
             f"deployment.final_spin_rate = {s.deployment.final_spin_rate:g} rad/s")
-    if plan.model.capabilities.tension_law:
+    if s.law.kind in TENSION_LAWS:
         notes.append(f"flown: law.kind = {s.law.kind!r}, the cable paying out under the "
                      "law's tension, not the paper's law: the pitch is free "
                      f"(pitch_error_at_end is its miss of the paper's {s.deployment.turns:g}"

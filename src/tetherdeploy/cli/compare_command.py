@@ -39,7 +39,9 @@ def comparison_text(c) -> str:
     """Return the table of a :class:`~tetherdeploy.comparison.LawComparison`, one law a
     row, and the skipped laws."""
     dep = c.scenario.deployment
-    lines = [f"Laws compared, {c.model} model: L0 = {dep.initial_length:g} m, w0 = "
+    where = (f"{c.model} model" if c.model is not None else "elastic cable (elastic model; "
+             "the tension laws in elastic_reel, its reel holding the law's tension)")
+    lines = [f"Laws compared, {where}: L0 = {dep.initial_length:g} m, w0 = "
              f"{dep.initial_spin_rate:g} -> wF = {dep.final_spin_rate:g} rad/s, "
              f"{dep.turns:g} turns in {dep.duration:g} s (every law ends at the paper's "
              "L_F in T_F)"]
@@ -104,17 +106,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "compare", help="the paper's law against simpler reel programs, flown alike",
         description="Fly the paper's law and the simpler reel programs (each from L0 to "
-        "the paper's L_F in the same T_F) in one model and compare where they end: angle "
+        "the paper's L_F in the same T_F) and compare where they end: angle "
         "from the local vertical, spin and length at T_F, the cable's oscillation after, "
-        "tension, reel speed, slack, feasibility. Exit 0, or 2 for bad input.")
+        "tension, reel speed, slack, feasibility (the design within its limits and the "
+        "flight taut and within them) and why not. Exit 0, or 2 for bad input.")
     p.add_argument("--laws", default=None, metavar="LAW,...",
                    help="comma-separated laws, of " + ", ".join(LAW_KINDS) + " (default "
                    "every law the model can fly; the others are named as skipped)")
-    add_model_option(p, default="elastic", help="dynamics model (default elastic, with "
-                     "the reel model where [reel] needs one)")
+    add_model_option(p, default=None, help="dynamics model (default the elastic cable: "
+                     "elastic for the length programs, elastic_reel for friction and "
+                     "tension; the table's model column says which flew each law)")
     p.add_argument("--runs", default=None, metavar="N",
-                   help="also fly N Monte Carlo runs per law on the same samples (elastic "
-                   "model) and give the 99th percentiles of the misses")
+                   help="also fly N Monte Carlo runs per law on the same samples (in the "
+                   "law's model; a tension law keeps its nominal gains) and give the 99th "
+                   "percentiles of the misses")
     p.add_argument("--seed", default=None, metavar="S",
                    help="root seed of the Monte Carlo runs (with --runs)")
     p.add_argument("--t-end", metavar="S", default=None,

@@ -38,6 +38,27 @@ Without an acceleration limit the reel speed is the demand, ``l' = v_d``, and th
 so the reel speed follows the demand exactly while it can (``v_d'`` in closed form) and
 catches up in ``LAG_FLOOR`` after a saturation.
 
+**Law mode** (``law.kind = "friction"`` or ``"tension"``, the law's constants appended
+to ``params`` as in the payout model, :mod:`~tetherdeploy.core.models.payout`): no reel
+program; the reel pays out what the law lets go, holding the elastic cable at the law's
+tension of the measured state, ``T_law = T0 + k1 (L - L_F) + k2 L' [+ m* L C]`` (``C``
+the centrifugal and gravity-gradient acceleration per metre, as in the payout model).
+It pays out the unstretched length that this tension stretches to ``L``,
+``l_m = EF L / (EF + T_law)``, exactly along the flown motion (``l_m'`` from ``L''``,
+``theta''``, ``phi''``) and removes any offset with the time constant :data:`RESTORE`::
+
+    l' = l_m' + (l_m - l) / RESTORE        (t <= T_F; the reel locks after T_F)
+
+so the cable's tension is the law's and the distance obeys the payout model's
+equations, whatever the stiffness, while the cable stays elastic (its stretch, slack
+and the ringing after the lock are flown). A massless reel under the brake's or law's
+tension on its own rate (``T_s = T_law(l, l')``, so ``l' = (T_s - ...) / k2``) would
+relax the stretch at the rate ``EF / (l k2)``: 2.2e4 1/s for the tension law on the
+paper's baseline and 2.7e5 1/s on the slow deployment of docs/choosing-a-law.md, far
+too stiff for the explicit integrator; this servo's fastest rate is ``1 / RESTORE``.
+It is an ideal tension servo: the reel's lag, limits, dead band and tension feedback,
+and a damped cable, are refused with a law (by the flight path).
+
 State ``(L, L', theta, theta', phi, phi', l, v)``; the 3-D equations of motion are those
 of the elastic model, with the reduced mass of two possibly unequal end bodies. The
 monitor is the stretch ``L - l``: it reaching zero is a slack event. Parameters: the
@@ -107,6 +128,18 @@ P_MAX_ACCEL = N_PARAMS + 2  #: reel acceleration limit, m/s^2 (inf: none)
 P_DEAD_BAND = N_PARAMS + 3  #: dead band of the length error, m
 P_TENSION_GAIN = N_PARAMS + 4  #: tension feedback gain on the reel rate, (m/s)/N
 N_REEL_PARAMS = N_PARAMS + 5
+
+# A law whose output is the tension (law mode): its constants follow the reel's, as in
+# the payout model (``TensionDesign.law_constants``); params longer than N_REEL_PARAMS
+# select the mode (the same compiled rhs: no new specialisation).
+P_LAW_OFFSET = N_REEL_PARAMS  #: T0, N
+P_LAW_STIFFNESS = N_REEL_PARAMS + 1  #: k1, N/m
+P_LAW_DAMPING = N_REEL_PARAMS + 2  #: k2, N s/m
+P_LAW_FINAL_LENGTH = N_REEL_PARAMS + 3  #: L_F, m
+P_LAW_FEED_FORWARD = N_REEL_PARAMS + 4  #: 1: add m* L C; 0: not
+P_LAW_END = N_REEL_PARAMS + 5  #: T_F, s: the reel locks after it
+#: Number of law constants after the reel's settings.
+N_LAW = 6
 
 #: First table column of the planned tension (program 1; six columns per program).
 TENSION_COLUMN = 6
@@ -230,9 +263,53 @@ def _reel(t, y, params, table):
                     params[P_TENSION_GAIN], table)
 
 
+@numba.njit(cache=True, inline="always")
+def _law_rhs(t, y, params, dydt):
+    """Law mode: the reel holds the cable at the law's tension (the module docstring).
+
+    Writes the derivative of every state; returns the law's target reel length ``l_m``
+    (m) and the cable tension (N).
+    """
+    EF = params[P_EF]
+    ms = params[P_REDUCED_MASS]
+    T = cable_tension(y[0], y[1], y[6], 0.0, EF, 0.0)  # undamped: refused otherwise
+    _, nu1, nu2, oo = kepler_frame(t, params[P_ECCENTRICITY], params[P_OMEGA],
+                                   params[P_MEAN_ANOMALY])
+    spherical_rates(y, nu1, nu2, oo, T, ms, dydt)
+    dydt[7] = 0.0
+    L = y[0]
+    Ld = y[1]
+    w = y[3] + nu1
+    st = math.sin(y[2])
+    ct = math.cos(y[2])
+    sp = math.sin(y[4])
+    cp = math.cos(y[4])
+    c = y[5] * y[5] + w * w * cp * cp + oo * (3.0 * ct * ct * cp * cp - 1.0)
+    Tl = (params[P_LAW_OFFSET] + params[P_LAW_STIFFNESS] * (L - params[P_LAW_FINAL_LENGTH])
+          + params[P_LAW_DAMPING] * Ld)
+    # its rate along the flown motion (L'', theta'', phi'' just written)
+    Tl_d = params[P_LAW_STIFFNESS] * Ld + params[P_LAW_DAMPING] * dydt[1]
+    if params[P_LAW_FEED_FORWARD] > 0.0:
+        c_d = (2.0 * y[5] * dydt[5] + 2.0 * w * (dydt[3] + nu2) * cp * cp
+               - 2.0 * w * w * cp * sp * y[5]
+               - 6.0 * oo * ct * cp * (st * y[3] * cp + ct * sp * y[5]))
+        Tl += ms * L * c
+        Tl_d += ms * (Ld * c + L * c_d)
+    u = EF / (EF + Tl)
+    lm = L * u
+    if t > params[P_LAW_END]:
+        dydt[6] = 0.0  # the reel locks at T_F
+    else:
+        dydt[6] = Ld * u - L * u * Tl_d / (EF + Tl) + (lm - y[6]) / RESTORE
+    return lm, T
+
+
 @numba.njit(cache=True, error_model="numpy")
 def rhs(t, y, params, table, dydt):
     """Write the derivative of ``(L, L', theta, theta', phi, phi', l, v)`` at ``t`` (s)."""
+    if params.shape[0] > N_REEL_PARAMS:
+        _law_rhs(t, y, params, dydt)
+        return
     ld, vd, _, _, _, _ = _reel(t, y, params, table)
     T = cable_tension(y[0], y[1], y[6], ld, params[P_EF], params[P_DAMPING])
     _, nu1, nu2, k = kepler_frame(t, params[P_ECCENTRICITY], params[P_OMEGA],
@@ -253,6 +330,17 @@ def _diagnostics(times, Y, params, table, out):
     tf = params[P_T_FIRST]
     h = params[P_H]
     nn = params[P_NODES]
+    if params.shape[0] > N_REEL_PARAMS:  # law mode: the servo's error and rate
+        dy = np.empty(Y.shape[1])
+        for k in range(times.size):
+            lm, T = _law_rhs(times[k], Y[k], params, dy)
+            out[0, k] = lm - Y[k, 6]
+            out[1, k] = dy[6]
+            out[2, k] = dy[6]
+            out[3, k] = 0.0
+            out[4, k] = 0.0
+            out[5, k] = T
+        return
     for k in range(times.size):
         y = Y[k]
         ld, _, raw, sc, ac, _ = _reel(times[k], y, params, table)
@@ -341,6 +429,11 @@ def setup(s: FlightSetup) -> tuple[Model, np.ndarray, np.ndarray]:
     """Return this model, its parameters (the reel's settings of ``s.reel``, an ideal
     reel when None) and the push-off state (the reel on ``s.command_start``)."""
     params = reel_parameters(s.base, **(s.reel or {}))
+    if s.law:  # law mode (the flight path refuses the reel's settings with it)
+        if len(s.law) != N_LAW:
+            raise ValueError(f"the elastic_reel model flies a law whose output is the "
+                             f"tension with {N_LAW} constants, got {len(s.law)}")
+        params = np.concatenate([params, np.asarray(s.law, dtype=float)])
     l0, v0 = s.command_start
     return MODEL, params, initial_state(s.initial, reel_length=float(l0),
                                         reel_speed=float(v0))
@@ -360,7 +453,8 @@ MODEL = Model(
     tension=tension,
     spherical=spherical,
     parameters=_default_parameters,
-    capabilities=Capabilities(spherical_singularity=True, reel_always=True),
+    capabilities=Capabilities(spherical_singularity=True, reel_always=True,
+                              tension_reel=True),
     setup=setup,
     outputs=outputs,
 )

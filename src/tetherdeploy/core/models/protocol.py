@@ -188,6 +188,9 @@ class Capabilities:
         The length is a state paid out under the tension of a law (``law.kind`` of
         :data:`tetherdeploy.core.tension_law.TENSION_KINDS`): it flies those laws and
         no length program; the others fly length programs only.
+    tension_reel : bool
+        It also flies those laws (besides the length programs): its reel holds the
+        elastic cable at the law's tension (``elastic_reel``'s law mode).
     """
 
     reel_model: bool = True
@@ -201,6 +204,7 @@ class Capabilities:
     refused_errors: tuple[tuple[str, str], ...] = ()
     reel_always: bool = False
     tension_law: bool = False
+    tension_reel: bool = False
 
     def table(self) -> dict[str, Any]:
         """Return the capabilities by name (the docs' capability table)."""
