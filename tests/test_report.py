@@ -33,7 +33,8 @@ class _Page(HTMLParser):
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    return write_report(BASE, out, compare=True)  # the comparison costs about a second
+    # the comparison costs about a second, and the brake's fit (cached) some 10 s
+    return write_report(BASE, out, compare=True)
 
 
 def test_page_opens_and_names_every_section(report):
@@ -116,8 +117,8 @@ def test_the_comparison_of_laws_is_its_last_section(report):
     md = (report.parent / "report.md").read_text(encoding="utf-8")
     section = md.split(f"## {COMPARISON_HEADING}")[1]
     rows = [r for r in section.splitlines() if r.startswith("| ") and "---" not in r][1:]
-    assert [r.split(" | ")[0].strip("| ") for r in rows] == [
-        "paper", "smoothstep", "exponential", "constant_speed"]
+    assert [r.split(" | ")[0].strip("| ") for r in rows] == [  # every law (issue 18)
+        "paper", "smoothstep", "exponential", "constant_speed", "friction", "tension"]
     angle = [abs(float(r.split(" | ")[1])) for r in rows]  # from the vertical at T_F
     assert angle[0] < 0.01 and min(angle[1:]) > 0.1  # only the paper's law ends aligned
     assert (report.parent / "report_figures" / "laws.png").stat().st_size > 5_000

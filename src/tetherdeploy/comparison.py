@@ -61,8 +61,8 @@ LAW_NUMBER_UNITS = {
     "max_reel_speed": "m/s",
     "slack_events": "1",
     "feasible": "",
-    "reason": "",
     "model": "",
+    "reason": "",
 }
 
 #: With ``runs``: the 99th percentile of each miss over the Monte Carlo runs, with units.
@@ -85,8 +85,8 @@ COLUMNS = {
     "max_reel_speed": ("max reel speed", ".4g"),
     "slack_events": ("slack", "d"),
     "feasible": ("feasible", ""),
-    "reason": ("reason", "s"),
     "model": ("model", "s"),
+    "reason": ("reason", "s"),
     "pitch_at_end_p99": ("p99 |from vertical|", ".3g"),
     "spin_error_p99": ("p99 |spin error|", ".2e"),
     "final_length_error_p99": ("p99 |length error|", ".2e"),
@@ -229,6 +229,13 @@ class LawComparison:
         return {"laws": {k: dict(v) for k, v in self.laws.items()}, "model": self.model,
                 "skipped": dict(self.skipped), "runs": self.runs, "seed": self.seed,
                 "units": {**LAW_NUMBER_UNITS, **(PERCENTILE_KEYS if self.runs else {})}}
+
+    def flown_by(self) -> str:
+        """Return which model flew the laws, in words (for titles and headers)."""
+        if self.model is not None:
+            return f"{self.model} model"
+        return ("elastic cable: the elastic model, friction and tension in elastic_reel "
+                "(its reel holding the law's tension)")
 
     def columns(self) -> list[str]:
         """Return the number keys of the table, in order."""

@@ -827,12 +827,13 @@ COMPARISON_HEADING = "Against simpler reel programs"
 
 def _comparison_words(c) -> str:
     skipped = "".join(f" Skipped {k}: {w}." for k, w in c.skipped.items())
-    return (f"Each law flown in the {c.model} model from the scenario's push-off (at its "
+    return (f"Each law flown in the {c.flown_by()}, from the scenario's push-off (at its "
             "program's initial length rate); the baselines go from L0 to the paper's "
             "final length in the same T_F and hold it. 'from vertical' is the tether's "
             "angle from the local vertical at T_F (rad, in (-pi, pi]); spin and length "
             "errors are at T_F; the oscillation is half the peak-to-peak length after it. "
-            "'feasible' is the design's, against [limits]." + skipped)
+            "'feasible': the design within [limits] and the flight taut (no slack event) "
+            "and within them; 'reason' says why not." + skipped)
 
 
 def _design_rows(data: ReportData) -> list[tuple[str, str, str]]:

@@ -39,9 +39,7 @@ def comparison_text(c) -> str:
     """Return the table of a :class:`~tetherdeploy.comparison.LawComparison`, one law a
     row, and the skipped laws."""
     dep = c.scenario.deployment
-    where = (f"{c.model} model" if c.model is not None else "elastic cable (elastic model; "
-             "the tension laws in elastic_reel, its reel holding the law's tension)")
-    lines = [f"Laws compared, {where}: L0 = {dep.initial_length:g} m, w0 = "
+    lines = [f"Laws compared, {c.flown_by()}; L0 = {dep.initial_length:g} m, w0 = "
              f"{dep.initial_spin_rate:g} -> wF = {dep.final_spin_rate:g} rad/s, "
              f"{dep.turns:g} turns in {dep.duration:g} s (every law ends at the paper's "
              "L_F in T_F)"]

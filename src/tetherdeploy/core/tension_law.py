@@ -28,6 +28,7 @@ Plain numbers in, plain numbers out (SI units); the integration is
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -220,8 +221,13 @@ class BrakeFit:
     rate_miss: float
 
 
+@functools.lru_cache(maxsize=32)
 def brake_law(start: PlanarStart, tolerance: float) -> BrakeFit:
     """Fit the brake ``T = T_c + c L'`` that stops the cable at ``L_F`` at ``T_F``.
+
+    Cached (plain numbers in, a frozen result out): a fit costs some 10 s on the
+    baseline and a comparison, its report and a Monte Carlo study of one scenario ask
+    for the same one.
 
     Least squares on ``(T_c, c)`` of the two misses ``(L(T_F) - L_F) / |L_F - L0|`` and
     ``L'(T_F) T_F / |L_F - L0|``, from a few starts scaled by the centrifugal force at

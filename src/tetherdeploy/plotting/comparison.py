@@ -45,6 +45,6 @@ def plot_law_comparison(comparison, fig=None):
         axes[1].set_yscale("log")  # w0 to wF spans decades
     axes[0].legend(fontsize=8, loc="lower right")
     axes[2].set_xlabel("time t [s] (dashed: the end of the deployment, T_F)")
-    fig.suptitle(f"The paper's law against simpler reel programs ({comparison.model} "
-                 f"model)\n{caption(s)}", fontsize=9)
+    fig.suptitle(f"The paper's law against simpler reel programs ({comparison.flown_by()})"
+                 f"\n{caption(s)}", fontsize=9)
     return fig
