@@ -119,14 +119,15 @@ def test_the_payout_model_flies_the_tension_law_like_solve_ivp():
 def test_a_length_model_refuses_a_tension_law_and_the_payout_model_a_length_program():
     with pytest.raises(ScenarioError, match=r"^law\.kind = 'friction' is not allowed: its "
                        r"output is the tension.*model = 'rigid'.*expected model = "
-                       r"'elastic_reel' or 'payout'") as info:
+                       r"'elastic' or 'payout'") as info:
         simulate(BASE.with_overrides({"law.kind": "friction"}), model="rigid")
     assert "\n" not in str(info.value)
     with pytest.raises(ScenarioError, match=r"^law\.kind = 'paper' is not allowed: model "
                        r"= 'payout' flies a law whose output is the tension") as info:
         simulate(BASE, model="payout")
     assert "\n" not in str(info.value)
-    assert cannot_fly("tension", "elastic", BASE) is not None
+    assert cannot_fly("tension", "rigid", BASE) is not None
+    assert cannot_fly("tension", "elastic", BASE) is None  # it flies elastic_reel's reel
     assert cannot_fly("smoothstep", "payout", BASE) is not None
     assert cannot_fly("friction", "payout", BASE) is None
 

@@ -116,8 +116,9 @@ def test_compare_flies_every_law_on_the_elastic_cable_and_says_which_model():
 
 def test_monte_carlo_flies_the_tension_laws_with_their_nominal_gains(designs):
     s = BASE.with_overrides({"law.kind": "friction"})
+    # the default model, elastic, flies elastic_reel's law mode for it
     r = monte_carlo(s, 1, 0, closed_loop=False, t_end=TF + 2.0)  # no uncertainty
-    assert r.model == "elastic_reel"
+    assert r.model == "elastic"
     ref = simulate(s, model="elastic_reel", design=designs["friction"],
                    t_end=TF + 2.0).summary()
     o = r.loop("open")

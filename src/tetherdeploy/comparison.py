@@ -104,6 +104,14 @@ def _cell(value, fmt: str) -> str:
     return format(value, fmt)
 
 
+#: The longest text cell of the table (a longer reason is cut; the JSON and CSV keep it).
+MAX_CELL = 48
+
+
+def _clipped(text: str) -> str:
+    return text if len(text) <= MAX_CELL else text[:MAX_CELL - 3] + "..."
+
+
 def wrap_angle(angle: float) -> float:
     """Return ``angle`` (rad) wrapped to ``(-pi, pi]``."""
     a = math.remainder(float(angle), 2.0 * math.pi)  # in [-pi, pi]
@@ -247,7 +255,7 @@ class LawComparison:
         units = {**LAW_NUMBER_UNITS, **PERCENTILE_KEYS}
         head = ["law"] + [f"{COLUMNS[k][0]} [{units[k]}]" if units[k] not in ("", "1")
                           else COLUMNS[k][0] for k in cols]
-        rows = [[law] + [_cell(n[k], COLUMNS[k][1]) for k in cols]
+        rows = [[law] + [_clipped(_cell(n[k], COLUMNS[k][1])) for k in cols]
                 for law, n in self.laws.items()]
         return head, rows
 

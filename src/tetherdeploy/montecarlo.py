@@ -593,7 +593,7 @@ def monte_carlo(
     replan_stop: float = REPLAN_STOP,
     rtol: float = 1e-10,
     atol: float = 1e-10,
-    model: str | None = None,
+    model: str = "elastic",
     ignore_cable_mass: bool = False,
 ) -> MonteCarloResult:
     """Fly ``runs`` deployments of ``scenario`` with hardware drawn from ``[uncertainty]``.
@@ -625,11 +625,9 @@ def monte_carlo(
         command line's :class:`~tetherdeploy.progress.ProgressReporter`. Default none.
     t_end, samples, replan_stop, rtol, atol
         Passed to :func:`tetherdeploy.simulation.prepare_flight`.
-    model : str, optional
-        The model every run flies (default ``"elastic"``, massless cable, and
-        ``"elastic_reel"`` for a law whose output is the tension: its reel holds the
-        law's tension, with the gains of the nominal design on every sample;
-        ``"beads"``: the cable with mass), as for :func:`~tetherdeploy.simulate`.
+    model : str
+        The model every run flies (default ``"elastic"``, massless cable; ``"beads"``:
+        the cable with mass), as for :func:`~tetherdeploy.simulate`.
     ignore_cable_mass : bool
         Fly a cable with mass in a massless ``model`` anyway (the massless
         approximation); a cable with mass is refused in one without it.
@@ -650,10 +648,6 @@ def monte_carlo(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ScenarioError(f"seed = {seed!r} is not allowed: expected an integer >= 0")
     runs, seed = int(runs), int(seed)
-    if model is None:  # a law whose output is the tension flies the tension reel
-        from tetherdeploy.laws import TENSION_LAWS
-
-        model = "elastic_reel" if scenario.law.kind in TENSION_LAWS else "elastic"
     rho = scenario.tether.linear_density
     name = model if isinstance(model, str) else getattr(model, "name", str(model))
     if rho > 0 and name != "beads" and not ignore_cable_mass:

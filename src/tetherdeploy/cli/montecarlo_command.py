@@ -40,9 +40,8 @@ from tetherdeploy.errors import ScenarioError
 from tetherdeploy.scenario import parse_number
 
 #: The models a Monte Carlo study flies: those with the reel of ``[reel]`` and every
-#: dispersed error (``elastic`` for a massless cable, ``beads`` for one with mass;
-#: ``elastic_reel``, the default for ``law.kind = "friction"`` or ``"tension"``).
-MONTECARLO_MODELS = ("elastic", "elastic_reel", "beads")
+#: dispersed error (``elastic`` for a massless cable, ``beads`` for one with mass).
+MONTECARLO_MODELS = ("elastic", "beads")
 
 
 def _positive_int(name: str, text: str) -> int:
@@ -165,11 +164,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="end of each run, s, >= deployment.duration (default twice it)")
     p.add_argument("--replan-stop", metavar="S", default=None,
                    help="no re-planning in the last S seconds of the deployment (default 1)")
-    p.add_argument("--model", default=None, choices=MONTECARLO_MODELS,
-                   help="the model every run flies: elastic (massless cable, default), "
-                   "elastic_reel (the default for law.kind friction or tension: its reel "
-                   "holds the law's tension) or beads (the cable with mass of "
-                   "tether.linear_density)")
+    p.add_argument("--model", default="elastic", choices=MONTECARLO_MODELS,
+                   help="the model every run flies: elastic (massless cable, default) or "
+                   "beads (the cable with mass of tether.linear_density)")
     add_ignore_cable_mass_option(p, " (with the elastic model)")
     add_scenario_options(p)
     add_executor_options(p)

@@ -176,8 +176,9 @@ def outputs(t, Y, params, table) -> dict:
 
 def setup(s: FlightSetup) -> tuple[Model, np.ndarray, np.ndarray]:
     """Return the model flown, its parameters and push-off state: this model on an
-    ideal reel, the reel model (:mod:`elastic_reel`) when the reel is modelled."""
-    if s.reel is not None:
+    ideal reel, the reel model (:mod:`elastic_reel`) when the reel is modelled or the
+    law's output is the tension (its reel then holds the law's tension)."""
+    if s.reel is not None or s.law:
         from tetherdeploy.core.models import elastic_reel  # it builds on this module
 
         return elastic_reel.setup(s)
@@ -197,7 +198,7 @@ MODEL = Model(
     initial_state=initial_state,
     tension=tension,
     spherical=spherical,
-    capabilities=Capabilities(spherical_singularity=True),
+    capabilities=Capabilities(spherical_singularity=True, tension_reel=True),
     setup=setup,
     outputs=outputs,
 )

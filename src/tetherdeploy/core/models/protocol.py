@@ -190,7 +190,8 @@ class Capabilities:
         no length program; the others fly length programs only.
     tension_reel : bool
         It also flies those laws (besides the length programs): its reel holds the
-        elastic cable at the law's tension (``elastic_reel``'s law mode).
+        elastic cable at the law's tension (``elastic_reel``'s law mode; ``elastic``
+        flies ``elastic_reel`` for them).
     """
 
     reel_model: bool = True
