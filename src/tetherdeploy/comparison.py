@@ -136,8 +136,9 @@ def cannot_fly(kind: str, model: str, scenario: Scenario) -> str | None:
         return (f"the {model} model flies a law whose output is the tension, not a length "
                 "program")
     if kind in TENSION_LAWS and not (tension_model or caps.tension_reel):
-        which = " or ".join(m.name for m in MODELS.values()
-                            if m.capabilities.tension_reel or m.capabilities.tension_law)
+        names = [m.name for m in MODELS.values()
+                 if m.capabilities.tension_reel or m.capabilities.tension_law]
+        which = " or ".join([", ".join(names[:-1]), names[-1]] if len(names) > 1 else names)
         return (f"its output is the tension (the cable pays out against it) and the {model} "
                 f"model flies a length program (the {which} model flies it)")
     if kind == "paper":
