@@ -125,3 +125,20 @@ def test_a_dispersed_density_flies_the_nominal_law_on_that_cable():
     with pytest.raises(ScenarioError, match=r"errors.linear_density = -0.05 is not allowed: "
                                             r"the cable flown would have the density 0"):
         fly(plan, {"linear_density": -0.05})
+
+
+def test_the_command_line_refuses_it_with_exit_2_in_one_line(capsys, tmp_path):
+    from tetherdeploy.cli import main
+
+    argv = ["montecarlo", "--runs", "2", "--seed", "0", "--out", str(tmp_path / "mc.nc"),
+            "--quiet", "--set", "deployment.duration=20", "--set", "deployment.turns=25",
+            "--set", "uncertainty.eccentricity=uniform(0, 0.01)",
+            "--set", "control.mode=closed"]
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "uncertainty.eccentricity = 'uniform(0, 0.01)' is not allowed here" in err
+    assert not (tmp_path / "mc.nc").exists()
