@@ -133,3 +133,11 @@ def test_monte_carlo_flies_the_tension_laws_with_their_nominal_gains(designs):
     assert t["spin_error_p99"] == pytest.approx(p["spin_error_p99"], rel=0.05)
     # the tension law still lands the length from the perturbed push-off (its gain rule)
     assert t["final_length_error_p99"] <= LENGTH_TOLERANCE
+
+
+def test_a_dispersed_reel_lag_is_refused_not_ignored_by_the_tension_servo():
+    s = BASE.with_overrides({"law.kind": "tension",
+                             "uncertainty.reel_lag": "uniform(0.01, 0.02)"})
+    r = monte_carlo(s, 2, 1, closed_loop=False, t_end=TF + 1.0)
+    assert np.all(r.status != 0)
+    assert all("errors.reel_lag" in why and "ideal tension servo" in why for why in r.reason)

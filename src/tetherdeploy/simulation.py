@@ -458,14 +458,18 @@ def _check_cable_mass(scenario: Scenario, spec: Model) -> None:
         raise _refuse("tether.segments", n, "expected an integer from 1 to 400")
 
 
-def _check_errors_honoured(spec: Model, plant: Plant) -> None:
-    """Refuse dispersed errors that ``spec`` cannot fly."""
+def _check_errors_honoured(spec: Model, plant: Plant, law_kind: str = "paper") -> None:
+    """Refuse dispersed errors that ``spec`` cannot fly (with ``law.kind`` ``law_kind``)."""
     e = plant.errors
     for key, why in spec.capabilities.refused_errors:
         if e[key] != 0.0:
             use = _first_model(reel_model=True, closed_loop=True, cable_mass=False)
             raise _refuse(f"errors.{key}", e[key], f"the {spec.name} model {why} (use "
                           f"model = {use!r})")
+    if e["reel_lag"] != 0.0 and law_kind in TENSION_LAWS and spec.capabilities.tension_reel:
+        raise _refuse("errors.reel_lag", e["reel_lag"], f"with law.kind = {law_kind!r} the "
+                      f"{spec.name} model's reel holds the cable at the law's tension (an "
+                      "ideal tension servo, no lag); expected 0")
 
 
 #: Samples per period of the cable's axial oscillation (at the shortest reel length) of
@@ -1037,7 +1041,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     """
     s = plan.scenario
     plant = build_plant(s, plan.design, errors, plan.direction)
-    _check_errors_honoured(plan.model, plant)
+    _check_errors_honoured(plan.model, plant, s.law.kind)
     reel = _uses_reel(plan, plant)
     base = model_parameters(s.orbit.rate, plant.reduced_mass, plant.axial_stiffness,
                             plan.damping, plan.grid, eccentricity=s.orbit.eccentricity,
