@@ -146,30 +146,6 @@ def _value_of(scenario: Scenario, key: str) -> str:
     return f"{key} = {float(scenario.get(key)):g}"
 
 
-#: What takes an elliptic orbit (massless cable, open loop): the designs, single and in
-#: batches, the flight and the sweeps; the studies built on searches over the batch
-#: designs (ranges, maps, inverse design, optimisation, reports) are not checked in one.
-ORBIT_FLOWN = ("design, sweep, simulate, montecarlo and export take it; a sweep may vary "
-               "orbit.eccentricity")
-
-
-def orbit_problem(scenario: Scenario) -> str | None:
-    """Return why the studies that search over designs cannot take the scenario's
-    orbit, or None.
-
-    :func:`design`, :func:`design_batch` (so the sweeps) and the flight take an elliptic
-    orbit (:mod:`tetherdeploy.core.orbit_law`); the permissible ranges, the region
-    maps, the inverse design, the optimiser and the reports (whose ranges and maps they
-    are) take a circular one.
-    """
-    e = scenario.orbit.eccentricity
-    if e == 0.0:
-        return None
-    return (f"orbit.eccentricity = {e!r} is not allowed here: the permissible ranges, "
-            f"maps, inverse design, optimisation and reports take a circular orbit; "
-            f"expected 0 ({ORBIT_FLOWN})")
-
-
 def orbit_cable_problem(scenario: Scenario) -> str | None:
     """Return why the scenario's orbit and cable cannot be designed together, or None.
 
@@ -591,8 +567,9 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     )
 
 
-def orbit_programs(law, t) -> dict[str, np.ndarray]:
-    """Every program of :data:`PROGRAM_UNITS` of an elliptic-orbit law at ``t`` (s).
+def orbit_programs(law, t, *, gravity: bool = False) -> dict[str, np.ndarray]:
+    """Every program of :data:`PROGRAM_UNITS` of an elliptic-orbit law at ``t`` (s)
+    (with ``gravity``, the ``gravity_integral`` too: the law computes it on the way).
 
     :meth:`~tetherdeploy.core.orbit_law.OrbitLaw.evaluate`'s, with the gravity-gradient
     torque ``-3 (mu/r^3) m* L^2 sin theta cos theta`` (N m) and the angular momentum
@@ -605,6 +582,8 @@ def orbit_programs(law, t) -> dict[str, np.ndarray]:
                     mu=law.mu, true_anomaly=law.true_anomaly).gradient
     L2 = ev["length"] ** 2
     out = {name: ev[name] for name in PROGRAM_UNITS if name in ev}
+    if gravity:
+        out["gravity_integral"] = ev["gravity_integral"]
     out["gravity_torque"] = -1.5 * k * law.reduced_mass * L2 * np.sin(2.0 * ev["pitch"])
     out["angular_momentum"] = law.reduced_mass * L2 * (ev["orbit_rate"] + ev["spin_rate"])
     return out
@@ -674,8 +653,7 @@ def elliptic_design(scenario: Scenario, *, samples: int | None = None) -> Design
         if n < 3:
             raise ValueError(f"samples = {n} is too few for the law: at least 3")
         t = dep.duration * np.linspace(0.0, 1.0, n)
-        programs = orbit_programs(law, t)
-        programs["gravity_integral"] = law.gravity_integral(t)
+        programs = orbit_programs(law, t, gravity=True)  # G_g once: a third of the cost
         scalars = sampled_scalars(t, programs, tt.end_mass / 2.0, tt.axial_stiffness)
     problem = overflow_problem(scenario, scalars, programs)
     if problem is not None:
