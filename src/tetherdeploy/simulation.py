@@ -481,8 +481,8 @@ def _check_dispersed_orbit(plan: FlightPlan, plant: Plant) -> None:
                             f"allowed here: the orbit flown is elliptic, and {problem}")
 
 
-def _check_errors_honoured(spec: Model, plant: Plant) -> None:
-    """Refuse dispersed errors that ``spec`` cannot fly."""
+def _check_errors_honoured(spec: Model, plant: Plant, law_kind: str = "paper") -> None:
+    """Refuse dispersed errors that ``spec`` cannot fly (with ``law.kind`` ``law_kind``)."""
     if plant.errors["linear_density"] != 0.0 and not spec.capabilities.cable_mass:
         raise _refuse("errors.linear_density", plant.errors["linear_density"],
                       f"the {spec.name} model cannot honour it: its cable is massless (use "
@@ -493,6 +493,10 @@ def _check_errors_honoured(spec: Model, plant: Plant) -> None:
             use = _first_model(reel_model=True, closed_loop=True, cable_mass=False)
             raise _refuse(f"errors.{key}", e[key], f"the {spec.name} model {why} (use "
                           f"model = {use!r})")
+    if e["reel_lag"] != 0.0 and law_kind in TENSION_LAWS and spec.capabilities.tension_reel:
+        raise _refuse("errors.reel_lag", e["reel_lag"], f"with law.kind = {law_kind!r} the "
+                      f"{spec.name} model's reel holds the cable at the law's tension (an "
+                      "ideal tension servo, no lag); expected 0")
 
 
 #: Samples per period of the cable's axial oscillation (at the shortest reel length) of
@@ -1064,7 +1068,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     """
     s = plan.scenario
     plant = build_plant(s, plan.design, errors, plan.direction)
-    _check_errors_honoured(plan.model, plant)
+    _check_errors_honoured(plan.model, plant, s.law.kind)
     _check_dispersed_orbit(plan, plant)
     reel = _uses_reel(plan, plant)
     base = model_parameters(s.orbit.rate, plant.reduced_mass, plant.axial_stiffness,
