@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -289,3 +290,56 @@ def test_kernels_compiled_side_by_side_never_swap_their_code(tmp_path):
     elastic, cartesian = race(_KeyedDataFiles)
     assert cartesian == "cartesian code"
     assert elastic in (None, "elastic code")  # lost from the index: recompiled
+
+
+_TWO_MODELS = '''
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def double(t, y, out):
+    out[:] = 2.0 * y
+
+
+@numba.njit(cache=True)
+def triple(t, y, out):
+    out[:] = 3.0 * y
+
+
+@numba.njit(cache=True)
+def monitor(t, y):
+    return y[0]
+
+
+def template(y):
+    out = np.empty_like(y)
+    rhs(0.0, y, out)
+    return out + monitor(0.0, y)
+'''
+
+
+def test_kernels_compiled_in_two_processes_load_side_by_side(tmp_path):
+    """Two specialisations of one template, each compiled first thing in its own process
+    (so both get Numba's first unique id), then loaded into one process: each must be its
+    own machine code. With one qualified name their symbols were the same and the second
+    kernel, loaded beside the first, crashed ("NRT_adapt_ndarray_to_python: descr is
+    NULL", seen in ``compare`` after two commands had compiled the elastic and the reel
+    model's kernels)."""
+    (tmp_path / "two_models.py").write_text(_TWO_MODELS)
+    env = {compile_cache.OVERRIDE: str(tmp_path / "cache")}
+    head = (f"import sys; sys.path.insert(0, {str(tmp_path)!r}); import numpy as np; "
+            "from tetherdeploy.core.integrate import specialise; import two_models as m; ")
+
+    def kernel(rhs):
+        return f"specialise(m.template, m.{rhs}, m.monitor)(np.arange(1.0, 4.0)).tolist()"
+
+    for rhs in ("double", "triple"):  # each in a fresh process
+        _probe(env, head + f"import json; print(json.dumps({kernel(rhs)}))")
+    both = _probe(env, head + f"import json; print(json.dumps([{kernel('double')}, "
+                  f"{kernel('triple')}]))")
+    assert both == [[3.0, 5.0, 7.0], [4.0, 7.0, 10.0]]
+    # The invariant itself: no two kernels in the cache share the template's symbol.
+    symbols = [set(re.findall(rb"_ZN10two_models\w*template\w*?B2v\d+", f.read_bytes()))
+               for f in (tmp_path / "cache").rglob("two_models.template*.nbc")]
+    assert len(symbols) == 2 and all(symbols) and not symbols[0] & symbols[1], symbols

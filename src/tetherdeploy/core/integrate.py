@@ -905,8 +905,8 @@ class _KeyedDataFiles(IndexDataCacheFile):
 class _SpecialisedCache(FunctionCache):
     """Numba's disk cache, with the model's identity and sources added to the key.
 
-    All specialised kernels share the code object of ``_specialised_template`` and so
-    one index file; the extra key keeps the models apart and recompiles a kernel when the
+    Each specialised kernel has a name of its own (the template's and a digest of its
+    key), so its own index file and symbols. The extra key recompiles a kernel when the
     file of its ``rhs`` or ``monitor``, of any jitted function those can reach through
     their modules' globals, or this file, changes. Each entry's data file is named after
     its key (:class:`_KeyedDataFiles`), so processes compiling side by side cannot swap
@@ -978,11 +978,17 @@ def specialise(template, rhs, monitor, **constants):
     if rhs_key is None or monitor_key is None or template_key is None:
         return None
     namespace = dict(template.__globals__, rhs=rhs, monitor=monitor, **constants)
-    py_func = pytypes.FunctionType(template.__code__, namespace, template.__name__)
-    kernel = numba.njit(nogil=True)(py_func)
     key = (rhs_key, monitor_key, template_key)
     if constants:
         key += (tuple(sorted(constants.items())),)
+    # A name of its own: Numba names a function's machine code and environment after its
+    # qualified name and a counter of the compiling process, so two kernels compiled
+    # first thing in two processes got the same symbols, and the second loaded beside
+    # the first into one process ran with the first's environment (a crash).
+    name = f"{template.__name__}_{hashlib.sha256(repr(key).encode()).hexdigest()[:16]}"
+    py_func = pytypes.FunctionType(template.__code__, namespace, name)
+    py_func.__qualname__ = name
+    kernel = numba.njit(nogil=True)(py_func)
     kernel._cache = _SpecialisedCache(py_func, key)
     return kernel
 

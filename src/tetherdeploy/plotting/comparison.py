@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import textwrap
+
 from tetherdeploy.plotting._style import caption
 
 __all__ = ["plot_law_comparison"]
@@ -45,6 +47,8 @@ def plot_law_comparison(comparison, fig=None):
         axes[1].set_yscale("log")  # w0 to wF spans decades
     axes[0].legend(fontsize=8, loc="lower right")
     axes[2].set_xlabel("time t [s] (dashed: the end of the deployment, T_F)")
-    fig.suptitle(f"The paper's law against simpler reel programs ({comparison.flown_by()})"
-                 f"\n{caption(s)}", fontsize=9)
+    # Wrapped: the words of the models flown are longer than the figure is wide.
+    title = textwrap.fill(f"The paper's law against simpler reel programs "
+                          f"({comparison.flown_by()})", 110)
+    fig.suptitle(f"{title}\n{caption(s)}", fontsize=9)
     return fig
