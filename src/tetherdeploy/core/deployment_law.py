@@ -1152,23 +1152,63 @@ def _start_state(m, rho, first, l, state):
         state[2] = 1.0 / _inertia_factor(m, rho, state[0], state[1], l)
 
 
-@_jit_pass
-def _cable_solve(m, rho, inv_EF, state, first, tau, z):
-    """Solve one sample's cable jets by fixed-point sweeps; return their number (-1: failed).
+@_jit_inline
+def _newton_factor(m, rho, inv_EF, l0, inv_M, z):
+    """``1 / (1 - lambda)``, ``lambda = dl_new/dl`` of the last sweep at order 0.
 
-    ``state = (l0, 1/M, 1/J0, have_ratio)``; with ``first == 1`` (``t = 0``) they are solved too,
-    from ``l(0)`` (the deployer's mass is ``m`` there); with ``first == 2`` (a law
-    started mid-deployment, :func:`segment_law_cable`) only ``1/J0`` is, from the
-    start's ``l`` with the push-off ``l0`` and ``M`` kept. ``state[3] == 1`` says that
-    row ``_ZR`` holds the jets of ``l/E`` of the sample solved before (``E``: the massless
-    length), which vary slowly: the guess is then ``E`` times them (a sweep or two fewer),
-    else the massless length jet itself.
-    Converged when the change of ``l, l', l'', l'''`` (in ``tau^k`` units) is below
-    1e-15 of ``l`` and at least ``K/2 + 2`` sweeps have carried the top orders down.
+    The sweep's derivative with respect to the guess through the masses (``J``, ``P``,
+    ``Q``, the mean tension) at fixed derivatives: the diagonal of its Jacobian, the same
+    at every jet order. Dividing the sweep's change by ``1 - lambda`` removes the
+    contraction ``lambda`` (about ``rho L / (6 m)``, plus the stretch); what is left is
+    the ``l''`` coupling and the jets' own variation, both small.
+    """
+    l = z[_ZLU, 0]
+    m1 = m - rho * (l - l0)
+    mc = rho * l
+    J = (m1 * m + (m1 + m) * mc / 3.0 + mc * mc / 12.0) * inv_M
+    dJ = (-rho * m - rho * mc / 3.0 + (m1 + m) * rho / 3.0 + mc * rho / 6.0) * inv_M
+    L = z[_ZL, 0]
+    dL = -0.5 * L * dJ / J
+    A = (m1 + 0.5 * mc) * inv_M
+    dA = -0.5 * rho * inv_M
+    B = z[_ZB, 0]
+    dX = B * (dL * A + L * dA)
+    dY = B * (dL / l - L / (l * l))
+    X, Y = z[_ZX, 0], z[_ZY, 0]
+    dT = (m * dX + 0.5 * rho * (X + l * dX) - (rho / 6.0) * (2.0 * l * Y + l * l * dY)) * inv_EF
+    TB = z[_ZTB, 0]
+    lam = (dL * TB - L * dT) / (TB * TB)
+    return 1.0 / (1.0 - lam)
+
+
+@_jit_pass
+def _cable_solve(m, rho, inv_EF, state, first, tau, t, z):
+    """Solve one sample's cable jets; return the number of sweeps (-1: failed).
+
+    ``state = (l0, 1/M, 1/J0, have_jet, t_prev, l/E)``; with ``first == 1`` (``t = 0``)
+    they are solved too, from ``l(0)`` (the deployer's mass is ``m`` there); with
+    ``first == 2`` (a law started mid-deployment, :func:`segment_law_cable`) only
+    ``1/J0`` is, from the start's ``l`` with the push-off ``l0`` and ``M`` kept.
+    ``state[3] == 1`` says that row ``_ZR`` holds the jet of ``l`` solved at ``t_prev``:
+    the guess is then that jet shifted to ``t`` (a Taylor predictor) where
+    ``|t - t_prev| <= tau``, else the massless length jet times the ratio ``l/E`` there.
+    Each sweep maps the guess to a new jet (:func:`_cable_sweep`); the guess is accepted
+    when the change of ``l, l', l'', l'''`` (in ``tau^k`` units) is below 1e-15 of ``l``
+    (the rows of ``z`` are then those of the accepted guess), else moved by the change
+    over ``1 - lambda`` (:func:`_newton_factor`).
     """
     K = MASS_ORDER
-    if first == 0 and state[3] == 1.0:
-        _jmul(z, _ZE, _ZR, _ZLU, K)  # the previous sample's l/E: it varies slowly
+    h = t - state[4]
+    if first == 0 and state[3] == 1.0 and abs(h) <= tau:
+        for k in range(K + 1):
+            z[_ZLU, k] = z[_ZR, k]
+        for j in range(K):  # the Taylor shift by h (repeated synthetic division)
+            for i in range(K - 1, j - 1, -1):
+                z[_ZLU, i] += h * z[_ZLU, i + 1]
+    elif first == 0 and state[3] == 1.0:
+        r = state[5]
+        for k in range(K + 1):
+            z[_ZLU, k] = z[_ZE, k] * r
     else:
         for k in range(K + 1):
             z[_ZLU, k] = z[_ZE, k]
@@ -1181,28 +1221,33 @@ def _cable_solve(m, rho, inv_EF, state, first, tau, z):
         for k in range(min(4, K - 1)):  # the orders the sweep gives, to l'''
             delta += abs(z[_ZLN, k] - z[_ZLU, k]) * f
             f *= tau
+        if not delta == delta:
+            break
+        q = _newton_factor(m, rho, inv_EF, state[0], state[1], z)
+        if delta <= 1e-15 * abs(z[_ZLU, 0]):
+            for k in range(K - 1):  # the paid-out length: the last step too
+                z[_ZLU, k] += (z[_ZLN, k] - z[_ZLU, k]) * q
+            for k in range(K + 1):
+                z[_ZR, k] = z[_ZLU, k]
+            state[3] = 1.0
+            state[4] = t
+            state[5] = z[_ZLU, 0] / z[_ZE, 0]
+            return it + 1
         for k in range(K - 1):
-            z[_ZLU, k] = z[_ZLN, k]
+            z[_ZLU, k] += (z[_ZLN, k] - z[_ZLU, k]) * q
         r = 1.0 / z[_ZTB, 0]  # the top orders: the stretch at order 0
         z[_ZLU, K - 1] = z[_ZL, K - 1] * r
         z[_ZLU, K] = z[_ZL, K] * r
-        if delta <= 1e-15 * abs(z[_ZLU, 0]) and it >= K // 2 + 2:
-            _start_state(m, rho, first, z[_ZLU, 0], state)
-            _cable_sweep(m, rho, inv_EF, state[0], state[1], state[2], z)
-            _jdiv(z, _ZLU, _ZE, _ZR, K)
-            state[3] = 1.0
-            return it + 1
-        if not delta == delta:
-            break
     return -1
 
 
 @_jit_pass
-def _cable_sample(omega, L0, w0r, m, rho, EF, th, S0, C0, ex, state, first, z, out, r, j):
+def _cable_sample(omega, L0, w0r, m, rho, EF, th, S0, C0, ex, state, first, t, z, out, r,
+                  j):
     """Every program of a massive design at sample ``j`` (row ``r`` of ``out``)."""
     _massless_jets(omega, L0, w0r, th, S0, C0, ex, z)
     tau = 1.0 / (2.0 * abs(omega + th[1]) + 1e-300)
-    it = _cable_solve(m, rho, 1.0 / EF, state, first, tau, z)
+    it = _cable_solve(m, rho, 1.0 / EF, state, first, tau, t, z)
     bad = 0.0 if it > 0 else np.nan
     # tension along the unstretched cable from the far body: T(s) = m X + rho X s - rho Y s^2/2
     X0, Y0 = z[_ZX, 0], z[_ZY, 0]
@@ -1249,7 +1294,7 @@ def _cable_programs(omega, L0, w0, m, rho, EF, w, z, th, state, out, r, n, start
         for k in range(8):
             th[k] = w[_TH + k, j]
         _cable_sample(omega, L0, w0r, m, rho, EF, th, sin2[j], cos2[j], ex[j], state,
-                      1 if start and j == 0 else 0, z, out, r, j)
+                      1 if start and j == 0 else 0, out[_T, r, j], z, out, r, j)
     o_pitch, o_spin, o_acc = out[_PITCH, r], out[_SPIN, r], out[_SPIN_ACC, r]
     for j in range(n):
         o_pitch[j] = w[_TH, j]
@@ -1297,7 +1342,7 @@ def _kernel_cable(params, coeffs, lin, skip, xq, wq, out, scal, keep):
     w = np.empty((_SCRATCH_ROWS, lin.size + 1))
     z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
     th = np.empty(8)
-    state = np.zeros(4)
+    state = np.zeros(6)
     for i in range(params.shape[0]):
         _design_cable(i, i if keep else 0, params, coeffs, lin, skip, xq, wq, out, scal, w,
                       z, th, state)
@@ -1310,7 +1355,7 @@ def _at_times_cable(params, c, t, G, out):
     w = np.empty((_SCRATCH_ROWS, n + 1))
     z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
     th = np.empty(8)
-    state = np.zeros(4)
+    state = np.zeros(6)
     omega, L0, w0, m, EF, rho = params[0], params[1], params[2], 2.0 * params[3], params[4], \
         params[5]
     # t = 0: the masses at push-off
@@ -1322,7 +1367,7 @@ def _at_times_cable(params, c, t, G, out):
     x = 2.0 * th[0]
     scratch = np.empty((_MASS_ROWS, 1, 1))
     _cable_sample(omega, L0, omega + w0, m, rho, EF, th, math.sin(x), math.cos(x), 1.0, state,
-                  1, z, scratch, 0, 0)
+                  1, 0.0, z, scratch, 0, 0)
     _pitch_taylor(c, t, w, n)
     _sin_cos_2theta(w, n)
     ex = w[_EXPG]
@@ -1360,7 +1405,7 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
     w = np.empty((_SCRATCH_ROWS, n + 1))
     z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
     th = np.empty(8)
-    state = np.zeros(4)
+    state = np.zeros(6)
     state[0] = l_push
     state[1] = 1.0 / (2.0 * m + rho * l_push)
     state[2] = np.nan
@@ -1371,7 +1416,7 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
     x = 2.0 * c[0]
     scratch = np.empty((_MASS_ROWS, 1, 1))
     _cable_sample(omega, L0, w0r, m, rho, EF, th, math.sin(x), math.cos(x), 1.0, state,
-                  2, z, scratch, 0, 0)
+                  2, 0.0, z, scratch, 0, 0)
     G0 = _gravity_start(c, omega, s, xq, wq)  # the gravity integral from s = 0
     _segment_gravity(omega, c, s, G0, xq, wq, w, w[_GSEG], n)
     sin2, cos2, ex = w[_SIN2], w[_COS2], w[_EXPG]
@@ -1380,7 +1425,7 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
             th[k] = w[_TH + k, j]
         _massless_jets(omega, L0, w0r, th, sin2[j], cos2[j], ex[j], z)
         tau = 1.0 / (2.0 * abs(omega + th[1]) + 1e-300)
-        it = _cable_solve(m, rho, 1.0 / EF, state, 0, tau, z)
+        it = _cable_solve(m, rho, 1.0 / EF, state, 0, tau, s[j], z)
         bad = 0.0 if it > 0 else np.nan
         out[0, j] = z[_ZLU, 0] + bad
         out[1, j] = z[_ZLU, 1] + bad
