@@ -214,6 +214,7 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 # triple the first compile).
 _jit_inline = numba.njit(cache=True, inline="always", error_model="numpy")
 _jit_pass = numba.njit(cache=True, error_model="numpy")
+_jit_fast = numba.njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz"})
 
 
 @_jit_inline
@@ -959,10 +960,9 @@ MASS_ORDER = 6
 MASS_ITER = 200
 
 # Rows of the massive law's scratch jets (each of length MASS_ORDER + 1).
-(_ZS, _ZC, _ZW, _ZWW, _ZB, _ZNUM, _ZDEN, _ZG, _ZE, _ZLU, _ZLN, _ZMC, _ZM1, _ZS12, _ZT1,
- _ZT2, _ZJ, _ZH, _ZL, _ZA, _ZP, _ZQ, _ZBP, _ZBQ, _ZX, _ZY, _ZLX, _ZLL, _ZLLY, _ZTB,
- _ZTD, _ZR) = range(32)
-_Z_ROWS = 32
+(_ZS, _ZC, _ZW, _ZWW, _ZB, _ZNUM, _ZDEN, _ZG, _ZE, _ZLU, _ZLN, _ZJ, _ZH, _ZL, _ZA, _ZP,
+ _ZQ, _ZBP, _ZBQ, _ZX, _ZY, _ZLX, _ZLL, _ZLLY, _ZTB, _ZR) = range(26)
+_Z_ROWS = 26
 
 #: Programs of a design on a cable with mass, beyond :data:`PROGRAM_UNITS`
 #: (``tension`` is the tension at the deployer end, where the reel is).
@@ -1071,39 +1071,35 @@ def _cable_sweep(m, rho, inv_EF, l0, inv_M, inv_J0, z):
     """One sweep of the cable's fixed point: ``z[_ZLN]`` from the unstretched guess ``z[_ZLU]``.
 
     Masses ``m1 = m - rho (l - l0)``, ``m_c = rho l``, ``m2 = m``; inertia
-    ``I = L^2 J``, ``J = [m1 m2 + (m1 + m2) m_c/3 + m_c^2/12] / M``; length
-    ``L = E (J(l)/J0)^(-1/2)``; ``P = L (m1 + m_c/2)/M`` (far body from the centre of
-    mass), ``Q = L/l`` (stretch); ``X = B P - P''``, ``Y = B Q - Q''``; mean tension
-    over the unstretched cable ``Tbar = m X + rho l X/2 - rho l^2 Y/6``;
+    ``I = L^2 J``, ``J = [m1 m2 + (m1 + m2) m_c/3 + m_c^2/12] / M``, a quadratic in ``l``:
+    ``J M = a m + rho (a - 2 m) l/3 - rho^2 l^2/4`` with ``a = m + rho l0``; length
+    ``L = E (J(l)/J0)^(-1/2)``; ``P = L (m1 + m_c/2)/M = L (a - rho l/2)/M`` (far body
+    from the centre of mass), ``Q = L/l`` (stretch); ``X = B P - P''``, ``Y = B Q - Q''``;
+    mean tension over the unstretched cable ``Tbar = m X + rho l X/2 - rho l^2 Y/6``;
     ``l = L / (1 + Tbar/EF)``. Orders ``0..K-2`` come out; returns nothing.
     """
     K = MASS_ORDER
+    _jmul(z, _ZLU, _ZLU, _ZLL, K)
+    a = m + rho * l0
+    s = inv_M * inv_J0
+    c1 = rho * (a - 2.0 * m) * (1.0 / 3.0) * s
+    c2 = -0.25 * (rho * rho) * s
+    cA = -0.5 * rho * inv_M
     for k in range(K + 1):
-        lk = z[_ZLU, k]
-        z[_ZMC, k] = rho * lk
-        z[_ZM1, k] = -(rho * lk)
-    z[_ZM1, 0] = m - rho * (z[_ZLU, 0] - l0)
-    for k in range(K + 1):
-        z[_ZS12, k] = z[_ZM1, k]
-    z[_ZS12, 0] = z[_ZM1, 0] + m
-    _jmul(z, _ZS12, _ZMC, _ZT1, K)
-    _jmul(z, _ZMC, _ZMC, _ZT2, K)
-    for k in range(K + 1):
-        z[_ZJ, k] = (m * z[_ZM1, k] + z[_ZT1, k] * (1.0 / 3.0)
-                     + z[_ZT2, k] * (1.0 / 12.0)) * inv_M * inv_J0
+        z[_ZJ, k] = c1 * z[_ZLU, k] + c2 * z[_ZLL, k]
+        z[_ZA, k] = cA * z[_ZLU, k]
+    z[_ZJ, 0] += a * m * s
+    z[_ZA, 0] += a * inv_M
     _jpow(z, _ZJ, -0.5, _ZH, K)
     _jmul(z, _ZE, _ZH, _ZL, K)
-    for k in range(K + 1):
-        z[_ZA, k] = (z[_ZM1, k] + 0.5 * z[_ZMC, k]) * inv_M
     _jmul(z, _ZL, _ZA, _ZP, K)
     _jdiv(z, _ZL, _ZLU, _ZQ, K)
-    _jmul(z, _ZB, _ZP, _ZBP, K)
-    _jmul(z, _ZB, _ZQ, _ZBQ, K)
+    _jmul(z, _ZB, _ZP, _ZBP, K - 2)
+    _jmul(z, _ZB, _ZQ, _ZBQ, K - 2)
     for k in range(K - 1):
         z[_ZX, k] = z[_ZBP, k] - (k + 1) * (k + 2) * z[_ZP, k + 2]
         z[_ZY, k] = z[_ZBQ, k] - (k + 1) * (k + 2) * z[_ZQ, k + 2]
     _jmul(z, _ZLU, _ZX, _ZLX, K - 2)
-    _jmul(z, _ZLU, _ZLU, _ZLL, K - 2)
     _jmul(z, _ZLL, _ZY, _ZLLY, K - 2)
     for k in range(K - 1):
         z[_ZTB, k] = (m * z[_ZX, k] + 0.5 * rho * z[_ZLX, k]
@@ -1181,7 +1177,7 @@ def _newton_factor(m, rho, inv_EF, l0, inv_M, z):
     return 1.0 / (1.0 - lam)
 
 
-@_jit_pass
+@_jit_fast
 def _cable_solve(m, rho, inv_EF, state, first, tau, t, z):
     """Solve one sample's cable jets; return the number of sweeps (-1: failed).
 
@@ -1241,7 +1237,7 @@ def _cable_solve(m, rho, inv_EF, state, first, tau, t, z):
     return -1
 
 
-@_jit_pass
+@_jit_fast
 def _cable_sample(omega, L0, w0r, m, rho, EF, th, S0, C0, ex, state, first, t, z, out, r,
                   j):
     """Every program of a massive design at sample ``j`` (row ``r`` of ``out``)."""
@@ -1281,8 +1277,9 @@ def _cable_sample(omega, L0, w0r, m, rho, EF, th, S0, C0, ex, state, first, t, z
     out[_TFAR, r, j] = Tfar + bad
     out[_TPEAK, r, j] = hi + bad
     out[_TLOW, r, j] = lo + bad
-    out[_M1, r, j] = z[_ZM1, 0]  # even where the solve failed: the deployer may have run out
-    out[_MC, r, j] = z[_ZMC, 0] + bad
+    # the deployer's mass even where the solve failed: it may have run out
+    out[_M1, r, j] = m - rho * (l - state[0])
+    out[_MC, r, j] = rho * l + bad
 
 
 @_jit_pass
@@ -1436,7 +1433,7 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
                 1.0 if k < 2 else 2.0) + bad
         out[7, j] = z[_ZL, 0] + bad
         out[8, j] = (z[_ZTB, 0] - 1.0) * EF + bad
-        out[9, j] = z[_ZM1, 0]
+        out[9, j] = m - rho * (z[_ZLU, 0] - state[0])
 
 
 # --- Python entry points ----------------------------------------------------------------
