@@ -60,6 +60,11 @@ class OrbitLaw:
     true_anomaly: float  #: nu0 at push-off, rad
     t_grid: np.ndarray  #: nodes of the G_g table, s
     gravity_table: np.ndarray  #: G_g at t_grid
+    #: cable mass per unstretched metre, kg/m (0: massless); the end bodies are equal,
+    #: ``2 m*`` each at push-off
+    linear_density: float = 0.0
+    #: unstretched length paid out at push-off, ``l(0)``, m (NaN on a massless cable)
+    initial_paid_out: float = math.nan
 
     def _orbit(self, t):
         return orbit_state(t, semi_major_axis=self.semi_major_axis,
@@ -88,7 +93,26 @@ class OrbitLaw:
         t = np.asarray(t, dtype=float)
         if np.any((t < 0) | (t > self.duration)):
             raise ValueError(f"t must lie in [0, {self.duration:g}] s (the deployment)")
-        K = _ORDER
+        K = _ORDER if self.linear_density == 0.0 else MASS_ORDER
+        th, nu1, psi1, k, L, B, G, cos2 = self._jets(t, K)
+        if self.linear_density != 0.0:
+            return self._evaluate_cable(t, th, nu1, psi1, L, B, G)
+        LB = _mul(L, B)
+        T = [self.reduced_mass * (-(j + 1) * (j + 2) * L[j + 2] + LB[j]) for j in range(K - 1)]
+        inv_EF = 1.0 / self.axial_stiffness
+        reel = _div(L[:K - 1], [1.0 + T[0] * inv_EF] + [x * inv_EF for x in T[1:]])
+        nu = self._orbit(t).nu
+        return {"pitch": th[0], "spin_rate": th[1], "spin_accel": 2.0 * th[2], "length": L[0],
+                "length_rate": L[1], "length_accel": 2.0 * L[2], "tension": T[0],
+                "tension_rate": T[1], "elongation": L[0] - reel[0], "reel_length": reel[0],
+                "reel_speed": reel[1], "reel_accel": 2.0 * reel[2], "true_anomaly": nu,
+                "orbit_rate": nu1[0], "gravity_integral": G,
+                "moment_of_inertia": self.reduced_mass * L[0] ** 2}
+
+    def _jets(self, t: np.ndarray, K: int) -> tuple:
+        """Jets to order ``K`` at ``t``: the pitch (to ``K + 1``), ``nu'``, ``psi'``,
+        ``k = mu/r^3``, the massless length, ``B = psi'^2 + k (3 cos^2 theta - 1)``, and
+        ``G_g`` (values) and ``cos 2theta``."""
         th = pitch_jet(self.coefficients, t, K + 1)  # theta^(k)/k!
         nu1, k = self._orbit_jets(t, K)
         psi1 = [nu1[j] + (j + 1) * th[j + 1] for j in range(K + 1)]  # psi'
@@ -100,16 +124,38 @@ class OrbitLaw:
         C = self.initial_length * math.sqrt(psi0)
         L = [C * x for x in _mul(_power(psi1, -0.5), _exp(G_jet))]
         B = _add(_mul(psi1, psi1), _mul(k, [0.5 + 1.5 * cos2[0]] + [1.5 * x for x in cos2[1:]]))
-        LB = _mul(L, B)
-        T = [self.reduced_mass * (-(j + 1) * (j + 2) * L[j + 2] + LB[j]) for j in range(K - 1)]
-        inv_EF = 1.0 / self.axial_stiffness
-        reel = _div(L[:K - 1], [1.0 + T[0] * inv_EF] + [x * inv_EF for x in T[1:]])
-        nu = self._orbit(t).nu
+        return th, nu1, psi1, k, L, B, G, cos2
+
+    def _evaluate_cable(self, t, th, nu1, psi1, E, B, G) -> dict[str, np.ndarray]:
+        """:meth:`evaluate` on a cable with mass, from the jets of the massless length
+        ``E``, of ``B = psi'^2 + k (3 cos^2 theta - 1)`` and of the pitch."""
+        m, rho = 2.0 * self.reduced_mass, self.linear_density
+        c = cable_constants(m, rho, self.initial_paid_out)
+        tau = 1.0 / (2.0 * np.abs(psi1[0]) + 1e-300)
+        l, o = solve_cable(E, B, c, 1.0 / self.axial_stiffness, tau)
+        X, Y = o["X"], o["Y"]
+        # the tension along the cable from the far body: m X + rho X s - rho Y s^2 / 2
+        T_dep = [m * x + rho * y - 0.5 * rho * z
+                 for x, y, z in zip(X[:2], o["lX"][:2], o["llY"][:2], strict=True)]
+        T_far = m * X[0]
+        hi, lo = np.maximum(T_far, T_dep[0]), np.minimum(T_far, T_dep[0])
+        with np.errstate(all="ignore"):  # a peak inside, at s = X/Y (the centre of mass)
+            sv = X[0] / Y[0]
+            Tv = m * X[0] + 0.5 * rho * X[0] * sv
+        inside = (Y[0] != 0.0) & (sv > 0.0) & (sv < l[0])
+        hi = np.where(inside & (Y[0] > 0.0), np.maximum(hi, Tv), hi)
+        lo = np.where(inside & (Y[0] < 0.0), np.minimum(lo, Tv), lo)
+        L = o["L"]
         return {"pitch": th[0], "spin_rate": th[1], "spin_accel": 2.0 * th[2], "length": L[0],
-                "length_rate": L[1], "length_accel": 2.0 * L[2], "tension": T[0],
-                "tension_rate": T[1], "elongation": L[0] - reel[0], "reel_length": reel[0],
-                "reel_speed": reel[1], "reel_accel": 2.0 * reel[2], "true_anomaly": nu,
-                "orbit_rate": nu1[0], "gravity_integral": G}
+                "length_rate": L[1], "length_accel": 2.0 * L[2], "tension": T_dep[0],
+                "tension_rate": T_dep[1], "elongation": L[0] - l[0], "reel_length": l[0],
+                "reel_speed": l[1], "reel_accel": 2.0 * l[2],
+                "true_anomaly": self._orbit(t).nu, "orbit_rate": nu1[0],
+                "gravity_integral": G, "moment_of_inertia": L[0] ** 2 * o["J"],
+                "tension_deployer": T_dep[0], "tension_far": T_far,
+                "tension_max_along": hi, "tension_min_along": lo,
+                "deployer_mass": m - rho * (l[0] - self.initial_paid_out),
+                "cable_mass": rho * l[0]}
 
     def _orbit_jets(self, t: np.ndarray, K: int) -> tuple[list, list]:
         """Jets of ``nu'`` and ``k = mu/r^3`` to order ``K`` at the times ``t``.
@@ -135,6 +181,91 @@ class OrbitLaw:
 #: Order of the length jet: the tension takes L'', its rate and the reel's
 #: acceleration the fourth derivative.
 _ORDER = 4
+
+#: Jet order of the law on a cable with mass (the compiled law's ``MASS_ORDER``): the
+#: fixed point ties ``l_k`` to ``l_(k+2)``; the two top orders are closed by the stretch
+#: at order 0.
+MASS_ORDER = 6
+
+#: Largest number of fixed-point sweeps; they stop when ``l`` to ``l'''`` change by less
+#: than 1e-15 of ``l`` (in units of ``tau^k``, ``tau = 1 / (2 psi')``) at every time.
+MASS_ITER = 200
+
+
+def cable_constants(m: float, rho: float, l0: float) -> dict:
+    """The push-off bookkeeping of a cable with mass (docs/method.md, "A cable with mass").
+
+    ``m`` (kg) each body at push-off, ``rho`` (kg/m), ``l0 = l(0)`` (m). Returns ``m``,
+    ``rho``, ``M = 2 m + rho l0``, ``a = m + rho l0`` and ``J0 = J(l0)`` (kg), with
+    ``J M = a m + rho (a - 2 m) l / 3 - rho^2 l^2 / 4`` (``m1 = a - rho l``,
+    ``m_c = rho l``).
+    """
+    M = 2.0 * m + rho * l0
+    a = m + rho * l0
+    c = {"m": m, "rho": rho, "M": M, "a": a, "l0": l0}
+    c["J0"] = float(inertia(c, [np.asarray(l0, float)])[0])
+    return c
+
+
+def inertia(c: dict, l: list) -> list:
+    """Jet of ``J(l) = [m1 m2 + (m1 + m2) m_c/3 + m_c^2/12] / M`` (kg) from the jet of ``l``."""
+    m, rho, M, a = c["m"], c["rho"], c["M"], c["a"]
+    ll = _mul(l, l)
+    J = [(rho * (a - 2.0 * m) / 3.0 * x - 0.25 * rho * rho * y) / M
+         for x, y in zip(l, ll, strict=True)]
+    J[0] = J[0] + a * m / M
+    return J
+
+
+def _sweep(l: list, E: list, B: list, c: dict, inv_EF: float) -> tuple[list, dict]:
+    """One sweep of the fixed point: the new ``l`` (orders ``0..K-2``) from the guess ``l``.
+
+    ``L = E (J(l)/J0)^(-1/2)`` (angular momentum), ``P = L (m1 + m_c/2)/M`` and
+    ``Q = L/l``, ``X = B P - P''``, ``Y = B Q - Q''``, the mean tension over the
+    unstretched cable ``Tbar = m X + rho l X/2 - rho l^2 Y/6`` and ``l = L/(1 + Tbar/EF)``.
+    """
+    K = len(l) - 1
+    m, rho, M, a = c["m"], c["rho"], c["M"], c["a"]
+    J = inertia(c, l)
+    L = _mul(E, _power([x / c["J0"] for x in J], -0.5))
+    A = [-0.5 * rho / M * x for x in l]
+    A[0] = A[0] + a / M
+    P = _mul(L, A)
+    Q = _div(L, l)
+    BP, BQ = _mul(B[:K - 1], P[:K - 1]), _mul(B[:K - 1], Q[:K - 1])
+    X = [BP[j] - (j + 1) * (j + 2) * P[j + 2] for j in range(K - 1)]
+    Y = [BQ[j] - (j + 1) * (j + 2) * Q[j + 2] for j in range(K - 1)]
+    lX, llY = _mul(l[:K - 1], X), _mul(_mul(l, l)[:K - 1], Y)
+    TB = [(m * x + 0.5 * rho * y - rho / 6.0 * z) * inv_EF
+          for x, y, z in zip(X, lX, llY, strict=True)]
+    TB[0] = TB[0] + 1.0
+    return _div(L[:K - 1], TB), {"L": L, "X": X, "Y": Y, "lX": lX, "llY": llY, "TB": TB,
+                                 "J": J[0]}
+
+
+def solve_cable(E: list, B: list, c: dict, inv_EF: float, tau) -> tuple[list, dict]:
+    """Solve the jet of the paid-out length ``l`` at every time by fixed-point sweeps.
+
+    From ``l = E`` (the massless length), every sweep (:func:`_sweep`) gives orders
+    ``0..K-2``; the two top orders are the length's over ``1 + Tbar/EF`` (the stretch
+    at order 0). Plain sweeps, all times at once, stopped as the compiled law's were
+    before its predictor (at least ``K/2 + 2``, then one more at the converged jet): the
+    independent route of the compiled law's solve. ``tau`` (s, per time) weighs the
+    orders of the stopping test. Returns the jet of ``l`` and the sweep's jets at it
+    (``L``, ``X``, ``Y``, ``lX``, ``llY``, ``TB`` and ``J(l)``, kg); raises
+    ``ArithmeticError`` where it does not converge.
+    """
+    K = len(E) - 1
+    l = [np.array(x, dtype=float) for x in E]
+    for it in range(MASS_ITER):
+        new, o = _sweep(l, E, B, c, inv_EF)
+        delta = sum(np.abs(new[j] - l[j]) * tau ** j for j in range(min(4, K - 1)))
+        l[:K - 1] = new
+        r = 1.0 / o["TB"][0]
+        l[K - 1], l[K] = o["L"][K - 1] * r, o["L"][K] * r
+        if np.all(delta <= 1e-15 * np.abs(l[0])) and it >= K // 2 + 2:
+            return l, _sweep(l, E, B, c, inv_EF)[1]
+    raise ArithmeticError("the fixed point of the cable with mass did not converge")
 
 
 # --- jets: lists of Taylor coefficients f^(k)/k! (Griewank & Walther, ch. 13) ---------
@@ -196,7 +327,8 @@ def _gl(law: OrbitLaw, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def orbit_law(*, initial_length: float, initial_spin_rate: float, final_spin_rate: float,
               turns: float, duration: float, reduced_mass: float, axial_stiffness: float,
               semi_major_axis: float, eccentricity: float, mu: float,
-              true_anomaly: float = 0.0, intervals: int | None = None) -> OrbitLaw:
+              true_anomaly: float = 0.0, intervals: int | None = None,
+              linear_density: float = 0.0) -> OrbitLaw:
     """Design the massless-cable law in a Kepler orbit (SI units, as :class:`OrbitLaw`).
 
     ``initial_spin_rate`` ``w0`` and ``final_spin_rate`` ``wF`` are relative to the
@@ -231,4 +363,26 @@ def orbit_law(*, initial_length: float, initial_spin_rate: float, final_spin_rat
         raise ValueError(f"the absolute spin nu' + theta' reaches zero near t = {t_grid[j]:g}"
                          f" s: the law is singular (choose other turns or spin rates)")
     table = np.concatenate([[0.0], np.cumsum(_gl(law, t_grid[:-1], t_grid[1:]))])
-    return OrbitLaw(**{**law.__dict__, "gravity_table": table})
+    law = OrbitLaw(**{**law.__dict__, "gravity_table": table})
+    rho = float(linear_density)
+    if rho == 0.0:
+        return law
+    return OrbitLaw(**{**law.__dict__, "linear_density": rho,
+                       "initial_paid_out": _initial_paid_out(law, rho)})
+
+
+def _initial_paid_out(law: OrbitLaw, rho: float) -> float:
+    """``l(0)`` (m): the paid-out length at push-off, where the deployer's mass is ``m``
+    and ``M = 2 m + rho l(0)``: the fixed point of the law's solve at ``t = 0`` with the
+    masses of its own ``l(0)``."""
+    th, _, psi1, _, E, B, _, _ = law._jets(np.zeros(1), MASS_ORDER)
+    tau = 1.0 / (2.0 * np.abs(psi1[0]))
+    m, inv_EF = 2.0 * law.reduced_mass, 1.0 / law.axial_stiffness
+    l0 = float(E[0][0])
+    for _ in range(MASS_ITER):
+        l, _ = solve_cable(E, B, cable_constants(m, rho, l0), inv_EF, tau)
+        new = float(l[0][0])
+        if abs(new - l0) <= 1e-15 * abs(l0):
+            return new
+        l0 = new
+    raise ArithmeticError("the paid-out length at push-off did not converge")
