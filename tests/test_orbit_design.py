@@ -1,5 +1,5 @@
-"""design() in an elliptic orbit (massless cable): the law of core/orbit_law sampled with
-the circle's diagnostics, limits and refusals."""
+"""design() in an elliptic orbit: the law of core/orbit_law sampled with the circle's
+diagnostics, limits and refusals."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 
 import tetherdeploy as td
 from tetherdeploy.core.orbit_law import orbit_law
-from tetherdeploy.errors import ScenarioError, Status
+from tetherdeploy.errors import Status
 from tetherdeploy.scenario import Scenario
 
 #: the slow deployment of issue 17 (10 m -> 21 m, 0.02 -> 0.004 rad/s in 1500 s)
@@ -63,14 +63,17 @@ def test_the_elliptic_design_is_the_orbit_law_and_meets_its_end_conditions():
     assert d.feasible and d.summary()["feasible"]
 
 
-def test_a_cable_with_mass_in_an_elliptic_orbit_is_refused_naming_both_keys():
+def test_a_cable_with_mass_in_an_elliptic_orbit_is_designed():
+    """The law of a cable with mass in the ellipse (tests/test_orbit_cable_mass.py checks
+    its numbers): its cable programs and scalars, evaluate() between the samples."""
     s = Scenario.default().with_overrides({**SLOW, "orbit.eccentricity": 0.01,
                                            "tether.linear_density": 1e-3})
-    with pytest.raises(ScenarioError) as info:
-        td.design(s)
-    msg = str(info.value)
-    assert "\n" not in msg
-    assert "tether.linear_density = 0.001 kg/m" in msg and "orbit.eccentricity = 0.01" in msg
+    d = td.design(s, samples=501)
+    assert d.feasible and d.orbit_law.linear_density == 1e-3
+    assert d.scalars["min_deployer_mass"] < 10.0  # the deployer pays its cable out
+    assert d.scalars["max_tension"] >= d.scalars["deployer_tension_max"]
+    t = np.array([0.3, 777.7])
+    assert np.array_equal(d.evaluate(t)["tension_far"], d.orbit_law.evaluate(t)["tension_far"])
 
 
 def test_the_elliptic_design_reports_violated_limits():
@@ -88,15 +91,16 @@ def test_a_batch_designs_its_elliptic_points_as_design_does():
               base.with_overrides({"orbit.eccentricity": 0.01, "deployment.turns": 0,
                                    "deployment.initial_spin_rate": -0.0015})]
     out = td.design_batch(points, samples=501)
-    assert list(out["status"]) == [Status.OK, Status.OK, Status.INVALID, Status.SINGULAR]
+    assert list(out["status"]) == [Status.OK, Status.OK, Status.OK, Status.SINGULAR]
     one = td.design(points[1], samples=501)
     assert out["final_length"][1] == one.scalars["final_length"]
     assert np.array_equal(out["tension"][1], one.programs["tension"])
     assert np.array_equal(out["coefficients"][:, 1], one.coefficients)
     assert out["margin"][1] > 0 and out["reason"][1] == ""
-    assert "tether.linear_density = 0.001 kg/m is not allowed" in out["reason"][2]
+    massive = td.design(points[2], samples=501)  # a cable with mass in the ellipse
+    assert out["final_length"][2] == massive.scalars["final_length"] and out["reason"][2] == ""
     assert "singular" in out["reason"][3] and "nu' + theta'" in out["reason"][3]
-    assert np.isnan(out["final_length"][2]) and np.isnan(out["final_length"][3])
+    assert np.isnan(out["final_length"][3])
 
 
 def test_a_sweep_varies_the_eccentricity_and_the_true_anomaly():

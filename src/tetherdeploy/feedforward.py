@@ -170,20 +170,6 @@ def orbit_problem(scenario: Scenario) -> str | None:
             f"expected 0 ({ORBIT_FLOWN})")
 
 
-def orbit_cable_problem(scenario: Scenario) -> str | None:
-    """Return why the scenario's orbit and cable cannot be designed together, or None.
-
-    The law of a cable with mass is written for a circular orbit; in an elliptic one
-    only the massless cable's law (:mod:`tetherdeploy.core.orbit_law`) is designed.
-    """
-    e, rho = scenario.orbit.eccentricity, scenario.tether.linear_density
-    if e == 0.0 or rho == 0.0:
-        return None
-    return (f"tether.linear_density = {rho:g} kg/m is not allowed with orbit.eccentricity = "
-            f"{e!r}: the law of a cable with mass is written for a circular orbit; expected "
-            f"tether.linear_density = 0 (a massless cable) or orbit.eccentricity = 0")
-
-
 def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = None,
                        coeffs: np.ndarray | None = None) -> list:
     """Return, per scenario, why its pitch program cannot be computed accurately, or None.
@@ -215,8 +201,7 @@ def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = 
         limit = np.where(E1[1] > 0, (PITCH_RTOL * Om - E0[1]) / E1[1], np.inf)
     out: list = [None] * len(scenarios)
     for i, s in enumerate(scenarios):
-        out[i] = orbit_cable_problem(s)
-        if out[i] is not None or s.orbit.eccentricity > 0.0:
+        if s.orbit.eccentricity > 0.0:
             continue  # an ellipse's coefficients come from a linear solve, checked there
         if not finite[i]:
             key = _culprit(s)
@@ -530,19 +515,15 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     ScenarioError
         When the pitch program cannot be computed to the accuracy the law needs
         (:func:`precision_problems`: too many turns for the duration), or a number of
-        the law overflows (the message names the key that makes it so), or the orbit is
-        elliptic on a cable with mass (:func:`orbit_cable_problem`). An elliptic orbit
-        on a massless cable is designed by :mod:`tetherdeploy.core.orbit_law`
-        (:func:`elliptic_design`).
+        the law overflows (the message names the key that makes it so). An elliptic
+        orbit is designed by :mod:`tetherdeploy.core.orbit_law` (:func:`elliptic_design`),
+        on a massless cable or one with mass.
     CableModelError
         A :class:`ScenarioError` too: the tension reaches ``EF`` (or ``-EF``), outside
         the linear-elastic cable model (:func:`cable_model_problem`). A scenario whose
         ``law.kind`` is not ``"paper"`` is refused (:func:`refuse_baseline`).
     """
     refuse_baseline(scenario)
-    problem = orbit_cable_problem(scenario)
-    if problem is not None:
-        raise ScenarioError(problem)
     if scenario.orbit.eccentricity > 0.0:
         return elliptic_design(scenario, samples=samples)
     p = law_parameters([scenario])
@@ -595,25 +576,34 @@ def orbit_programs(law, t) -> dict[str, np.ndarray]:
     """Every program of :data:`PROGRAM_UNITS` of an elliptic-orbit law at ``t`` (s).
 
     :meth:`~tetherdeploy.core.orbit_law.OrbitLaw.evaluate`'s, with the gravity-gradient
-    torque ``-3 (mu/r^3) m* L^2 sin theta cos theta`` (N m) and the angular momentum
-    ``m* L^2 (nu' + theta')`` (kg m^2/s) of the circle's law with ``mu/r^3`` and ``nu'``.
+    torque ``-3 (mu/r^3) I sin theta cos theta`` (N m) and the angular momentum
+    ``I (nu' + theta')`` (kg m^2/s) of the circle's law with ``mu/r^3`` and ``nu'``
+    (``I = m* L^2``; on a cable with mass ``L^2 J(l)``, with the programs of
+    :data:`CABLE_MASS_PROGRAM_UNITS` too).
     """
     from tetherdeploy.core.orbit_motion import orbit_state
 
     ev = law.evaluate(t)
     k = orbit_state(t, semi_major_axis=law.semi_major_axis, eccentricity=law.eccentricity,
                     mu=law.mu, true_anomaly=law.true_anomaly).gradient
-    L2 = ev["length"] ** 2
     out = {name: ev[name] for name in PROGRAM_UNITS if name in ev}
+    if law.linear_density != 0.0:  # I = L^2 J(l) (docs/method.md, "A cable with mass")
+        inertia = ev["moment_of_inertia"]
+        out["gravity_torque"] = -1.5 * k * inertia * np.sin(2.0 * ev["pitch"])
+        out["angular_momentum"] = inertia * (ev["orbit_rate"] + ev["spin_rate"])
+        out.update({name: ev[name] for name in CABLE_MASS_PROGRAM_UNITS})
+        return out
+    L2 = ev["length"] ** 2
     out["gravity_torque"] = -1.5 * k * law.reduced_mass * L2 * np.sin(2.0 * ev["pitch"])
     out["angular_momentum"] = law.reduced_mass * L2 * (ev["orbit_rate"] + ev["spin_rate"])
     return out
 
 
 def sampled_scalars(t: np.ndarray, P: dict, reduced_mass: float, stiffness: float) -> dict:
-    """The diagnostics of a sampled massless-cable design (SI units), by the rules of the
-    compiled law's (:mod:`tetherdeploy.core.extrema`: refined extrema, the retrieval, the
-    overshoot, Simpson's reel work, the payout off the spool)."""
+    """The diagnostics of a sampled design (SI units), by the rules of the compiled law's
+    (:mod:`tetherdeploy.core.extrema`: refined extrema, the retrieval, the overshoot,
+    Simpson's reel work, the payout off the spool); on a cable with mass (programs with
+    ``tension_max_along``) the tensions along the cable and the deployer's mass too."""
     from scipy.integrate import simpson
 
     from tetherdeploy.core.extrema import hermite_max, refined_max, refined_min, retrieval_length
@@ -633,16 +623,24 @@ def sampled_scalars(t: np.ndarray, P: dict, reduced_mass: float, stiffness: floa
     out["reel_work"] = float(simpson(T * Ld, x=t))
     pay, pay_t = refined_max(t, P["reel_length"])
     out["payout"], out["payout_time"] = float(pay) - float(P["reel_length"][0]), float(pay_t)
-    for end in ("deployer", "far"):
-        out[f"{end}_tension_max"] = out["max_tension"]
-        out[f"{end}_tension_max_time"] = out["max_tension_time"]
-    out["min_deployer_mass"] = 2.0 * reduced_mass
+    if "tension_max_along" in P:  # a cable with mass: the compiled law's diagnostics
+        for key, value in (("deployer_tension_max", refined_max(t, T)),
+                           ("far_tension_max", refined_max(t, P["tension_far"])),
+                           ("min_tension", refined_min(t, P["tension_min_along"])),
+                           ("max_tension", refined_max(t, P["tension_max_along"]))):
+            out[key], out[key + "_time"] = float(value[0]), float(value[1])
+        out["min_deployer_mass"] = float(np.min(P["deployer_mass"]))
+    else:
+        for end in ("deployer", "far"):
+            out[f"{end}_tension_max"] = out["max_tension"]
+            out[f"{end}_tension_max_time"] = out["max_tension_time"]
+        out["min_deployer_mass"] = 2.0 * reduced_mass
     out["max_strain"] = out["max_tension"] / stiffness
     return out
 
 
 def elliptic_design(scenario: Scenario, *, samples: int | None = None) -> Design:
-    """Design the massless-cable law of ``scenario`` in its elliptic orbit.
+    """Design the law of ``scenario`` in its elliptic orbit (a massless cable or one with mass).
 
     The law of :func:`tetherdeploy.core.orbit_law.orbit_law` (docs/method.md, "The law
     in an elliptic orbit"), sampled as :func:`design` samples the circle's, with the
@@ -658,7 +656,8 @@ def elliptic_design(scenario: Scenario, *, samples: int | None = None) -> Design
                             final_spin_rate=dep.final_spin_rate, turns=dep.turns,
                             duration=dep.duration, reduced_mass=tt.end_mass / 2.0,
                             axial_stiffness=tt.axial_stiffness, semi_major_axis=o.radius,
-                            eccentricity=o.eccentricity, mu=o.mu, true_anomaly=o.true_anomaly)
+                            eccentricity=o.eccentricity, mu=o.mu, true_anomaly=o.true_anomaly,
+                            linear_density=tt.linear_density)
         except ValueError as exc:  # the absolute spin nu' + theta' reaches zero
             raise SingularLawError(
                 f"deployment.turns = {dep.turns:g} with deployment.initial_spin_rate = "
@@ -677,6 +676,9 @@ def elliptic_design(scenario: Scenario, *, samples: int | None = None) -> Design
         programs = orbit_programs(law, t)
         programs["gravity_integral"] = law.gravity_integral(t)
         scalars = sampled_scalars(t, programs, tt.end_mass / 2.0, tt.axial_stiffness)
+    problem = cable_supply_problem(scenario, scalars)
+    if problem is not None:
+        raise ScenarioError(problem)
     problem = overflow_problem(scenario, scalars, programs)
     if problem is not None:
         raise ScenarioError(problem)
@@ -773,8 +775,9 @@ def _elliptic_points(scenarios, points, samples: int, programs: bool, out: dict,
         out["coefficients"][:, i] = d.coefficients
         if programs:
             out["t"][i] = d.t
-            for k in (*PROGRAM_UNITS, "gravity_integral"):
-                out[k][i] = d.programs[k]
+            for k in (*PROGRAM_UNITS, "gravity_integral", *CABLE_MASS_PROGRAM_UNITS):
+                if k in out and k in d.programs:
+                    out[k][i] = d.programs[k]
     return reasons
 
 

@@ -76,7 +76,7 @@ from tetherdeploy.core.run_reductions import reel_reductions
 from tetherdeploy.core.sampled import gradient, program_values
 from tetherdeploy.core.spectrum import detrended_windowed, padded_dft_magnitudes
 from tetherdeploy.errors import ScenarioError
-from tetherdeploy.feedforward import Design, orbit_cable_problem
+from tetherdeploy.feedforward import Design
 from tetherdeploy.feedforward import design as _design
 from tetherdeploy.hardware import Plant, build_plant, separation_unit_vector
 from tetherdeploy.laws import design_law
@@ -659,14 +659,19 @@ def flight_orbit_problem(scenario: Scenario, spec: Model, mode: str) -> str | No
 
     The models fly the Kepler orbit (their frame turns at ``nu'(t)``, their gradient is
     ``mu / r(t)^3``), the open loop flies any design in it; the closed loop re-plans
-    with the circular orbit's segment law, and the bead chain carries a cable with
-    mass, whose law is written for a circular orbit only.
+    with the circular orbit's segment law, and the bead chain, which carries a cable
+    with mass, flies a circular orbit only (the law of a cable with mass is designed in
+    an ellipse).
     """
     e = scenario.orbit.eccentricity
     if e == 0.0:
         return None
-    if (problem := orbit_cable_problem(scenario)) is not None:
-        return problem
+    rho = scenario.tether.linear_density
+    if rho != 0.0:  # the models that fly a cable with mass (the chain) fly a circle
+        return (f"tether.linear_density = {rho:g} kg/m is not allowed with "
+                f"orbit.eccentricity = {e!r}: a cable with mass is designed in an elliptic "
+                f"orbit but flown in a circular one only; expected tether.linear_density = 0 "
+                f"(a massless cable) or orbit.eccentricity = 0")
     if mode == "closed":
         how = ("control.mode = 'closed'" if scenario.control.mode == "closed" else
                "mode = 'closed' (montecarlo --closed-loop or --compare)")
@@ -675,7 +680,7 @@ def flight_orbit_problem(scenario: Scenario, spec: Model, mode: str) -> str | No
                 f"orbit.eccentricity = 0")
     if spec.capabilities.cable_mass:
         return (f"model = {spec.name!r} is not allowed with orbit.eccentricity = {e!r}: it "
-                f"flies a cable with mass, whose law is written for a circular orbit; "
+                f"flies a cable with mass in a circular orbit only; "
                 f"expected a massless model (rigid, elastic, elastic_reel, cartesian) or "
                 f"orbit.eccentricity = 0")
     return None
