@@ -1023,6 +1023,103 @@ def _jpow(z, a, p, o, K):
         z[o, k] = acc / (k * a0)
 
 
+# The jet operations at the shipped order written out (orders 0..6 and 0..4): the
+# coefficients stay in registers, 1.6 times faster than the loops above (measured on two
+# products); other orders (benchmarks/bench_cable_mass_law.py --check-order) take the loops.
+@_jit_inline
+def _jmul7(z, a, b, o):
+    a0, a1, a2, a3, a4, a5, a6 = z[a, 0], z[a, 1], z[a, 2], z[a, 3], z[a, 4], z[a, 5], z[a, 6]
+    b0, b1, b2, b3, b4, b5, b6 = z[b, 0], z[b, 1], z[b, 2], z[b, 3], z[b, 4], z[b, 5], z[b, 6]
+    z[o, 0] = a0 * b0
+    z[o, 1] = a0 * b1 + a1 * b0
+    z[o, 2] = a0 * b2 + a1 * b1 + a2 * b0
+    z[o, 3] = a0 * b3 + a1 * b2 + a2 * b1 + a3 * b0
+    z[o, 4] = a0 * b4 + a1 * b3 + a2 * b2 + a3 * b1 + a4 * b0
+    z[o, 5] = a0 * b5 + a1 * b4 + a2 * b3 + a3 * b2 + a4 * b1 + a5 * b0
+    z[o, 6] = a0 * b6 + a1 * b5 + a2 * b4 + a3 * b3 + a4 * b2 + a5 * b1 + a6 * b0
+
+
+@_jit_inline
+def _jmul5(z, a, b, o):
+    a0, a1, a2, a3, a4 = z[a, 0], z[a, 1], z[a, 2], z[a, 3], z[a, 4]
+    b0, b1, b2, b3, b4 = z[b, 0], z[b, 1], z[b, 2], z[b, 3], z[b, 4]
+    z[o, 0] = a0 * b0
+    z[o, 1] = a0 * b1 + a1 * b0
+    z[o, 2] = a0 * b2 + a1 * b1 + a2 * b0
+    z[o, 3] = a0 * b3 + a1 * b2 + a2 * b1 + a3 * b0
+    z[o, 4] = a0 * b4 + a1 * b3 + a2 * b2 + a3 * b1 + a4 * b0
+
+
+@_jit_inline
+def _jdiv7(z, a, b, o):
+    r = 1.0 / z[b, 0]
+    b1, b2, b3, b4, b5, b6 = z[b, 1], z[b, 2], z[b, 3], z[b, 4], z[b, 5], z[b, 6]
+    q0 = z[a, 0] * r
+    q1 = (z[a, 1] - b1 * q0) * r
+    q2 = (z[a, 2] - (b1 * q1 + b2 * q0)) * r
+    q3 = (z[a, 3] - (b1 * q2 + b2 * q1 + b3 * q0)) * r
+    q4 = (z[a, 4] - (b1 * q3 + b2 * q2 + b3 * q1 + b4 * q0)) * r
+    q5 = (z[a, 5] - (b1 * q4 + b2 * q3 + b3 * q2 + b4 * q1 + b5 * q0)) * r
+    q6 = (z[a, 6] - (b1 * q5 + b2 * q4 + b3 * q3 + b4 * q2 + b5 * q1 + b6 * q0)) * r
+    z[o, 0], z[o, 1], z[o, 2], z[o, 3], z[o, 4], z[o, 5], z[o, 6] = q0, q1, q2, q3, q4, q5, q6
+
+
+@_jit_inline
+def _jdiv5(z, a, b, o):
+    r = 1.0 / z[b, 0]
+    b1, b2, b3, b4 = z[b, 1], z[b, 2], z[b, 3], z[b, 4]
+    q0 = z[a, 0] * r
+    q1 = (z[a, 1] - b1 * q0) * r
+    q2 = (z[a, 2] - (b1 * q1 + b2 * q0)) * r
+    q3 = (z[a, 3] - (b1 * q2 + b2 * q1 + b3 * q0)) * r
+    q4 = (z[a, 4] - (b1 * q3 + b2 * q2 + b3 * q1 + b4 * q0)) * r
+    z[o, 0], z[o, 1], z[o, 2], z[o, 3], z[o, 4] = q0, q1, q2, q3, q4
+
+
+@_jit_inline
+def _jrsqrt7(z, a, o):
+    """``z[o] = z[a] ** -0.5`` to order 6 (``h_k = sum_j ((1/2) j - k) a_j h_(k-j) / (k a0)``)."""
+    a0 = z[a, 0]
+    a1, a2, a3, a4, a5, a6 = z[a, 1], z[a, 2], z[a, 3], z[a, 4], z[a, 5], z[a, 6]
+    r = 1.0 / a0
+    h0 = 1.0 / math.sqrt(a0)
+    h1 = (-0.5 * a1 * h0) * r
+    h2 = ((-1.5 * a1) * h1 + (-1.0 * a2) * h0) * (0.5 * r)
+    h3 = ((-2.5 * a1) * h2 + (-2.0 * a2) * h1 + (-1.5 * a3) * h0) * (r / 3.0)
+    h4 = ((-3.5 * a1) * h3 + (-3.0 * a2) * h2 + (-2.5 * a3) * h1 + (-2.0 * a4) * h0) * (
+        0.25 * r)
+    h5 = ((-4.5 * a1) * h4 + (-4.0 * a2) * h3 + (-3.5 * a3) * h2 + (-3.0 * a4) * h1
+          + (-2.5 * a5) * h0) * (0.2 * r)
+    h6 = ((-5.5 * a1) * h5 + (-5.0 * a2) * h4 + (-4.5 * a3) * h3 + (-4.0 * a4) * h2
+          + (-3.5 * a5) * h1 + (-3.0 * a6) * h0) * (r / 6.0)
+    z[o, 0], z[o, 1], z[o, 2], z[o, 3], z[o, 4], z[o, 5], z[o, 6] = h0, h1, h2, h3, h4, h5, h6
+
+
+if MASS_ORDER == 6:
+    _jmul_top, _jmul_low, _jdiv_top, _jdiv_low = _jmul7, _jmul5, _jdiv7, _jdiv5
+    _jrsqrt_top = _jrsqrt7
+else:
+    @_jit_inline
+    def _jmul_top(z, a, b, o):
+        _jmul(z, a, b, o, MASS_ORDER)
+
+    @_jit_inline
+    def _jmul_low(z, a, b, o):
+        _jmul(z, a, b, o, MASS_ORDER - 2)
+
+    @_jit_inline
+    def _jdiv_top(z, a, b, o):
+        _jdiv(z, a, b, o, MASS_ORDER)
+
+    @_jit_inline
+    def _jdiv_low(z, a, b, o):
+        _jdiv(z, a, b, o, MASS_ORDER - 2)
+
+    @_jit_inline
+    def _jrsqrt_top(z, a, o):
+        _jpow(z, a, -0.5, o, MASS_ORDER)
+
+
 @_jit_inline
 def _massless_jets(omega, L0, w0r, th, S0, C0, ex, z):
     """Rows of ``z`` that do not depend on the cable: ``sin 2theta``, ``cos 2theta``,
@@ -1046,7 +1143,7 @@ def _massless_jets(omega, L0, w0r, th, S0, C0, ex, z):
     z[_ZW, 0] = omega + th[1]
     for k in range(1, K + 1):
         z[_ZW, k] = (k + 1) * th[k + 1] if k + 1 <= 7 else 0.0
-    _jmul(z, _ZW, _ZW, _ZWW, K)
+    _jmul_top(z, _ZW, _ZW, _ZWW)
     o2 = omega * omega
     k15 = 1.5 * o2
     z[_ZB, 0] = z[_ZW, 0] * z[_ZW, 0] + k15 * z[_ZC, 0] + k15 - o2
@@ -1057,7 +1154,7 @@ def _massless_jets(omega, L0, w0r, th, S0, C0, ex, z):
         acc = (k + 1) * (k + 2) * th[k + 2] if k + 2 <= 7 else 0.0
         z[_ZNUM, k] = k3 * z[_ZS, k] + 2.0 * acc
         z[_ZDEN, k] = 4.0 * z[_ZW, k]
-    _jdiv(z, _ZNUM, _ZDEN, _ZG, K)
+    _jdiv_top(z, _ZNUM, _ZDEN, _ZG)
     z[_ZE, 0] = L0 * math.sqrt(w0r / (omega + th[1])) * ex
     for k in range(1, K + 1):
         acc = 0.0
@@ -1079,7 +1176,7 @@ def _cable_sweep(m, rho, inv_EF, l0, inv_M, inv_J0, z):
     ``l = L / (1 + Tbar/EF)``. Orders ``0..K-2`` come out; returns nothing.
     """
     K = MASS_ORDER
-    _jmul(z, _ZLU, _ZLU, _ZLL, K)
+    _jmul_top(z, _ZLU, _ZLU, _ZLL)
     a = m + rho * l0
     s = inv_M * inv_J0
     c1 = rho * (a - 2.0 * m) * (1.0 / 3.0) * s
@@ -1090,22 +1187,22 @@ def _cable_sweep(m, rho, inv_EF, l0, inv_M, inv_J0, z):
         z[_ZA, k] = cA * z[_ZLU, k]
     z[_ZJ, 0] += a * m * s
     z[_ZA, 0] += a * inv_M
-    _jpow(z, _ZJ, -0.5, _ZH, K)
-    _jmul(z, _ZE, _ZH, _ZL, K)
-    _jmul(z, _ZL, _ZA, _ZP, K)
-    _jdiv(z, _ZL, _ZLU, _ZQ, K)
-    _jmul(z, _ZB, _ZP, _ZBP, K - 2)
-    _jmul(z, _ZB, _ZQ, _ZBQ, K - 2)
+    _jrsqrt_top(z, _ZJ, _ZH)
+    _jmul_top(z, _ZE, _ZH, _ZL)
+    _jmul_top(z, _ZL, _ZA, _ZP)
+    _jdiv_top(z, _ZL, _ZLU, _ZQ)
+    _jmul_low(z, _ZB, _ZP, _ZBP)
+    _jmul_low(z, _ZB, _ZQ, _ZBQ)
     for k in range(K - 1):
         z[_ZX, k] = z[_ZBP, k] - (k + 1) * (k + 2) * z[_ZP, k + 2]
         z[_ZY, k] = z[_ZBQ, k] - (k + 1) * (k + 2) * z[_ZQ, k + 2]
-    _jmul(z, _ZLU, _ZX, _ZLX, K - 2)
-    _jmul(z, _ZLL, _ZY, _ZLLY, K - 2)
+    _jmul_low(z, _ZLU, _ZX, _ZLX)
+    _jmul_low(z, _ZLL, _ZY, _ZLLY)
     for k in range(K - 1):
         z[_ZTB, k] = (m * z[_ZX, k] + 0.5 * rho * z[_ZLX, k]
                       - (rho / 6.0) * z[_ZLLY, k]) * inv_EF
     z[_ZTB, 0] += 1.0
-    _jdiv(z, _ZL, _ZTB, _ZLN, K - 2)
+    _jdiv_low(z, _ZL, _ZTB, _ZLN)
 
 
 @_jit_inline
