@@ -1131,15 +1131,33 @@ def _massless_jets(omega, L0, w0r, th, S0, C0, ex, z):
     K = MASS_ORDER
     z[_ZS, 0] = S0
     z[_ZC, 0] = C0
-    for k in range(1, K + 1):
-        s = 0.0
-        c = 0.0
-        for j in range(1, min(k, 7) + 1):
-            fj = j * (2.0 * th[j])  # j f_j, f = 2 theta
-            s += fj * z[_ZC, k - j]
-            c += fj * z[_ZS, k - j]
-        z[_ZS, k] = s / k
-        z[_ZC, k] = -c / k
+    if K == 6:  # written out (module notes of _jmul7)
+        f1, f2, f3 = 2.0 * th[1], 2.0 * (2.0 * th[2]), 3.0 * (2.0 * th[3])  # j f_j
+        f4, f5, f6 = 4.0 * (2.0 * th[4]), 5.0 * (2.0 * th[5]), 6.0 * (2.0 * th[6])
+        S1 = f1 * C0
+        C1 = -(f1 * S0)
+        S2 = (f1 * C1 + f2 * C0) / 2.0
+        C2 = -(f1 * S1 + f2 * S0) / 2.0
+        S3 = (f1 * C2 + f2 * C1 + f3 * C0) / 3.0
+        C3 = -(f1 * S2 + f2 * S1 + f3 * S0) / 3.0
+        S4 = (f1 * C3 + f2 * C2 + f3 * C1 + f4 * C0) / 4.0
+        C4 = -(f1 * S3 + f2 * S2 + f3 * S1 + f4 * S0) / 4.0
+        S5 = (f1 * C4 + f2 * C3 + f3 * C2 + f4 * C1 + f5 * C0) / 5.0
+        C5 = -(f1 * S4 + f2 * S3 + f3 * S2 + f4 * S1 + f5 * S0) / 5.0
+        S6 = (f1 * C5 + f2 * C4 + f3 * C3 + f4 * C2 + f5 * C1 + f6 * C0) / 6.0
+        C6 = -(f1 * S5 + f2 * S4 + f3 * S3 + f4 * S2 + f5 * S1 + f6 * S0) / 6.0
+        z[_ZS, 1], z[_ZS, 2], z[_ZS, 3], z[_ZS, 4], z[_ZS, 5], z[_ZS, 6] = S1, S2, S3, S4, S5, S6
+        z[_ZC, 1], z[_ZC, 2], z[_ZC, 3], z[_ZC, 4], z[_ZC, 5], z[_ZC, 6] = C1, C2, C3, C4, C5, C6
+    else:
+        for k in range(1, K + 1):
+            s = 0.0
+            c = 0.0
+            for j in range(1, min(k, 7) + 1):
+                fj = j * (2.0 * th[j])  # j f_j, f = 2 theta
+                s += fj * z[_ZC, k - j]
+                c += fj * z[_ZS, k - j]
+            z[_ZS, k] = s / k
+            z[_ZC, k] = -c / k
     z[_ZW, 0] = omega + th[1]
     for k in range(1, K + 1):
         z[_ZW, k] = (k + 1) * th[k + 1] if k + 1 <= 7 else 0.0
@@ -1155,7 +1173,18 @@ def _massless_jets(omega, L0, w0r, th, S0, C0, ex, z):
         z[_ZNUM, k] = k3 * z[_ZS, k] + 2.0 * acc
         z[_ZDEN, k] = 4.0 * z[_ZW, k]
     _jdiv_top(z, _ZNUM, _ZDEN, _ZG)
-    z[_ZE, 0] = L0 * math.sqrt(w0r / (omega + th[1])) * ex
+    E0 = L0 * math.sqrt(w0r / (omega + th[1])) * ex
+    z[_ZE, 0] = E0
+    if K == 6:  # E' = -g E, written out
+        g0, g1, g2, g3, g4, g5 = z[_ZG, 0], z[_ZG, 1], z[_ZG, 2], z[_ZG, 3], z[_ZG, 4], z[_ZG, 5]
+        E1 = -(g0 * E0)
+        E2 = -(g0 * E1 + g1 * E0) / 2.0
+        E3 = -(g0 * E2 + g1 * E1 + g2 * E0) / 3.0
+        E4 = -(g0 * E3 + g1 * E2 + g2 * E1 + g3 * E0) / 4.0
+        E5 = -(g0 * E4 + g1 * E3 + g2 * E2 + g3 * E1 + g4 * E0) / 5.0
+        E6 = -(g0 * E5 + g1 * E4 + g2 * E3 + g3 * E2 + g4 * E1 + g5 * E0) / 6.0
+        z[_ZE, 1], z[_ZE, 2], z[_ZE, 3], z[_ZE, 4], z[_ZE, 5], z[_ZE, 6] = E1, E2, E3, E4, E5, E6
+        return
     for k in range(1, K + 1):
         acc = 0.0
         for i in range(k):
