@@ -44,14 +44,15 @@ def _law(s: Scenario, **over):
     return orbit_law(**{**kw, **over})
 
 
-@pytest.mark.parametrize("over", [{"tether.linear_density": 0.2},
-                                  {**SLOW, "tether.linear_density": 0.05}])
+@pytest.mark.parametrize("over, samples", [
+    ({"tether.linear_density": 0.2}, None),  # 2001: the compiled solve's Taylor predictor
+    ({**SLOW, "tether.linear_density": 0.05}, 501),  # steps beyond it: its other guess
+])
 @pytest.mark.parametrize("nu0", [0.0, 2.0])
-def test_on_a_circle_it_is_the_compiled_law(over, nu0):
-    """Two solves of one law (measured 2.4e-13 of each program's scale at 501 samples;
-    limit 1e-12)."""
+def test_on_a_circle_it_is_the_compiled_law(over, samples, nu0):
+    """Two solves of one law (measured 8e-14 of each program's scale; limit 1e-12)."""
     s = Scenario.default().with_overrides({**over, "orbit.true_anomaly": nu0})
-    d = td.design(s, samples=501)
+    d = td.design(s, samples=samples)
     ev = orbit_programs(_law(s), d.t)
     for k in PROGRAMS:
         scale = np.max(np.abs(d.programs[k]))
