@@ -146,28 +146,25 @@ def _value_of(scenario: Scenario, key: str) -> str:
     return f"{key} = {float(scenario.get(key)):g}"
 
 
-#: What takes an elliptic orbit (massless cable, open loop): the designs, single and in
-#: batches, the flight and the sweeps; the studies built on searches over the batch
-#: designs (ranges, maps, inverse design, optimisation, reports) are not checked in one.
-ORBIT_FLOWN = ("design, sweep, simulate, montecarlo and export take it; a sweep may vary "
-               "orbit.eccentricity")
 
 
-def orbit_problem(scenario: Scenario) -> str | None:
-    """Return why the studies that search over designs cannot take the scenario's
-    orbit, or None.
+def orbit_cable_problem(scenario: Scenario) -> str | None:
+    """Return why the searches over designs cannot take the scenario's orbit and cable, or
+    None.
 
-    :func:`design`, :func:`design_batch` (so the sweeps) and the flight take an elliptic
-    orbit (:mod:`tetherdeploy.core.orbit_law`); the permissible ranges, the region
-    maps, the inverse design, the optimiser and the reports (whose ranges and maps they
-    are) take a circular one.
+    :func:`design` and :func:`design_batch` (so the sweeps) take an elliptic orbit on a
+    cable with mass: the NumPy law of :mod:`tetherdeploy.core.orbit_law`, one design at a
+    time (0.1 to 0.7 s each against a millisecond on a circle); the searches over designs
+    (ranges, maps, inverse design, optimisation, reports) take an ellipse on a massless
+    cable only.
     """
-    e = scenario.orbit.eccentricity
-    if e == 0.0:
+    e, rho = scenario.orbit.eccentricity, scenario.tether.linear_density
+    if e == 0.0 or rho == 0.0:
         return None
-    return (f"orbit.eccentricity = {e!r} is not allowed here: the permissible ranges, "
-            f"maps, inverse design, optimisation and reports take a circular orbit; "
-            f"expected 0 ({ORBIT_FLOWN})")
+    return (f"tether.linear_density = {rho:g} kg/m is not allowed with orbit.eccentricity = "
+            f"{e!r} here: the searches over designs take an elliptic orbit on a massless "
+            f"cable (design and sweep take it on a cable with mass); expected "
+            f"tether.linear_density = 0 (a massless cable) or orbit.eccentricity = 0")
 
 
 def precision_problems(scenarios: Sequence[Scenario], p: LawParameters | None = None,
@@ -572,8 +569,9 @@ def design(scenario: Scenario, *, samples: int | None = None) -> Design:
     )
 
 
-def orbit_programs(law, t) -> dict[str, np.ndarray]:
-    """Every program of :data:`PROGRAM_UNITS` of an elliptic-orbit law at ``t`` (s).
+def orbit_programs(law, t, *, gravity: bool = False) -> dict[str, np.ndarray]:
+    """Every program of :data:`PROGRAM_UNITS` of an elliptic-orbit law at ``t`` (s)
+    (with ``gravity``, the ``gravity_integral`` too: the law computes it on the way).
 
     :meth:`~tetherdeploy.core.orbit_law.OrbitLaw.evaluate`'s, with the gravity-gradient
     torque ``-3 (mu/r^3) I sin theta cos theta`` (N m) and the angular momentum
@@ -587,6 +585,8 @@ def orbit_programs(law, t) -> dict[str, np.ndarray]:
     k = orbit_state(t, semi_major_axis=law.semi_major_axis, eccentricity=law.eccentricity,
                     mu=law.mu, true_anomaly=law.true_anomaly).gradient
     out = {name: ev[name] for name in PROGRAM_UNITS if name in ev}
+    if gravity:
+        out["gravity_integral"] = ev["gravity_integral"]
     if law.linear_density != 0.0:  # I = L^2 J(l) (docs/method.md, "A cable with mass")
         inertia = ev["moment_of_inertia"]
         out["gravity_torque"] = -1.5 * k * inertia * np.sin(2.0 * ev["pitch"])
@@ -673,8 +673,7 @@ def elliptic_design(scenario: Scenario, *, samples: int | None = None) -> Design
         if n < 3:
             raise ValueError(f"samples = {n} is too few for the law: at least 3")
         t = dep.duration * np.linspace(0.0, 1.0, n)
-        programs = orbit_programs(law, t)
-        programs["gravity_integral"] = law.gravity_integral(t)
+        programs = orbit_programs(law, t, gravity=True)  # G_g once: a third of the cost
         scalars = sampled_scalars(t, programs, tt.end_mass / 2.0, tt.axial_stiffness)
     problem = cable_supply_problem(scenario, scalars)
     if problem is not None:

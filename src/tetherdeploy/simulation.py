@@ -60,7 +60,7 @@ from tetherdeploy.core.closed_loop import compile_kernel as compile_closed_loop
 from tetherdeploy.core.closed_loop import replan_times as _replan_times
 from tetherdeploy.core.integrate import STATUS_MESSAGES, compile_kernel, integrate
 from tetherdeploy.core.models import elastic
-from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position
+from tetherdeploy.core.models.centre_of_mass import body_positions, cw_position, kepler_drift
 from tetherdeploy.core.models.protocol import (
     SPHERICAL_UNITS,
     FlightSetup,
@@ -79,7 +79,7 @@ from tetherdeploy.errors import ScenarioError
 from tetherdeploy.feedforward import Design
 from tetherdeploy.feedforward import design as _design
 from tetherdeploy.hardware import Plant, build_plant, separation_unit_vector
-from tetherdeploy.laws import design_law
+from tetherdeploy.laws import TENSION_LAWS, design_law
 from tetherdeploy.progress import ProgressCallback, ProgressStage
 from tetherdeploy.run_metrics import (
     LENGTH_TOLERANCE,
@@ -458,14 +458,45 @@ def _check_cable_mass(scenario: Scenario, spec: Model) -> None:
         raise _refuse("tether.segments", n, "expected an integer from 1 to 400")
 
 
-def _check_errors_honoured(spec: Model, plant: Plant) -> None:
-    """Refuse dispersed errors that ``spec`` cannot fly."""
+def flown_orbit(scenario: Scenario, plant: Plant):
+    """Return the orbit a run flies: the scenario's, with the plant's eccentricity and
+    true anomaly (the dispersed ``[uncertainty]`` errors, checked by ``build_plant``)."""
+    o = scenario.orbit
+    if (plant.eccentricity, plant.true_anomaly) == (o.eccentricity, o.true_anomaly):
+        return o
+    return dataclasses.replace(o, eccentricity=plant.eccentricity,
+                               true_anomaly=plant.true_anomaly)
+
+
+def _check_dispersed_orbit(plan: FlightPlan, plant: Plant) -> None:
+    """Refuse a dispersed orbit that the flight cannot fly (as :func:`flight_orbit_problem`
+    refuses the scenario's own), naming the error."""
+    s = plan.scenario
+    if plant.eccentricity == s.orbit.eccentricity:
+        return
+    flown = dataclasses.replace(s, orbit=flown_orbit(s, plant))
+    problem = flight_orbit_problem(flown, plan.model, plan.mode)
+    if problem is not None:
+        raise ScenarioError(f"errors.eccentricity = {plant.errors['eccentricity']!r} is not "
+                            f"allowed here: the orbit flown is elliptic, and {problem}")
+
+
+def _check_errors_honoured(spec: Model, plant: Plant, law_kind: str = "paper") -> None:
+    """Refuse dispersed errors that ``spec`` cannot fly (with ``law.kind`` ``law_kind``)."""
+    if plant.errors["linear_density"] != 0.0 and not spec.capabilities.cable_mass:
+        raise _refuse("errors.linear_density", plant.errors["linear_density"],
+                      f"the {spec.name} model cannot honour it: its cable is massless (use "
+                      f"model = {_first_model(cable_mass=True)!r})")
     e = plant.errors
     for key, why in spec.capabilities.refused_errors:
         if e[key] != 0.0:
             use = _first_model(reel_model=True, closed_loop=True, cable_mass=False)
             raise _refuse(f"errors.{key}", e[key], f"the {spec.name} model {why} (use "
                           f"model = {use!r})")
+    if e["reel_lag"] != 0.0 and law_kind in TENSION_LAWS and spec.capabilities.tension_reel:
+        raise _refuse("errors.reel_lag", e["reel_lag"], f"with law.kind = {law_kind!r} the "
+                      f"{spec.name} model's reel holds the cable at the law's tension (an "
+                      "ideal tension servo, no lag); expected 0")
 
 
 #: Samples per period of the cable's axial oscillation (at the shortest reel length) of
@@ -805,6 +836,7 @@ def prepare_flight(
     law_scenario = (scenario.with_overrides({"tether.linear_density": 0.0})
                     if law == "massless" else scenario)
     _check_kind_flown(scenario.law.kind, spec)
+    _check_tension_reel(scenario, spec, damping)
     if scenario.law.kind != "paper" and (mode == "closed" or law != "cable"):
         why = ("closed-loop re-planning plans with the paper's law (expected "
                "control.mode = 'open')" if mode == "closed" else
@@ -858,19 +890,40 @@ def prepare_flight(
 def _check_kind_flown(kind: str, spec: Model) -> None:
     """Refuse a law of ``law.kind`` whose command the model does not fly: a tension law
     (the cable pays out under its tension) needs a model whose length is its state, a
-    length program one that prescribes or pays it out."""
-    from tetherdeploy.laws import TENSION_LAWS
-
+    length program one that prescribes or pays it out (a model with a tension reel flies
+    both)."""
     tension_model = spec.capabilities.tension_law
-    if (kind in TENSION_LAWS) == tension_model:
+    if (kind in TENSION_LAWS) == tension_model or (
+            kind in TENSION_LAWS and spec.capabilities.tension_reel):
         return
     if tension_model:
         why = (f"model = {spec.name!r} flies a law whose output is the tension (expected "
                "law.kind = " + " or ".join(repr(k) for k in TENSION_LAWS) + ")")
     else:
         why = (f"its output is the tension, not a length, and model = {spec.name!r} flies "
-               f"a length program; expected model = {_first_model(tension_law=True)!r}")
+               f"a length program; expected model = {_first_model(tension_reel=True)!r} "
+               f"or {_first_model(tension_law=True)!r}")
     raise _refuse("law.kind", kind, why)
+
+
+def _check_tension_reel(scenario: Scenario, spec: Model, damping: float) -> None:
+    """Refuse what a reel holding the cable at a tension law's tension cannot honour:
+    its servo settings (it is the law's ideal tension servo) and a damped cable."""
+    kind = scenario.law.kind
+    if kind not in TENSION_LAWS or not spec.capabilities.tension_reel:
+        return
+    why = (f"with law.kind = {kind!r} the {spec.name} model's reel holds the cable at the "
+           "law's tension (an ideal tension servo)")
+    r = scenario.reel
+    for key, value, default in (("reel.lag", r.lag, 0.0), ("reel.max_speed", r.max_speed,
+                                math.inf), ("reel.max_accel", r.max_accel, math.inf),
+                                ("reel.dead_band", r.dead_band, 0.0),
+                                ("control.tension_feedback",
+                                 scenario.control.tension_feedback, 0.0)):
+        if value != default:
+            raise _refuse(key, value, f"{why}; expected {default:g} here")
+    if damping != 0.0:
+        raise _refuse("damping", damping, f"{why} of an undamped cable; expected 0 here")
 
 
 def _check_law(law: Any, rho: float, spec: Model) -> None:
@@ -1020,12 +1073,13 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
     """
     s = plan.scenario
     plant = build_plant(s, plan.design, errors, plan.direction)
-    _check_errors_honoured(plan.model, plant)
+    _check_errors_honoured(plan.model, plant, s.law.kind)
+    _check_dispersed_orbit(plan, plant)
     reel = _uses_reel(plan, plant)
     base = model_parameters(s.orbit.rate, plant.reduced_mass, plant.axial_stiffness,
-                            plan.damping, plan.grid, eccentricity=s.orbit.eccentricity,
-                            mean_anomaly=mean_anomaly_at(s.orbit.eccentricity,
-                                                         s.orbit.true_anomaly))
+                            plan.damping, plan.grid, eccentricity=plant.eccentricity,
+                            mean_anomaly=mean_anomaly_at(plant.eccentricity,
+                                                         plant.true_anomaly))
     ic = plant.initial
     P = plan.design.programs
     r = s.reel
@@ -1037,7 +1091,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
                   dead_band=r.dead_band, tension_gain=s.control.tension_feedback)
         if reel else None,
         command_start=(float(P[start][0]), float(P[rate][0])),
-        linear_density=s.tether.linear_density, segments=int(s.tether.segments),
+        linear_density=plant.linear_density, segments=int(s.tether.segments),
         deployer_mass=plant.mass_lower, far_mass=plant.mass_upper,
         closed_loop=plan.mode == "closed",
         law=tuple(getattr(plan.design, "law_constants", ()))))
@@ -1083,7 +1137,9 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         variables.update(out)
         variables["clearance"] = clearance_series(
             t, variables["length"], variables["pitch"], variables["roll"],
-            plant.separation_velocity, s.orbit.rate, plant.mass_lower, plant.mass_upper)
+            plant.separation_velocity, s.orbit.rate, plant.mass_lower, plant.mass_upper,
+            centre=None if plant.eccentricity == 0.0 else centre_drift(
+                t, plant.separation_velocity, flown_orbit(s, plant)))
     bar.report(float(t[-1]))
     notes = []
     if plan.cable_mass_ignored:
@@ -1098,7 +1154,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
             f"of this cable (final length "
             f"{float(plan.target.scalars['final_length']):.6f} m) and "
             f"deployment.final_spin_rate = {s.deployment.final_spin_rate:g} rad/s")
-    if plan.model.capabilities.tension_law:
+    if s.law.kind in TENSION_LAWS:
         notes.append(f"flown: law.kind = {s.law.kind!r}, the cable paying out under the "
                      "law's tension, not the paper's law: the pitch is free "
                      f"(pitch_error_at_end is its miss of the paper's {s.deployment.turns:g}"
@@ -1128,12 +1184,28 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
 # ---------------------------------------------------------------------------------
 # The result
 # ---------------------------------------------------------------------------------
+def centre_drift(t, velocity, orbit) -> np.ndarray:
+    """Return the drift of the centre of mass from the spacecraft, shape (3, m), m.
+
+    It leaves the spacecraft at push-off with ``velocity`` (m/s, orbital frame). On a
+    circle the Clohessy-Wiltshire solution at ``orbit.rate``; in an ellipse the
+    difference of the two Kepler orbits
+    (:func:`~tetherdeploy.core.models.centre_of_mass.kepler_drift`), in the
+    spacecraft's orbital frame (the one the models fly).
+    """
+    if orbit.eccentricity == 0.0:
+        return cw_position(t, np.zeros(3), np.asarray(velocity, dtype=float), orbit.rate)
+    return kepler_drift(t, velocity, semi_major_axis=orbit.radius,
+                        eccentricity=orbit.eccentricity, mu=orbit.mu,
+                        true_anomaly=orbit.true_anomaly)
+
+
 class _Variables(dict):
     """The variables of a run; the positions in the orbital frame come on first access."""
 
-    def __init__(self, values: dict, t: np.ndarray, plant: Plant, omega: float) -> None:
+    def __init__(self, values: dict, t: np.ndarray, plant: Plant, orbit) -> None:
         super().__init__(values)
-        self._t, self._plant, self._omega = t, plant, omega
+        self._t, self._plant, self._orbit = t, plant, orbit
 
     def __missing__(self, key: str) -> np.ndarray:
         if key not in _POSITION_VARIABLES:
@@ -1150,8 +1222,7 @@ class _Variables(dict):
         with np.errstate(all="ignore"):
             rel = np.stack([L * np.cos(ph) * np.cos(th), L * np.cos(ph) * np.sin(th),
                             L * np.sin(ph)])
-            centre = cw_position(self._t, np.zeros(3), np.asarray(p.separation_velocity),
-                                 self._omega)
+            centre = centre_drift(self._t, p.separation_velocity, self._orbit)
             lower, upper = body_positions(centre, rel, p.mass_lower, p.mass_upper)
         for i, axis in enumerate("xyz"):
             self[axis] = rel[i]
@@ -1271,7 +1342,7 @@ class Trajectory:
     def __post_init__(self) -> None:
         if self.plant is not None and not isinstance(self.variables, _Variables):
             object.__setattr__(self, "variables", _Variables(
-                self.variables, self.time, self.plant, self.scenario.orbit.rate))
+                self.variables, self.time, self.plant, flown_orbit(self.scenario, self.plant)))
 
     def __getattr__(self, name: str) -> np.ndarray:
         variables = self.__dict__.get("variables", {})
