@@ -736,8 +736,7 @@ def report_data(
     SingularLawError
         When the law of ``scenario`` is singular.
     ScenarioError
-        A scenario that does not design (an elliptic orbit with a cable with mass,
-        :func:`~tetherdeploy.feedforward.orbit_cable_problem`, among others).
+        A scenario that does not design.
     """
     import tetherdeploy
     from tetherdeploy.core.feasibility import CONSTRAINTS

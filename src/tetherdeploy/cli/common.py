@@ -190,7 +190,7 @@ def load_scenario(args: argparse.Namespace) -> Scenario:
 #: what it cannot design, a sweep marks such a point invalid with its reason, the flight
 #: refuses what it cannot fly); the others search over designs (``run`` too: its report
 #: gives the permissible ranges and the region map) and refuse at once an orbit and cable
-#: that no design takes (:func:`~tetherdeploy.feedforward.orbit_cable_problem`).
+#: that they do not take (:func:`~tetherdeploy.feedforward.orbit_cable_problem`).
 ORBIT_COMMANDS = ("scenario", "design", "sweep", "simulate", "montecarlo", "compare",
                   "export")
 

@@ -214,6 +214,7 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 # triple the first compile).
 _jit_inline = numba.njit(cache=True, inline="always", error_model="numpy")
 _jit_pass = numba.njit(cache=True, error_model="numpy")
+_jit_fast = numba.njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz"})
 
 
 @_jit_inline
@@ -959,10 +960,9 @@ MASS_ORDER = 6
 MASS_ITER = 200
 
 # Rows of the massive law's scratch jets (each of length MASS_ORDER + 1).
-(_ZS, _ZC, _ZW, _ZWW, _ZB, _ZNUM, _ZDEN, _ZG, _ZE, _ZLU, _ZLN, _ZMC, _ZM1, _ZS12, _ZT1,
- _ZT2, _ZJ, _ZH, _ZL, _ZA, _ZP, _ZQ, _ZBP, _ZBQ, _ZX, _ZY, _ZLX, _ZLL, _ZLLY, _ZTB,
- _ZTD, _ZR) = range(32)
-_Z_ROWS = 32
+(_ZS, _ZC, _ZW, _ZWW, _ZB, _ZNUM, _ZDEN, _ZG, _ZE, _ZLU, _ZLN, _ZJ, _ZH, _ZL, _ZA, _ZP,
+ _ZQ, _ZBP, _ZBQ, _ZX, _ZY, _ZLX, _ZLL, _ZLLY, _ZTB, _ZR) = range(26)
+_Z_ROWS = 26
 
 #: Programs of a design on a cable with mass, beyond :data:`PROGRAM_UNITS`
 #: (``tension`` is the tension at the deployer end, where the reel is).
@@ -1023,6 +1023,103 @@ def _jpow(z, a, p, o, K):
         z[o, k] = acc / (k * a0)
 
 
+# The jet operations at the shipped order written out (orders 0..6 and 0..4): the
+# coefficients stay in registers, 1.6 times faster than the loops above (measured on two
+# products); other orders (benchmarks/bench_cable_mass_law.py --check-order) take the loops.
+@_jit_inline
+def _jmul7(z, a, b, o):
+    a0, a1, a2, a3, a4, a5, a6 = z[a, 0], z[a, 1], z[a, 2], z[a, 3], z[a, 4], z[a, 5], z[a, 6]
+    b0, b1, b2, b3, b4, b5, b6 = z[b, 0], z[b, 1], z[b, 2], z[b, 3], z[b, 4], z[b, 5], z[b, 6]
+    z[o, 0] = a0 * b0
+    z[o, 1] = a0 * b1 + a1 * b0
+    z[o, 2] = a0 * b2 + a1 * b1 + a2 * b0
+    z[o, 3] = a0 * b3 + a1 * b2 + a2 * b1 + a3 * b0
+    z[o, 4] = a0 * b4 + a1 * b3 + a2 * b2 + a3 * b1 + a4 * b0
+    z[o, 5] = a0 * b5 + a1 * b4 + a2 * b3 + a3 * b2 + a4 * b1 + a5 * b0
+    z[o, 6] = a0 * b6 + a1 * b5 + a2 * b4 + a3 * b3 + a4 * b2 + a5 * b1 + a6 * b0
+
+
+@_jit_inline
+def _jmul5(z, a, b, o):
+    a0, a1, a2, a3, a4 = z[a, 0], z[a, 1], z[a, 2], z[a, 3], z[a, 4]
+    b0, b1, b2, b3, b4 = z[b, 0], z[b, 1], z[b, 2], z[b, 3], z[b, 4]
+    z[o, 0] = a0 * b0
+    z[o, 1] = a0 * b1 + a1 * b0
+    z[o, 2] = a0 * b2 + a1 * b1 + a2 * b0
+    z[o, 3] = a0 * b3 + a1 * b2 + a2 * b1 + a3 * b0
+    z[o, 4] = a0 * b4 + a1 * b3 + a2 * b2 + a3 * b1 + a4 * b0
+
+
+@_jit_inline
+def _jdiv7(z, a, b, o):
+    r = 1.0 / z[b, 0]
+    b1, b2, b3, b4, b5, b6 = z[b, 1], z[b, 2], z[b, 3], z[b, 4], z[b, 5], z[b, 6]
+    q0 = z[a, 0] * r
+    q1 = (z[a, 1] - b1 * q0) * r
+    q2 = (z[a, 2] - (b1 * q1 + b2 * q0)) * r
+    q3 = (z[a, 3] - (b1 * q2 + b2 * q1 + b3 * q0)) * r
+    q4 = (z[a, 4] - (b1 * q3 + b2 * q2 + b3 * q1 + b4 * q0)) * r
+    q5 = (z[a, 5] - (b1 * q4 + b2 * q3 + b3 * q2 + b4 * q1 + b5 * q0)) * r
+    q6 = (z[a, 6] - (b1 * q5 + b2 * q4 + b3 * q3 + b4 * q2 + b5 * q1 + b6 * q0)) * r
+    z[o, 0], z[o, 1], z[o, 2], z[o, 3], z[o, 4], z[o, 5], z[o, 6] = q0, q1, q2, q3, q4, q5, q6
+
+
+@_jit_inline
+def _jdiv5(z, a, b, o):
+    r = 1.0 / z[b, 0]
+    b1, b2, b3, b4 = z[b, 1], z[b, 2], z[b, 3], z[b, 4]
+    q0 = z[a, 0] * r
+    q1 = (z[a, 1] - b1 * q0) * r
+    q2 = (z[a, 2] - (b1 * q1 + b2 * q0)) * r
+    q3 = (z[a, 3] - (b1 * q2 + b2 * q1 + b3 * q0)) * r
+    q4 = (z[a, 4] - (b1 * q3 + b2 * q2 + b3 * q1 + b4 * q0)) * r
+    z[o, 0], z[o, 1], z[o, 2], z[o, 3], z[o, 4] = q0, q1, q2, q3, q4
+
+
+@_jit_inline
+def _jrsqrt7(z, a, o):
+    """``z[o] = z[a] ** -0.5`` to order 6 (``h_k = sum_j ((1/2) j - k) a_j h_(k-j) / (k a0)``)."""
+    a0 = z[a, 0]
+    a1, a2, a3, a4, a5, a6 = z[a, 1], z[a, 2], z[a, 3], z[a, 4], z[a, 5], z[a, 6]
+    r = 1.0 / a0
+    h0 = 1.0 / math.sqrt(a0)
+    h1 = (-0.5 * a1 * h0) * r
+    h2 = ((-1.5 * a1) * h1 + (-1.0 * a2) * h0) * (0.5 * r)
+    h3 = ((-2.5 * a1) * h2 + (-2.0 * a2) * h1 + (-1.5 * a3) * h0) * (r / 3.0)
+    h4 = ((-3.5 * a1) * h3 + (-3.0 * a2) * h2 + (-2.5 * a3) * h1 + (-2.0 * a4) * h0) * (
+        0.25 * r)
+    h5 = ((-4.5 * a1) * h4 + (-4.0 * a2) * h3 + (-3.5 * a3) * h2 + (-3.0 * a4) * h1
+          + (-2.5 * a5) * h0) * (0.2 * r)
+    h6 = ((-5.5 * a1) * h5 + (-5.0 * a2) * h4 + (-4.5 * a3) * h3 + (-4.0 * a4) * h2
+          + (-3.5 * a5) * h1 + (-3.0 * a6) * h0) * (r / 6.0)
+    z[o, 0], z[o, 1], z[o, 2], z[o, 3], z[o, 4], z[o, 5], z[o, 6] = h0, h1, h2, h3, h4, h5, h6
+
+
+if MASS_ORDER == 6:
+    _jmul_top, _jmul_low, _jdiv_top, _jdiv_low = _jmul7, _jmul5, _jdiv7, _jdiv5
+    _jrsqrt_top = _jrsqrt7
+else:
+    @_jit_inline
+    def _jmul_top(z, a, b, o):
+        _jmul(z, a, b, o, MASS_ORDER)
+
+    @_jit_inline
+    def _jmul_low(z, a, b, o):
+        _jmul(z, a, b, o, MASS_ORDER - 2)
+
+    @_jit_inline
+    def _jdiv_top(z, a, b, o):
+        _jdiv(z, a, b, o, MASS_ORDER)
+
+    @_jit_inline
+    def _jdiv_low(z, a, b, o):
+        _jdiv(z, a, b, o, MASS_ORDER - 2)
+
+    @_jit_inline
+    def _jrsqrt_top(z, a, o):
+        _jpow(z, a, -0.5, o, MASS_ORDER)
+
+
 @_jit_inline
 def _massless_jets(omega, L0, w0r, th, S0, C0, ex, z):
     """Rows of ``z`` that do not depend on the cable: ``sin 2theta``, ``cos 2theta``,
@@ -1034,19 +1131,37 @@ def _massless_jets(omega, L0, w0r, th, S0, C0, ex, z):
     K = MASS_ORDER
     z[_ZS, 0] = S0
     z[_ZC, 0] = C0
-    for k in range(1, K + 1):
-        s = 0.0
-        c = 0.0
-        for j in range(1, min(k, 7) + 1):
-            fj = j * (2.0 * th[j])  # j f_j, f = 2 theta
-            s += fj * z[_ZC, k - j]
-            c += fj * z[_ZS, k - j]
-        z[_ZS, k] = s / k
-        z[_ZC, k] = -c / k
+    if K == 6:  # written out (module notes of _jmul7)
+        f1, f2, f3 = 2.0 * th[1], 2.0 * (2.0 * th[2]), 3.0 * (2.0 * th[3])  # j f_j
+        f4, f5, f6 = 4.0 * (2.0 * th[4]), 5.0 * (2.0 * th[5]), 6.0 * (2.0 * th[6])
+        S1 = f1 * C0
+        C1 = -(f1 * S0)
+        S2 = (f1 * C1 + f2 * C0) / 2.0
+        C2 = -(f1 * S1 + f2 * S0) / 2.0
+        S3 = (f1 * C2 + f2 * C1 + f3 * C0) / 3.0
+        C3 = -(f1 * S2 + f2 * S1 + f3 * S0) / 3.0
+        S4 = (f1 * C3 + f2 * C2 + f3 * C1 + f4 * C0) / 4.0
+        C4 = -(f1 * S3 + f2 * S2 + f3 * S1 + f4 * S0) / 4.0
+        S5 = (f1 * C4 + f2 * C3 + f3 * C2 + f4 * C1 + f5 * C0) / 5.0
+        C5 = -(f1 * S4 + f2 * S3 + f3 * S2 + f4 * S1 + f5 * S0) / 5.0
+        S6 = (f1 * C5 + f2 * C4 + f3 * C3 + f4 * C2 + f5 * C1 + f6 * C0) / 6.0
+        C6 = -(f1 * S5 + f2 * S4 + f3 * S3 + f4 * S2 + f5 * S1 + f6 * S0) / 6.0
+        z[_ZS, 1], z[_ZS, 2], z[_ZS, 3], z[_ZS, 4], z[_ZS, 5], z[_ZS, 6] = S1, S2, S3, S4, S5, S6
+        z[_ZC, 1], z[_ZC, 2], z[_ZC, 3], z[_ZC, 4], z[_ZC, 5], z[_ZC, 6] = C1, C2, C3, C4, C5, C6
+    else:
+        for k in range(1, K + 1):
+            s = 0.0
+            c = 0.0
+            for j in range(1, min(k, 7) + 1):
+                fj = j * (2.0 * th[j])  # j f_j, f = 2 theta
+                s += fj * z[_ZC, k - j]
+                c += fj * z[_ZS, k - j]
+            z[_ZS, k] = s / k
+            z[_ZC, k] = -c / k
     z[_ZW, 0] = omega + th[1]
     for k in range(1, K + 1):
         z[_ZW, k] = (k + 1) * th[k + 1] if k + 1 <= 7 else 0.0
-    _jmul(z, _ZW, _ZW, _ZWW, K)
+    _jmul_top(z, _ZW, _ZW, _ZWW)
     o2 = omega * omega
     k15 = 1.5 * o2
     z[_ZB, 0] = z[_ZW, 0] * z[_ZW, 0] + k15 * z[_ZC, 0] + k15 - o2
@@ -1057,8 +1172,19 @@ def _massless_jets(omega, L0, w0r, th, S0, C0, ex, z):
         acc = (k + 1) * (k + 2) * th[k + 2] if k + 2 <= 7 else 0.0
         z[_ZNUM, k] = k3 * z[_ZS, k] + 2.0 * acc
         z[_ZDEN, k] = 4.0 * z[_ZW, k]
-    _jdiv(z, _ZNUM, _ZDEN, _ZG, K)
-    z[_ZE, 0] = L0 * math.sqrt(w0r / (omega + th[1])) * ex
+    _jdiv_top(z, _ZNUM, _ZDEN, _ZG)
+    E0 = L0 * math.sqrt(w0r / (omega + th[1])) * ex
+    z[_ZE, 0] = E0
+    if K == 6:  # E' = -g E, written out
+        g0, g1, g2, g3, g4, g5 = z[_ZG, 0], z[_ZG, 1], z[_ZG, 2], z[_ZG, 3], z[_ZG, 4], z[_ZG, 5]
+        E1 = -(g0 * E0)
+        E2 = -(g0 * E1 + g1 * E0) / 2.0
+        E3 = -(g0 * E2 + g1 * E1 + g2 * E0) / 3.0
+        E4 = -(g0 * E3 + g1 * E2 + g2 * E1 + g3 * E0) / 4.0
+        E5 = -(g0 * E4 + g1 * E3 + g2 * E2 + g3 * E1 + g4 * E0) / 5.0
+        E6 = -(g0 * E5 + g1 * E4 + g2 * E3 + g3 * E2 + g4 * E1 + g5 * E0) / 6.0
+        z[_ZE, 1], z[_ZE, 2], z[_ZE, 3], z[_ZE, 4], z[_ZE, 5], z[_ZE, 6] = E1, E2, E3, E4, E5, E6
+        return
     for k in range(1, K + 1):
         acc = 0.0
         for i in range(k):
@@ -1071,45 +1197,41 @@ def _cable_sweep(m, rho, inv_EF, l0, inv_M, inv_J0, z):
     """One sweep of the cable's fixed point: ``z[_ZLN]`` from the unstretched guess ``z[_ZLU]``.
 
     Masses ``m1 = m - rho (l - l0)``, ``m_c = rho l``, ``m2 = m``; inertia
-    ``I = L^2 J``, ``J = [m1 m2 + (m1 + m2) m_c/3 + m_c^2/12] / M``; length
-    ``L = E (J(l)/J0)^(-1/2)``; ``P = L (m1 + m_c/2)/M`` (far body from the centre of
-    mass), ``Q = L/l`` (stretch); ``X = B P - P''``, ``Y = B Q - Q''``; mean tension
-    over the unstretched cable ``Tbar = m X + rho l X/2 - rho l^2 Y/6``;
+    ``I = L^2 J``, ``J = [m1 m2 + (m1 + m2) m_c/3 + m_c^2/12] / M``, a quadratic in ``l``:
+    ``J M = a m + rho (a - 2 m) l/3 - rho^2 l^2/4`` with ``a = m + rho l0``; length
+    ``L = E (J(l)/J0)^(-1/2)``; ``P = L (m1 + m_c/2)/M = L (a - rho l/2)/M`` (far body
+    from the centre of mass), ``Q = L/l`` (stretch); ``X = B P - P''``, ``Y = B Q - Q''``;
+    mean tension over the unstretched cable ``Tbar = m X + rho l X/2 - rho l^2 Y/6``;
     ``l = L / (1 + Tbar/EF)``. Orders ``0..K-2`` come out; returns nothing.
     """
     K = MASS_ORDER
+    _jmul_top(z, _ZLU, _ZLU, _ZLL)
+    a = m + rho * l0
+    s = inv_M * inv_J0
+    c1 = rho * (a - 2.0 * m) * (1.0 / 3.0) * s
+    c2 = -0.25 * (rho * rho) * s
+    cA = -0.5 * rho * inv_M
     for k in range(K + 1):
-        lk = z[_ZLU, k]
-        z[_ZMC, k] = rho * lk
-        z[_ZM1, k] = -(rho * lk)
-    z[_ZM1, 0] = m - rho * (z[_ZLU, 0] - l0)
-    for k in range(K + 1):
-        z[_ZS12, k] = z[_ZM1, k]
-    z[_ZS12, 0] = z[_ZM1, 0] + m
-    _jmul(z, _ZS12, _ZMC, _ZT1, K)
-    _jmul(z, _ZMC, _ZMC, _ZT2, K)
-    for k in range(K + 1):
-        z[_ZJ, k] = (m * z[_ZM1, k] + z[_ZT1, k] * (1.0 / 3.0)
-                     + z[_ZT2, k] * (1.0 / 12.0)) * inv_M * inv_J0
-    _jpow(z, _ZJ, -0.5, _ZH, K)
-    _jmul(z, _ZE, _ZH, _ZL, K)
-    for k in range(K + 1):
-        z[_ZA, k] = (z[_ZM1, k] + 0.5 * z[_ZMC, k]) * inv_M
-    _jmul(z, _ZL, _ZA, _ZP, K)
-    _jdiv(z, _ZL, _ZLU, _ZQ, K)
-    _jmul(z, _ZB, _ZP, _ZBP, K)
-    _jmul(z, _ZB, _ZQ, _ZBQ, K)
+        z[_ZJ, k] = c1 * z[_ZLU, k] + c2 * z[_ZLL, k]
+        z[_ZA, k] = cA * z[_ZLU, k]
+    z[_ZJ, 0] += a * m * s
+    z[_ZA, 0] += a * inv_M
+    _jrsqrt_top(z, _ZJ, _ZH)
+    _jmul_top(z, _ZE, _ZH, _ZL)
+    _jmul_top(z, _ZL, _ZA, _ZP)
+    _jdiv_top(z, _ZL, _ZLU, _ZQ)
+    _jmul_low(z, _ZB, _ZP, _ZBP)
+    _jmul_low(z, _ZB, _ZQ, _ZBQ)
     for k in range(K - 1):
         z[_ZX, k] = z[_ZBP, k] - (k + 1) * (k + 2) * z[_ZP, k + 2]
         z[_ZY, k] = z[_ZBQ, k] - (k + 1) * (k + 2) * z[_ZQ, k + 2]
-    _jmul(z, _ZLU, _ZX, _ZLX, K - 2)
-    _jmul(z, _ZLU, _ZLU, _ZLL, K - 2)
-    _jmul(z, _ZLL, _ZY, _ZLLY, K - 2)
+    _jmul_low(z, _ZLU, _ZX, _ZLX)
+    _jmul_low(z, _ZLL, _ZY, _ZLLY)
     for k in range(K - 1):
         z[_ZTB, k] = (m * z[_ZX, k] + 0.5 * rho * z[_ZLX, k]
                       - (rho / 6.0) * z[_ZLLY, k]) * inv_EF
     z[_ZTB, 0] += 1.0
-    _jdiv(z, _ZL, _ZTB, _ZLN, K - 2)
+    _jdiv_low(z, _ZL, _ZTB, _ZLN)
 
 
 @_jit_inline
@@ -1152,23 +1274,63 @@ def _start_state(m, rho, first, l, state):
         state[2] = 1.0 / _inertia_factor(m, rho, state[0], state[1], l)
 
 
-@_jit_pass
-def _cable_solve(m, rho, inv_EF, state, first, tau, z):
-    """Solve one sample's cable jets by fixed-point sweeps; return their number (-1: failed).
+@_jit_inline
+def _newton_factor(m, rho, inv_EF, l0, inv_M, z):
+    """``1 / (1 - lambda)``, ``lambda = dl_new/dl`` of the last sweep at order 0.
 
-    ``state = (l0, 1/M, 1/J0, have_ratio)``; with ``first == 1`` (``t = 0``) they are solved too,
-    from ``l(0)`` (the deployer's mass is ``m`` there); with ``first == 2`` (a law
-    started mid-deployment, :func:`segment_law_cable`) only ``1/J0`` is, from the
-    start's ``l`` with the push-off ``l0`` and ``M`` kept. ``state[3] == 1`` says that
-    row ``_ZR`` holds the jets of ``l/E`` of the sample solved before (``E``: the massless
-    length), which vary slowly: the guess is then ``E`` times them (a sweep or two fewer),
-    else the massless length jet itself.
-    Converged when the change of ``l, l', l'', l'''`` (in ``tau^k`` units) is below
-    1e-15 of ``l`` and at least ``K/2 + 2`` sweeps have carried the top orders down.
+    The sweep's derivative with respect to the guess through the masses (``J``, ``P``,
+    ``Q``, the mean tension) at fixed derivatives: the diagonal of its Jacobian, the same
+    at every jet order. Dividing the sweep's change by ``1 - lambda`` removes the
+    contraction ``lambda`` (about ``rho L / (6 m)``, plus the stretch); what is left is
+    the ``l''`` coupling and the jets' own variation, both small.
+    """
+    l = z[_ZLU, 0]
+    m1 = m - rho * (l - l0)
+    mc = rho * l
+    J = (m1 * m + (m1 + m) * mc / 3.0 + mc * mc / 12.0) * inv_M
+    dJ = (-rho * m - rho * mc / 3.0 + (m1 + m) * rho / 3.0 + mc * rho / 6.0) * inv_M
+    L = z[_ZL, 0]
+    dL = -0.5 * L * dJ / J
+    A = (m1 + 0.5 * mc) * inv_M
+    dA = -0.5 * rho * inv_M
+    B = z[_ZB, 0]
+    dX = B * (dL * A + L * dA)
+    dY = B * (dL / l - L / (l * l))
+    X, Y = z[_ZX, 0], z[_ZY, 0]
+    dT = (m * dX + 0.5 * rho * (X + l * dX) - (rho / 6.0) * (2.0 * l * Y + l * l * dY)) * inv_EF
+    TB = z[_ZTB, 0]
+    lam = (dL * TB - L * dT) / (TB * TB)
+    return 1.0 / (1.0 - lam)
+
+
+@_jit_fast
+def _cable_solve(m, rho, inv_EF, state, first, tau, t, z):
+    """Solve one sample's cable jets; return the number of sweeps (-1: failed).
+
+    ``state = (l0, 1/M, 1/J0, have_jet, t_prev, l/E)``; with ``first == 1`` (``t = 0``)
+    they are solved too, from ``l(0)`` (the deployer's mass is ``m`` there); with
+    ``first == 2`` (a law started mid-deployment, :func:`segment_law_cable`) only
+    ``1/J0`` is, from the start's ``l`` with the push-off ``l0`` and ``M`` kept.
+    ``state[3] == 1`` says that row ``_ZR`` holds the jet of ``l`` solved at ``t_prev``:
+    the guess is then that jet shifted to ``t`` (a Taylor predictor) where
+    ``|t - t_prev| <= tau``, else the massless length jet times the ratio ``l/E`` there.
+    Each sweep maps the guess to a new jet (:func:`_cable_sweep`); the guess is accepted
+    when the change of ``l, l', l'', l'''`` (in ``tau^k`` units) is below 1e-15 of ``l``
+    (the rows of ``z`` are then those of the accepted guess), else moved by the change
+    over ``1 - lambda`` (:func:`_newton_factor`).
     """
     K = MASS_ORDER
-    if first == 0 and state[3] == 1.0:
-        _jmul(z, _ZE, _ZR, _ZLU, K)  # the previous sample's l/E: it varies slowly
+    h = t - state[4]
+    if first == 0 and state[3] == 1.0 and abs(h) <= tau:
+        for k in range(K + 1):
+            z[_ZLU, k] = z[_ZR, k]
+        for j in range(K):  # the Taylor shift by h (repeated synthetic division)
+            for i in range(K - 1, j - 1, -1):
+                z[_ZLU, i] += h * z[_ZLU, i + 1]
+    elif first == 0 and state[3] == 1.0:
+        r = state[5]
+        for k in range(K + 1):
+            z[_ZLU, k] = z[_ZE, k] * r
     else:
         for k in range(K + 1):
             z[_ZLU, k] = z[_ZE, k]
@@ -1181,28 +1343,33 @@ def _cable_solve(m, rho, inv_EF, state, first, tau, z):
         for k in range(min(4, K - 1)):  # the orders the sweep gives, to l'''
             delta += abs(z[_ZLN, k] - z[_ZLU, k]) * f
             f *= tau
+        if not delta == delta:
+            break
+        q = _newton_factor(m, rho, inv_EF, state[0], state[1], z)
+        if delta <= 1e-15 * abs(z[_ZLU, 0]):
+            for k in range(K - 1):  # the paid-out length: the last step too
+                z[_ZLU, k] += (z[_ZLN, k] - z[_ZLU, k]) * q
+            for k in range(K + 1):
+                z[_ZR, k] = z[_ZLU, k]
+            state[3] = 1.0
+            state[4] = t
+            state[5] = z[_ZLU, 0] / z[_ZE, 0]
+            return it + 1
         for k in range(K - 1):
-            z[_ZLU, k] = z[_ZLN, k]
+            z[_ZLU, k] += (z[_ZLN, k] - z[_ZLU, k]) * q
         r = 1.0 / z[_ZTB, 0]  # the top orders: the stretch at order 0
         z[_ZLU, K - 1] = z[_ZL, K - 1] * r
         z[_ZLU, K] = z[_ZL, K] * r
-        if delta <= 1e-15 * abs(z[_ZLU, 0]) and it >= K // 2 + 2:
-            _start_state(m, rho, first, z[_ZLU, 0], state)
-            _cable_sweep(m, rho, inv_EF, state[0], state[1], state[2], z)
-            _jdiv(z, _ZLU, _ZE, _ZR, K)
-            state[3] = 1.0
-            return it + 1
-        if not delta == delta:
-            break
     return -1
 
 
-@_jit_pass
-def _cable_sample(omega, L0, w0r, m, rho, EF, th, S0, C0, ex, state, first, z, out, r, j):
+@_jit_fast
+def _cable_sample(omega, L0, w0r, m, rho, EF, th, S0, C0, ex, state, first, t, z, out, r,
+                  j):
     """Every program of a massive design at sample ``j`` (row ``r`` of ``out``)."""
     _massless_jets(omega, L0, w0r, th, S0, C0, ex, z)
     tau = 1.0 / (2.0 * abs(omega + th[1]) + 1e-300)
-    it = _cable_solve(m, rho, 1.0 / EF, state, first, tau, z)
+    it = _cable_solve(m, rho, 1.0 / EF, state, first, tau, t, z)
     bad = 0.0 if it > 0 else np.nan
     # tension along the unstretched cable from the far body: T(s) = m X + rho X s - rho Y s^2/2
     X0, Y0 = z[_ZX, 0], z[_ZY, 0]
@@ -1236,8 +1403,9 @@ def _cable_sample(omega, L0, w0r, m, rho, EF, th, S0, C0, ex, state, first, z, o
     out[_TFAR, r, j] = Tfar + bad
     out[_TPEAK, r, j] = hi + bad
     out[_TLOW, r, j] = lo + bad
-    out[_M1, r, j] = z[_ZM1, 0]  # even where the solve failed: the deployer may have run out
-    out[_MC, r, j] = z[_ZMC, 0] + bad
+    # the deployer's mass even where the solve failed: it may have run out
+    out[_M1, r, j] = m - rho * (l - state[0])
+    out[_MC, r, j] = rho * l + bad
 
 
 @_jit_pass
@@ -1249,7 +1417,7 @@ def _cable_programs(omega, L0, w0, m, rho, EF, w, z, th, state, out, r, n, start
         for k in range(8):
             th[k] = w[_TH + k, j]
         _cable_sample(omega, L0, w0r, m, rho, EF, th, sin2[j], cos2[j], ex[j], state,
-                      1 if start and j == 0 else 0, z, out, r, j)
+                      1 if start and j == 0 else 0, out[_T, r, j], z, out, r, j)
     o_pitch, o_spin, o_acc = out[_PITCH, r], out[_SPIN, r], out[_SPIN_ACC, r]
     for j in range(n):
         o_pitch[j] = w[_TH, j]
@@ -1297,7 +1465,7 @@ def _kernel_cable(params, coeffs, lin, skip, xq, wq, out, scal, keep):
     w = np.empty((_SCRATCH_ROWS, lin.size + 1))
     z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
     th = np.empty(8)
-    state = np.zeros(4)
+    state = np.zeros(6)
     for i in range(params.shape[0]):
         _design_cable(i, i if keep else 0, params, coeffs, lin, skip, xq, wq, out, scal, w,
                       z, th, state)
@@ -1310,7 +1478,7 @@ def _at_times_cable(params, c, t, G, out):
     w = np.empty((_SCRATCH_ROWS, n + 1))
     z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
     th = np.empty(8)
-    state = np.zeros(4)
+    state = np.zeros(6)
     omega, L0, w0, m, EF, rho = params[0], params[1], params[2], 2.0 * params[3], params[4], \
         params[5]
     # t = 0: the masses at push-off
@@ -1322,7 +1490,7 @@ def _at_times_cable(params, c, t, G, out):
     x = 2.0 * th[0]
     scratch = np.empty((_MASS_ROWS, 1, 1))
     _cable_sample(omega, L0, omega + w0, m, rho, EF, th, math.sin(x), math.cos(x), 1.0, state,
-                  1, z, scratch, 0, 0)
+                  1, 0.0, z, scratch, 0, 0)
     _pitch_taylor(c, t, w, n)
     _sin_cos_2theta(w, n)
     ex = w[_EXPG]
@@ -1360,7 +1528,7 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
     w = np.empty((_SCRATCH_ROWS, n + 1))
     z = np.zeros((_Z_ROWS, MASS_ORDER + 1))
     th = np.empty(8)
-    state = np.zeros(4)
+    state = np.zeros(6)
     state[0] = l_push
     state[1] = 1.0 / (2.0 * m + rho * l_push)
     state[2] = np.nan
@@ -1371,7 +1539,7 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
     x = 2.0 * c[0]
     scratch = np.empty((_MASS_ROWS, 1, 1))
     _cable_sample(omega, L0, w0r, m, rho, EF, th, math.sin(x), math.cos(x), 1.0, state,
-                  2, z, scratch, 0, 0)
+                  2, 0.0, z, scratch, 0, 0)
     G0 = _gravity_start(c, omega, s, xq, wq)  # the gravity integral from s = 0
     _segment_gravity(omega, c, s, G0, xq, wq, w, w[_GSEG], n)
     sin2, cos2, ex = w[_SIN2], w[_COS2], w[_EXPG]
@@ -1380,7 +1548,7 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
             th[k] = w[_TH + k, j]
         _massless_jets(omega, L0, w0r, th, sin2[j], cos2[j], ex[j], z)
         tau = 1.0 / (2.0 * abs(omega + th[1]) + 1e-300)
-        it = _cable_solve(m, rho, 1.0 / EF, state, 0, tau, z)
+        it = _cable_solve(m, rho, 1.0 / EF, state, 0, tau, s[j], z)
         bad = 0.0 if it > 0 else np.nan
         out[0, j] = z[_ZLU, 0] + bad
         out[1, j] = z[_ZLU, 1] + bad
@@ -1391,7 +1559,7 @@ def segment_law_cable(c, s, omega, L0, w0, m, rho, EF, l_push, xq, wq, out):
                 1.0 if k < 2 else 2.0) + bad
         out[7, j] = z[_ZL, 0] + bad
         out[8, j] = (z[_ZTB, 0] - 1.0) * EF + bad
-        out[9, j] = z[_ZM1, 0]
+        out[9, j] = m - rho * (z[_ZLU, 0] - state[0])
 
 
 # --- Python entry points ----------------------------------------------------------------
