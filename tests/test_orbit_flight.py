@@ -52,8 +52,6 @@ def test_the_circles_law_flown_in_the_ellipse_misses():
 
 
 @pytest.mark.parametrize("setting, needle", [
-    ({"control.mode": "closed"}, "control.mode = 'closed' is not allowed with "
-                                 "orbit.eccentricity = 0.05"),
     ({"law.kind": "smoothstep"}, "law.kind = 'smoothstep' is not allowed with "
                                  "orbit.eccentricity = 0.05"),
     ({"tether.linear_density": 1e-3}, "tether.linear_density = 0.001 kg/m is not allowed "

@@ -658,21 +658,15 @@ def flight_orbit_problem(scenario: Scenario, spec: Model, mode: str) -> str | No
     """Return why the flight cannot fly the scenario's elliptic orbit, or None.
 
     The models fly the Kepler orbit (their frame turns at ``nu'(t)``, their gradient is
-    ``mu / r(t)^3``), the open loop flies any design in it; the closed loop re-plans
-    with the circular orbit's segment law, and the bead chain carries a cable with
-    mass, whose law is written for a circular orbit only.
+    ``mu / r(t)^3``), the open loop flies any design in it and the closed loop re-plans
+    with the orbit's law (:mod:`tetherdeploy.core.orbit_segment`); the bead chain
+    carries a cable with mass, whose law is written for a circular orbit only.
     """
     e = scenario.orbit.eccentricity
     if e == 0.0:
         return None
     if (problem := orbit_cable_problem(scenario)) is not None:
         return problem
-    if mode == "closed":
-        how = ("control.mode = 'closed'" if scenario.control.mode == "closed" else
-               "mode = 'closed' (montecarlo --closed-loop or --compare)")
-        return (f"{how} is not allowed with orbit.eccentricity = {e!r}: the closed loop "
-                f"re-plans with the circular orbit's segment law; expected the open loop or "
-                f"orbit.eccentricity = 0")
     if spec.capabilities.cable_mass:
         return (f"model = {spec.name!r} is not allowed with orbit.eccentricity = {e!r}: it "
                 f"flies a cable with mass, whose law is written for a circular orbit; "

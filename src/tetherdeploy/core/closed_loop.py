@@ -90,9 +90,20 @@ from tetherdeploy.core import background
 from tetherdeploy.core.deployment_law import DEFAULT_NODES, segment_law
 from tetherdeploy.core.integrate import _dop853_inline, specialise
 from tetherdeploy.core.models.elastic import cable_tension
-from tetherdeploy.core.models.protocol import P_DAMPING, P_EF, P_H, P_NODES, P_T_FIRST
+from tetherdeploy.core.models.protocol import (
+    P_DAMPING,
+    P_ECCENTRICITY,
+    P_EF,
+    P_H,
+    P_MEAN_ANOMALY,
+    P_NODES,
+    P_OMEGA,
+    P_T_FIRST,
+)
 from tetherdeploy.core.models.reel_table import fill_program, program_at
-from tetherdeploy.core.replan import replan_coefficients
+from tetherdeploy.core.orbit_motion import kepler_frame
+from tetherdeploy.core.orbit_segment import orbit_jets, plan_length_rate, segment_law_orbit
+from tetherdeploy.core.replan import replan_coefficients, replan_coefficients_orbit
 
 __all__ = ["ClosedLoopReport", "ReplanSettings", "compile_kernel", "fly_closed_loop",
            "identify_lag", "replan_times"]
@@ -375,6 +386,16 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
     m = t_eval.size
     n_state = y0.size
     params = params.copy()
+    # The Kepler orbit (e > 0): the plans take its nu', nu'' and mu/r^3 at the re-plan
+    # instants and its end values at T_F; on a circle the code of the circle, bit for bit.
+    ecc = params[P_ECCENTRICITY]
+    elliptic = ecc != 0.0
+    mean_motion = params[P_OMEGA]
+    M0 = params[P_MEAN_ANOMALY]
+    nu_jet = np.empty(6)
+    k_jet = np.empty(6)
+    orbit_jets(T_F, ecc, mean_motion, M0, nu_jet, k_jet)
+    nu1_end, nu2_end, nu3_end, k_end = nu_jet[0], nu_jet[1], 2.0 * nu_jet[2], k_jet[0]
     # The segments' ends and node counts, known in advance: one array for all tables.
     t_ends = np.empty(n_times)
     n_nodes = np.empty(n_times, np.int64)
@@ -482,24 +503,43 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
                 sum_te += T_meas * strain
                 sum_ee += strain * strain
             stiffness = sum_te / sum_ee if sum_ee > 0.0 else settings[_S_EF]
+            # the frame's rate (omega on a circle), its rate of change and mu/r^3
+            nu1, nu2, kk = omega, 0.0, omega * omega
+            if elliptic:
+                _, nu1, nu2, kk = kepler_frame(t_k, ecc, mean_motion, M0)
             if reel_source:
                 # The slow length: what the reel paid out, stretched by the planned
                 # tension; the slow spin: the measured angular momentum at that length.
-                K = (omega + sp_m) * (L_m * L_m)
+                K = (nu1 + sp_m) * (L_m * L_m)
                 L_m = l_now * (1.0 + T_plan / stiffness)
-                sp_m = K / (L_m * L_m) - omega
+                sp_m = K / (L_m * L_m) - nu1
             if plan_rate:
-                Ld_m = _plan_length_rate(plan_c, t_k - plan_t0, L_m, omega)
+                if elliptic:
+                    Ld_m = plan_length_rate(plan_c, t_k - plan_t0, L_m, nu1, nu2, kk)
+                else:
+                    Ld_m = _plan_length_rate(plan_c, t_k - plan_t0, L_m, omega)
             jerk = _plan_jerk(plan_c, t_k - plan_t0)
-            wF_new = replan_coefficients(
-                t_k, th_m, sp_m, L_m, Ld_m, jerk, settings[_S_TURNS], T_F, omega,
-                settings[_S_WF], settings[_S_LF], hold_length,
-                settings[_S_GRAVITY] - gravity_at[k], new_c)
+            if elliptic:
+                wF_new = replan_coefficients_orbit(
+                    t_k, th_m, sp_m, L_m, Ld_m, jerk, settings[_S_TURNS], T_F, nu1, nu2, kk,
+                    settings[_S_WF], settings[_S_LF], hold_length,
+                    settings[_S_GRAVITY] - gravity_at[k], nu1_end, nu2_end, nu3_end, k_end,
+                    new_c)
+            else:
+                wF_new = replan_coefficients(
+                    t_k, th_m, sp_m, L_m, Ld_m, jerk, settings[_S_TURNS], T_F, omega,
+                    settings[_S_WF], settings[_S_LF], hold_length,
+                    settings[_S_GRAVITY] - gravity_at[k], new_c)
             flown = False
             if _all_finite(new_c):
                 _nodes(span, nn, 0.0, t_k, local, node_t)
-                segment_law(new_c, local[:nn], omega, L_m, sp_m, settings[_S_MSTAR], stiffness,
-                            xq, wq, prog[:, :nn])
+                if elliptic:
+                    segment_law_orbit(new_c, local[:nn], t_k, ecc, mean_motion, M0, L_m,
+                                      sp_m, settings[_S_MSTAR], stiffness, xq, wq,
+                                      prog[:, :nn])
+                else:
+                    segment_law(new_c, local[:nn], omega, L_m, sp_m, settings[_S_MSTAR],
+                                stiffness, xq, wq, prog[:, :nn])
                 speed = _max_abs(prog[1, :nn])
                 if not _all_finite(prog[0, :nn]):
                     pass
@@ -522,8 +562,13 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
                         report[_R_MAX_PLAN] = speed
             if not flown:  # keep flying the plan in force
                 _nodes(span, nn, t_k - plan_t0, t_k, local, node_t)
-                segment_law(plan_c, local[:nn], omega, plan_L0, plan_w0, settings[_S_MSTAR],
-                            stiffness, xq, wq, prog[:, :nn])
+                if elliptic:
+                    segment_law_orbit(plan_c, local[:nn], plan_t0, ecc, mean_motion, M0,
+                                      plan_L0, plan_w0, settings[_S_MSTAR], stiffness, xq,
+                                      wq, prog[:, :nn])
+                else:
+                    segment_law(plan_c, local[:nn], omega, plan_L0, plan_w0,
+                                settings[_S_MSTAR], stiffness, xq, wq, prog[:, :nn])
             # Lead the plan by the reel's lag, so that a lagging reel pays out the plan.
             for i in range(nn):
                 value[i] = prog[0, i] + lag * prog[1, i]

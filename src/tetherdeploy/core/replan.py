@@ -36,7 +36,7 @@ import numpy as np
 from tetherdeploy.core.pitch_program import condition_matrix
 
 __all__ = ["Plan", "final_spin_for_length", "pitch_acceleration", "replan",
-           "replan_coefficients"]
+           "replan_coefficients", "replan_coefficients_orbit"]
 
 
 #: Boundary conditions in the scaled time (the one 8x8 matrix of
@@ -105,15 +105,53 @@ def replan_coefficients(t_now, theta, spin, L, L_rate, jerk, turns, duration, om
     else:
         wF = final_spin_rate
     accel = pitch_acceleration(theta, spin, L, L_rate, omega)
+    _solve_scaled(theta, spin, accel, jerk, 2.0 * math.pi * turns, wF, 0.0,
+                  -3.0 * (omega * omega) * wF, tau, out)
+    return wF
+
+
+@numba.njit(cache=True)
+def replan_coefficients_orbit(t_now, theta, spin, L, L_rate, jerk, turns, duration, nu1, nu2,
+                              k, final_spin_rate, final_length, hold_length, gravity_left,
+                              nu1_end, nu2_end, nu3_end, k_end, out):
+    """:func:`replan_coefficients` in a Kepler orbit: write ``c0..c7``, return ``wF*``.
+
+    The orbit at ``t_now`` has ``nu' = nu1`` (rad/s), ``nu'' = nu2`` (rad/s^2) and
+    ``mu/r^3 = k`` (1/s^2); at ``duration`` (``T_F``) ``nu1_end``, ``nu2_end``,
+    ``nu3_end`` (the third derivative of ``nu``, rad/s^3) and ``k_end``. The start
+    takes the pitch acceleration from the pitch equation
+    ``theta'' = -2 (nu' + theta') L'/L - 3 k sin theta cos theta - nu''``; the end is
+    ``L' = L'' = 0`` of the law in the orbit: ``theta'' = -nu''`` and the third
+    derivative ``-nu''' - 3 k wF*`` (docs/method.md, "The law in an elliptic orbit").
+    ``hold = "length"`` takes ``wF*`` from the angular momentum ``(nu' + theta') L^2``
+    carried to ``final_length``: ``psi'_F = psi'_k (L / L_F)^2 exp(-2 G_left)``.
+    """
+    tau = duration - t_now
+    if hold_length:
+        r = L * math.exp(-gravity_left) / final_length
+        wF = (nu1 + spin) * (r * r) - nu1_end
+    else:
+        wF = final_spin_rate
+    accel = (-2.0 * (nu1 + spin) * L_rate / L - 1.5 * k * math.sin(2.0 * theta)) - nu2
+    _solve_scaled(theta, spin, accel, jerk, 2.0 * math.pi * turns, wF, -nu2_end,
+                  -nu3_end - 3.0 * k_end * wF, tau, out)
+    return wF
+
+
+@numba.njit(cache=True, inline="always")
+def _solve_scaled(th0, w0, a0, j0, thF, wF, aF, jF, tau, out):
+    """Write ``c0..c7`` of the polynomial with the value and three derivatives
+    ``th0, w0, a0, j0`` at 0 and ``thF, wF, aF, jF`` at ``tau`` (s) into ``out``: the
+    8x8 system in the scaled time ``s / tau`` (the one matrix ``_A``)."""
     b = np.empty((8, 1))
-    b[0, 0] = theta
-    b[1, 0] = spin
-    b[2, 0] = accel
-    b[3, 0] = jerk
-    b[4, 0] = 2.0 * math.pi * turns
+    b[0, 0] = th0
+    b[1, 0] = w0
+    b[2, 0] = a0
+    b[3, 0] = j0
+    b[4, 0] = thF
     b[5, 0] = wF
-    b[6, 0] = 0.0
-    b[7, 0] = -3.0 * (omega * omega) * wF
+    b[6, 0] = aF
+    b[7, 0] = jF
     # Powers of tau by repeated products (no libm pow, whose last bit varies).
     powers = np.empty(8)
     powers[0] = 1.0
@@ -125,7 +163,6 @@ def replan_coefficients(t_now, theta, spin, L, L_rate, jerk, turns, duration, om
     a = np.linalg.solve(_A, b)
     for i in range(8):
         out[i] = a[i, 0] / powers[i]
-    return wF
 
 
 def replan(
