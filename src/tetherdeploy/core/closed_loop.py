@@ -14,6 +14,11 @@ evaluated afterwards, per segment. ``tests/closed_loop_reference.py`` keeps the 
 segment-by-segment Python loop as the test oracle (reproduced bit for bit), and
 ``tests/closed_loop_independent.py`` an independent route (NumPy re-plans, the law in
 closed form, scipy's DOP853) that it meets to the integrators' tolerances.
+In an elliptic orbit (``params[P_ECCENTRICITY] > 0``) the re-plans take the orbit's
+law (:func:`tetherdeploy.core.replan.replan_coefficients_orbit`,
+:func:`tetherdeploy.core.orbit_segment.segment_law_orbit`): the frame's ``nu'``,
+``nu''`` and the gradient ``mu/r^3`` at the re-planning instant where the circle has
+``omega``, ``0`` and ``omega^2``; on a circle the circle's code runs, bit for bit.
 Everything below was chosen by flying the alternatives (``tests/test_closed_loop.py``
 and the README's comparison hold the numbers):
 
