@@ -310,7 +310,8 @@ def _kernels(law: bool, models: Iterable[str], closed_loop: bool) -> list:
         if closed_loop:
             from tetherdeploy.core import closed_loop as loop
 
-            out.append((f"{name} closed loop", loop._kernel(spec.rhs, spec.monitor)))
+            out.append((f"{name} closed loop", loop._kernel(spec.rhs, spec.monitor,
+                                                            spec.size)))
         else:
             from tetherdeploy.core import integrate
 

@@ -1042,7 +1042,7 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         # nodes); the bead chain's closed loop runs the integrator between re-plans.
         compile_kernel(spec.rhs, spec.monitor, n_states=y0.size)
     else:
-        compile_closed_loop(spec.rhs, spec.monitor)
+        compile_closed_loop(spec.rhs, spec.monitor, n_states=y0.size)
     _check_start(spec, y0, params, plan.table, plan)
     flight = (spec, params.copy(), plan.table)  # what the invariants read (a loop may
     # overwrite the grid entries of params between its intervals)

@@ -93,7 +93,7 @@ import numpy as np
 # output rows (c, s, omega, L0, w0, m_star, EF, xq, wq, out) can replace it.
 from tetherdeploy.core import background
 from tetherdeploy.core.deployment_law import DEFAULT_NODES, segment_law
-from tetherdeploy.core.integrate import _dop853_inline, specialise
+from tetherdeploy.core.integrate import _dop853_sized, _size_constant, specialise
 from tetherdeploy.core.models.elastic import cable_tension
 from tetherdeploy.core.models.protocol import (
     P_DAMPING,
@@ -389,7 +389,9 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
     omega = settings[_S_OMEGA]
     n_times = times.size
     m = t_eval.size
-    n_state = y0.size
+    # The states the integrator loops over: the copy's N_STATE, a constant LLVM unrolls
+    # the loops with (as the open loop's kernel), or any size (-1).
+    n_state = y0.size if N_STATE < 0 else N_STATE  # noqa: F821 (a global of each copy)
     params = params.copy()
     # The Kepler orbit (e > 0): the plans take its nu', nu'' and mu/r^3 at the re-plan
     # instants and its end values at T_F; on a circle the code of the circle, bit for bit.
@@ -611,10 +613,10 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
                 te = np.empty(cnt + 1)
                 te[:cnt] = t_eval[i_out:j]
                 te[cnt] = t_next
-        Ys, ns, nf, status, ne, tf = _dop853_inline(
+        Ys, ns, nf, status, ne, tf = _dop853_sized(
             rhs,  # noqa: F821 (a global of each specialised copy, see _kernel)
             monitor,  # noqa: F821
-            t0, y, te, params, table, rtol, atol, np.inf, 0.0, max(0, max_steps - nsteps))
+            n_state, t0, y, te, params, table, rtol, atol, np.inf, 0.0, max(0, max_steps - nsteps))
         nsteps += ns
         nfev += nf
         if ne != 0 and n_events == 0:
@@ -652,20 +654,28 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
             seg_rows, seg_grid, tables, i_free)
 
 
-@functools.cache
-def _kernel(rhs, monitor):
-    """Return the closed loop compiled for this ``rhs`` and ``monitor``.
+def _kernel(rhs, monitor, n_states=None):
+    """Return the closed loop compiled for this ``rhs``, ``monitor`` and state size.
 
     Specialised and disk-cached as the integrator's kernels are (a copy of
     :func:`_closed_loop_template` with the model functions bound as globals, cached under
     a key naming the model and hashing the sources); a model without a source file gets
-    the same copy compiled without the disk cache.
+    the same copy compiled without the disk cache. ``n_states`` (the model's state
+    size) is frozen into the copy, so that LLVM unrolls the integrator's loops over the
+    states, as in the open loop's kernel (:func:`tetherdeploy.core.integrate._specialise`);
+    None compiles it for any size.
     """
-    kernel = specialise(_closed_loop_template, rhs, monitor)
+    return _kernel_sized(rhs, monitor, _size_constant(n_states))
+
+
+@functools.cache
+def _kernel_sized(rhs, monitor, n_state):
+    kernel = specialise(_closed_loop_template, rhs, monitor, N_STATE=n_state)
     if kernel is None:
         import types as pytypes
 
-        namespace = dict(_closed_loop_template.__globals__, rhs=rhs, monitor=monitor)
+        namespace = dict(_closed_loop_template.__globals__, rhs=rhs, monitor=monitor,
+                         N_STATE=n_state)
         py_func = pytypes.FunctionType(_closed_loop_template.__code__, namespace,
                                        _closed_loop_template.__name__)
         kernel = numba.njit(nogil=True)(py_func)
@@ -683,16 +693,17 @@ KERNEL_SIGNATURE = (
 )
 
 
-def compile_kernel(rhs, monitor, *, wait=True):
+def compile_kernel(rhs, monitor, *, n_states=None, wait=True):
     """Compile, or load from the disk cache, the closed loop of a model ahead of a run.
 
     The counterpart of :func:`tetherdeploy.core.integrate.compile_kernel`: call it
     before timing a closed-loop run, so that the time measured is the run's only. With
     ``wait``, a child process compiling this model's kernels
     (:func:`tetherdeploy.compile_cache.compile_in_background`) is waited for first.
-    Returns the kernel.
+    ``n_states``: the state size the run will fly (``y0.size``), the kernel
+    :func:`fly_closed_loop` runs; None the kernel for any size. Returns the kernel.
     """
-    kernel = _kernel(rhs, monitor)
+    kernel = _kernel(rhs, monitor, n_states)
     if not kernel.overloads:
         if wait:
             background.wait_for(rhs)
@@ -787,7 +798,7 @@ def fly_closed_loop(
         raise ValueError(f"gravity_at_replans must hold {times.size} values, got "
                          f"{gravity_at.size}")
     (Y, nsteps, nfev, status, n_events, t_first, rep, n_seg, seg_samples, seg_rows,
-     seg_grid, tables, i_free) = _kernel(rhs, monitor)(
+     seg_grid, tables, i_free) = _kernel(rhs, monitor, np.size(y0))(
         np.ascontiguousarray(y0, dtype=float), t_eval, params, times, scaled,
         _settings_vector(cfg), np.ascontiguousarray(cfg.design_coefficients, dtype=float),
         gravity_at, bool(reel), cfg.hold == "length", cfg.length_rate == "plan",
