@@ -163,3 +163,39 @@ def test_hold_length_aims_at_the_spin_angular_momentum_allows():
     assert abs((n + 0.02 * 1.01) * r * r - n - want) > 5e-5  # the circle's formula
     assert run.spin_rate[-1] == pytest.approx(target, abs=1e-10)
     assert target - 0.004 > 4e-5  # the error it answers for
+
+
+# The independent route in the orbit (tests/closed_loop_independent.py with its own
+# Kepler orbit: NumPy re-plans, the orbit's law in closed form flown untabulated, scipy's
+# DOP853 between re-plans), re-planning every 20 s (75 plans), +1 % spin and +10 %
+# stiffness. Measured: 2.3e-8 m, 2.0e-11 rad, 2.7e-11 rad/s; asserted about 20 times.
+INDEPENDENT = {"length": 5e-7, "pitch": 4e-10, "spin_rate": 5e-10}
+
+
+@pytest.mark.slow
+def test_closed_loop_in_the_orbit_agrees_with_an_independent_route():
+    import closed_loop_independent as independent
+
+    from tetherdeploy.core.closed_loop import replan_times
+    from tetherdeploy.simulation import REPLAN_STOP
+
+    rate = 0.05
+    s = ELLIPSE.with_overrides({"control.replan_rate": rate})
+    errors = {"spin_rate": 0.01, "stiffness": 0.1}
+    run = fly(prepare_flight(s, mode="closed", design=D, model="elastic", t_end=T_F), errors)
+    assert run.status == 0 and run.report.rejected == 0 and run.report.replans == 75
+    names = ["length", "length_rate", "pitch", "spin_rate", "roll", "roll_rate"]
+    o = s.orbit
+    pieces = independent.fly(
+        np.array([run.states[n][0] for n in names]),
+        times=replan_times(rate, T_F, REPLAN_STOP), T_F=T_F, omega=o.rate, m_star=5.0,
+        EF=100.0 * 1.1, turns=3, final_length=float(D.scalars["final_length"]),
+        design_coefficients=D.coefficients,
+        reel_length0=float(D.programs["reel_length"][0]),
+        tension0=float(D.programs["tension"][0]),
+        orbit=independent.Kepler(o.radius, o.eccentricity, o.mu, o.true_anomaly))
+    pick = np.linspace(0, run.time.size - 1, 200).astype(int)
+    want = independent.at(pieces, run.time[pick])
+    for i, name in ((0, "length"), (2, "pitch"), (3, "spin_rate")):
+        np.testing.assert_allclose(run.states[name][pick], want[:, i], rtol=0.0,
+                                   atol=INDEPENDENT[name], err_msg=name)

@@ -110,6 +110,9 @@ from tetherdeploy.core.orbit_motion import kepler_frame
 from tetherdeploy.core.orbit_segment import orbit_jets, plan_length_rate, segment_law_orbit
 from tetherdeploy.core.replan import replan_coefficients, replan_coefficients_orbit
 
+# The grid entries of the parameter vector, one slice (the post-processing sets them).
+assert (P_T_FIRST, P_H, P_NODES) == (P_T_FIRST, P_T_FIRST + 1, P_T_FIRST + 2)
+
 __all__ = ["ClosedLoopReport", "ReplanSettings", "compile_kernel", "fly_closed_loop",
            "identify_lag", "replan_times"]
 
@@ -814,14 +817,16 @@ def fly_closed_loop(
     # the last table (it holds its final value: the reel is stopped).
     pieces = []
     p = params.copy()  # one vector, its grid entries set per segment
-    for s in range(n_seg):
-        i0, i1 = seg_samples[s]
+    # Python numbers and lists (not NumPy scalars): this loop runs once per re-plan.
+    grid = slice(P_T_FIRST, P_NODES + 1)
+    spans = zip(seg_samples[:n_seg].tolist(), seg_rows[:n_seg].tolist(),
+                seg_grid[:n_seg].tolist(), strict=True)
+    for (i0, i1), (r0, r1), g in spans:
         if i1 > i0:
-            p[P_T_FIRST], p[P_H], p[P_NODES] = seg_grid[s]
-            table = tables[seg_rows[s, 0]:seg_rows[s, 1]]
-            pieces.append((i0, i1, outputs(t_eval[i0:i1], Y[i0:i1], p, table)))
+            p[grid] = g
+            pieces.append((i0, i1, outputs(t_eval[i0:i1], Y[i0:i1], p, tables[r0:r1])))
     if i_free < t_eval.size:
-        p[P_T_FIRST], p[P_H], p[P_NODES] = seg_grid[n_seg - 1]
+        p[grid] = seg_grid[n_seg - 1]
         table = tables[seg_rows[n_seg - 1, 0]:seg_rows[n_seg - 1, 1]]
         pieces.append((i_free, t_eval.size, outputs(t_eval[i_free:], Y[i_free:], p, table)))
     out = {}
