@@ -135,8 +135,12 @@ def fly_closed_loop(
     rtol: float,
     atol: float,
     max_steps: int = 10_000_000,
+    rows=None,
 ):
     """Fly a deployment under closed-loop re-planning, then the free phase.
+
+    ``rows`` (the model's compiled outputs, which the compiled loop evaluates in its
+    kernel) is not used: the outputs come from ``outputs``, segment by segment.
 
     Parameters
     ----------

@@ -158,3 +158,40 @@ def test_compiled_loop_agrees_with_an_independent_route():
     for i, name in ((0, "length"), (2, "pitch"), (3, "spin_rate")):
         np.testing.assert_allclose(run.states[name][pick], want[:, i], rtol=0.0,
                                    atol=INDEPENDENT[name], err_msg=name)
+
+
+@pytest.mark.parametrize("name", ["elastic", "elastic_reel"])
+def test_the_output_row_gives_the_models_outputs(name):
+    """The compiled output row (what the closed loop's kernel evaluates) and
+    outputs_from_rows give the model's outputs, bit for bit, on perturbed states."""
+    from tetherdeploy.core.models import get_model
+    from tetherdeploy.core.models.protocol import model_parameters
+
+    plan = prepare_flight(BASE, mode="closed", design=design(BASE))
+    spec = get_model(name)
+    assert spec.output_row is not None and spec.output_rows > 0
+    rng = np.random.default_rng(11)
+    t = np.linspace(0.0, 2.0, 41)
+    Y = np.tile([4.0, 0.7, 0.1, 15.0, 0.0, 0.0, 3.99, 0.7][:spec.size], (t.size, 1))
+    Y = Y * (1.0 + 1e-3 * rng.standard_normal(Y.shape))
+    base = model_parameters(BASE.orbit.rate, 5.0, BASE.tether.axial_stiffness, 20.0,
+                            plan.grid)
+    if name == "elastic_reel":  # a lagging reel at its limits, with tension feedback
+        from tetherdeploy.core.models.elastic_reel import reel_parameters
+
+        params = reel_parameters(base, lag=0.02, max_speed=0.5, max_accel=2.0,
+                                 tension_gain=1e-3)
+    else:
+        params = spec.parameters(base)
+    want = spec.outputs_at(t, Y, params, plan.table)
+    R = np.full((spec.output_rows, t.size), np.nan)
+    row = np.empty(spec.output_rows)
+    for k in range(t.size):
+        spec.output_row(t[k], np.ascontiguousarray(Y[k]), params, plan.table, row)
+        R[:, k] = row
+    got = spec.outputs_from_rows(R, Y)
+    assert set(got) == set(want)
+    for key in want:
+        np.testing.assert_array_equal(got[key], want[key], err_msg=key)
+    if name == "elastic_reel":  # the speed limit was reached: the flags exercised
+        assert np.any(got["speed_saturated"])

@@ -35,7 +35,9 @@ def _closed_loop(name: str) -> None:
     from tetherdeploy.core.models import get_model
 
     spec = get_model(name)
-    closed_loop.compile_kernel(spec.rhs, spec.monitor, n_states=spec.size, wait=False)
+    closed_loop.compile_kernel(spec.rhs, spec.monitor, n_states=spec.size,
+                               output_row=spec.output_row, output_rows=spec.output_rows,
+                               wait=False)
 
 
 def _shared_integrator() -> None:

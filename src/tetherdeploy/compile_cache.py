@@ -310,8 +310,8 @@ def _kernels(law: bool, models: Iterable[str], closed_loop: bool) -> list:
         if closed_loop:
             from tetherdeploy.core import closed_loop as loop
 
-            out.append((f"{name} closed loop", loop._kernel(spec.rhs, spec.monitor,
-                                                            spec.size)))
+            out.append((f"{name} closed loop", loop._kernel(
+                spec.rhs, spec.monitor, spec.size, spec.output_row, spec.output_rows)))
         else:
             from tetherdeploy.core import integrate
 

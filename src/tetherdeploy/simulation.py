@@ -982,9 +982,11 @@ def _integrate(plan, spec, y0, t, T_F, params, outputs, reel, noise_rng, on_time
         return (Y, outputs(t, Y, params, plan.table), nsteps, nfev, status, n_events,
                 t_first, None)
     cfg = plan.replan
+    rows = ((spec.output_row, spec.output_rows, spec.outputs_from_rows)
+            if spec.output_row is not None else None)
     return fly_closed_loop(spec.rhs, spec.monitor, y0, t, params, cfg, noise, outputs,
                            reel=reel, rtol=plan.rtol, atol=plan.atol,
-                           max_steps=plan.max_steps)
+                           max_steps=plan.max_steps, rows=rows)
 
 
 def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
@@ -1042,7 +1044,8 @@ def fly(plan: FlightPlan, errors: Mapping[str, float] | None = None, *,
         # nodes); the bead chain's closed loop runs the integrator between re-plans.
         compile_kernel(spec.rhs, spec.monitor, n_states=y0.size)
     else:
-        compile_closed_loop(spec.rhs, spec.monitor, n_states=y0.size)
+        compile_closed_loop(spec.rhs, spec.monitor, n_states=y0.size,
+                            output_row=spec.output_row, output_rows=spec.output_rows)
     _check_start(spec, y0, params, plan.table, plan)
     flight = (spec, params.copy(), plan.table)  # what the invariants read (a loop may
     # overwrite the grid entries of params between its intervals)

@@ -9,8 +9,11 @@ measurement, the identification of stiffness and lag, the re-plan (the compiled 
 solve), the segment law, the Hermite table, the DOP853 integration of every segment and
 of the free phase, and the refusals run in one compiled kernel, specialised per model
 and disk-cached as the integrator's kernels are
-(:func:`tetherdeploy.core.integrate.specialise`); only the model's ``outputs`` are
-evaluated afterwards, per segment. ``tests/closed_loop_reference.py`` keeps the former
+(:func:`tetherdeploy.core.integrate.specialise`, for the model's state size), and with
+them the model's outputs on each segment's samples, with the segment's table, when the
+model gives them in compiled form (``Model.output_row``; otherwise its ``outputs`` are
+evaluated afterwards, per segment, in Python: the same numbers, at about twice the
+loop's cost for the elastic model). ``tests/closed_loop_reference.py`` keeps the former
 segment-by-segment Python loop as the test oracle (reproduced bit for bit), and
 ``tests/closed_loop_independent.py`` an independent route (NumPy re-plans, the law in
 closed form, scipy's DOP853) that it meets to the integrators' tolerances.
@@ -365,6 +368,11 @@ def _all_finite(x):
     return True
 
 
+@numba.njit(cache=True, nogil=True)
+def _no_output_row(t, y, params, table, out):
+    """The output row of a model without one (``N_ROWS = 0``: never called)."""
+
+
 # Entries of the settings vector of the compiled loop.
 _S_TURNS, _S_DURATION, _S_OMEGA, _S_WF, _S_LF, _S_MSTAR, _S_EF, _S_H = range(8)
 _S_SPEED_LIMIT, _S_GRAVITY, _S_REEL0, _S_LAG, _S_TENSION0, _S_REEL_RATE0 = range(8, 14)
@@ -433,6 +441,11 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
     report[_R_MAX_REJECTED] = np.nan
     report[_R_LAST] = np.nan
     Y = np.full((m, n_state), np.nan)
+    # The model's outputs, sample by sample with each segment's table (N_ROWS rows of
+    # OUTPUT_ROW, globals of the copy; none for a model without a compiled row).
+    n_rows = N_ROWS  # noqa: F821
+    rows_out = np.full((n_rows, m), np.nan)
+    row_buf = np.empty(max(n_rows, 1))
 
     prog = np.empty((8, n_max))
     local = np.empty(n_max)
@@ -626,6 +639,11 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
             t_first = tf
         n_events += ne
         Y[i_out:j] = Ys[:cnt]
+        if n_rows > 0:
+            for q in range(cnt):
+                OUTPUT_ROW(te[q], Ys[q], params, table, row_buf)  # noqa: F821
+                for r in range(n_rows):
+                    rows_out[r, i_out + q] = row_buf[r]
         if free:
             break
         seg_samples[n_seg, 0] = i_out
@@ -654,11 +672,13 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
     report[_R_REPLANS] = replans
     report[_R_REJECTED] = rejected
     return (Y, nsteps, nfev, status, n_events, t_first, report, n_seg, seg_samples,
-            seg_rows, seg_grid, tables, i_free)
+            seg_rows, seg_grid, tables, i_free, rows_out)
 
 
-def _kernel(rhs, monitor, n_states=None):
-    """Return the closed loop compiled for this ``rhs``, ``monitor`` and state size.
+def _kernel(rhs, monitor, n_states=None, output_row=None, output_rows=0):
+    """Return the closed loop compiled for this ``rhs``, ``monitor``, state size and
+    output row (``output_row`` writing ``output_rows`` floats: the model's compiled
+    outputs, :class:`tetherdeploy.core.models.protocol.Model`; None: none).
 
     Specialised and disk-cached as the integrator's kernels are (a copy of
     :func:`_closed_loop_template` with the model functions bound as globals, cached under
@@ -668,17 +688,21 @@ def _kernel(rhs, monitor, n_states=None):
     states, as in the open loop's kernel (:func:`tetherdeploy.core.integrate._specialise`);
     None compiles it for any size.
     """
-    return _kernel_sized(rhs, monitor, _size_constant(n_states))
+    if output_row is None:
+        output_row, output_rows = _no_output_row, 0
+    return _kernel_sized(rhs, monitor, _size_constant(n_states), output_row,
+                         int(output_rows))
 
 
 @functools.cache
-def _kernel_sized(rhs, monitor, n_state):
-    kernel = specialise(_closed_loop_template, rhs, monitor, N_STATE=n_state)
+def _kernel_sized(rhs, monitor, n_state, output_row, n_rows):
+    constants = dict(N_STATE=n_state, OUTPUT_ROW=output_row, N_ROWS=n_rows)
+    kernel = specialise(_closed_loop_template, rhs, monitor, **constants)
     if kernel is None:
         import types as pytypes
 
         namespace = dict(_closed_loop_template.__globals__, rhs=rhs, monitor=monitor,
-                         N_STATE=n_state)
+                         **constants)
         py_func = pytypes.FunctionType(_closed_loop_template.__code__, namespace,
                                        _closed_loop_template.__name__)
         kernel = numba.njit(nogil=True)(py_func)
@@ -696,7 +720,8 @@ KERNEL_SIGNATURE = (
 )
 
 
-def compile_kernel(rhs, monitor, *, n_states=None, wait=True):
+def compile_kernel(rhs, monitor, *, n_states=None, output_row=None, output_rows=0,
+                   wait=True):
     """Compile, or load from the disk cache, the closed loop of a model ahead of a run.
 
     The counterpart of :func:`tetherdeploy.core.integrate.compile_kernel`: call it
@@ -704,9 +729,11 @@ def compile_kernel(rhs, monitor, *, n_states=None, wait=True):
     ``wait``, a child process compiling this model's kernels
     (:func:`tetherdeploy.compile_cache.compile_in_background`) is waited for first.
     ``n_states``: the state size the run will fly (``y0.size``), the kernel
-    :func:`fly_closed_loop` runs; None the kernel for any size. Returns the kernel.
+    :func:`fly_closed_loop` runs; None the kernel for any size; ``output_row``,
+    ``output_rows``: the model's compiled outputs (see :func:`fly_closed_loop`'s
+    ``rows``). Returns the kernel.
     """
-    kernel = _kernel(rhs, monitor, n_states)
+    kernel = _kernel(rhs, monitor, n_states, output_row, output_rows)
     if not kernel.overloads:
         if wait:
             background.wait_for(rhs)
@@ -747,13 +774,15 @@ def fly_closed_loop(
     rtol: float,
     atol: float,
     max_steps: int = 10_000_000,
+    rows=None,
 ):
     """Fly a deployment under closed-loop re-planning, then the free phase.
 
     The whole loop (measurement, identification, re-plan, segment programs, table,
     integration, lag identification, refusals) runs in one compiled function per model;
-    only ``outputs`` is evaluated afterwards, on each segment's samples with the
-    segment's table.
+    the model's ``rows`` (its compiled outputs) are evaluated in it too; without them
+    ``outputs`` is evaluated afterwards, on each segment's samples with the segment's
+    table.
 
     Parameters
     ----------
@@ -777,6 +806,11 @@ def fly_closed_loop(
         True for a modelled reel (the states 6 and 7 are its paid-out length and speed,
         and the reel speed is the rate of state 6 that ``rhs`` gives); False for an
         ideal reel, which pays out the command itself.
+    rows : tuple, optional
+        ``(output_row, output_rows, outputs_from_rows)``, the model's outputs in
+        compiled form (:class:`tetherdeploy.core.models.protocol.Model`): evaluated in
+        the kernel on each segment's samples with the segment's table, the same numbers
+        as ``outputs`` per segment, without a Python call per segment. None: ``outputs``.
 
     Returns
     -------
@@ -801,7 +835,8 @@ def fly_closed_loop(
         raise ValueError(f"gravity_at_replans must hold {times.size} values, got "
                          f"{gravity_at.size}")
     (Y, nsteps, nfev, status, n_events, t_first, rep, n_seg, seg_samples, seg_rows,
-     seg_grid, tables, i_free) = _kernel(rhs, monitor, np.size(y0))(
+     seg_grid, tables, i_free, R) = _kernel(rhs, monitor, np.size(y0),
+                                            *(rows[:2] if rows else ()))(
         np.ascontiguousarray(y0, dtype=float), t_eval, params, times, scaled,
         _settings_vector(cfg), np.ascontiguousarray(cfg.design_coefficients, dtype=float),
         gravity_at, bool(reel), cfg.hold == "length", cfg.length_rate == "plan",
@@ -813,6 +848,9 @@ def fly_closed_loop(
         max_plan_speed=_number(rep[_R_MAX_PLAN]), last_replan_time=_number(rep[_R_LAST]),
         final_spin_target=_number(rep[_R_TARGET]), max_command_jump=_number(rep[_R_JUMP]),
         lag_estimate=_number(rep[_R_LAG]), stiffness_estimate=_number(rep[_R_STIFFNESS]))
+    if rows:  # computed in the kernel: NaN rows where nothing was flown
+        return (Y, rows[2](R, Y), int(nsteps), int(nfev), int(status), int(n_events),
+                _number(t_first), report)
     # The outputs, segment by segment with each segment's table, then the free phase on
     # the last table (it holds its final value: the reel is stopped).
     pieces = []

@@ -967,8 +967,9 @@ def specialise(template, rhs, monitor, **constants):
     under a key extended by the model's identity and the digests of the files of
     ``rhs``, ``monitor``, ``template`` and every jitted function the template's module
     reaches (see :class:`_SpecialisedCache`), so that a second process loads it and an
-    edit of any of them recompiles it. ``constants`` (ints, such as ``N_STATE``) are
-    bound as further globals of the copy, frozen into its code, and added to the key.
+    edit of any of them recompiles it. ``constants`` (ints, such as ``N_STATE``, or
+    jitted functions, keyed by their source as ``rhs``) are bound as further globals of
+    the copy, frozen into its code, and added to the key.
     Returns None when a function has no source file to key the cache on (the caller
     then uses a route with function pointers).
     """
@@ -982,7 +983,15 @@ def specialise(template, rhs, monitor, **constants):
     kernel = numba.njit(nogil=True)(py_func)
     key = (rhs_key, monitor_key, template_key)
     if constants:
-        key += (tuple(sorted(constants.items())),)
+        # a jitted function among them (a model's output row) is keyed by its source
+        keyed = {}
+        for name, value in constants.items():
+            if isinstance(value, numba.core.registry.CPUDispatcher):
+                value = _function_key(value)
+                if value is None:
+                    return None
+            keyed[name] = value
+        key += (tuple(sorted(keyed.items())),)
     kernel._cache = _SpecialisedCache(py_func, key)
     return kernel
 

@@ -53,7 +53,8 @@ from tetherdeploy.core.models.protocol import (
 from tetherdeploy.core.models.reel_table import program_at
 from tetherdeploy.core.orbit_motion import kepler_frame
 
-__all__ = ["MODEL", "cable_tension", "monitor", "rhs", "spherical", "spherical_rates"]
+__all__ = ["MODEL", "cable_tension", "monitor", "output_row", "outputs_from_rows", "rhs",
+           "spherical", "spherical_rates"]
 
 
 @numba.njit(cache=True, inline="always")
@@ -134,6 +135,21 @@ def _tension_series(times, length, length_rate, params, table, out, reel, reel_r
                                params[P_DAMPING])
 
 
+@numba.njit(cache=True)
+def output_row(t, y, params, table, out):
+    """Write the tension (N), the unstretched length (m) and its rate (m/s) at ``t``
+    (s) into ``out[:3]``: one sample of :func:`tension_of_length`, its arithmetic."""
+    l, ld, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
+    out[0] = cable_tension(y[0], y[1], l, ld, params[P_EF], params[P_DAMPING])
+    out[1] = l
+    out[2] = ld
+
+
+def outputs_from_rows(R, Y) -> dict:
+    """Return :func:`outputs` from the rows of :func:`output_row` (``R``, shape (3, m))."""
+    return _outputs(R[0], R[1], R[2])
+
+
 def tension_of_length(t, length, length_rate, params, table):
     """Return the tension (N), the unstretched length (m) and its rate (m/s) at the
     samples ``t`` (s)."""
@@ -168,10 +184,13 @@ def spherical(t, Y, params, table, pitch0: float = 0.0) -> dict:
 def outputs(t, Y, params, table) -> dict:
     """Return the run's outputs: the tension (N), the paid-out length (the command, m)
     and its rate (m/s); an ideal reel tracks exactly and saturates nothing."""
-    T, l, rate = tension_of_length(t, Y[:, 0], Y[:, 1], params, table)
+    return _outputs(*tension_of_length(t, Y[:, 0], Y[:, 1], params, table))
+
+
+def _outputs(T, l, rate) -> dict:
     return {"tension": T, "reel_length": l, "reel_command": l, "tracking_error": 0.0 * l,
-            "reel_speed": rate, "speed_saturated": np.zeros(t.size, bool),
-            "accel_saturated": np.zeros(t.size, bool)}
+            "reel_speed": rate, "speed_saturated": np.zeros(l.size, bool),
+            "accel_saturated": np.zeros(l.size, bool)}
 
 
 def setup(s: FlightSetup) -> tuple[Model, np.ndarray, np.ndarray]:
@@ -200,4 +219,7 @@ MODEL = Model(
     capabilities=Capabilities(spherical_singularity=True),
     setup=setup,
     outputs=outputs,
+    output_row=output_row,
+    output_rows=3,
+    outputs_from_rows=outputs_from_rows,
 )

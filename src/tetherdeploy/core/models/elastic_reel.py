@@ -249,20 +249,27 @@ def monitor(t, y, params, table):
 
 
 @numba.njit(cache=True)
+def output_row(t, y, params, table, out):
+    """Write one sample's ``tracking_error`` (m), ``reel_speed`` (m/s),
+    ``demanded_speed`` (m/s), speed and acceleration saturation (1 or 0) and ``tension``
+    (N) at ``t`` (s) into ``out[:6]`` (the rows of :func:`reel_diagnostics`)."""
+    ld, _, raw, sc, ac, _ = _reel(t, y, params, table)
+    lc, _, _ = program_at(table, 0, params[P_T_FIRST], params[P_H], params[P_NODES], t)
+    out[0] = lc - y[6]
+    out[1] = ld
+    out[2] = raw
+    out[3] = sc
+    out[4] = ac
+    out[5] = cable_tension(y[0], y[1], y[6], ld, params[P_EF], params[P_DAMPING])
+
+
+@numba.njit(cache=True)
 def _diagnostics(times, Y, params, table, out):
-    tf = params[P_T_FIRST]
-    h = params[P_H]
-    nn = params[P_NODES]
+    row = np.empty(6)
     for k in range(times.size):
-        y = Y[k]
-        ld, _, raw, sc, ac, _ = _reel(times[k], y, params, table)
-        lc, _, _ = program_at(table, 0, tf, h, nn, times[k])
-        out[0, k] = lc - y[6]
-        out[1, k] = ld
-        out[2, k] = raw
-        out[3, k] = sc
-        out[4, k] = ac
-        out[5, k] = cable_tension(y[0], y[1], y[6], ld, params[P_EF], params[P_DAMPING])
+        output_row(times[k], Y[k], params, table, row)
+        for i in range(6):
+            out[i, k] = row[i]
 
 
 def reel_diagnostics(t, Y, params, table) -> dict:
@@ -279,6 +286,10 @@ def reel_diagnostics(t, Y, params, table) -> dict:
     Y = np.ascontiguousarray(Y, dtype=float)
     out = np.full((6, t.size), np.nan)
     _diagnostics(t, Y, params, np.ascontiguousarray(table), out)
+    return _diagnostics_dict(out)
+
+
+def _diagnostics_dict(out) -> dict:
     return {
         "tracking_error": out[0],
         "reel_speed": out[1],
@@ -330,7 +341,13 @@ def outputs(t, Y, params, table) -> dict:
     """Return the run's outputs: the tension (N), the paid-out length (m), the command
     (m), the tracking error (command minus paid out, m), the reel speed (m/s) and the
     limits in force."""
-    r = reel_diagnostics(t, Y, params, table)
+    return outputs_from_rows(None, Y, reel_diagnostics(t, Y, params, table))
+
+
+def outputs_from_rows(R, Y, r=None) -> dict:
+    """Return :func:`outputs` from the rows of :func:`output_row` (``R``, shape (6, m))
+    and the states ``Y``."""
+    r = _diagnostics_dict(R) if r is None else r
     return {"tension": r["tension"], "reel_length": Y[:, 6].copy(),
             "reel_command": Y[:, 6] + r["tracking_error"],
             "tracking_error": r["tracking_error"], "reel_speed": r["reel_speed"],
@@ -363,4 +380,7 @@ MODEL = Model(
     capabilities=Capabilities(spherical_singularity=True, reel_always=True),
     setup=setup,
     outputs=outputs,
+    output_row=output_row,
+    output_rows=6,
+    outputs_from_rows=outputs_from_rows,
 )

@@ -371,6 +371,13 @@ class Model:
     extra_outputs : callable, optional
         ``f(variables) -> dict``: summary keys of its own (the chain's
         ``max_transverse_deflection``, m).
+    output_row, output_rows, outputs_from_rows : optional
+        The outputs in compiled form, for the compiled closed loop (which evaluates them
+        in its kernel, segment by segment, instead of calling :meth:`outputs_at` per
+        segment in Python): ``output_row(t, y, params, table, out)`` (jitted) writes
+        ``output_rows`` floats of one sample into ``out``, and
+        ``outputs_from_rows(R, Y) -> dict`` is :meth:`outputs_at`'s dict from the rows
+        ``R`` (``output_rows``, m) and the states ``Y``. Default: none.
     """
 
     name: str
@@ -393,6 +400,9 @@ class Model:
     angular_momentum: Callable[..., np.ndarray] | None = None
     jacobi_integral: Callable[..., np.ndarray] | None = None
     extra_outputs: Callable[[dict], dict] | None = None
+    output_row: Any = None
+    output_rows: int = 0
+    outputs_from_rows: Callable[..., dict] | None = None
 
     # The hooks' defaults: what a two-body model with a massless cable does.
     def prepare(self, setup: FlightSetup) -> tuple[Model, np.ndarray, np.ndarray]:
