@@ -119,7 +119,6 @@ import numpy as np
 from scipy.optimize import brentq
 
 from tetherdeploy.core.integrate import integrate
-from tetherdeploy.core.models.elastic import cable_tension
 from tetherdeploy.core.models.elastic_reel import reel_law, reel_parameters
 from tetherdeploy.core.models.protocol import (
     N_PARAMS,
@@ -251,7 +250,16 @@ def _pay_out(t, y, params, table, n, n_max, ds):
 
 @numba.njit(cache=True, error_model="numpy")
 def rhs(t, y, params, table, dydt):
-    """Write the derivative of the chain's positions and velocities at ``t`` (s)."""
+    """Write the derivative of the chain's positions and velocities at ``t`` (s).
+
+    Written for the explicit stepper's cost, which is this function's (12 calls a
+    step): one division per segment (``1 / L``) and four per call (the end masses',
+    the deployer segment's and ``1 / ds``); every other quotient is a product with a
+    reciprocal computed once. The segment tension is
+    :func:`tetherdeploy.core.models.elastic.cable_tension`'s,
+    ``EF (L - l_j) / l_j + c (l / l_j) (L_j' - l_j')`` clipped at zero, with the
+    quotients so rewritten (the same numbers to rounding).
+    """
     ds, l0, k0 = _mesh(params, table)
     n_max = y.size // 6
     n = _active(params, k0)
@@ -261,42 +269,48 @@ def rhs(t, y, params, table, dydt):
     oo = omega * omega
     EF = params[P_EF]
     c = params[P_DAMPING]
+    rho = params[P_DENSITY]
+    # reciprocals of the masses (see _mass) and of the segments' unstretched lengths
+    inv_full = 1.0 / (rho * ds) if n >= 3 else 0.0
+    inv_first = 2.0 * inv_full
+    inv_d = 1.0 / (params[P_DEPLOYER_MASS] + rho * (l0 - (n - 2) * ds))
+    inv_f = 1.0 / (params[P_FAR_MASS] + (0.5 * rho * ds if n >= 3 else 0.0))
+    lam = l - (n - 2) * ds
+    inv_lam = 1.0 / lam
+    inv_ds = 1.0 / ds
     for i in range(6 * n_max):
         dydt[i] = 0.0
     if y.size == 6 * n_max + 2:
         dydt[6 * n_max] = ld
         dydt[6 * n_max + 1] = vd
-    for j in range(n):
-        s = _slot(j, n, n_max)
-        m = _mass(j, n, params, ds, l0)
-        for a in range(3):
-            dydt[3 * s + a] = y[v0 + 3 * s + a]
-        dydt[v0 + 3 * s] += 2.0 * omega * y[v0 + 3 * s + 1] + 3.0 * oo * y[3 * s]
-        dydt[v0 + 3 * s + 1] += -2.0 * omega * y[v0 + 3 * s]
-        dydt[v0 + 3 * s + 2] += -oo * y[3 * s + 2]
-        # accelerations are summed as forces first, then divided (below)
-        dydt[v0 + 3 * s] *= m
-        dydt[v0 + 3 * s + 1] *= m
-        dydt[v0 + 3 * s + 2] *= m
+    # the segments' pulls, summed as forces in the velocities' slots
     for j in range(n - 1):
         a_ = _slot(j, n, n_max)
         b_ = _slot(j + 1, n, n_max)
         dx = y[3 * b_] - y[3 * a_]
         dy = y[3 * b_ + 1] - y[3 * a_ + 1]
         dz = y[3 * b_ + 2] - y[3 * a_ + 2]
-        ux = y[v0 + 3 * b_] - y[v0 + 3 * a_]
-        uy = y[v0 + 3 * b_ + 1] - y[v0 + 3 * a_ + 1]
-        uz = y[v0 + 3 * b_ + 2] - y[v0 + 3 * a_ + 2]
         L = math.sqrt(dx * dx + dy * dy + dz * dz)
-        Ld = (dx * ux + dy * uy + dz * uz) / L
         if j == 0:
-            lj = l - (n - 2) * ds
+            lj = lam
+            inv_lj = inv_lam
             ldj = ld
         else:
             lj = ds
+            inv_lj = inv_ds
             ldj = 0.0
-        T = cable_tension(L, Ld, lj, ldj, EF, c * l / lj)
-        k = T / L
+        stretch = L - lj
+        if not stretch > 0.0:
+            continue
+        inv_L = 1.0 / L
+        ux = y[v0 + 3 * b_] - y[v0 + 3 * a_]
+        uy = y[v0 + 3 * b_ + 1] - y[v0 + 3 * a_ + 1]
+        uz = y[v0 + 3 * b_ + 2] - y[v0 + 3 * a_ + 2]
+        Ld = (dx * ux + dy * uy + dz * uz) * inv_L
+        T = EF * stretch * inv_lj + c * l * inv_lj * (Ld - ldj)
+        if not T > 0.0:
+            continue
+        k = T * inv_L
         dydt[v0 + 3 * a_] += k * dx
         dydt[v0 + 3 * a_ + 1] += k * dy
         dydt[v0 + 3 * a_ + 2] += k * dz
@@ -305,10 +319,24 @@ def rhs(t, y, params, table, dydt):
         dydt[v0 + 3 * b_ + 2] -= k * dz
     for j in range(n):
         s = _slot(j, n, n_max)
-        m = _mass(j, n, params, ds, l0)
-        dydt[v0 + 3 * s] /= m
-        dydt[v0 + 3 * s + 1] /= m
-        dydt[v0 + 3 * s + 2] /= m
+        if j == 0:
+            inv_m = inv_d
+        elif j == n - 1:
+            inv_m = inv_f
+        elif j == 1:
+            inv_m = inv_first
+        else:
+            inv_m = inv_full
+        p = 3 * s
+        vx = y[v0 + p]
+        vy = y[v0 + p + 1]
+        vz = y[v0 + p + 2]
+        dydt[p] = vx
+        dydt[p + 1] = vy
+        dydt[p + 2] = vz
+        dydt[v0 + p] = dydt[v0 + p] * inv_m + (2.0 * omega * vy + 3.0 * oo * y[p])
+        dydt[v0 + p + 1] = dydt[v0 + p + 1] * inv_m - 2.0 * omega * vx
+        dydt[v0 + p + 2] = dydt[v0 + p + 2] * inv_m - oo * y[p + 2]
 
 
 @numba.njit(cache=True, error_model="numpy")
