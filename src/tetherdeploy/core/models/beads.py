@@ -3,12 +3,21 @@
 The cable with mass, resolved: the deployer body ``D`` (the lower body, the first of
 the pair) and the far body ``F`` (the upper one) joined by beads and unilateral,
 viscously damped spring segments with the cable's ``EF``, each node moving in the
-orbital (Hill) frame with the full Coriolis and gravity-gradient terms of the
+orbital frame with the full Coriolis, Euler and gravity-gradient terms of the
 cartesian model (docs/method.md; :mod:`tetherdeploy.core.models.cartesian`)::
 
-    x_i'' =  2 omega y_i' + 3 omega^2 x_i + F_i,x / m_i
-    y_i'' = -2 omega x_i'                 + F_i,y / m_i
-    z_i'' =            -    omega^2 z_i   + F_i,z / m_i
+    x_i'' =  2 nu' y_i' + nu'' y_i + (nu'^2 + 2 k) x_i + F_i,x / m_i
+    y_i'' = -2 nu' x_i' - nu'' x_i + (nu'^2 -   k) y_i + F_i,y / m_i
+    z_i'' =                                   - k z_i  + F_i,z / m_i
+
+with the frame turning at the true anomaly's rate ``nu'(t)`` of the Kepler orbit of
+the centre of mass and the gravity gradient ``k = mu / r(t)^3``
+(:func:`tetherdeploy.core.orbit_motion.kepler_frame`). On a circle (``nu' = omega``,
+``nu'' = -0.0``, ``k = omega^2`` exactly) these are the Hill equations,
+``3 omega^2 x_i`` and nothing in ``y_i``, bit for bit: ``nu'^2 + 2 k`` rounds to the
+same double as ``3 omega^2``, and the ``nu''`` and ``nu'^2 - k`` terms add zeros. Left
+out, as in every model: the gradient's terms beyond the linear one, of relative size
+``|r_i| / r`` (2e-6 for 15 m in low orbit).
 
 with ``F_i`` the pull of the segments on either side of node ``i``: a segment of
 unstretched length ``l_j`` and length ``L_j`` pulls with
@@ -123,8 +132,10 @@ from tetherdeploy.core.models.elastic_reel import reel_law, reel_parameters
 from tetherdeploy.core.models.protocol import (
     N_PARAMS,
     P_DAMPING,
+    P_ECCENTRICITY,
     P_EF,
     P_H,
+    P_MEAN_ANOMALY,
     P_NODES,
     P_OMEGA,
     P_REDUCED_MASS,
@@ -133,8 +144,10 @@ from tetherdeploy.core.models.protocol import (
     FlightSetup,
     InitialConditions,
     Model,
+    frame_rate,
 )
 from tetherdeploy.core.models.reel_table import program_at, programs_at
+from tetherdeploy.core.orbit_motion import kepler_frame
 
 __all__ = [
     "DEFAULT_DENSITY",
@@ -265,8 +278,10 @@ def rhs(t, y, params, table, dydt):
     n = _active(params, k0)
     l, ld, vd, _, _, _ = _pay_out(t, y, params, table, n, n_max, ds)
     v0 = 3 * n_max
-    omega = params[P_OMEGA]
-    oo = omega * omega
+    _, omega, omega_d, k_g = kepler_frame(t, params[P_ECCENTRICITY], params[P_OMEGA],
+                                          params[P_MEAN_ANOMALY])
+    radial = omega * omega + 2.0 * k_g  # 3 omega^2 on a circle, to the last bit
+    along = omega * omega - k_g  # exactly 0 on a circle
     EF = params[P_EF]
     c = params[P_DAMPING]
     rho = params[P_DENSITY]
@@ -334,9 +349,11 @@ def rhs(t, y, params, table, dydt):
         dydt[p] = vx
         dydt[p + 1] = vy
         dydt[p + 2] = vz
-        dydt[v0 + p] = dydt[v0 + p] * inv_m + (2.0 * omega * vy + 3.0 * oo * y[p])
-        dydt[v0 + p + 1] = dydt[v0 + p + 1] * inv_m - 2.0 * omega * vx
-        dydt[v0 + p + 2] = dydt[v0 + p + 2] * inv_m - oo * y[p + 2]
+        dydt[v0 + p] = dydt[v0 + p] * inv_m + (2.0 * omega * vy + radial * y[p]
+                                               + omega_d * y[p + 1])
+        dydt[v0 + p + 1] = dydt[v0 + p + 1] * inv_m + (-2.0 * omega * vx + along * y[p + 1]
+                                                       - omega_d * y[p])
+        dydt[v0 + p + 2] = dydt[v0 + p + 2] * inv_m - k_g * y[p + 2]
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -545,7 +562,7 @@ def bead_parameters(base: np.ndarray, *, linear_density: float = DEFAULT_DENSITY
     return p
 
 
-def _field_along(u, du, omega):
+def _field_along(u, du, omega, frame=None):
     """Return ``B`` (1/s^2): the outward pull per unit mass and metre along the line.
 
     A point at ``rho`` along the unit vector ``u`` turning at ``du`` (its rate in the
@@ -553,10 +570,17 @@ def _field_along(u, du, omega):
     gravity-gradient terms of the equations of motion give it ``rho (a . u)`` with
     ``a`` those terms at ``(u, du)``. The tension must supply the difference,
     ``-B rho``. Planar: ``B = (omega + theta')^2 + omega^2 (3 cos^2 theta - 1)``, the
-    law's bracket (docs/method.md, "Tension along the cable").
+    law's bracket (docs/method.md, "Tension along the cable"). ``frame``: the orbital
+    frame's ``(nu', nu'', mu / r^3)`` of an elliptic orbit (rad/s, rad/s^2, 1/s^2), the
+    terms of :func:`rhs`; None, the circle of rate ``omega``.
     """
-    a = np.array([2.0 * omega * du[1] + 3.0 * omega * omega * u[0],
-                  -2.0 * omega * du[0], -omega * omega * u[2]])
+    if frame is None:
+        a = np.array([2.0 * omega * du[1] + 3.0 * omega * omega * u[0],
+                      -2.0 * omega * du[0], -omega * omega * u[2]])
+    else:
+        w, wd, k = frame
+        a = np.array([2.0 * w * du[1] + (w * w + 2.0 * k) * u[0] + wd * u[1],
+                      -2.0 * w * du[0] + (w * w - k) * u[1] - wd * u[0], -k * u[2]])
     return float(np.dot(du, du) + np.dot(a, u))
 
 
@@ -617,7 +641,12 @@ def initial_state(ic: InitialConditions, params=None, table=None) -> np.ndarray:
     y = np.zeros(6 * n_max)
     slots, m, _, _ = chain(y, params, table, n)
     omega = float(params[P_OMEGA])
-    s = _spinning_profile(m, lengths, ic.length, _field_along(u, du, omega),
+    frame = None
+    if params[P_ECCENTRICITY] != 0.0:  # the frame's rate and gradient at push-off
+        frame = kepler_frame(0.0, float(params[P_ECCENTRICITY]), omega,
+                             float(params[P_MEAN_ANOMALY]))[1:]
+        omega = frame[0]
+    s = _spinning_profile(m, lengths, ic.length, _field_along(u, du, omega, frame),
                           float(params[P_EF]))
     sigma = (s - np.dot(m, s) / m.sum()) / ic.length
     # The angular momentum of the continuous cable: lumping the deployer segment's
@@ -1066,17 +1095,19 @@ def _groups(Y, params, table, active):
 
 def angular_momentum(t, Y, params, table, variables) -> np.ndarray:
     """Return the chain's inertial angular momentum about the orbit normal (``z``) about
-    its centre of mass, kg m^2/s: ``sum m_i [(r_i x v_i)_z + omega (x_i^2 + y_i^2)]``.
+    its centre of mass, kg m^2/s: ``sum m_i [(r_i x v_i)_z + omega (x_i^2 + y_i^2)]``,
+    ``omega`` the orbital frame's rate (``nu'(t)`` in an elliptic orbit).
 
     Conserved without gravity, across the node insertions too (they give back the
     angular momentum the moved mass changes, see the module docstring).
     """
-    omega = params[P_OMEGA]
+    omega = np.broadcast_to(frame_rate(t, params), np.shape(t))
     out = np.full(Y.shape[0], np.nan)
     with np.errstate(all="ignore"):
         for rows, _, m, r, v in _groups(Y, params, table, variables["active_nodes"]):
             x, y = r[..., 0], r[..., 1]
-            out[rows] = ((x * v[..., 1] - y * v[..., 0] + omega * (x * x + y * y)) @ m)
+            w = omega[rows][:, None]
+            out[rows] = ((x * v[..., 1] - y * v[..., 0] + w * (x * x + y * y)) @ m)
     return out
 
 
@@ -1086,7 +1117,8 @@ def jacobi_integral(t, Y, params, table, variables) -> np.ndarray:
     ``sum m_i [|v_i|^2 / 2 - 3 omega^2 x_i^2 / 2 + omega^2 z_i^2 / 2] + sum_j EF
     (L_j - l_j)^2 / (2 l_j)`` over the taut segments (the deployer segment's ``l_j``
     from the paid-out ``variables["reel_length"]``); conserved at a constant paid-out
-    length without damping (the free phase).
+    length without damping (the free phase), on a circle (``omega`` the orbital rate;
+    in an elliptic orbit the frame's rate changes and no such energy is conserved).
     """
     omega = params[P_OMEGA]
     EF = params[P_EF]
