@@ -689,24 +689,20 @@ def flight_orbit_problem(scenario: Scenario, spec: Model, mode: str) -> str | No
     """Return why the flight cannot fly the scenario's elliptic orbit, or None.
 
     The models fly the Kepler orbit (their frame turns at ``nu'(t)``, their gradient is
-    ``mu / r(t)^3``), the open loop flies any design in it and the closed loop re-plans
-    with the orbit's law (:mod:`tetherdeploy.core.orbit_segment`); the bead chain, which
-    carries a cable with mass, flies a circular orbit only (the law of a cable with mass
-    is designed in an ellipse).
+    ``mu / r(t)^3``), the open loop flies any design in it (the bead chain the law of a
+    cable with mass written for the ellipse), and the closed loop of the massless models
+    re-plans with the orbit's law (:mod:`tetherdeploy.core.orbit_segment`); the chain's
+    closed loop re-plans with the circle's law of a cable with mass, so it is refused.
     """
     e = scenario.orbit.eccentricity
     if e == 0.0:
         return None
-    rho = scenario.tether.linear_density
-    if rho != 0.0:  # the models that fly a cable with mass (the chain) fly a circle
-        return (f"tether.linear_density = {rho:g} kg/m is not allowed with "
-                f"orbit.eccentricity = {e!r}: a cable with mass is designed in an elliptic "
-                f"orbit but flown in a circular one only; expected tether.linear_density = 0 "
-                f"(a massless cable) or orbit.eccentricity = 0")
-    if spec.capabilities.cable_mass:
-        return (f"model = {spec.name!r} is not allowed with orbit.eccentricity = {e!r}: it "
-                f"flies a cable with mass in a circular orbit only; "
-                f"expected a massless model (rigid, elastic, elastic_reel, cartesian) or "
+    if spec.capabilities.cable_mass and mode == "closed":
+        how = ("control.mode = 'closed'" if scenario.control.mode == "closed" else
+               "mode = 'closed' (montecarlo --closed-loop or --compare)")
+        return (f"{how} is not allowed with orbit.eccentricity = {e!r} and model = "
+                f"{spec.name!r}: its closed loop re-plans with the circular orbit's law of a "
+                f"cable with mass; expected the open loop, a massless model or "
                 f"orbit.eccentricity = 0")
     return None
 
