@@ -40,9 +40,17 @@ import numpy as np
 from scipy import ndimage
 from scipy.optimize import minimize
 
+from tetherdeploy.core.deployment_law import samples_each
 from tetherdeploy.core.feasibility import CONSTRAINTS
 from tetherdeploy.errors import ScenarioError, Status
-from tetherdeploy.feedforward import SUMMARY_LABELS, SUMMARY_UNITS, Design, design, design_batch
+from tetherdeploy.feedforward import (
+    SUMMARY_LABELS,
+    SUMMARY_UNITS,
+    Design,
+    design,
+    design_batch,
+    law_parameters,
+)
 from tetherdeploy.inverse_design import check_targets_reach, momentum_needs
 from tetherdeploy.progress import ProgressCallback, ProgressStage, progress_callback
 from tetherdeploy.scenario import Scenario, is_numeric, key_unit, parse_number
@@ -314,8 +322,13 @@ class _Problem:
     def x_of(self, u: np.ndarray) -> np.ndarray:
         return self.lo + np.asarray(u, float) * self.span
 
-    def evaluate(self, U) -> dict:
-        """Design the points ``U`` (rows, unit box): arrays of status, margins, keys."""
+    def evaluate(self, U, own_samples: bool = False) -> dict:
+        """Design the points ``U`` (rows, unit box): arrays of status, margins, keys.
+
+        ``own_samples``: each point at about the sample count it gets alone
+        (:func:`_sample_groups`) rather than the batch's common one, set by the fastest
+        spin and the longest duration of the batch (the grid: up to 7 times more).
+        """
         U = np.atleast_2d(np.asarray(U, float))
         X = self.x_of(U)
         m = len(X)
@@ -336,17 +349,12 @@ class _Problem:
             self.on_evaluate()
         if not scenarios:
             return out
-        try:
-            groups = [(where, design_batch(scenarios, programs=False))]
-        except Exception as exc:  # noqa: BLE001 - as a sweep: one bad point must not sink all
-            groups = []
-            for i, s in zip(where, scenarios, strict=True):
-                try:
-                    groups.append(([i], design_batch([s], programs=False)))
-                except Exception:  # noqa: BLE001 - it stays invalid
-                    continue
-            if not groups:  # every point fails: a fault, not a bad point
-                raise exc
+        parts = (_sample_groups(scenarios) if own_samples
+                 else [(np.arange(len(scenarios)), None)])
+        groups = []
+        for sel, samples in parts:
+            groups += _design_groups([where[k] for k in sel], [scenarios[k] for k in sel],
+                                     samples)
         for idx, res in groups:
             idx = np.asarray(idx)
             out["status"][idx] = res["status"]
@@ -429,6 +437,49 @@ class _Problem:
             elif v >= 1 - 1e-9:
                 out[k] = "upper"
         return out
+
+
+def _design_groups(where: list, scenarios: list, samples: int | None) -> list:
+    """:func:`design_batch` of `scenarios` as ``(where, output)`` groups: one batch, or
+    each alone when the batch fails (as a sweep: one bad point must not sink all)."""
+    try:
+        return [(where, design_batch(scenarios, samples=samples, programs=False))]
+    except Exception as exc:  # noqa: BLE001 - retried point by point
+        groups = []
+        for i, s in zip(where, scenarios, strict=True):
+            try:
+                groups.append(([i], design_batch([s], samples=samples, programs=False)))
+            except Exception:  # noqa: BLE001 - it stays invalid
+                continue
+        if not groups:  # every point fails: a fault, not a bad point
+            raise exc
+        return groups
+
+
+#: Ratio of the sample counts of two neighbouring groups of :func:`_sample_groups`: a
+#: point is computed with at most this much more than it needs alone.
+_SAMPLE_STEP = 1.25
+
+
+def _sample_groups(scenarios: list) -> list[tuple[np.ndarray, int | None]]:
+    """Split `scenarios` by the sample count each needs alone (its own duration and
+    spin, :func:`~tetherdeploy.core.deployment_law.samples_each`): ``(indices,
+    samples)`` per group. The groups are the rungs of the ladder ``2001 * 1.25^k`` (a
+    few, each one batch), each at the largest count its points need: a point gets at most
+    1.25 times its own count, and those at the floor (2001) exactly what
+    :func:`~tetherdeploy.feedforward.design` gives them.
+    """
+    try:
+        need = samples_each(law_parameters(scenarios)).astype(float)
+    except (ScenarioError, ValueError, ZeroDivisionError):
+        return [(np.arange(len(scenarios)), None)]  # as one batch: design_batch says why
+    floor = 2001.0
+    step = np.ceil(np.log(np.maximum(need, floor) / floor) / np.log(_SAMPLE_STEP) - 1e-12)
+    out = []
+    for k in np.unique(step):
+        sel = np.flatnonzero(step == k)
+        out.append((sel, int(np.max(need[sel]))))
+    return out
 
 
 def _soft(m: np.ndarray) -> np.ndarray:
@@ -669,7 +720,7 @@ def _scan(scenario, vary, targets, grid: int | None = None, progress=None,
     prob = _Problem(scenario, keys, lo, hi, _check_targets(targets))
     U, shape = _grid(prob.n, grid)
     bar = ProgressStage(progress, stage, len(U), "design")  # one call: 0, then all
-    out = prob.evaluate(U)
+    out = prob.evaluate(U, own_samples=True)
     bar.report(len(U))
     # Constraints that are infinite wherever a design exists take no part.
     prob.active = tuple(

@@ -434,15 +434,6 @@ class BestDesign:
 def _best_designs(s: Scenario) -> tuple:
     from tetherdeploy.optimization import best_designs
 
-    if s.tether.linear_density > 0:
-        # The two searches on a cable with mass: 207 s against 9 s without its mass
-        # (measured on the baseline at 0.05 kg/m, a loaded 2-core machine; a design costs
-        # 7 to 8 times the massless one, benchmarks/bench_cable_mass_law.py).
-        return (BestDesign(
-            title="best designs within these limits", value=math.nan, unit="",
-            parameters=(), binding="", feasible=False,
-            reason="not searched for a cable with mass (tether.linear_density > 0): the "
-                   "two searches take minutes on one; run tetherdeploy optimize for one"),)
     if s.orbit.eccentricity > 0:
         # An elliptic design is the orbit law's NumPy route, about 150 times the compiled
         # circle's (14 ms against 0.1 ms a design on a loaded 2-core machine): the

@@ -69,7 +69,7 @@ __all__ = [
     "ARRAYS", "CABLE_MASS_PROGRAM_UNITS", "CABLE_MASS_SCALARS", "DEFAULT_NODES",
     "PROGRAM_UNITS", "SCALARS", "SEGMENT_ROWS", "LawParameters", "default_samples",
     "gravity_integral_at", "inertia_factor", "law_arrays", "law_batch",
-    "massless_cable_scalars", "segment_law", "segment_programs",
+    "massless_cable_scalars", "samples_each", "segment_law", "segment_programs",
 ]
 
 #: Programme arrays of a design, with their units.
@@ -122,6 +122,24 @@ def default_samples(p: LawParameters) -> int:
     per_interval = np.pi / (2.0 * 2.0 * max(float(rate), 1e-12))  # quarter period of sin 2theta
     intervals = math.ceil(float(np.max(p.duration)) / per_interval)
     return int(max(2000, min(intervals, 200_000))) + 1
+
+
+def samples_each(p: LawParameters) -> np.ndarray:
+    """Return :func:`default_samples` of each design of ``p`` alone (int array, shape (P,)).
+
+    A batch shares one count, set by its fastest spin and its longest duration: on a box
+    of durations and turns that is up to 7 times what any one design needs. Grouping a
+    batch by these lets each design be computed at the count it would get alone. A
+    design whose rates are not finite gets the floor (2001): it is refused anyway.
+    """
+    rate = np.max(np.abs(np.stack(np.broadcast_arrays(
+        np.ravel(p.initial_spin_rate), np.ravel(p.final_spin_rate),
+        np.ravel(2 * np.pi * p.turns / p.duration)))), axis=0)
+    with np.errstate(all="ignore"):
+        per_interval = np.pi / (2.0 * 2.0 * np.maximum(rate, 1e-12))  # as default_samples
+        intervals = np.ceil(np.ravel(p.duration) / per_interval)
+    intervals = np.where(np.isfinite(intervals), intervals, 0.0)
+    return (np.clip(intervals, 2000, 200_000) + 1).astype(np.int64)
 
 
 #: Sampled arrays of one design, in the order of the kernel's output block.
