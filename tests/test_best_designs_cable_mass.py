@@ -121,3 +121,18 @@ def test_the_slowest_reel_against_brute_force(best):
     v = _slowest_by_brute_force(0.5 * N, 2.0 * N)
     assert slowest.value <= v * (1 + 1e-12)
     assert abs(slowest.value - v) <= 1e-10 * v
+
+
+def test_a_box_the_strain_limit_excludes_says_so():
+    """The strain limit has its words too (a search whose box it excludes raised a
+    KeyError before): every design of the turns box strains the cable more than 1e-6."""
+    from tetherdeploy import optimize
+    from tetherdeploy.optimization import binding_words
+
+    s = Scenario.default().with_overrides({"limits.max_strain": 1e-6})
+    r = optimize(s, "max_reel_speed", {"deployment.turns": (60.0, 80.0)}, grid=21)
+    assert not r.feasible
+    assert "max_strain excludes 100% of the grid" in r.reason
+    assert "limits.max_strain" in r.reason
+    assert binding_words("max_strain", s) == (
+        "the largest cable strain T/EF sits on limits.max_strain = 1e-06")

@@ -99,6 +99,7 @@ LIMIT_KEYS = {
     "min_tension": ("limits.min_tension", "N"),
     "max_tension": ("limits.max_tension", "N"),
     "reel_speed": ("limits.max_reel_speed", "m/s"),
+    "max_strain": ("limits.max_strain", "1"),
     "spool": ("reel.capacity", "m"),
 }
 
@@ -108,6 +109,7 @@ EXCLUSION_WORDS = {
     "min_tension": "the tension falls below limits.min_tension",
     "max_tension": "the tension exceeds limits.max_tension",
     "reel_speed": "the reel speed exceeds limits.max_reel_speed",
+    "max_strain": "the cable strain T/EF exceeds limits.max_strain",
     "spool": "the reel pays out more cable than the spool holds (reel.capacity)",
     "singular": "the law is singular (the absolute spin omega + theta' reaches zero)",
     "invalid": "no valid design (the pitch program or the law cannot be computed)",
@@ -128,6 +130,7 @@ def binding_words(constraint: str, scenario: Scenario) -> str:
         "min_tension": f"the minimum tension sits on {key} = {limit:g} {unit}",
         "max_tension": f"the peak tension sits on {key} = {limit:g} {unit}",
         "reel_speed": f"the peak reel speed sits on {key} = {limit:g} {unit}",
+        "max_strain": f"the largest cable strain T/EF sits on {key} = {limit:g}",
         "spool": f"the cable paid out sits on {key} = {limit:g} {unit} (the spool is empty)",
     }[constraint]
 
