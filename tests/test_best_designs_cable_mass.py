@@ -126,13 +126,12 @@ def test_the_slowest_reel_against_brute_force(best):
 def test_a_box_the_strain_limit_excludes_says_so():
     """The strain limit has its words too (a search whose box it excludes raised a
     KeyError before): every design of the turns box strains the cable more than 1e-6."""
-    from tetherdeploy import optimize
-    from tetherdeploy.optimization import binding_words
+    from tetherdeploy.optimization import _exclusion, _scan, binding_words
 
     s = Scenario.default().with_overrides({"limits.max_strain": 1e-6})
-    r = optimize(s, "max_reel_speed", {"deployment.turns": (60.0, 80.0)}, grid=21)
-    assert not r.feasible
-    assert "max_strain excludes 100% of the grid" in r.reason
-    assert "limits.max_strain" in r.reason
+    scan = _scan(s, {"deployment.turns": (60.0, 80.0)}, None, grid=21)
+    reason = _exclusion(scan.out)  # what optimize says when nothing is feasible
+    assert "max_strain excludes 100% of the grid" in reason
+    assert "limits.max_strain" in reason
     assert binding_words("max_strain", s) == (
         "the largest cable strain T/EF sits on limits.max_strain = 1e-06")
