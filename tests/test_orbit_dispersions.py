@@ -97,7 +97,7 @@ def test_the_old_draws_stay_when_the_new_keys_are_not_dispersed():
      "uncertainty.linear_density = 'normal(1e-4)' is not allowed with model = 'elastic': "
      "it cannot honour it"),
     ({"uncertainty.eccentricity": "uniform(0, 0.01)", "tether.linear_density": 0.05,
-      "tether.segments": 3}, {},
+      "tether.segments": 3, "control.mode": "closed"}, {},
      "uncertainty.eccentricity = 'uniform(0, 0.01)' is not allowed here: its runs fly "
      "elliptic orbits"),
 ])
@@ -134,7 +134,8 @@ def test_the_command_line_refuses_it_with_exit_2_in_one_line(capsys, tmp_path):
     argv = ["montecarlo", "--runs", "2", "--seed", "0", "--out", str(tmp_path / "mc.nc"),
             "--quiet", "--set", "deployment.duration=20", "--set", "deployment.turns=25",
             "--set", "uncertainty.eccentricity=uniform(0, 0.01)",
-            "--set", "tether.linear_density=0.05", "--set", "tether.segments=3"]
+            "--set", "tether.linear_density=0.05", "--set", "tether.segments=3",
+            "--set", "control.mode=closed"]
     try:
         code = main(argv)
     except SystemExit as exc:

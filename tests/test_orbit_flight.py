@@ -51,14 +51,15 @@ def test_the_circles_law_flown_in_the_ellipse_misses():
     assert end["length"][-1] - L_F == pytest.approx(-0.113, abs=1e-3)
 
 
-@pytest.mark.parametrize("setting, needle", [
-    ({"law.kind": "smoothstep"}, "law.kind = 'smoothstep' is not allowed with "
-                                 "orbit.eccentricity = 0.05"),
-    ({"tether.linear_density": 1e-3}, "tether.linear_density = 0.001 kg/m is not allowed "
-                                      "with orbit.eccentricity = 0.05"),
+@pytest.mark.parametrize("setting, model, needle", [
+    ({"law.kind": "smoothstep"}, "elastic", "law.kind = 'smoothstep' is not allowed with "
+                                            "orbit.eccentricity = 0.05"),
+    ({"tether.linear_density": 1e-3, "tether.segments": 2, "control.mode": "closed"},
+     "beads", "control.mode = 'closed' is not allowed with orbit.eccentricity = 0.05 and "
+              "model = 'beads'"),
 ])
-def test_what_cannot_fly_the_ellipse_is_refused_in_one_line(setting, needle):
+def test_what_cannot_fly_the_ellipse_is_refused_in_one_line(setting, model, needle):
     s = Scenario.default().with_overrides({**ELLIPSE, **setting})
     with pytest.raises(ScenarioError) as info:
-        td.simulate(s, model="elastic", t_end=1500.0)
+        td.simulate(s, model=model, t_end=1500.0)
     assert needle in str(info.value) and "\n" not in str(info.value)
