@@ -97,7 +97,7 @@ def test_the_old_draws_stay_when_the_new_keys_are_not_dispersed():
      "uncertainty.linear_density = 'normal(1e-4)' is not allowed with model = 'elastic': "
      "it cannot honour it"),
     ({"uncertainty.eccentricity": "uniform(0, 0.01)", "tether.linear_density": 0.05,
-      "tether.segments": 3, "control.mode": "closed"}, {},
+      "tether.segments": 3, "control.mode": "closed"}, {"model": "beads"},
      "uncertainty.eccentricity = 'uniform(0, 0.01)' is not allowed here: its runs fly "
      "elliptic orbits"),
 ])
@@ -135,7 +135,7 @@ def test_the_command_line_refuses_it_with_exit_2_in_one_line(capsys, tmp_path):
             "--quiet", "--set", "deployment.duration=20", "--set", "deployment.turns=25",
             "--set", "uncertainty.eccentricity=uniform(0, 0.01)",
             "--set", "tether.linear_density=0.05", "--set", "tether.segments=3",
-            "--set", "control.mode=closed"]
+            "--set", "control.mode=closed", "--model", "beads"]
     try:
         code = main(argv)
     except SystemExit as exc:
