@@ -26,7 +26,8 @@ from tetherdeploy.core.models import beads
 from tetherdeploy.core.models.protocol import InitialConditions, model_parameters
 from tetherdeploy.core.models.reel_table import build_table
 from tetherdeploy.errors import ScenarioError
-from tetherdeploy.simulation import dominant_frequency, fly, prepare_flight
+from tetherdeploy.simulation import fly, prepare_flight
+from tetherdeploy.spin_spectrum import dominant_frequency
 
 
 def _flight(s: Scenario, rho: float, segments: int, roll: float = 0.0,

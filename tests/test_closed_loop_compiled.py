@@ -21,7 +21,7 @@ import closed_loop_reference as reference
 import numpy as np
 import pytest
 
-import tetherdeploy.simulation as simulation
+import tetherdeploy.flight as flight
 from tetherdeploy import Scenario, design
 from tetherdeploy.core.closed_loop import fly_closed_loop, identify_lag
 from tetherdeploy.core.models.reel_table import build_table, fill_program
@@ -46,7 +46,7 @@ CASES = {
 
 
 def _fly(route, monkeypatch, scenario, errors, options):
-    monkeypatch.setattr(simulation, "fly_closed_loop", route)
+    monkeypatch.setattr(flight, "fly_closed_loop", route)
     plan = prepare_flight(scenario, mode="closed", design=design(scenario), **options)
     return fly(plan, errors, noise_rng=np.random.default_rng(7))
 

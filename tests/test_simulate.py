@@ -567,7 +567,7 @@ def _dominant_frequency_whole_transform(t, signal):
 def test_dominant_frequency_equals_the_whole_padded_transform():
     """The peak search (2x FFT, then direct 8x bins) finds the whole transform's peak:
     single and several lines, near-equal lines, noise, a trend, short and long signals."""
-    from tetherdeploy.simulation import dominant_frequency
+    from tetherdeploy.spin_spectrum import dominant_frequency
 
     rng = np.random.default_rng(11)
     for trial in range(60):

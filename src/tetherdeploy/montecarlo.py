@@ -2,8 +2,8 @@
 
 Each run flies the nominal design with hardware drawn from ``[uncertainty]``
 (:mod:`tetherdeploy.uncertainty`, :mod:`tetherdeploy.hardware`). The design, its reel
-command and the output samples are made once (:func:`tetherdeploy.simulation.prepare_flight`)
-and every run is flown by :func:`tetherdeploy.simulation.fly`, the steps of
+command and the output samples are made once (:func:`tetherdeploy.flight_plan.prepare_flight`)
+and every run is flown by :func:`tetherdeploy.flight.fly`, the steps of
 :func:`~tetherdeploy.simulation.simulate`:
 none of the dispersed quantities changes the law, only the plant that flies it (the
 stiffness and mass errors change the tension and the stretch the plant sees, not the
@@ -664,7 +664,7 @@ def monte_carlo(
         ``"montecarlo"``, runs done) at the start and as each batch finishes; True: the
         command line's :class:`~tetherdeploy.progress.ProgressReporter`. Default none.
     t_end, samples, replan_stop, rtol, atol
-        Passed to :func:`tetherdeploy.simulation.prepare_flight`.
+        Passed to :func:`tetherdeploy.flight_plan.prepare_flight`.
     model : str
         The model every run flies (default ``"elastic"``, massless cable; ``"beads"``:
         the cable with mass), as for :func:`~tetherdeploy.simulate`.
@@ -680,7 +680,7 @@ def monte_carlo(
     ------
     ScenarioError
         For a bad ``runs`` or ``seed`` or a bad option of
-        :func:`~tetherdeploy.simulation.prepare_flight`.
+        :func:`~tetherdeploy.flight_plan.prepare_flight`.
     """
     start = time.perf_counter()
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:

@@ -1,7 +1,7 @@
 """Selected bins of a zero-padded discrete Fourier transform, in one compiled loop.
 
 The spin ripple's frequency is the peak of the 8x zero-padded spectrum of a run's free
-phase (:func:`tetherdeploy.simulation.dominant_frequency`). A whole 8x transform of
+phase (:func:`tetherdeploy.spin_spectrum.dominant_frequency`). A whole 8x transform of
 7 000 samples costs more than the rest of a run's summary together, and only the few
 bins around the peak are read; :func:`padded_dft_magnitudes` evaluates just those bins
 by direct summation, the same numbers as the padded FFT's to rounding.
