@@ -19,9 +19,7 @@ import math
 from typing import Any
 
 from tetherdeploy.core import models as _models
-from tetherdeploy.core.models.protocol import (
-    Model,
-)
+from tetherdeploy.core.models.protocol import Model
 from tetherdeploy.errors import ScenarioError
 from tetherdeploy.hardware import Plant
 from tetherdeploy.laws import TENSION_LAWS

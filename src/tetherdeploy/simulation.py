@@ -68,9 +68,7 @@ from tetherdeploy.flight_plan import (  # noqa: F401 - re-exported
     sample_times,
 )
 from tetherdeploy.progress import ProgressCallback
-from tetherdeploy.run_metrics import (
-    LENGTH_TOLERANCE,
-)
+from tetherdeploy.run_metrics import LENGTH_TOLERANCE
 from tetherdeploy.scenario import Scenario
 from tetherdeploy.trajectory import (  # noqa: F401 - re-exported
     REEL_SUMMARY_UNITS,
