@@ -579,11 +579,8 @@ def orbit_programs(law, t, *, gravity: bool = False) -> dict[str, np.ndarray]:
     (``I = m* L^2``; on a cable with mass ``L^2 J(l)``, with the programs of
     :data:`CABLE_MASS_PROGRAM_UNITS` too).
     """
-    from tetherdeploy.core.orbit_motion import orbit_state
-
-    ev = law.evaluate(t)
-    k = orbit_state(t, semi_major_axis=law.semi_major_axis, eccentricity=law.eccentricity,
-                    mu=law.mu, true_anomaly=law.true_anomaly).gradient
+    ev, orbit = law.evaluate_with_orbit(t)
+    k = orbit.gradient
     out = {name: ev[name] for name in PROGRAM_UNITS if name in ev}
     if gravity:
         out["gravity_integral"] = ev["gravity_integral"]

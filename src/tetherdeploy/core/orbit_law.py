@@ -26,9 +26,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from tetherdeploy.core.orbit_motion import orbit_state
+from tetherdeploy.core.orbit_motion import (
+    OrbitState,
+    kepler_newton,
+    kepler_newton_from,
+    kepler_point,
+    orbit_constants,
+    orbit_state,
+)
 from tetherdeploy.core.pitch_program import (
     closed_form_one,
     orbit_boundary_conditions,
@@ -74,9 +82,11 @@ class OrbitLaw:
     def gravity_integral(self, t) -> np.ndarray:
         """``G_g(t)`` (dimensionless): the table plus Gauss-Legendre from the node below."""
         t = np.asarray(t, dtype=float)
-        h = self.t_grid[1] - self.t_grid[0]
-        j = np.clip(np.floor(t / h).astype(int), 0, self.t_grid.size - 2)
-        return self.gravity_table[j] + _gl(self, self.t_grid[j], t)
+        flat = np.ascontiguousarray(t).ravel()
+        out = np.empty(flat.size)
+        _gravity_at(np.ascontiguousarray(self.coefficients, dtype=float), flat, self.t_grid,
+                    self.gravity_table, _orbit_row(self), _GL_X, _GL_W, out)
+        return out.reshape(t.shape)
 
     def evaluate(self, t) -> dict[str, np.ndarray]:
         """Every program at the times ``t`` in ``[0, T_F]`` (s).
@@ -90,31 +100,36 @@ class OrbitLaw:
         The derivatives come from the jets (truncated Taylor series) of the law's
         formulas, not from differences.
         """
+        return self.evaluate_with_orbit(t)[0]
+
+    def evaluate_with_orbit(self, t) -> tuple[dict[str, np.ndarray], OrbitState]:
+        """:meth:`evaluate` and the orbit's state at ``t`` it was computed from (one
+        Kepler solve for both)."""
         t = np.asarray(t, dtype=float)
         if np.any((t < 0) | (t > self.duration)):
             raise ValueError(f"t must lie in [0, {self.duration:g}] s (the deployment)")
         K = _ORDER if self.linear_density == 0.0 else MASS_ORDER
-        th, nu1, psi1, k, L, B, G, cos2 = self._jets(t, K)
+        th, nu1, psi1, k, L, B, G, cos2, o = self._jets(t, K)
         if self.linear_density != 0.0:
-            return self._evaluate_cable(t, th, nu1, psi1, L, B, G)
+            return self._evaluate_cable(t, th, nu1, psi1, L, B, G, o), o
         LB = _mul(L, B)
         T = [self.reduced_mass * (-(j + 1) * (j + 2) * L[j + 2] + LB[j]) for j in range(K - 1)]
         inv_EF = 1.0 / self.axial_stiffness
         reel = _div(L[:K - 1], [1.0 + T[0] * inv_EF] + [x * inv_EF for x in T[1:]])
-        nu = self._orbit(t).nu
         return {"pitch": th[0], "spin_rate": th[1], "spin_accel": 2.0 * th[2], "length": L[0],
                 "length_rate": L[1], "length_accel": 2.0 * L[2], "tension": T[0],
                 "tension_rate": T[1], "elongation": L[0] - reel[0], "reel_length": reel[0],
-                "reel_speed": reel[1], "reel_accel": 2.0 * reel[2], "true_anomaly": nu,
+                "reel_speed": reel[1], "reel_accel": 2.0 * reel[2], "true_anomaly": o.nu,
                 "orbit_rate": nu1[0], "gravity_integral": G,
-                "moment_of_inertia": self.reduced_mass * L[0] ** 2}
+                "moment_of_inertia": self.reduced_mass * L[0] ** 2}, o
 
     def _jets(self, t: np.ndarray, K: int) -> tuple:
         """Jets to order ``K`` at ``t``: the pitch (to ``K + 1``), ``nu'``, ``psi'``,
         ``k = mu/r^3``, the massless length, ``B = psi'^2 + k (3 cos^2 theta - 1)``, and
-        ``G_g`` (values) and ``cos 2theta``."""
+        ``G_g`` (values), ``cos 2theta`` and the orbit's state."""
         th = pitch_jet(self.coefficients, t, K + 1)  # theta^(k)/k!
-        nu1, k = self._orbit_jets(t, K)
+        o = self._orbit(t)
+        nu1, k = self._orbit_jets(t, K, o)
         psi1 = [nu1[j] + (j + 1) * th[j + 1] for j in range(K + 1)]  # psi'
         sin2, cos2 = _sin_cos([2.0 * th[j] for j in range(K + 1)])
         f = _mul([0.75 * x for x in k], _div(sin2, psi1))  # G_g'
@@ -124,9 +139,9 @@ class OrbitLaw:
         C = self.initial_length * math.sqrt(psi0)
         L = [C * x for x in _mul(_power(psi1, -0.5), _exp(G_jet))]
         B = _add(_mul(psi1, psi1), _mul(k, [0.5 + 1.5 * cos2[0]] + [1.5 * x for x in cos2[1:]]))
-        return th, nu1, psi1, k, L, B, G, cos2
+        return th, nu1, psi1, k, L, B, G, cos2, o
 
-    def _evaluate_cable(self, t, th, nu1, psi1, E, B, G) -> dict[str, np.ndarray]:
+    def _evaluate_cable(self, t, th, nu1, psi1, E, B, G, orbit) -> dict[str, np.ndarray]:
         """:meth:`evaluate` on a cable with mass, from the jets of the massless length
         ``E``, of ``B = psi'^2 + k (3 cos^2 theta - 1)`` and of the pitch."""
         m, rho = 2.0 * self.reduced_mass, self.linear_density
@@ -150,21 +165,23 @@ class OrbitLaw:
                 "length_rate": L[1], "length_accel": 2.0 * L[2], "tension": T_dep[0],
                 "tension_rate": T_dep[1], "elongation": L[0] - l[0], "reel_length": l[0],
                 "reel_speed": l[1], "reel_accel": 2.0 * l[2],
-                "true_anomaly": self._orbit(t).nu, "orbit_rate": nu1[0],
+                "true_anomaly": orbit.nu, "orbit_rate": nu1[0],
                 "gravity_integral": G, "moment_of_inertia": L[0] ** 2 * o["J"],
                 "tension_deployer": T_dep[0], "tension_far": T_far,
                 "tension_max_along": hi, "tension_min_along": lo,
                 "deployer_mass": m - rho * (l[0] - self.initial_paid_out),
                 "cable_mass": rho * l[0]}
 
-    def _orbit_jets(self, t: np.ndarray, K: int) -> tuple[list, list]:
+    def _orbit_jets(self, t: np.ndarray, K: int, o: OrbitState | None = None
+                    ) -> tuple[list, list]:
         """Jets of ``nu'`` and ``k = mu/r^3`` to order ``K`` at the times ``t``.
 
         ``r`` from its equation of motion ``r'' = h^2/r^3 - mu/r^2`` (a jet recurrence
         from ``r``, ``r'`` of the Kepler solution); ``nu' = h/r^2``. On a circle the
-        rate of :meth:`tetherdeploy.scenario.Orbit.rate`, constant.
+        rate of :meth:`tetherdeploy.scenario.Orbit.rate`, constant. ``o``: the orbit's
+        state at ``t`` when known.
         """
-        o = self._orbit(t)
+        o = self._orbit(t) if o is None else o
         if self.eccentricity == 0.0:
             zero = np.zeros_like(t)
             return ([o.nu_dot] + [zero] * K, [o.gradient] + [zero] * K)
@@ -309,19 +326,105 @@ def _sin_cos(f: list) -> tuple[list, list]:
     return s, c
 
 
-def _integrand(law: OrbitLaw, x: np.ndarray) -> np.ndarray:
-    """``3 k sin 2theta / (4 psi')`` at the times ``x``."""
-    th = pitch_jet(law.coefficients, x, 1)
-    o = law._orbit(x)
-    return 0.75 * o.gradient * np.sin(2.0 * th[0]) / (o.nu_dot + th[1])
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _integrand_at(c, x, a, e, mu, n, M0, nu_shift):
+    """``3 k sin 2theta / (4 psi')`` at one time ``x`` (s): the pitch and its rate by
+    :func:`~tetherdeploy.core.pitch_program.pitch_jet`'s Horner sums, the orbit by
+    :func:`~tetherdeploy.core.orbit_motion.kepler_point` (on a circle ``nu' = n``,
+    ``k = n^2``, as :func:`~tetherdeploy.core.orbit_motion.orbit_state`)."""
+    th = 0.0
+    th1 = 0.0
+    for i in range(7, -1, -1):
+        th = th * x + c[i]
+    for i in range(7, 0, -1):
+        th1 = th1 * x + i * c[i]
+    if e == 0.0:
+        nu1, k = n, n * n
+    else:
+        q = kepler_point(x, a, e, mu, n, M0, nu_shift)
+        nu1, k = q[2], q[7]
+    return 0.75 * k * math.sin(2.0 * th) / (nu1 + th1)
 
 
-def _gl(law: OrbitLaw, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """8-node Gauss-Legendre integral of :func:`_integrand` over each ``[a, b]``."""
-    a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
-    half, mid = 0.5 * (b - a), 0.5 * (a + b)
-    x = mid[..., None] + half[..., None] * _GL_X
-    return half * (_integrand(law, x) @ _GL_W)
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _gl_piece(c, lo, hi, orbit, xq, wq):
+    """Gauss-Legendre on ``[lo, hi]`` of :func:`_integrand_at`; ``orbit`` holds
+    ``a, e, mu, n, M0, nu_shift``."""
+    half, mid = 0.5 * (hi - lo), 0.5 * (lo + hi)
+    acc = 0.0
+    for j in range(xq.size):
+        acc += _integrand_at(c, mid + half * xq[j], orbit[0], orbit[1], orbit[2], orbit[3],
+                             orbit[4], orbit[5]) * wq[j]
+    return half * acc
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _gravity_table(c, t_grid, orbit, xq, wq, table):
+    """``G_g`` at the nodes ``t_grid`` into ``table``: the running sum of the pieces.
+
+    :func:`_gl_piece`'s sums, with Kepler's equation at each quadrature node solved from
+    the root at the node before (:func:`~tetherdeploy.core.orbit_motion.kepler_newton_from`:
+    the nodes come in order of time), on the ellipse.
+    """
+    a, e, mu, n, M0 = orbit[0], orbit[1], orbit[2], orbit[3], orbit[4]
+    table[0] = 0.0
+    if e == 0.0:
+        for i in range(t_grid.size - 1):
+            table[i + 1] = table[i] + _gl_piece(c, t_grid[i], t_grid[i + 1], orbit, xq, wq)
+        return
+    h = math.sqrt(mu * a * (1.0 - e * e))
+    M_prev = M0 + n * t_grid[0]
+    E = kepler_newton(M_prev, e)
+    for i in range(t_grid.size - 1):
+        lo, hi = t_grid[i], t_grid[i + 1]
+        half, mid = 0.5 * (hi - lo), 0.5 * (lo + hi)
+        acc = 0.0
+        for j in range(xq.size):
+            x = mid + half * xq[j]
+            M = M0 + n * x
+            E = kepler_newton_from(M, e, E + (M - M_prev) / (1.0 - e * math.cos(E)))
+            M_prev = M
+            r = a * (1.0 - e * math.cos(E))
+            th = 0.0
+            th1 = 0.0
+            for k in range(7, -1, -1):
+                th = th * x + c[k]
+            for k in range(7, 0, -1):
+                th1 = th1 * x + k * c[k]
+            acc += 0.75 * (mu / r**3) * math.sin(2.0 * th) / (h / (r * r) + th1) * wq[j]
+        table[i + 1] = table[i] + half * acc
+
+
+#: Width (in table intervals) below which a piece of ``G_g`` is the midpoint rule's: its
+#: error, ``w^3 f''/24``, is then below 1e-12 of the piece, so far below the rounding of
+#: ``G_g``; a sample on the grid (within rounding of a node) costs one integrand, not 8.
+_TINY = 1e-6
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _gravity_at(c, t, t_grid, table, orbit, xq, wq, out):
+    """``G_g(t)`` into ``out``: the table at the node below plus the piece from it."""
+    h = t_grid[1] - t_grid[0]
+    top = t_grid.size - 2
+    tiny = _TINY * h
+    for i in range(t.size):
+        j = min(max(int(math.floor(t[i] / h)), 0), top)
+        if t[i] - t_grid[j] <= tiny:  # at a node (a sample on the grid): the midpoint rule
+            w = t[i] - t_grid[j]
+            out[i] = table[j] + w * _integrand_at(c, t_grid[j] + 0.5 * w, orbit[0], orbit[1],
+                                                  orbit[2], orbit[3], orbit[4], orbit[5])
+        elif t_grid[j + 1] - t[i] <= tiny:  # just below the next node
+            w = t_grid[j + 1] - t[i]
+            out[i] = table[j + 1] - w * _integrand_at(c, t[i] + 0.5 * w, orbit[0], orbit[1],
+                                                      orbit[2], orbit[3], orbit[4], orbit[5])
+        else:
+            out[i] = table[j] + _gl_piece(c, t_grid[j], t[i], orbit, xq, wq)
+
+
+def _orbit_row(law: OrbitLaw) -> np.ndarray:
+    """The orbit as the compiled integrand takes it: ``a, e, mu, n, M0, nu_shift``."""
+    a, e, mu = law.semi_major_axis, law.eccentricity, law.mu
+    return np.array([a, e, mu, *orbit_constants(a, e, mu, law.true_anomaly)])
 
 
 def orbit_law(*, initial_length: float, initial_spin_rate: float, final_spin_rate: float,
@@ -362,7 +465,8 @@ def orbit_law(*, initial_length: float, initial_spin_rate: float, final_spin_rat
         j = int(np.argmax(~(spin > 0)))
         raise ValueError(f"the absolute spin nu' + theta' reaches zero near t = {t_grid[j]:g}"
                          f" s: the law is singular (choose other turns or spin rates)")
-    table = np.concatenate([[0.0], np.cumsum(_gl(law, t_grid[:-1], t_grid[1:]))])
+    table = np.empty(t_grid.size)
+    _gravity_table(law.coefficients, t_grid, _orbit_row(law), _GL_X, _GL_W, table)
     law = OrbitLaw(**{**law.__dict__, "gravity_table": table})
     rho = float(linear_density)
     if rho == 0.0:
@@ -375,7 +479,7 @@ def _initial_paid_out(law: OrbitLaw, rho: float) -> float:
     """``l(0)`` (m): the paid-out length at push-off, where the deployer's mass is ``m``
     and ``M = 2 m + rho l(0)``: the fixed point of the law's solve at ``t = 0`` with the
     masses of its own ``l(0)``."""
-    th, _, psi1, _, E, B, _, _ = law._jets(np.zeros(1), MASS_ORDER)
+    th, _, psi1, _, E, B, _, _, _ = law._jets(np.zeros(1), MASS_ORDER)
     tau = 1.0 / (2.0 * np.abs(psi1[0]))
     m, inv_EF = 2.0 * law.reduced_mass, 1.0 / law.axial_stiffness
     l0 = float(E[0][0])

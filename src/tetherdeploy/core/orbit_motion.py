@@ -23,8 +23,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-__all__ = ["OrbitState", "eccentric_anomaly", "kepler_frame", "mean_anomaly_at",
-           "orbit_state"]
+__all__ = ["OrbitState", "eccentric_anomaly", "kepler_frame", "kepler_newton",
+           "kepler_newton_from", "kepler_point",
+           "mean_anomaly_at", "orbit_constants", "orbit_state"]
 
 #: Newton iterations of Kepler's equation at most (from Danby's start it converges
 #: for every e < 1, quadratically near the root).
@@ -104,23 +105,87 @@ def orbit_state(t, *, semi_major_axis: float, eccentricity: float, mu: float,
         return OrbitState(r=np.full_like(t, a), nu=nu0 + rate * t, nu_dot=np.full_like(t, rate),
                           nu_ddot=zero, nu_dddot=zero.copy(), r_dot=zero.copy(),
                           r_ddot=zero.copy(), gradient=np.full_like(t, rate * rate))
+    flat = np.ascontiguousarray(t, dtype=float).ravel()
+    rows = np.empty((8, flat.size))
+    _kepler_rows(flat, a, e, mu, *orbit_constants(a, e, mu, nu0), rows)
+    r, nu, nu1, nu2, nu3, r1, r2, k = (x.reshape(t.shape) for x in rows)
+    return OrbitState(r=r, nu=nu, nu_dot=nu1, nu_ddot=nu2, nu_dddot=nu3, r_dot=r1, r_ddot=r2,
+                      gradient=k)
+
+
+def orbit_constants(a: float, e: float, mu: float, nu0: float) -> tuple[float, float, float]:
+    """``(n, M0, nu_shift)`` of :func:`kepler_point` for the orbit ``a`` (m), ``e``,
+    ``mu`` (m^3/s^2) at true anomaly ``nu0`` (rad) at ``t = 0``: the mean motion
+    (rad/s), the mean anomaly at ``t = 0`` and the shift (rad) that puts the continuous
+    ``nu_E`` of Kepler's equation on the turn of ``nu0`` (both continuous in ``E``)."""
     n = math.sqrt(mu / a**3)
-    E = eccentric_anomaly(_mean_anomaly_at_start(e, nu0) + n * t, e)
+    M0 = _mean_anomaly_at_start(e, nu0)
+    if e == 0.0:
+        return n, M0, 0.0
+    return n, M0, nu0 - kepler_point(0.0, a, e, mu, n, M0, 0.0)[1]
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def kepler_newton(M, e):
+    """Kepler's equation ``E - e sin E = M`` at one mean anomaly (rad), for compiled code:
+    :func:`eccentric_anomaly`'s Newton iteration, stopped per anomaly."""
+    turns = math.floor((M + math.pi) / (2.0 * math.pi))
+    m = M - 2.0 * math.pi * turns
+    E = m + 0.85 * e * (1.0 if m > 0.0 else (-1.0 if m < 0.0 else 0.0))
+    for _ in range(_NEWTON_MAX):
+        step = (E - e * math.sin(E) - m) / (1.0 - e * math.cos(E))
+        E = E - step
+        if abs(step) <= 4.0 * 2.220446049250313e-16 * (1.0 + abs(E)):
+            break
+    return E + 2.0 * math.pi * turns
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def kepler_newton_from(M, e, E):
+    """Kepler's equation at ``M`` (rad) by Newton's method from a guess ``E`` close to
+    the root (the root of a nearby time, advanced by ``dM / (1 - e cos E)``): one or two
+    steps where :func:`kepler_newton` takes four or five; the same stopping test, the
+    same root to its last bits. Falls back to :func:`kepler_newton` when it does not
+    settle."""
+    for _ in range(8):
+        step = (E - e * math.sin(E) - M) / (1.0 - e * math.cos(E))
+        E = E - step
+        if abs(step) <= 4.0 * 2.220446049250313e-16 * (1.0 + abs(E)):
+            return E
+    return kepler_newton(M, e)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def kepler_point(t, a, e, mu, n, M0, nu_shift):
+    """The ellipse at one time ``t`` (s), for compiled code (``e > 0``).
+
+    Returns ``r, nu, nu', nu'', nu''', r', r'', mu/r^3`` (SI): :func:`orbit_state`'s
+    formulas, Kepler's equation by the same Newton iteration (stopped per time rather
+    than when every time has converged: the same root to its last bits). ``n`` is the
+    mean motion ``sqrt(mu/a^3)``, ``M0`` the mean anomaly at ``t = 0``
+    (:func:`mean_anomaly_at`), ``nu_shift = nu0 - nu_E(0)`` (rad) puts ``nu`` on the
+    turn of ``nu0``.
+    """
+    E = kepler_newton(M0 + n * t, e)
     beta = e / (1.0 + math.sqrt(1.0 - e * e))
-    nu_E = E + 2.0 * np.arctan2(beta * np.sin(E), 1.0 - beta * np.cos(E))
-    # the turn of nu0 is the turn of nu_E at t = 0 (both continuous in E)
-    E_start = eccentric_anomaly(np.array(_mean_anomaly_at_start(e, nu0)), e)
-    nu_start = E_start + 2.0 * np.arctan2(beta * np.sin(E_start), 1.0 - beta * np.cos(E_start))
-    nu = nu_E - nu_start + nu0
-    r = a * (1.0 - e * np.cos(E))
+    nu = E + 2.0 * math.atan2(beta * math.sin(E), 1.0 - beta * math.cos(E)) + nu_shift
+    r = a * (1.0 - e * math.cos(E))
     h = math.sqrt(mu * a * (1.0 - e * e))
     nu1 = h / (r * r)
-    r1 = (mu / h) * e * np.sin(nu)
-    r2 = (mu / h) * e * np.cos(nu) * nu1
+    r1 = (mu / h) * e * math.sin(nu)
+    r2 = (mu / h) * e * math.cos(nu) * nu1
     nu2 = -2.0 * nu1 * r1 / r
     nu3 = -2.0 * (nu2 * r1 + nu1 * r2) / r + 2.0 * nu1 * r1 * r1 / (r * r)
-    return OrbitState(r=r, nu=nu, nu_dot=nu1, nu_ddot=nu2, nu_dddot=nu3, r_dot=r1, r_ddot=r2,
-                      gradient=mu / r**3)
+    return r, nu, nu1, nu2, nu3, r1, r2, mu / r**3
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _kepler_rows(t, a, e, mu, n, M0, nu_shift, rows):
+    """:func:`kepler_point` at every time of ``t`` into the rows of ``rows`` (8, n)."""
+    for i in range(t.size):
+        q = kepler_point(t[i], a, e, mu, n, M0, nu_shift)
+        for j in range(8):
+            rows[j, i] = q[j]
 
 
 def mean_anomaly_at(eccentricity: float, true_anomaly: float) -> float:
