@@ -142,3 +142,41 @@ def test_orbit_jets_are_the_kepler_derivatives():
 def test_singular_law_is_refused():
     with pytest.raises(ValueError, match="absolute spin .* reaches zero"):
         orbit_law(eccentricity=0.05, **{**SLOW, "turns": 0.2})
+
+
+def _numpy_gravity_integral(law, t: np.ndarray) -> np.ndarray:
+    """``G_g(t)`` by the NumPy route the compiled table replaced: 8-node Gauss-Legendre of
+    ``3 k sin 2theta / (4 psi')`` (pitch_jet, orbit_state) on the same intervals, summed,
+    plus the piece from the node below."""
+    from tetherdeploy.core.pitch_program import pitch_jet
+
+    x_gl, w_gl = np.polynomial.legendre.leggauss(8)
+
+    def pieces(a, b):
+        half, mid = 0.5 * (b - a), 0.5 * (a + b)
+        x = mid[..., None] + half[..., None] * x_gl
+        th = pitch_jet(law.coefficients, x, 1)
+        o = orbit_state(x, semi_major_axis=law.semi_major_axis, eccentricity=law.eccentricity,
+                        mu=law.mu, true_anomaly=law.true_anomaly)
+        return half * ((0.75 * o.gradient * np.sin(2.0 * th[0]) / (o.nu_dot + th[1])) @ w_gl)
+
+    g = law.t_grid
+    table = np.concatenate([[0.0], np.cumsum(pieces(g[:-1], g[1:]))])
+    j = np.clip(np.floor(t / (g[1] - g[0])).astype(int), 0, g.size - 2)
+    return table[j] + pieces(g[j], t)
+
+
+@pytest.mark.parametrize(("e", "a", "nu0"), [(0.05, A, 2.0), (0.3, 2.0e7, -1.0)])
+def test_compiled_gravity_integral_is_the_numpy_quadrature(e, a, nu0):
+    """The compiled G_g (warm-started Kepler along the table, the midpoint rule at a
+    node) against the NumPy quadrature it replaced, on the grid (samples at the nodes)
+    and between: within 1e-12 of max |G_g| (measured 3e-16)."""
+    law = orbit_law(eccentricity=e, true_anomaly=nu0, **{**SLOW, "semi_major_axis": a})
+    T = SLOW["duration"]
+    t = np.concatenate([np.linspace(0.0, T, 2001), T * np.linspace(0.0, 1.0, 2001),
+                        np.random.default_rng(3).uniform(0.0, T, 200)])
+    ref = _numpy_gravity_integral(law, t)
+    scale = np.max(np.abs(ref))
+    assert scale > 1e-3  # the gravity term is there to compare
+    assert np.max(np.abs(law.gravity_integral(t) - ref)) <= 1e-12 * scale
+    assert np.max(np.abs(law.gravity_table - ref[:2001])) <= 1e-12 * scale

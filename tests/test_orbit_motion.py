@@ -132,3 +132,24 @@ def test_orbit_motion_agrees_with_the_export_kepler_module(e, nu0):
     nu = np.unwrap(np.arctan2(pos[1], pos[0]))
     np.testing.assert_allclose(nu - nu[0] + nu0, s.nu, rtol=0, atol=1e-12)
     np.testing.assert_allclose(kepler.frame_rate(pos, vel), s.nu_dot, rtol=1e-12)
+
+
+@pytest.mark.parametrize(("e", "nu0"), [(0.05, 2.0), (0.3, -1.0), (0.9, 7.5)])
+def test_compiled_orbit_state_is_numpys_kepler_solve(e, nu0):
+    """orbit_state's compiled Kepler solve (kepler_point, stopped per time) against
+    eccentric_anomaly (NumPy, stopped when every time has converged) and the same
+    formulas: within 1e-13 relative (measured: up to 7e-16)."""
+    t = np.linspace(0.0, 3.0 * 2 * math.pi * math.sqrt(A**3 / MU), 997)
+    s = orbit_state(t, semi_major_axis=A, eccentricity=e, mu=MU, true_anomaly=nu0)
+    M0, n = mean_anomaly_at(e, nu0), math.sqrt(MU / A**3)
+    beta = e / (1.0 + math.sqrt(1.0 - e * e))
+
+    def nu_of(E):
+        return E + 2.0 * np.arctan2(beta * np.sin(E), 1.0 - beta * np.cos(E))
+
+    E = eccentric_anomaly(M0 + n * t, e)
+    nu = nu_of(E) - nu_of(eccentric_anomaly(np.array(M0), e)) + nu0
+    r = A * (1.0 - e * np.cos(E))
+    nu1 = math.sqrt(MU * A * (1.0 - e * e)) / r**2
+    for got, want in ((s.r, r), (s.nu, nu), (s.nu_dot, nu1), (s.gradient, MU / r**3)):
+        assert np.max(np.abs(got - want)) <= 1e-13 * np.max(np.abs(want))

@@ -273,14 +273,15 @@ def solve_cable(E: list, B: list, c: dict, inv_EF: float, tau) -> tuple[list, di
     ``ArithmeticError`` where it does not converge.
     """
     K = len(E) - 1
-    l = [np.array(x, dtype=float) for x in E]
+    # arrays (one entry per time) or Python floats (one time: a tenth of the cost)
+    l = [np.array(x, dtype=float) if isinstance(x, np.ndarray) else float(x) for x in E]
     for it in range(MASS_ITER):
         new, o = _sweep(l, E, B, c, inv_EF)
-        delta = sum(np.abs(new[j] - l[j]) * tau ** j for j in range(min(4, K - 1)))
+        delta = sum(abs(new[j] - l[j]) * tau ** j for j in range(min(4, K - 1)))
         l[:K - 1] = new
         r = 1.0 / o["TB"][0]
         l[K - 1], l[K] = o["L"][K - 1] * r, o["L"][K] * r
-        if np.all(delta <= 1e-15 * np.abs(l[0])) and it >= K // 2 + 2:
+        if np.all(delta <= 1e-15 * abs(l[0])) and it >= K // 2 + 2:
             return l, _sweep(l, E, B, c, inv_EF)[1]
     raise ArithmeticError("the fixed point of the cable with mass did not converge")
 
@@ -480,12 +481,13 @@ def _initial_paid_out(law: OrbitLaw, rho: float) -> float:
     and ``M = 2 m + rho l(0)``: the fixed point of the law's solve at ``t = 0`` with the
     masses of its own ``l(0)``."""
     th, _, psi1, _, E, B, _, _, _ = law._jets(np.zeros(1), MASS_ORDER)
-    tau = 1.0 / (2.0 * np.abs(psi1[0]))
+    E, B = [float(x[0]) for x in E], [float(x[0]) for x in B]  # one time: Python floats
+    tau = 1.0 / (2.0 * abs(float(psi1[0][0])))
     m, inv_EF = 2.0 * law.reduced_mass, 1.0 / law.axial_stiffness
-    l0 = float(E[0][0])
+    l0 = E[0]
     for _ in range(MASS_ITER):
         l, _ = solve_cable(E, B, cable_constants(m, rho, l0), inv_EF, tau)
-        new = float(l[0][0])
+        new = float(l[0])
         if abs(new - l0) <= 1e-15 * abs(l0):
             return new
         l0 = new
