@@ -143,14 +143,16 @@ def kepler_newton(M, e):
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def kepler_newton_from(M, e, E):
     """Kepler's equation at ``M`` (rad) by Newton's method from a guess ``E`` close to
-    the root (the root of a nearby time, advanced by ``dM / (1 - e cos E)``): one or two
-    steps where :func:`kepler_newton` takes four or five; the same stopping test, the
-    same root to its last bits. Falls back to :func:`kepler_newton` when it does not
-    settle."""
+    the root (the root of a nearby time, advanced by ``dM / (1 - e cos E)``): mostly one
+    step where :func:`kepler_newton` takes four or five. It stops once the error left
+    after the step, ``e sin E / (2 (1 - e cos E)) step^2``, at most
+    ``e step^2 / (2 (1 - e))`` (Newton's quadratic convergence), is below half
+    :func:`kepler_newton`'s stopping step: the same root to its last bits. Falls back to
+    :func:`kepler_newton` when it does not settle."""
     for _ in range(8):
         step = (E - e * math.sin(E) - M) / (1.0 - e * math.cos(E))
         E = E - step
-        if abs(step) <= 4.0 * 2.220446049250313e-16 * (1.0 + abs(E)):
+        if e * step * step <= (1.0 - e) * 4.0 * 2.220446049250313e-16 * (1.0 + abs(E)):
             return E
     return kepler_newton(M, e)
 
