@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 __all__ = ["OrbitState", "eccentric_anomaly", "kepler_frame", "kepler_newton",
-           "kepler_newton_from", "kepler_point",
+           "kepler_newton_from", "kepler_point", "kepler_state",
            "mean_anomaly_at", "orbit_constants", "orbit_state"]
 
 #: Newton iterations of Kepler's equation at most (from Danby's start it converges
@@ -168,7 +168,12 @@ def kepler_point(t, a, e, mu, n, M0, nu_shift):
     (:func:`mean_anomaly_at`), ``nu_shift = nu0 - nu_E(0)`` (rad) puts ``nu`` on the
     turn of ``nu0``.
     """
-    E = kepler_newton(M0 + n * t, e)
+    return kepler_state(kepler_newton(M0 + n * t, e), a, e, mu, nu_shift)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def kepler_state(E, a, e, mu, nu_shift):
+    """:func:`kepler_point`'s state from the eccentric anomaly ``E`` (rad)."""
     beta = e / (1.0 + math.sqrt(1.0 - e * e))
     nu = E + 2.0 * math.atan2(beta * math.sin(E), 1.0 - beta * math.cos(E)) + nu_shift
     r = a * (1.0 - e * math.cos(E))
@@ -183,9 +188,18 @@ def kepler_point(t, a, e, mu, n, M0, nu_shift):
 
 @numba.njit(cache=True, error_model="numpy")
 def _kepler_rows(t, a, e, mu, n, M0, nu_shift, rows):
-    """:func:`kepler_point` at every time of ``t`` into the rows of ``rows`` (8, n)."""
+    """:func:`kepler_point` at every time of ``t`` into the rows of ``rows`` (8, n),
+    Kepler's equation solved from the root of the time before
+    (:func:`kepler_newton_from`: the times of a program come in order)."""
+    if t.size == 0:
+        return
+    M_prev = M0 + n * t[0]
+    E = kepler_newton(M_prev, e)
     for i in range(t.size):
-        q = kepler_point(t[i], a, e, mu, n, M0, nu_shift)
+        M = M0 + n * t[i]
+        E = kepler_newton_from(M, e, E + (M - M_prev) / (1.0 - e * math.cos(E)))
+        M_prev = M
+        q = kepler_state(E, a, e, mu, nu_shift)
         for j in range(8):
             rows[j, i] = q[j]
 
