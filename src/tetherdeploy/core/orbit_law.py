@@ -33,7 +33,6 @@ from tetherdeploy.core.orbit_motion import (
     OrbitState,
     kepler_newton,
     kepler_newton_from,
-    kepler_point,
     orbit_constants,
     orbit_state,
 )
@@ -328,72 +327,62 @@ def _sin_cos(f: list) -> tuple[list, list]:
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def _integrand_at(c, x, a, e, mu, n, M0, nu_shift):
-    """``3 k sin 2theta / (4 psi')`` at one time ``x`` (s): the pitch and its rate by
-    :func:`~tetherdeploy.core.pitch_program.pitch_jet`'s Horner sums, the orbit by
-    :func:`~tetherdeploy.core.orbit_motion.kepler_point` (on a circle ``nu' = n``,
-    ``k = n^2``, as :func:`~tetherdeploy.core.orbit_motion.orbit_state`)."""
+def _integrand_at(c, x, orbit, warm):
+    """``3 k sin 2theta / (4 psi')`` at one time ``x`` (s).
+
+    The pitch and its rate by :func:`~tetherdeploy.core.pitch_program.pitch_jet`'s Horner
+    sums; the orbit (``orbit``: ``a, e, mu, n, M0``) by Kepler's equation solved from
+    the root at the time before (``warm``: that time's mean and eccentric anomalies,
+    updated; :func:`~tetherdeploy.core.orbit_motion.kepler_newton_from`), then
+    ``nu' = h / r^2`` and ``k = mu / r^3`` as
+    :func:`~tetherdeploy.core.orbit_motion.orbit_state` (on a circle ``nu' = n``,
+    ``k = n^2``).
+    """
     th = 0.0
     th1 = 0.0
     for i in range(7, -1, -1):
         th = th * x + c[i]
     for i in range(7, 0, -1):
         th1 = th1 * x + i * c[i]
+    a, e, mu, n = orbit[0], orbit[1], orbit[2], orbit[3]
     if e == 0.0:
         nu1, k = n, n * n
     else:
-        q = kepler_point(x, a, e, mu, n, M0, nu_shift)
-        nu1, k = q[2], q[7]
+        M = orbit[4] + n * x
+        E = warm[1]
+        E = kepler_newton_from(M, e, E + (M - warm[0]) / (1.0 - e * math.cos(E)))
+        warm[0], warm[1] = M, E
+        r = a * (1.0 - e * math.cos(E))
+        nu1, k = math.sqrt(mu * a * (1.0 - e * e)) / (r * r), mu / r**3
     return 0.75 * k * math.sin(2.0 * th) / (nu1 + th1)
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def _gl_piece(c, lo, hi, orbit, xq, wq):
-    """Gauss-Legendre on ``[lo, hi]`` of :func:`_integrand_at`; ``orbit`` holds
-    ``a, e, mu, n, M0, nu_shift``."""
+def _gl_piece(c, lo, hi, orbit, warm, xq, wq):
+    """Gauss-Legendre on ``[lo, hi]`` of :func:`_integrand_at`."""
     half, mid = 0.5 * (hi - lo), 0.5 * (lo + hi)
     acc = 0.0
     for j in range(xq.size):
-        acc += _integrand_at(c, mid + half * xq[j], orbit[0], orbit[1], orbit[2], orbit[3],
-                             orbit[4], orbit[5]) * wq[j]
+        acc += _integrand_at(c, mid + half * xq[j], orbit, warm) * wq[j]
     return half * acc
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _warm_start(orbit, t):
+    """The anomalies ``(M, E)`` at the time ``t`` (s): where :func:`_integrand_at` starts."""
+    M = orbit[4] + orbit[3] * t
+    return np.array([M, kepler_newton(M, orbit[1]) if orbit[1] > 0.0 else M])
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _gravity_table(c, t_grid, orbit, xq, wq, table):
-    """``G_g`` at the nodes ``t_grid`` into ``table``: the running sum of the pieces.
-
-    :func:`_gl_piece`'s sums, with Kepler's equation at each quadrature node solved from
-    the root at the node before (:func:`~tetherdeploy.core.orbit_motion.kepler_newton_from`:
-    the nodes come in order of time), on the ellipse.
-    """
-    a, e, mu, n, M0 = orbit[0], orbit[1], orbit[2], orbit[3], orbit[4]
+    """``G_g`` at the nodes ``t_grid`` into ``table``: the running sum of the pieces
+    (the quadrature nodes come in order of time: each Kepler solve starts from the
+    root before)."""
+    warm = _warm_start(orbit, t_grid[0])
     table[0] = 0.0
-    if e == 0.0:
-        for i in range(t_grid.size - 1):
-            table[i + 1] = table[i] + _gl_piece(c, t_grid[i], t_grid[i + 1], orbit, xq, wq)
-        return
-    h = math.sqrt(mu * a * (1.0 - e * e))
-    M_prev = M0 + n * t_grid[0]
-    E = kepler_newton(M_prev, e)
     for i in range(t_grid.size - 1):
-        lo, hi = t_grid[i], t_grid[i + 1]
-        half, mid = 0.5 * (hi - lo), 0.5 * (lo + hi)
-        acc = 0.0
-        for j in range(xq.size):
-            x = mid + half * xq[j]
-            M = M0 + n * x
-            E = kepler_newton_from(M, e, E + (M - M_prev) / (1.0 - e * math.cos(E)))
-            M_prev = M
-            r = a * (1.0 - e * math.cos(E))
-            th = 0.0
-            th1 = 0.0
-            for k in range(7, -1, -1):
-                th = th * x + c[k]
-            for k in range(7, 0, -1):
-                th1 = th1 * x + k * c[k]
-            acc += 0.75 * (mu / r**3) * math.sin(2.0 * th) / (h / (r * r) + th1) * wq[j]
-        table[i + 1] = table[i] + half * acc
+        table[i + 1] = table[i] + _gl_piece(c, t_grid[i], t_grid[i + 1], orbit, warm, xq, wq)
 
 
 #: Width (in table intervals) below which a piece of ``G_g`` is the midpoint rule's: its
@@ -408,24 +397,23 @@ def _gravity_at(c, t, t_grid, table, orbit, xq, wq, out):
     h = t_grid[1] - t_grid[0]
     top = t_grid.size - 2
     tiny = _TINY * h
+    warm = _warm_start(orbit, t[0] if t.size else 0.0)
     for i in range(t.size):
         j = min(max(int(math.floor(t[i] / h)), 0), top)
         if t[i] - t_grid[j] <= tiny:  # at a node (a sample on the grid): the midpoint rule
             w = t[i] - t_grid[j]
-            out[i] = table[j] + w * _integrand_at(c, t_grid[j] + 0.5 * w, orbit[0], orbit[1],
-                                                  orbit[2], orbit[3], orbit[4], orbit[5])
+            out[i] = table[j] + w * _integrand_at(c, t_grid[j] + 0.5 * w, orbit, warm)
         elif t_grid[j + 1] - t[i] <= tiny:  # just below the next node
             w = t_grid[j + 1] - t[i]
-            out[i] = table[j + 1] - w * _integrand_at(c, t[i] + 0.5 * w, orbit[0], orbit[1],
-                                                      orbit[2], orbit[3], orbit[4], orbit[5])
+            out[i] = table[j + 1] - w * _integrand_at(c, t[i] + 0.5 * w, orbit, warm)
         else:
-            out[i] = table[j] + _gl_piece(c, t_grid[j], t[i], orbit, xq, wq)
+            out[i] = table[j] + _gl_piece(c, t_grid[j], t[i], orbit, warm, xq, wq)
 
 
 def _orbit_row(law: OrbitLaw) -> np.ndarray:
-    """The orbit as the compiled integrand takes it: ``a, e, mu, n, M0, nu_shift``."""
+    """The orbit as the compiled integrand takes it: ``a, e, mu, n, M0``."""
     a, e, mu = law.semi_major_axis, law.eccentricity, law.mu
-    return np.array([a, e, mu, *orbit_constants(a, e, mu, law.true_anomaly)])
+    return np.array([a, e, mu, *orbit_constants(a, e, mu, law.true_anomaly)[:2]])
 
 
 def orbit_law(*, initial_length: float, initial_spin_rate: float, final_spin_rate: float,
