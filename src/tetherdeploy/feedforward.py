@@ -153,10 +153,10 @@ def orbit_cable_problem(scenario: Scenario) -> str | None:
     None.
 
     :func:`design` and :func:`design_batch` (so the sweeps) take an elliptic orbit on a
-    cable with mass: the NumPy law of :mod:`tetherdeploy.core.orbit_law`, one design at a
-    time (0.1 to 0.7 s each against a millisecond on a circle); the searches over designs
-    (ranges, maps, inverse design, optimisation, reports) take an ellipse on a massless
-    cable only.
+    cable with mass: the law of :mod:`tetherdeploy.core.orbit_law`, one design at a time
+    (its fixed point in NumPy: about 16 ms each against 1.2 ms on a circle); the searches
+    over designs (ranges, maps, inverse design, optimisation, reports) take an ellipse on
+    a massless cable only.
     """
     e, rho = scenario.orbit.eccentricity, scenario.tether.linear_density
     if e == 0.0 or rho == 0.0:

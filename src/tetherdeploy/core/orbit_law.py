@@ -1,4 +1,4 @@
-"""The feedforward law in a Kepler orbit (massless cable), in NumPy.
+"""The feedforward law in a Kepler orbit (massless cable or one with mass).
 
 docs/method.md ("The law in an elliptic orbit"): with the pitch ``theta`` from the local
 vertical, ``nu`` the true anomaly, ``psi = nu + theta`` the absolute angle of the tether
@@ -15,7 +15,9 @@ on a circle (``e = 0``) it is the closed form of today, bit for bit, and every p
 equals the compiled law's (:mod:`tetherdeploy.core.deployment_law`) to its rounding.
 
 ``G_g`` is tabulated by composite 8-node Gauss-Legendre quadrature (exact to degree 15
-on each interval) on intervals no wider than an eighth of a period of ``sin 2theta``.
+on each interval) on intervals no wider than an eighth of a period of ``sin 2theta``,
+compiled (Numba), Kepler's equation at each node solved from the root at the node before.
+The jets and the cable's fixed point are NumPy.
 The derivatives (``L'`` to ``L''''``, ``T'``, ``l'``, ``l''``) come from jets
 (truncated Taylor series) of these formulas, the orbit's from the jet of
 ``r'' = h^2/r^3 - mu/r^2``: no differencing.
