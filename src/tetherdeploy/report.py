@@ -444,7 +444,7 @@ def _best_designs(s: Scenario) -> tuple:
             reason="not searched for a cable with mass (tether.linear_density > 0): the "
                    "two searches take minutes on one; run tetherdeploy optimize for one"),)
     if s.orbit.eccentricity > 0:
-        # An elliptic design is the orbit law, one design at a time (10 to 14 times the
+        # An elliptic design is the orbit law, one design at a time (10 to 15 times the
         # compiled circle's, benchmarks/bench_elliptic_design.py): the two searches take
         # 44 s of CPU at e = 0.05 against 1 s on the circle (loaded 2-core machine).
         return (BestDesign(
