@@ -122,7 +122,11 @@ def orbit_constants(a: float, e: float, mu: float, nu0: float) -> tuple[float, f
     M0 = _mean_anomaly_at_start(e, nu0)
     if e == 0.0:
         return n, M0, 0.0
-    return n, M0, nu0 - kepler_point(0.0, a, e, mu, n, M0, 0.0)[1]
+    # nu_E(0) in NumPy (the same Newton iteration from the same start: the same root),
+    # no compile of kepler_point for the interpreter
+    E = float(eccentric_anomaly(np.array(M0), e))
+    beta = e / (1.0 + math.sqrt(1.0 - e * e))
+    return n, M0, nu0 - (E + 2.0 * math.atan2(beta * math.sin(E), 1.0 - beta * math.cos(E)))
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
