@@ -136,7 +136,7 @@ def test_orbit_motion_agrees_with_the_export_kepler_module(e, nu0):
 
 @pytest.mark.parametrize(("e", "nu0"), [(0.05, 2.0), (0.3, -1.0), (0.9, 7.5)])
 def test_compiled_orbit_state_is_numpys_kepler_solve(e, nu0):
-    """orbit_state's compiled Kepler solve (kepler_point, stopped per time) against
+    """orbit_state's compiled Kepler solve (kepler_newton_from, stopped per time) against
     eccentric_anomaly (NumPy, stopped when every time has converged) and the same
     formulas: within 1e-13 relative (measured: up to 7e-16)."""
     t = np.linspace(0.0, 3.0 * 2 * math.pi * math.sqrt(A**3 / MU), 997)

@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 __all__ = ["OrbitState", "eccentric_anomaly", "kepler_frame", "kepler_newton",
-           "kepler_newton_from", "kepler_point", "kepler_state",
+           "kepler_newton_from", "kepler_state",
            "mean_anomaly_at", "orbit_constants", "orbit_state"]
 
 #: Newton iterations of Kepler's equation at most (from Danby's start it converges
@@ -114,7 +114,7 @@ def orbit_state(t, *, semi_major_axis: float, eccentricity: float, mu: float,
 
 
 def orbit_constants(a: float, e: float, mu: float, nu0: float) -> tuple[float, float, float]:
-    """``(n, M0, nu_shift)`` of :func:`kepler_point` for the orbit ``a`` (m), ``e``,
+    """``(n, M0, nu_shift)`` of the compiled Kepler solve for the orbit ``a`` (m), ``e``,
     ``mu`` (m^3/s^2) at true anomaly ``nu0`` (rad) at ``t = 0``: the mean motion
     (rad/s), the mean anomaly at ``t = 0`` and the shift (rad) that puts the continuous
     ``nu_E`` of Kepler's equation on the turn of ``nu0`` (both continuous in ``E``)."""
@@ -123,7 +123,7 @@ def orbit_constants(a: float, e: float, mu: float, nu0: float) -> tuple[float, f
     if e == 0.0:
         return n, M0, 0.0
     # nu_E(0) in NumPy (the same Newton iteration from the same start: the same root),
-    # no compile of kepler_point for the interpreter
+    # no compiled entry point for the interpreter to compile
     E = float(eccentric_anomaly(np.array(M0), e))
     beta = e / (1.0 + math.sqrt(1.0 - e * e))
     return n, M0, nu0 - (E + 2.0 * math.atan2(beta * math.sin(E), 1.0 - beta * math.cos(E)))
@@ -162,22 +162,11 @@ def kepler_newton_from(M, e, E):
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def kepler_point(t, a, e, mu, n, M0, nu_shift):
-    """The ellipse at one time ``t`` (s), for compiled code (``e > 0``).
-
-    Returns ``r, nu, nu', nu'', nu''', r', r'', mu/r^3`` (SI): :func:`orbit_state`'s
-    formulas, Kepler's equation by the same Newton iteration (stopped per time rather
-    than when every time has converged: the same root to its last bits). ``n`` is the
-    mean motion ``sqrt(mu/a^3)``, ``M0`` the mean anomaly at ``t = 0``
-    (:func:`mean_anomaly_at`), ``nu_shift = nu0 - nu_E(0)`` (rad) puts ``nu`` on the
-    turn of ``nu0``.
-    """
-    return kepler_state(kepler_newton(M0 + n * t, e), a, e, mu, nu_shift)
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
 def kepler_state(E, a, e, mu, nu_shift):
-    """:func:`kepler_point`'s state from the eccentric anomaly ``E`` (rad)."""
+    """The ellipse's state from the eccentric anomaly ``E`` (rad), for compiled code
+    (``e > 0``): ``r, nu, nu', nu'', nu''', r', r'', mu/r^3`` (SI), :func:`orbit_state`'s
+    formulas; ``nu_shift = nu0 - nu_E(0)`` (rad, :func:`orbit_constants`) puts ``nu`` on
+    the turn of ``nu0``."""
     beta = e / (1.0 + math.sqrt(1.0 - e * e))
     nu = E + 2.0 * math.atan2(beta * math.sin(E), 1.0 - beta * math.cos(E)) + nu_shift
     r = a * (1.0 - e * math.cos(E))
@@ -192,7 +181,7 @@ def kepler_state(E, a, e, mu, nu_shift):
 
 @numba.njit(cache=True, error_model="numpy")
 def _kepler_rows(t, a, e, mu, n, M0, nu_shift, rows):
-    """:func:`kepler_point` at every time of ``t`` into the rows of ``rows`` (8, n),
+    """:func:`kepler_state` at every time of ``t`` into the rows of ``rows`` (8, n),
     Kepler's equation solved from the root of the time before
     (:func:`kepler_newton_from`: the times of a program come in order)."""
     if t.size == 0:
