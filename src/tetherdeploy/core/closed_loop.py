@@ -9,11 +9,19 @@ measurement, the identification of stiffness and lag, the re-plan (the compiled 
 solve), the segment law, the Hermite table, the DOP853 integration of every segment and
 of the free phase, and the refusals run in one compiled kernel, specialised per model
 and disk-cached as the integrator's kernels are
-(:func:`tetherdeploy.core.integrate.specialise`); only the model's ``outputs`` are
-evaluated afterwards, per segment. ``tests/closed_loop_reference.py`` keeps the former
+(:func:`tetherdeploy.core.integrate.specialise`, for the model's state size), and with
+them the model's outputs on each segment's samples, with the segment's table, when the
+model gives them in compiled form (``Model.output_row``; otherwise its ``outputs`` are
+evaluated afterwards, per segment, in Python: the same numbers, at about twice the
+loop's cost for the elastic model). ``tests/closed_loop_reference.py`` keeps the former
 segment-by-segment Python loop as the test oracle (reproduced bit for bit), and
 ``tests/closed_loop_independent.py`` an independent route (NumPy re-plans, the law in
 closed form, scipy's DOP853) that it meets to the integrators' tolerances.
+In an elliptic orbit (``params[P_ECCENTRICITY] > 0``) the re-plans take the orbit's
+law (:func:`tetherdeploy.core.replan.replan_coefficients_orbit`,
+:func:`tetherdeploy.core.orbit_segment.segment_law_orbit`): the frame's ``nu'``,
+``nu''`` and the gradient ``mu/r^3`` at the re-planning instant where the circle has
+``omega``, ``0`` and ``omega^2``; on a circle the circle's code runs, bit for bit.
 Everything below was chosen by flying the alternatives (``tests/test_closed_loop.py``
 and the README's comparison hold the numbers):
 
@@ -88,11 +96,25 @@ import numpy as np
 # output rows (c, s, omega, L0, w0, m_star, EF, xq, wq, out) can replace it.
 from tetherdeploy.core import background
 from tetherdeploy.core.deployment_law import DEFAULT_NODES, segment_law
-from tetherdeploy.core.integrate import _dop853_inline, specialise
+from tetherdeploy.core.integrate import _dop853_sized, _size_constant, specialise
 from tetherdeploy.core.models.elastic import cable_tension
-from tetherdeploy.core.models.protocol import P_DAMPING, P_EF, P_H, P_NODES, P_T_FIRST
+from tetherdeploy.core.models.protocol import (
+    P_DAMPING,
+    P_ECCENTRICITY,
+    P_EF,
+    P_H,
+    P_MEAN_ANOMALY,
+    P_NODES,
+    P_OMEGA,
+    P_T_FIRST,
+)
 from tetherdeploy.core.models.reel_table import fill_program, program_at
-from tetherdeploy.core.replan import replan_coefficients
+from tetherdeploy.core.orbit_motion import kepler_frame
+from tetherdeploy.core.orbit_segment import orbit_jets, plan_length_rate, segment_law_orbit
+from tetherdeploy.core.replan import replan_coefficients, replan_coefficients_orbit
+
+# The grid entries of the parameter vector, one slice (the post-processing sets them).
+assert (P_T_FIRST, P_H, P_NODES) == (P_T_FIRST, P_T_FIRST + 1, P_T_FIRST + 2)
 
 __all__ = ["ClosedLoopReport", "ReplanSettings", "compile_kernel", "fly_closed_loop",
            "identify_lag", "replan_times"]
@@ -346,6 +368,11 @@ def _all_finite(x):
     return True
 
 
+@numba.njit(cache=True, nogil=True)
+def _no_output_row(t, y, params, table, out):
+    """The output row of a model without one (``N_ROWS = 0``: never called)."""
+
+
 # Entries of the settings vector of the compiled loop.
 _S_TURNS, _S_DURATION, _S_OMEGA, _S_WF, _S_LF, _S_MSTAR, _S_EF, _S_H = range(8)
 _S_SPEED_LIMIT, _S_GRAVITY, _S_REEL0, _S_LAG, _S_TENSION0, _S_REEL_RATE0 = range(8, 14)
@@ -373,8 +400,20 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
     omega = settings[_S_OMEGA]
     n_times = times.size
     m = t_eval.size
-    n_state = y0.size
+    # The states the integrator loops over: the copy's N_STATE, a constant LLVM unrolls
+    # the loops with (as the open loop's kernel), or any size (-1).
+    n_state = y0.size if N_STATE < 0 else N_STATE  # noqa: F821 (a global of each copy)
     params = params.copy()
+    # The Kepler orbit (e > 0): the plans take its nu', nu'' and mu/r^3 at the re-plan
+    # instants and its end values at T_F; on a circle the code of the circle, bit for bit.
+    ecc = params[P_ECCENTRICITY]
+    elliptic = ecc != 0.0
+    mean_motion = params[P_OMEGA]
+    M0 = params[P_MEAN_ANOMALY]
+    nu_jet = np.empty(6)
+    k_jet = np.empty(6)
+    orbit_jets(T_F, ecc, mean_motion, M0, nu_jet, k_jet)
+    nu1_end, nu2_end, nu3_end, k_end = nu_jet[0], nu_jet[1], 2.0 * nu_jet[2], k_jet[0]
     # The segments' ends and node counts, known in advance: one array for all tables.
     t_ends = np.empty(n_times)
     n_nodes = np.empty(n_times, np.int64)
@@ -402,6 +441,11 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
     report[_R_MAX_REJECTED] = np.nan
     report[_R_LAST] = np.nan
     Y = np.full((m, n_state), np.nan)
+    # The model's outputs, sample by sample with each segment's table (N_ROWS rows of
+    # OUTPUT_ROW, globals of the copy; none for a model without a compiled row).
+    n_rows = N_ROWS  # noqa: F821
+    rows_out = np.full((n_rows, m), np.nan)
+    row_buf = np.empty(max(n_rows, 1))
 
     prog = np.empty((8, n_max))
     local = np.empty(n_max)
@@ -482,24 +526,43 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
                 sum_te += T_meas * strain
                 sum_ee += strain * strain
             stiffness = sum_te / sum_ee if sum_ee > 0.0 else settings[_S_EF]
+            # the frame's rate (omega on a circle), its rate of change and mu/r^3
+            nu1, nu2, kk = omega, 0.0, omega * omega
+            if elliptic:
+                _, nu1, nu2, kk = kepler_frame(t_k, ecc, mean_motion, M0)
             if reel_source:
                 # The slow length: what the reel paid out, stretched by the planned
                 # tension; the slow spin: the measured angular momentum at that length.
-                K = (omega + sp_m) * (L_m * L_m)
+                K = (nu1 + sp_m) * (L_m * L_m)
                 L_m = l_now * (1.0 + T_plan / stiffness)
-                sp_m = K / (L_m * L_m) - omega
+                sp_m = K / (L_m * L_m) - nu1
             if plan_rate:
-                Ld_m = _plan_length_rate(plan_c, t_k - plan_t0, L_m, omega)
+                if elliptic:
+                    Ld_m = plan_length_rate(plan_c, t_k - plan_t0, L_m, nu1, nu2, kk)
+                else:
+                    Ld_m = _plan_length_rate(plan_c, t_k - plan_t0, L_m, omega)
             jerk = _plan_jerk(plan_c, t_k - plan_t0)
-            wF_new = replan_coefficients(
-                t_k, th_m, sp_m, L_m, Ld_m, jerk, settings[_S_TURNS], T_F, omega,
-                settings[_S_WF], settings[_S_LF], hold_length,
-                settings[_S_GRAVITY] - gravity_at[k], new_c)
+            if elliptic:
+                wF_new = replan_coefficients_orbit(
+                    t_k, th_m, sp_m, L_m, Ld_m, jerk, settings[_S_TURNS], T_F, nu1, nu2, kk,
+                    settings[_S_WF], settings[_S_LF], hold_length,
+                    settings[_S_GRAVITY] - gravity_at[k], nu1_end, nu2_end, nu3_end, k_end,
+                    new_c)
+            else:
+                wF_new = replan_coefficients(
+                    t_k, th_m, sp_m, L_m, Ld_m, jerk, settings[_S_TURNS], T_F, omega,
+                    settings[_S_WF], settings[_S_LF], hold_length,
+                    settings[_S_GRAVITY] - gravity_at[k], new_c)
             flown = False
             if _all_finite(new_c):
                 _nodes(span, nn, 0.0, t_k, local, node_t)
-                segment_law(new_c, local[:nn], omega, L_m, sp_m, settings[_S_MSTAR], stiffness,
-                            xq, wq, prog[:, :nn])
+                if elliptic:
+                    segment_law_orbit(new_c, local[:nn], t_k, ecc, mean_motion, M0, L_m,
+                                      sp_m, settings[_S_MSTAR], stiffness, xq, wq,
+                                      prog[:, :nn])
+                else:
+                    segment_law(new_c, local[:nn], omega, L_m, sp_m, settings[_S_MSTAR],
+                                stiffness, xq, wq, prog[:, :nn])
                 speed = _max_abs(prog[1, :nn])
                 if not _all_finite(prog[0, :nn]):
                     pass
@@ -522,8 +585,13 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
                         report[_R_MAX_PLAN] = speed
             if not flown:  # keep flying the plan in force
                 _nodes(span, nn, t_k - plan_t0, t_k, local, node_t)
-                segment_law(plan_c, local[:nn], omega, plan_L0, plan_w0, settings[_S_MSTAR],
-                            stiffness, xq, wq, prog[:, :nn])
+                if elliptic:
+                    segment_law_orbit(plan_c, local[:nn], plan_t0, ecc, mean_motion, M0,
+                                      plan_L0, plan_w0, settings[_S_MSTAR], stiffness, xq,
+                                      wq, prog[:, :nn])
+                else:
+                    segment_law(plan_c, local[:nn], omega, plan_L0, plan_w0,
+                                settings[_S_MSTAR], stiffness, xq, wq, prog[:, :nn])
             # Lead the plan by the reel's lag, so that a lagging reel pays out the plan.
             for i in range(nn):
                 value[i] = prog[0, i] + lag * prog[1, i]
@@ -561,16 +629,21 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
                 te = np.empty(cnt + 1)
                 te[:cnt] = t_eval[i_out:j]
                 te[cnt] = t_next
-        Ys, ns, nf, status, ne, tf = _dop853_inline(
+        Ys, ns, nf, status, ne, tf = _dop853_sized(
             rhs,  # noqa: F821 (a global of each specialised copy, see _kernel)
             monitor,  # noqa: F821
-            t0, y, te, params, table, rtol, atol, np.inf, 0.0, max(0, max_steps - nsteps))
+            n_state, t0, y, te, params, table, rtol, atol, np.inf, 0.0, max(0, max_steps - nsteps))
         nsteps += ns
         nfev += nf
         if ne != 0 and n_events == 0:
             t_first = tf
         n_events += ne
         Y[i_out:j] = Ys[:cnt]
+        if n_rows > 0:
+            for q in range(cnt):
+                OUTPUT_ROW(te[q], Ys[q], params, table, row_buf)  # noqa: F821
+                for r in range(n_rows):
+                    rows_out[r, i_out + q] = row_buf[r]
         if free:
             break
         seg_samples[n_seg, 0] = i_out
@@ -599,23 +672,37 @@ def _closed_loop_template(y0, t_eval, params, times, noise, settings, c0, gravit
     report[_R_REPLANS] = replans
     report[_R_REJECTED] = rejected
     return (Y, nsteps, nfev, status, n_events, t_first, report, n_seg, seg_samples,
-            seg_rows, seg_grid, tables, i_free)
+            seg_rows, seg_grid, tables, i_free, rows_out)
 
 
-@functools.cache
-def _kernel(rhs, monitor):
-    """Return the closed loop compiled for this ``rhs`` and ``monitor``.
+def _kernel(rhs, monitor, n_states=None, output_row=None, output_rows=0):
+    """Return the closed loop compiled for this ``rhs``, ``monitor``, state size and
+    output row (``output_row`` writing ``output_rows`` floats: the model's compiled
+    outputs, :class:`tetherdeploy.core.models.protocol.Model`; None: none).
 
     Specialised and disk-cached as the integrator's kernels are (a copy of
     :func:`_closed_loop_template` with the model functions bound as globals, cached under
     a key naming the model and hashing the sources); a model without a source file gets
-    the same copy compiled without the disk cache.
+    the same copy compiled without the disk cache. ``n_states`` (the model's state
+    size) is frozen into the copy, so that LLVM unrolls the integrator's loops over the
+    states, as in the open loop's kernel (:func:`tetherdeploy.core.integrate._specialise`);
+    None compiles it for any size.
     """
-    kernel = specialise(_closed_loop_template, rhs, monitor)
+    if output_row is None:
+        output_row, output_rows = _no_output_row, 0
+    return _kernel_sized(rhs, monitor, _size_constant(n_states), output_row,
+                         int(output_rows))
+
+
+@functools.cache
+def _kernel_sized(rhs, monitor, n_state, output_row, n_rows):
+    constants = dict(N_STATE=n_state, OUTPUT_ROW=output_row, N_ROWS=n_rows)
+    kernel = specialise(_closed_loop_template, rhs, monitor, **constants)
     if kernel is None:
         import types as pytypes
 
-        namespace = dict(_closed_loop_template.__globals__, rhs=rhs, monitor=monitor)
+        namespace = dict(_closed_loop_template.__globals__, rhs=rhs, monitor=monitor,
+                         **constants)
         py_func = pytypes.FunctionType(_closed_loop_template.__code__, namespace,
                                        _closed_loop_template.__name__)
         kernel = numba.njit(nogil=True)(py_func)
@@ -633,16 +720,20 @@ KERNEL_SIGNATURE = (
 )
 
 
-def compile_kernel(rhs, monitor, *, wait=True):
+def compile_kernel(rhs, monitor, *, n_states=None, output_row=None, output_rows=0,
+                   wait=True):
     """Compile, or load from the disk cache, the closed loop of a model ahead of a run.
 
     The counterpart of :func:`tetherdeploy.core.integrate.compile_kernel`: call it
     before timing a closed-loop run, so that the time measured is the run's only. With
     ``wait``, a child process compiling this model's kernels
     (:func:`tetherdeploy.compile_cache.compile_in_background`) is waited for first.
-    Returns the kernel.
+    ``n_states``: the state size the run will fly (``y0.size``), the kernel
+    :func:`fly_closed_loop` runs; None the kernel for any size; ``output_row``,
+    ``output_rows``: the model's compiled outputs (see :func:`fly_closed_loop`'s
+    ``rows``). Returns the kernel.
     """
-    kernel = _kernel(rhs, monitor)
+    kernel = _kernel(rhs, monitor, n_states, output_row, output_rows)
     if not kernel.overloads:
         if wait:
             background.wait_for(rhs)
@@ -683,13 +774,15 @@ def fly_closed_loop(
     rtol: float,
     atol: float,
     max_steps: int = 10_000_000,
+    rows=None,
 ):
     """Fly a deployment under closed-loop re-planning, then the free phase.
 
     The whole loop (measurement, identification, re-plan, segment programs, table,
     integration, lag identification, refusals) runs in one compiled function per model;
-    only ``outputs`` is evaluated afterwards, on each segment's samples with the
-    segment's table.
+    the model's ``rows`` (its compiled outputs) are evaluated in it too; without them
+    ``outputs`` is evaluated afterwards, on each segment's samples with the segment's
+    table.
 
     Parameters
     ----------
@@ -713,6 +806,11 @@ def fly_closed_loop(
         True for a modelled reel (the states 6 and 7 are its paid-out length and speed,
         and the reel speed is the rate of state 6 that ``rhs`` gives); False for an
         ideal reel, which pays out the command itself.
+    rows : tuple, optional
+        ``(output_row, output_rows, outputs_from_rows)``, the model's outputs in
+        compiled form (:class:`tetherdeploy.core.models.protocol.Model`): evaluated in
+        the kernel on each segment's samples with the segment's table, the same numbers
+        as ``outputs`` per segment, without a Python call per segment. None: ``outputs``.
 
     Returns
     -------
@@ -737,7 +835,8 @@ def fly_closed_loop(
         raise ValueError(f"gravity_at_replans must hold {times.size} values, got "
                          f"{gravity_at.size}")
     (Y, nsteps, nfev, status, n_events, t_first, rep, n_seg, seg_samples, seg_rows,
-     seg_grid, tables, i_free) = _kernel(rhs, monitor)(
+     seg_grid, tables, i_free, R) = _kernel(rhs, monitor, np.size(y0),
+                                            *(rows[:2] if rows else ()))(
         np.ascontiguousarray(y0, dtype=float), t_eval, params, times, scaled,
         _settings_vector(cfg), np.ascontiguousarray(cfg.design_coefficients, dtype=float),
         gravity_at, bool(reel), cfg.hold == "length", cfg.length_rate == "plan",
@@ -749,18 +848,23 @@ def fly_closed_loop(
         max_plan_speed=_number(rep[_R_MAX_PLAN]), last_replan_time=_number(rep[_R_LAST]),
         final_spin_target=_number(rep[_R_TARGET]), max_command_jump=_number(rep[_R_JUMP]),
         lag_estimate=_number(rep[_R_LAG]), stiffness_estimate=_number(rep[_R_STIFFNESS]))
+    if rows:  # computed in the kernel: NaN rows where nothing was flown
+        return (Y, rows[2](R, Y), int(nsteps), int(nfev), int(status), int(n_events),
+                _number(t_first), report)
     # The outputs, segment by segment with each segment's table, then the free phase on
     # the last table (it holds its final value: the reel is stopped).
     pieces = []
     p = params.copy()  # one vector, its grid entries set per segment
-    for s in range(n_seg):
-        i0, i1 = seg_samples[s]
+    # Python numbers and lists (not NumPy scalars): this loop runs once per re-plan.
+    grid = slice(P_T_FIRST, P_NODES + 1)
+    spans = zip(seg_samples[:n_seg].tolist(), seg_rows[:n_seg].tolist(),
+                seg_grid[:n_seg].tolist(), strict=True)
+    for (i0, i1), (r0, r1), g in spans:
         if i1 > i0:
-            p[P_T_FIRST], p[P_H], p[P_NODES] = seg_grid[s]
-            table = tables[seg_rows[s, 0]:seg_rows[s, 1]]
-            pieces.append((i0, i1, outputs(t_eval[i0:i1], Y[i0:i1], p, table)))
+            p[grid] = g
+            pieces.append((i0, i1, outputs(t_eval[i0:i1], Y[i0:i1], p, tables[r0:r1])))
     if i_free < t_eval.size:
-        p[P_T_FIRST], p[P_H], p[P_NODES] = seg_grid[n_seg - 1]
+        p[grid] = seg_grid[n_seg - 1]
         table = tables[seg_rows[n_seg - 1, 0]:seg_rows[n_seg - 1, 1]]
         pieces.append((i_free, t_eval.size, outputs(t_eval[i_free:], Y[i_free:], p, table)))
     out = {}

@@ -379,6 +379,13 @@ class Model:
     extra_output_units : tuple of (str, str), optional
         The keys ``extra_outputs`` returns, with their units (what a sweep stores per
         point): ``(("max_transverse_deflection", "m"),)``; default none.
+    output_row, output_rows, outputs_from_rows : optional
+        The outputs in compiled form, for the compiled closed loop (which evaluates them
+        in its kernel, segment by segment, instead of calling :meth:`outputs_at` per
+        segment in Python): ``output_row(t, y, params, table, out)`` (jitted) writes
+        ``output_rows`` floats of one sample into ``out``, and
+        ``outputs_from_rows(R, Y) -> dict`` is :meth:`outputs_at`'s dict from the rows
+        ``R`` (``output_rows``, m) and the states ``Y``. Default: none.
     """
 
     name: str
@@ -402,6 +409,9 @@ class Model:
     jacobi_integral: Callable[..., np.ndarray] | None = None
     extra_outputs: Callable[[dict], dict] | None = None
     extra_output_units: tuple[tuple[str, str], ...] = ()
+    output_row: Any = None
+    output_rows: int = 0
+    outputs_from_rows: Callable[..., dict] | None = None
 
     # The hooks' defaults: what a two-body model with a massless cable does.
     def prepare(self, setup: FlightSetup) -> tuple[Model, np.ndarray, np.ndarray]:
