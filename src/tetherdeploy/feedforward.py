@@ -153,10 +153,10 @@ def orbit_cable_problem(scenario: Scenario) -> str | None:
     None.
 
     :func:`design` and :func:`design_batch` (so the sweeps) take an elliptic orbit on a
-    cable with mass: the NumPy law of :mod:`tetherdeploy.core.orbit_law`, one design at a
-    time (0.1 to 0.7 s each against a millisecond on a circle); the searches over designs
-    (ranges, maps, inverse design, optimisation, reports) take an ellipse on a massless
-    cable only.
+    cable with mass: the law of :mod:`tetherdeploy.core.orbit_law`, one design at a time
+    (its fixed point in NumPy: about 16 ms each against 1.2 ms on a circle); the searches
+    over designs (ranges, maps, inverse design, optimisation, reports) take an ellipse on
+    a massless cable only.
     """
     e, rho = scenario.orbit.eccentricity, scenario.tether.linear_density
     if e == 0.0 or rho == 0.0:
@@ -579,11 +579,8 @@ def orbit_programs(law, t, *, gravity: bool = False) -> dict[str, np.ndarray]:
     (``I = m* L^2``; on a cable with mass ``L^2 J(l)``, with the programs of
     :data:`CABLE_MASS_PROGRAM_UNITS` too).
     """
-    from tetherdeploy.core.orbit_motion import orbit_state
-
-    ev = law.evaluate(t)
-    k = orbit_state(t, semi_major_axis=law.semi_major_axis, eccentricity=law.eccentricity,
-                    mu=law.mu, true_anomaly=law.true_anomaly).gradient
+    ev, orbit = law.evaluate_with_orbit(t)
+    k = orbit.gradient
     out = {name: ev[name] for name in PROGRAM_UNITS if name in ev}
     if gravity:
         out["gravity_integral"] = ev["gravity_integral"]
