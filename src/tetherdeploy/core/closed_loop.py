@@ -317,20 +317,10 @@ def _plan_jerk(c, x):
 
 @numba.njit(cache=True, nogil=True)
 def _plan_length_rate(c, x, length, omega):
-    """Return ``L' = L g`` with ``g`` of the length law of ``c`` at local time ``x``, m/s."""
-    th = 0.0
-    w = 0.0
-    a = 0.0
-    xp = 1.0  # x^i, by repeated products
-    for i in range(8):
-        th += c[i] * xp
-        if i + 1 < 8:
-            w += (i + 1) * c[i + 1] * xp
-        if i + 2 < 8:
-            a += (i + 2) * (i + 1) * c[i + 2] * xp
-        xp *= x
-    return -length * (3.0 * (omega * omega) * math.sin(2.0 * th) + 2.0 * a) / (
-        4.0 * (omega + w))
+    """Return ``L' = L g`` with ``g`` of the length law of ``c`` at local time ``x``, m/s:
+    the orbit's rate on a circle (``nu' = omega``, ``nu'' = 0``, ``mu/r^3 = omega^2``),
+    the same floats."""
+    return plan_length_rate(c, x, length, omega, 0.0, omega * omega)
 
 
 @numba.njit(cache=True, nogil=True)
