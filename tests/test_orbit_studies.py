@@ -117,13 +117,22 @@ def test_the_optimum_in_an_ellipse_sits_on_the_ranges_edge():
     assert d.scalars["max_reel_speed"] == pytest.approx(o.value, rel=1e-9)
 
 
-def test_the_report_of_an_ellipse_does_not_search_its_best_designs():
+@pytest.mark.slow  # 15 s on a quiet 2-core machine (0.7 s on the circle)
+def test_the_report_of_an_ellipse_searches_its_best_designs():
+    """The report's two searches in the ellipse: each optimum, re-designed in the
+    ellipse, is feasible (or on the retrieval limit) and has the value reported."""
     from tetherdeploy import report
 
     s = Scenario.default().with_overrides(ELLIPSE)
     best = report._best_designs(s)
-    assert len(best) == 1 and not best[0].feasible
-    assert "orbit.eccentricity > 0" in best[0].reason and np.isnan(best[0].value)
+    assert len(best) == 2 and all(b.feasible for b in best), best
+    for b, key in zip(best, ("deployment.duration", "max_reel_speed"), strict=True):
+        d = td.design(s.with_overrides({k: v for k, v, _ in b.parameters}))
+        assert d.feasible or max(d.scalars["retrieval_length"]
+                                 - s.limits.retrieval_tolerance, 0) < 1e-9
+        got = (d.scenario.deployment.duration if key == "deployment.duration"
+               else float(d.scalars[key]))
+        assert got == pytest.approx(b.value, rel=1e-9), (key, got, b.value)
 
 
 def test_a_range_of_the_eccentricity_itself_finds_where_the_orbit_makes_it_feasible():

@@ -434,15 +434,6 @@ class BestDesign:
 def _best_designs(s: Scenario) -> tuple:
     from tetherdeploy.optimization import best_designs
 
-    if s.orbit.eccentricity > 0:
-        # An elliptic design is the orbit law, one design at a time (10 to 15 times the
-        # compiled circle's, benchmarks/bench_elliptic_design.py): the two searches take
-        # 44 s of CPU at e = 0.05 against 1 s on the circle (loaded 2-core machine).
-        return (BestDesign(
-            title="best designs within these limits", value=math.nan, unit="",
-            parameters=(), binding="", feasible=False,
-            reason="not searched in an elliptic orbit (orbit.eccentricity > 0): the two "
-                   "searches take minutes there; run tetherdeploy optimize for one"),)
     rows = []
     for b in best_designs(s):
         params = tuple((k, float(v), b.get("units", {}).get(k, ""))
