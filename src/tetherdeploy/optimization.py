@@ -40,7 +40,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.optimize import minimize
 
-from tetherdeploy.core.deployment_law import samples_each
+from tetherdeploy.core.deployment_law import MIN_SAMPLES, samples_each
 from tetherdeploy.core.feasibility import CONSTRAINTS
 from tetherdeploy.errors import ScenarioError, Status
 from tetherdeploy.feedforward import (
@@ -476,8 +476,8 @@ def _sample_groups(scenarios: list) -> list[tuple[np.ndarray, int | None]]:
         need = samples_each(law_parameters(scenarios)).astype(float)
     except (ScenarioError, ValueError, ZeroDivisionError):
         return [(np.arange(len(scenarios)), None)]  # as one batch: design_batch says why
-    floor = 2001.0
-    step = np.ceil(np.log(np.maximum(need, floor) / floor) / np.log(_SAMPLE_STEP) - 1e-12)
+    step = np.ceil(np.log(np.maximum(need, MIN_SAMPLES) / MIN_SAMPLES) / np.log(_SAMPLE_STEP)
+                   - 1e-12)
     out = []
     for k in np.unique(step):
         sel = np.flatnonzero(step == k)

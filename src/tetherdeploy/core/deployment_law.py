@@ -66,7 +66,7 @@ import numpy as np
 from tetherdeploy.core.pitch_program import closed_form_coefficients
 
 __all__ = [
-    "ARRAYS", "CABLE_MASS_PROGRAM_UNITS", "CABLE_MASS_SCALARS", "DEFAULT_NODES",
+    "ARRAYS", "CABLE_MASS_PROGRAM_UNITS", "CABLE_MASS_SCALARS", "DEFAULT_NODES", "MIN_SAMPLES",
     "PROGRAM_UNITS", "SCALARS", "SEGMENT_ROWS", "LawParameters", "default_samples",
     "gravity_integral_at", "inertia_factor", "law_arrays", "law_batch",
     "massless_cable_scalars", "samples_each", "segment_law", "segment_programs",
@@ -113,15 +113,25 @@ class LawParameters:
         return int(np.size(self.omega))
 
 
+#: Fewest samples of a design: a slow design's count.
+MIN_SAMPLES = 2001
+
+
+def _resolving_intervals(rate, duration):
+    """Return the intervals over ``duration`` (s) that put 8 samples in each half turn of
+    ``2 theta`` at the spin ``rate`` (rad/s), unrounded to the bounds (scalars or arrays)."""
+    per_interval = np.pi / (2.0 * 2.0 * np.maximum(rate, 1e-12))  # quarter period of sin 2theta
+    return np.ceil(duration / per_interval)
+
+
 def default_samples(p: LawParameters) -> int:
     """Return a sample count resolving the spin: at least 2001, >= 8 per half turn of 2theta."""
     rate = np.max(np.abs(np.concatenate([
         np.ravel(p.initial_spin_rate), np.ravel(p.final_spin_rate),
         np.ravel(2 * np.pi * p.turns / p.duration)
     ])))
-    per_interval = np.pi / (2.0 * 2.0 * max(float(rate), 1e-12))  # quarter period of sin 2theta
-    intervals = math.ceil(float(np.max(p.duration)) / per_interval)
-    return int(max(2000, min(intervals, 200_000))) + 1
+    intervals = math.ceil(float(_resolving_intervals(float(rate), float(np.max(p.duration)))))
+    return int(max(MIN_SAMPLES - 1, min(intervals, 200_000))) + 1
 
 
 def samples_each(p: LawParameters) -> np.ndarray:
@@ -136,10 +146,9 @@ def samples_each(p: LawParameters) -> np.ndarray:
         np.ravel(p.initial_spin_rate), np.ravel(p.final_spin_rate),
         np.ravel(2 * np.pi * p.turns / p.duration)))), axis=0)
     with np.errstate(all="ignore"):
-        per_interval = np.pi / (2.0 * 2.0 * np.maximum(rate, 1e-12))  # as default_samples
-        intervals = np.ceil(np.ravel(p.duration) / per_interval)
+        intervals = _resolving_intervals(rate, np.ravel(p.duration))
     intervals = np.where(np.isfinite(intervals), intervals, 0.0)
-    return (np.clip(intervals, 2000, 200_000) + 1).astype(np.int64)
+    return (np.clip(intervals, MIN_SAMPLES - 1, 200_000) + 1).astype(np.int64)
 
 
 #: Sampled arrays of one design, in the order of the kernel's output block.
